@@ -1,0 +1,1 @@
+"""Assets authored for fetch-tidy (data only)."""

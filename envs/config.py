@@ -1,0 +1,116 @@
+"""Configuration of FetchTidy-v0: one frozen dataclass, validated on construction."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from fetch_tidy import constants as C
+from fetch_tidy.errors import ConfigError
+from fetch_tidy.scene.builder import TIMESTEP
+from fetch_tidy.scene.catalog import OBJECT_NAMES, validate_names
+from fetch_tidy.scene.object_sets import OBJECT_SETS
+from fetch_tidy.scene.table import Table
+from fetch_tidy.scene.tidy import TidyStyle
+
+#: Objects the default episodes draw from: all but the master chef can, whose
+#: 10.2 cm diameter is wider than the Fetch gripper opens (10 cm).
+DEFAULT_OBJECTS: tuple[str, ...] = tuple(n for n in OBJECT_NAMES if n != "002_master_chef_can")
+CONTROL_MODES = ("joint", "ee")
+REWARD_TYPES = ("sparse", "dense")
+IMAGE_MODALITIES = ("rgb", "depth", "segmentation")
+
+
+@dataclass(frozen=True)
+class FetchTidyConfig:
+    """Every setting of FetchTidy-v0; pass any field to ``gymnasium.make`` as a keyword.
+
+    Attributes:
+        objects: object classes episodes draw from (with repeats).
+        min_objects / max_objects: objects per episode, drawn uniformly; ``max_objects``
+            is also the padded size of goal vectors.
+        object_set: ``"auto"``, ``"ycb"`` or ``"proxy"`` (see README).
+        ycb_dir: YCB folder; None reads ``$FETCH_TIDY_YCB_DIR`` or the download cache.
+        cache_dir: cache of processed assets; None for the default (``$FETCH_TIDY_CACHE``).
+        texture_size: longest side of object textures, pixels.
+        control: ``"joint"`` (torso + arm position targets + gripper) or ``"ee"``
+            (delta xyz + gripper through differential IK).
+        n_substeps: physics steps (of 2 ms) per env step; 20 gives 25 Hz control.
+        ee_step: metres per unit of ``ee`` action.
+        distance_threshold: an object is placed within this distance of its goal, metres.
+        reward_type: ``"sparse"`` (0 if all placed else -1) or ``"dense"`` (minus the summed distances).
+        image_obs: image keys added to observations, from ``rgb``, ``depth``, ``segmentation``.
+        obs_camera / obs_size: camera and (width, height) of image observations.
+        render_camera / render_size: camera and (width, height) of ``render()``.
+        allow_toppled: keep objects that land on their side in messy scenes.
+        settle_max_steps / settle_speed: settling stops when every object moves slower than
+            ``settle_speed`` m/s, or after this many physics steps.
+        table / tidy_style: table geometry and spacing of the canonical tidy layout.
+    """
+
+    objects: tuple[str, ...] = DEFAULT_OBJECTS
+    min_objects: int = 4
+    max_objects: int = 8
+    object_set: str = "auto"
+    ycb_dir: str | Path | None = None
+    cache_dir: str | Path | None = None
+    texture_size: int = 1024
+    control: str = "joint"
+    n_substeps: int = 20
+    ee_step: float = 0.05
+    distance_threshold: float = 0.03
+    reward_type: str = "sparse"
+    image_obs: tuple[str, ...] = ()
+    obs_camera: str = C.HEAD_CAMERA
+    obs_size: tuple[int, int] = (128, 96)
+    render_camera: str = C.RENDER_CAMERA
+    render_size: tuple[int, int] = (640, 480)
+    allow_toppled: bool = False
+    settle_max_steps: int = 400
+    settle_speed: float = 0.02
+    table: Table = field(default_factory=Table)
+    tidy_style: TidyStyle = field(default_factory=TidyStyle)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "objects", validate_names(tuple(self.objects)))
+        object.__setattr__(self, "image_obs", tuple(self.image_obs))
+        if not (1 <= self.min_objects <= self.max_objects <= 10):
+            raise ConfigError(
+                f"min_objects={self.min_objects}, max_objects={self.max_objects}; need 1 <= min <= max <= 10"
+            )
+        _choice("object_set", self.object_set, OBJECT_SETS)
+        _choice("control", self.control, CONTROL_MODES)
+        _choice("reward_type", self.reward_type, REWARD_TYPES)
+        for m in self.image_obs:
+            _choice("image_obs entry", m, IMAGE_MODALITIES)
+        for name in (self.obs_camera, self.render_camera):
+            _choice("camera", name, C.CAMERAS)
+        if self.n_substeps < 1:
+            raise ConfigError(f"n_substeps={self.n_substeps}; must be >= 1")
+        for label, size in (("obs_size", self.obs_size), ("render_size", self.render_size)):
+            if len(size) != 2 or min(size) < 1:
+                raise ConfigError(f"{label}={size}; must be (width, height) with both >= 1")
+        if self.distance_threshold <= 0 or self.ee_step <= 0:
+            raise ConfigError("distance_threshold and ee_step must be positive")
+
+    @property
+    def control_dt(self) -> float:
+        """Seconds of simulated time per env step."""
+        return self.n_substeps * TIMESTEP
+
+    @classmethod
+    def from_kwargs(cls, base: FetchTidyConfig | None = None, **kwargs: Any) -> FetchTidyConfig:
+        """``base`` (default settings if None) with ``kwargs`` replaced; unknown names are an error."""
+        base = base or cls()
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(kwargs) - known)
+        if unknown:
+            raise ConfigError(f"unknown FetchTidy setting(s) {unknown}; settings: {', '.join(sorted(known))}")
+        return dataclasses.replace(base, **kwargs)
+
+
+def _choice(label: str, value: object, allowed: tuple[str, ...]) -> None:
+    if value not in allowed:
+        raise ConfigError(f"{label}={value!r}; allowed: {', '.join(allowed)}")

@@ -1,0 +1,348 @@
+"""FetchTidy-v0: a Fetch robot, a table and YCB objects to tidy, as a goal-conditioned Gymnasium env."""
+
+from __future__ import annotations
+
+import logging
+import os
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import numpy.typing as npt
+from gymnasium import spaces
+
+from fetch_tidy import constants as C
+from fetch_tidy.envs.config import FetchTidyConfig
+from fetch_tidy.envs.rewards import compute_reward, goal_distances
+from fetch_tidy.errors import InvalidActionError, SceneError
+from fetch_tidy.geometry import quat_tilt, yaw_quat
+from fetch_tidy.rendering import SceneRenderer
+from fetch_tidy.scene.asset_cache import default_cache_dir
+from fetch_tidy.scene.builder import HOME_QPOS, NUM_SEG_CLASSES, SEG_FIRST_OBJECT, Scene, build_scene
+from fetch_tidy.scene.messy import sample_classes, sample_drop_poses
+from fetch_tidy.scene.object_sets import find_ycb_dir, load_library
+from fetch_tidy.scene.tidy import tidy_layout
+
+log = logging.getLogger(__name__)
+
+_UNSTABLE = (
+    (mujoco.mjtWarning.mjWARN_BADQACC, "bad qacc (simulation unstable)"),
+    (mujoco.mjtWarning.mjWARN_BADQVEL, "bad qvel (simulation unstable)"),
+    (mujoco.mjtWarning.mjWARN_BADQPOS, "bad qpos (simulation unstable)"),
+)
+_UPRIGHT_TILT = 0.2  # radians; more than this counts as toppled
+
+
+class FetchTidyEnv(gym.Env):
+    """Tidy a table: move every object to its place in the canonical tidy layout.
+
+    Observations are a dict in the goal-conditioned convention:
+
+    * ``observation`` (float64, 19 + 8 * max_objects): torso + arm joint positions (8)
+      and velocities (8), finger positions (2), finger opening (1, metres), then per
+      object slot its pose (x, y, z, qw, qx, qy, qz) and a presence flag; absent slots are zeros.
+    * ``achieved_goal`` / ``desired_goal`` (float64, 3 * max_objects): object positions
+      (footprint centre at the bottom, metres) and their goals; absent slots are zeros in both.
+    * ``rgb`` (H, W, 3 uint8), ``depth`` (H, W, 1 float32 metres), ``segmentation``
+      (H, W, 2 int32: class id, instance id) when listed in ``image_obs``.
+
+    Actions: ``joint`` mode, 9 values: torso + arm position targets within joint
+    limits, then the gripper in [-1, 1] (-1 closed, 1 open); ``ee`` mode, 4 values
+    in [-1, 1]: grip-site displacement (times ``ee_step`` metres) and the gripper,
+    the gripper held pointing down. Control runs at ``1 / (n_substeps * 2 ms)`` Hz
+    (25 Hz by default). Rewards come from :func:`compute_reward`.
+
+    Args:
+        render_mode: None or ``"rgb_array"``.
+        config: settings; keyword arguments override its fields.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
+
+    def __init__(self, render_mode: str | None = None, config: FetchTidyConfig | None = None, **kwargs: Any) -> None:
+        self.config = cfg = FetchTidyConfig.from_kwargs(config, **kwargs)
+        if render_mode not in (None, "rgb_array"):
+            raise gym.error.Error(f"render_mode={render_mode!r}; allowed: None, 'rgb_array'")
+        self.render_mode = render_mode
+        self.metadata = {"render_modes": ["rgb_array"], "render_fps": round(1.0 / cfg.control_dt)}
+        cache = Path(cfg.cache_dir).expanduser() if cfg.cache_dir is not None else default_cache_dir()
+        ycb_dir = None if cfg.object_set == "proxy" else find_ycb_dir(cfg.ycb_dir, dict(os.environ), cache)
+        library = load_library(cfg.object_set, cfg.objects, ycb_dir, cache, cfg.texture_size)
+        # Fail now, not at reset, when even the smallest objects cannot make a tidy table.
+        smallest = min(cfg.objects, key=lambda n: tidy_footprint_width(n))
+        try:
+            tidy_layout([smallest] * cfg.min_objects, cfg.table, cfg.tidy_style)
+        except SceneError as exc:
+            raise SceneError(f"min_objects={cfg.min_objects} is impossible with these objects: {exc}") from None
+        self.scene: Scene = build_scene(library, cfg.table, cfg.max_objects)
+        self.model = self.scene.model
+        self.data = mujoco.MjData(self.model)
+        self._renderer: SceneRenderer | None = None
+        self._ik = None
+        n = cfg.max_objects
+        m = self.model
+        sc = self.scene
+        self._ctrl_lo = m.actuator_ctrlrange[sc.act_planning, 0].copy()
+        self._ctrl_hi = m.actuator_ctrlrange[sc.act_planning, 1].copy()
+        self._home_ctrl = np.array([HOME_QPOS[m.actuator(i).name] for i in range(m.nu)])
+        obs_dim = 19 + 8 * n
+        obs_spaces: dict[str, spaces.Space[Any]] = {
+            "observation": spaces.Box(-np.inf, np.inf, (obs_dim,), np.float64),
+            "achieved_goal": spaces.Box(-np.inf, np.inf, (3 * n,), np.float64),
+            "desired_goal": spaces.Box(-np.inf, np.inf, (3 * n,), np.float64),
+        }
+        w, h = cfg.obs_size
+        if "rgb" in cfg.image_obs:
+            obs_spaces["rgb"] = spaces.Box(0, 255, (h, w, 3), np.uint8)
+        if "depth" in cfg.image_obs:
+            obs_spaces["depth"] = spaces.Box(0.0, np.inf, (h, w, 1), np.float32)
+        if "segmentation" in cfg.image_obs:
+            obs_spaces["segmentation"] = spaces.Box(0, max(NUM_SEG_CLASSES, SEG_FIRST_OBJECT + n), (h, w, 2), np.int32)
+        self.observation_space = spaces.Dict(obs_spaces)
+        if cfg.control == "joint":
+            lo = np.append(self._ctrl_lo, -1.0)
+            hi = np.append(self._ctrl_hi, 1.0)
+            self.action_space = spaces.Box(lo.astype(np.float32), hi.astype(np.float32), dtype=np.float32)
+        else:
+            self.action_space = spaces.Box(-1.0, 1.0, (4,), np.float32)
+        self.object_names: list[str] = []
+        self.goal_poses = np.zeros((0, 3))
+        self._desired = np.zeros(3 * n)
+        self._success: dict[str, Any] = {}
+        log.info("FetchTidy-v0 built: object set %s, %d slots, control %s", library.describe(), n, cfg.control)
+
+    # ----------------------------------------------------------------- episode
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[dict[str, Any], dict[str, Any]]:
+        """Sample and settle a messy scene.
+
+        Options:
+            ``objects``: explicit list of object names for this episode (overrides the draw).
+            ``n_objects``: object count for this episode (within the configured range).
+        """
+        super().reset(seed=seed)
+        cfg = self.config
+        options = options or {}
+        for _ in range(20):
+            names = self._draw_names(options)
+            if self._drop(names):
+                break
+        else:
+            raise SceneError("could not settle a messy scene with every object upright on the table in 20 tries")
+        self.object_names = names
+        self.goal_poses = tidy_layout(names, cfg.table, cfg.tidy_style)
+        self._desired = np.zeros(3 * cfg.max_objects)
+        for i, (x, y, _) in enumerate(self.goal_poses):
+            self._desired[3 * i : 3 * i + 3] = (x, y, cfg.table.height)
+        self._evaluate()
+        return self._obs(), self._info()
+
+    def _draw_names(self, options: dict[str, Any]) -> list[str]:
+        cfg = self.config
+        if "objects" in options:
+            names = [str(n) for n in options["objects"]]
+            unknown = [n for n in names if n not in self.scene.classes]
+            if unknown or not 1 <= len(names) <= cfg.max_objects:
+                raise SceneError(
+                    f"options['objects']={names}: need 1 to {cfg.max_objects} names from {', '.join(self.scene.classes)}"
+                )
+            return names
+        n = options.get("n_objects")
+        if n is None:
+            n = int(self.np_random.integers(cfg.min_objects, cfg.max_objects + 1))
+        elif not cfg.min_objects <= int(n) <= cfg.max_objects:
+            raise SceneError(f"options['n_objects']={n}; allowed: {cfg.min_objects} to {cfg.max_objects}")
+        return sample_classes(self.np_random, cfg.objects, int(n), cfg.table, cfg.tidy_style)
+
+    def _drop(self, names: list[str]) -> bool:
+        """Drop ``names`` at random spots and settle; False if one toppled (unless allowed) or left the table."""
+        cfg, sc, m, d = self.config, self.scene, self.model, self.data
+        poses = sample_drop_poses(self.np_random, names, cfg.table)
+        mujoco.mj_resetData(m, d)
+        d.qpos[:] = sc.home_qpos
+        d.ctrl[:] = self._home_ctrl
+        for slot in range(sc.max_objects):
+            sc.assign(slot, names[slot] if slot < len(names) else None)
+        for slot, (x, y, yaw) in enumerate(poses):
+            a = sc.slot_qpos[slot]
+            if cfg.allow_toppled:
+                q = self.np_random.normal(size=4)
+                q /= np.linalg.norm(q)
+                z = cfg.table.height + 0.02 + float(np.max(cfg.table.half_size) * 0 + 0.12)
+            else:
+                q, z = yaw_quat(yaw), cfg.table.height + 0.003
+            d.qpos[a : a + 3] = (x, y, z)
+            d.qpos[a + 3 : a + 7] = q
+        mujoco.mj_forward(m, d)
+        dofs = np.concatenate([np.arange(s, s + 6) for s in sc.slot_dof[: len(names)]])
+        steps = 0
+        while steps < cfg.settle_max_steps:
+            mujoco.mj_step(m, d, nstep=10)
+            steps += 10
+            if np.abs(d.qvel[dofs]).max() < cfg.settle_speed and steps >= 20:
+                break
+        d.time = 0.0
+        for slot in range(len(names)):
+            a = sc.slot_qpos[slot]
+            on_table = abs(d.qpos[a + 2] - cfg.table.height) < 0.02
+            if not on_table and not cfg.allow_toppled:
+                return False
+            if not cfg.allow_toppled and quat_tilt(d.qpos[a + 3 : a + 7]) > _UPRIGHT_TILT:
+                return False
+        return not self._unstable()
+
+    def step(self, action: npt.ArrayLike) -> tuple[dict[str, Any], float, bool, bool, dict[str, Any]]:
+        """Apply one action for ``n_substeps`` physics steps."""
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != self.action_space.shape:
+            raise InvalidActionError(f"action shape {a.shape}; expected {self.action_space.shape} ({self.config.control} mode)")
+        if not np.isfinite(a).all():
+            raise InvalidActionError(f"action holds NaN or infinity: {a.tolist()}")
+        a = np.clip(a, self.action_space.low, self.action_space.high)
+        sc, d = self.scene, self.data
+        if self.config.control == "joint":
+            d.ctrl[sc.act_planning] = a[:8]
+        else:
+            d.ctrl[sc.act_planning] = self._ee_targets(a[:3])
+        d.ctrl[sc.act_fingers] = (a[-1] + 1.0) / 2.0 * C.FINGER_OPEN
+        mujoco.mj_step(self.model, d, nstep=self.config.n_substeps)
+        reason = self._unstable()
+        self._evaluate()
+        obs = self._obs()
+        info = self._info()
+        truncated = reason is not None
+        if truncated:
+            info["unstable"] = reason
+            log.warning("episode truncated: %s", reason)
+        reward = float(compute_reward(obs["achieved_goal"], obs["desired_goal"], self.config.distance_threshold, self.config.reward_type))
+        return obs, reward, False, truncated, info
+
+    def _ee_targets(self, delta: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        from fetch_tidy.motion.ik import TOP_DOWN_QUAT, ArmIK
+
+        if self._ik is None:
+            self._ik = ArmIK()
+        sc, d, cfg = self.scene, self.data, self.config
+        q = d.qpos[sc.qpos_planning]
+        target = d.site_xpos[sc.grip_site] + delta * cfg.ee_step
+        vel = self._ik.velocity(q, target, TOP_DOWN_QUAT, cfg.control_dt)
+        return np.clip(q + vel * cfg.control_dt, self._ctrl_lo, self._ctrl_hi)
+
+    def _unstable(self) -> str | None:
+        d = self.data
+        for w, reason in _UNSTABLE:
+            if d.warning[w].number > 0:
+                for ww, _ in _UNSTABLE:
+                    d.warning[ww].number = 0
+                return reason
+        return None
+
+    # ------------------------------------------------------------- observation
+    def _achieved(self) -> npt.NDArray[np.float64]:
+        out = np.zeros(3 * self.config.max_objects)
+        for i in range(len(self.object_names)):
+            a = self.scene.slot_qpos[i]
+            out[3 * i : 3 * i + 3] = self.data.qpos[a : a + 3]
+        return out
+
+    def _evaluate(self) -> None:
+        """Compute success once per step; reward and info read it."""
+        achieved = self._achieved()
+        dist = goal_distances(achieved, self._desired)
+        placed = dist <= self.config.distance_threshold
+        n = len(self.object_names)
+        self._success = {
+            "achieved": achieved,
+            "distances": dist,
+            "placed": placed,
+            "is_success": bool(placed[:n].all()) if n else False,
+        }
+
+    def _obs(self) -> dict[str, Any]:
+        sc, d, n = self.scene, self.data, self.config.max_objects
+        objs = np.zeros((n, 8))
+        for i in range(len(self.object_names)):
+            a = sc.slot_qpos[i]
+            objs[i, :7] = d.qpos[a : a + 7]
+            objs[i, 7] = 1.0
+        fingers = d.qpos[sc.qpos_fingers]
+        observation = np.concatenate(
+            [d.qpos[sc.qpos_planning], d.qvel[sc.dof_planning], fingers, [fingers.sum()], objs.ravel()]
+        )
+        obs: dict[str, Any] = {
+            "observation": observation,
+            "achieved_goal": self._success["achieved"].copy(),
+            "desired_goal": self._desired.copy(),
+        }
+        if self.config.image_obs:
+            w, h = self.config.obs_size
+            images = self.render_images(self.config.obs_camera, w, h, self.config.image_obs)
+            if "depth" in images:
+                images["depth"] = images["depth"][..., None]
+            if "segmentation" in images:
+                images["segmentation"] = np.stack(images["segmentation"], axis=-1)
+            obs.update(images)
+        return obs
+
+    def _info(self) -> dict[str, Any]:
+        s = self._success
+        n = len(self.object_names)
+        return {
+            "is_success": s["is_success"],
+            "placed": s["placed"][:n].copy(),
+            "distances": s["distances"][:n].copy(),
+            "n_objects": n,
+            "objects": tuple(self.object_names),
+            "object_set": self.scene.library.kind,
+        }
+
+    def compute_reward(self, achieved_goal: npt.ArrayLike, desired_goal: npt.ArrayLike, info: Any) -> npt.NDArray[np.float64]:
+        """Vectorised reward for HER-style relabelling; ``info`` is unused (the goals say everything)."""
+        return compute_reward(achieved_goal, desired_goal, self.config.distance_threshold, self.config.reward_type)
+
+    # --------------------------------------------------------------- rendering
+    @property
+    def renderer(self) -> SceneRenderer:
+        """The off-screen renderer, created on first use."""
+        if self._renderer is None:
+            self._renderer = SceneRenderer(self.model, self.scene.seg_class, self.scene.seg_instance)
+        return self._renderer
+
+    def render_images(
+        self, camera: str, width: int, height: int, modalities: tuple[str, ...] = ("rgb",)
+    ) -> dict[str, Any]:
+        """Render ``camera`` at ``width`` x ``height``: ``rgb`` (H, W, 3) uint8, ``depth`` (H, W) float32
+        metres (from the same pass), ``segmentation`` a pair of (H, W) int32 (class ids, instance ids)."""
+        out: dict[str, Any] = {}
+        if "rgb" in modalities or "depth" in modalities:
+            rgb, depth = self.renderer.render(self.data, camera, width, height, depth="depth" in modalities)
+            if "rgb" in modalities:
+                out["rgb"] = rgb
+            if depth is not None:
+                out["depth"] = depth
+        if "segmentation" in modalities:
+            out["segmentation"] = self.renderer.segmentation(self.data, camera, width, height)
+        return out
+
+    def render(self) -> npt.NDArray[np.uint8] | None:  # type: ignore[override]
+        """The render camera's RGB frame (``render_mode="rgb_array"``), else None."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called without render_mode='rgb_array'; nothing rendered")
+            return None
+        w, h = self.config.render_size
+        return self.renderer.render(self.data, self.config.render_camera, w, h)[0]
+
+    def close(self) -> None:
+        """Free the renderer's GL resources."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        super().close()
+
+
+def tidy_footprint_width(name: str) -> float:
+    """Width along a tidy row of one object (metres): how much room it needs."""
+    from fetch_tidy.scene.tidy import oriented_extents
+
+    return oriented_extents(name)[2]

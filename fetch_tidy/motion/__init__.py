@@ -1,0 +1,1 @@
+"""Motion for the Fetch: inverse kinematics now; planning and trajectories build on it."""

@@ -1,0 +1,352 @@
+"""Build the MuJoCo model of a FetchTidy scene: Fetch, table, object slots, lights and cameras.
+
+The model is compiled once. It has ``max_objects`` object *slots*; each slot
+body carries the geoms of every object class in the library, and
+:meth:`Scene.assign` switches a slot to one class (or parks it, hidden and
+without collisions, off the table) by editing model fields, so episodes with
+different objects never recompile.
+
+Segmentation ids (see :data:`SEG_BACKGROUND` and friends): class ids are 0
+background, 1 table, 2 robot, then ``3 + catalogue class id``; instance ids
+are 0 background, 1 table, 2 robot, then ``3 + slot index``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+import numpy.typing as npt
+
+from fetch_tidy import constants as C
+from fetch_tidy.errors import ConfigError
+from fetch_tidy.geometry import look_at_quat
+from fetch_tidy.scene.catalog import OBJECT_NAMES
+from fetch_tidy.scene.fetch_robot import fetch_spec
+from fetch_tidy.scene.object_model import ObjectModel, Part
+from fetch_tidy.scene.object_sets import ObjectLibrary
+from fetch_tidy.scene.table import Table
+
+SEG_BACKGROUND, SEG_TABLE, SEG_ROBOT, SEG_FIRST_OBJECT = 0, 1, 2, 3
+#: Number of semantic classes (background, table, robot and the ten objects).
+NUM_SEG_CLASSES = SEG_FIRST_OBJECT + len(OBJECT_NAMES)
+
+GROUP_SHOWN, GROUP_COLLISION, GROUP_HIDDEN = 1, 3, 5
+TIMESTEP = 0.002
+
+#: Tucked arm (Fetch's own tuck pose) and head looking down at the table.
+HOME_QPOS: dict[str, float] = {
+    C.TORSO_JOINT: 0.05,
+    C.ARM_JOINTS[0]: 1.32, C.ARM_JOINTS[1]: 1.40, C.ARM_JOINTS[2]: -0.2, C.ARM_JOINTS[3]: 1.72,
+    C.ARM_JOINTS[4]: 0.0, C.ARM_JOINTS[5]: 1.66, C.ARM_JOINTS[6]: 0.0,
+    C.HEAD_JOINTS[0]: 0.0, C.HEAD_JOINTS[1]: 0.75,
+    C.FINGER_JOINTS[0]: C.FINGER_OPEN, C.FINGER_JOINTS[1]: C.FINGER_OPEN,
+}
+
+_GEOM_TYPES = {
+    "box": mujoco.mjtGeom.mjGEOM_BOX,
+    "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER,
+    "sphere": mujoco.mjtGeom.mjGEOM_SPHERE,
+    "capsule": mujoco.mjtGeom.mjGEOM_CAPSULE,
+    "mesh": mujoco.mjtGeom.mjGEOM_MESH,
+}
+
+
+def scene_camera_poses(table: Table) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Position and look-at target of the four fixed scene cameras and the render camera.
+
+    ``front`` stands across the table facing the robot, ``back`` behind and above
+    the robot looking over it, ``left`` and ``right`` at the robot's left (+y)
+    and right (-y) of the table.
+    """
+    cx, cy = table.center
+    z = table.height
+    target = np.array([cx, cy, z])
+    d = 0.95
+    return {
+        "front": (np.array([cx + d, cy, z + 0.75]), target),
+        "left": (np.array([cx, cy + d + 0.1, z + 0.75]), target),
+        "back": (np.array([-0.45, cy, z + 1.25]), target),
+        "right": (np.array([cx, cy - d - 0.1, z + 0.75]), target),
+        C.RENDER_CAMERA: (np.array([cx + 1.15, cy + 1.05, z + 1.0]), np.array([cx - 0.25, cy, z + 0.1])),
+    }
+
+
+@dataclass
+class Scene:
+    """A compiled scene and every id the env needs, resolved once.
+
+    Attributes:
+        model: the compiled model (fields of the object slots change in :meth:`assign`).
+        library: where the object models came from.
+        table: table geometry.
+        max_objects: number of object slots.
+        classes: object names a slot can take, in library order.
+        qpos_planning / dof_planning: qpos / dof addresses of torso + arm joints (8,).
+        qpos_fingers / dof_fingers: addresses of the two finger joints (2,).
+        qpos_head: addresses of head pan/tilt (2,).
+        act_planning / act_head / act_fingers: actuator ids.
+        grip_site: id of the grip site.
+        slot_bodies: body id per slot (max_objects,).
+        slot_qpos / slot_dof: first qpos / dof address of each slot's free joint.
+        seg_class / seg_instance: per-geom segmentation ids (ngeom,), for objects those of the slot's class.
+        camera_ids: camera name -> id.
+        home_qpos: full qpos of the home pose with every slot parked.
+    """
+
+    model: mujoco.MjModel
+    library: ObjectLibrary
+    table: Table
+    max_objects: int
+    classes: tuple[str, ...]
+    qpos_planning: npt.NDArray[np.int64]
+    dof_planning: npt.NDArray[np.int64]
+    qpos_fingers: npt.NDArray[np.int64]
+    dof_fingers: npt.NDArray[np.int64]
+    qpos_head: npt.NDArray[np.int64]
+    act_planning: npt.NDArray[np.int64]
+    act_head: npt.NDArray[np.int64]
+    act_fingers: npt.NDArray[np.int64]
+    grip_site: int
+    slot_bodies: npt.NDArray[np.int64]
+    slot_qpos: npt.NDArray[np.int64]
+    slot_dof: npt.NDArray[np.int64]
+    seg_class: npt.NDArray[np.int32]
+    seg_instance: npt.NDArray[np.int32]
+    camera_ids: dict[str, int]
+    home_qpos: npt.NDArray[np.float64]
+    _shown: list[dict[str, npt.NDArray[np.int64]]] = field(repr=False, default_factory=list)
+    _colliding: list[dict[str, npt.NDArray[np.int64]]] = field(repr=False, default_factory=list)
+    _inertial: dict[str, tuple[float, np.ndarray, np.ndarray]] = field(repr=False, default_factory=dict)
+    slot_class: list[str | None] = field(default_factory=list)
+
+    def park_pose(self, slot: int) -> np.ndarray:
+        """Free-joint pose (7,) where an unused slot waits, far from the table."""
+        return np.array([-2.0 - 0.4 * slot, 3.0, 0.5, 1.0, 0.0, 0.0, 0.0])
+
+    def assign(self, slot: int, name: str | None) -> None:
+        """Give ``slot`` the class ``name`` (shown, colliding, with its mass) or park it (None)."""
+        m = self.model
+        for cls in self.classes:
+            on = cls == name
+            m.geom_group[self._shown[slot][cls]] = GROUP_SHOWN if on else GROUP_HIDDEN
+            m.geom_contype[self._colliding[slot][cls]] = 1 if on else 0
+            m.geom_conaffinity[self._colliding[slot][cls]] = 1 if on else 0
+        b = self.slot_bodies[slot]
+        if name is None:
+            m.body_gravcomp[b] = 1.0
+            m.body_mass[b] = 0.1
+        else:
+            mass, ipos, inertia = self._inertial[name]
+            m.body_gravcomp[b] = 0.0
+            m.body_mass[b] = mass
+            # The collision BVH of a body is stored in its inertial frame: move it with the frame.
+            adr, num = m.body_bvhadr[b], m.body_bvhnum[b]
+            m.bvh_aabb[adr : adr + num, :3] -= ipos - m.body_ipos[b]
+            m.body_ipos[b] = ipos
+            m.body_inertia[b] = inertia
+        self.slot_class[slot] = name
+
+
+def _box_inertial(model: ObjectModel) -> tuple[float, np.ndarray, np.ndarray]:
+    hx, hy = model.info.half_extents
+    h = model.info.height
+    m = model.mass
+    inertia = np.array([m * ((2 * hy) ** 2 + h**2), m * ((2 * hx) ** 2 + h**2), m * ((2 * hx) ** 2 + (2 * hy) ** 2)]) / 12
+    return m, np.array([0.0, 0.0, h / 2]), inertia
+
+
+def _add_part(body: mujoco.MjsBody, part: Part, name: str, group: int, colliding: bool, material: str | None) -> None:
+    g = body.add_geom()
+    g.name = name
+    g.type = _GEOM_TYPES[part.type]
+    if part.size:
+        g.size = list(part.size) + [0.0] * (3 - len(part.size))
+    g.pos = list(part.pos)
+    g.quat = list(part.quat)
+    g.rgba = list(part.rgba)
+    if part.mesh is not None:
+        g.meshname = f"mesh/{part.mesh}"
+    if material is not None:
+        g.material = material
+    g.group = group
+    g.contype = 1 if colliding else 0
+    g.conaffinity = 1 if colliding else 0
+    g.mass = 0.0
+    g.density = 0.0
+
+
+def _add_assets(spec: mujoco.MjSpec, library: ObjectLibrary) -> dict[str, str]:
+    materials = {}
+    for model in library.models.values():
+        for key, asset in model.meshes.items():
+            mesh = spec.add_mesh()
+            mesh.name = f"mesh/{key}"
+            mesh.file = str(asset.file)
+            mesh.maxhullvert = 64  # collision hull only; the drawn mesh keeps every face
+            if asset.texture is not None:
+                tex = spec.add_texture()
+                tex.name = f"tex/{key}"
+                tex.type = mujoco.mjtTexture.mjTEXTURE_2D
+                tex.file = str(asset.texture)
+                mat = spec.add_material()
+                mat.name = f"mat/{key}"
+                mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = tex.name
+                mat.specular = 0.2
+                mat.shininess = 0.2
+                materials[key] = mat.name
+    return materials
+
+
+def _add_environment(spec: mujoco.MjSpec, table: Table) -> None:
+    wb = spec.worldbody
+    floor = wb.add_geom()
+    floor.name = "floor"
+    floor.type = mujoco.mjtGeom.mjGEOM_PLANE
+    floor.size = [4.0, 4.0, 0.1]
+    floor.rgba = [0.42, 0.40, 0.38, 1.0]
+    tbody = wb.add_body()
+    tbody.name = "table"
+    tbody.pos = [table.center[0], table.center[1], table.height / 2]
+    top = tbody.add_geom()
+    top.name = "table_top"
+    top.type = mujoco.mjtGeom.mjGEOM_BOX
+    top.size = [table.half_size[0], table.half_size[1], table.height / 2]
+    top.rgba = [0.62, 0.47, 0.33, 1.0]
+    for name, direction, diffuse in (("key_light", [-0.3, 0.2, -1.0], 0.7), ("fill_light", [0.4, -0.5, -0.6], 0.3)):
+        light = wb.add_light()
+        light.name = name
+        light.type = mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
+        light.pos = [table.center[0], table.center[1], 3.0]
+        light.dir = direction
+        light.diffuse = [diffuse] * 3
+        light.specular = [0.1] * 3
+        light.castshadow = False
+    spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
+    spec.visual.headlight.diffuse = [0.25, 0.25, 0.25]
+    spec.visual.headlight.specular = [0.0, 0.0, 0.0]
+    for name, (pos, target) in scene_camera_poses(table).items():
+        cam = wb.add_camera()
+        cam.name = name
+        cam.pos = list(pos)
+        cam.quat = list(look_at_quat(pos, target))
+        cam.fovy = 50.0 if name != C.RENDER_CAMERA else 55.0
+
+
+def _edit_robot_cameras(spec: mujoco.MjSpec) -> None:
+    for cam in list(spec.cameras):
+        if cam.name == "head_camera_rgb":
+            cam.name = C.HEAD_CAMERA
+            cam.fovy = 55.0
+        elif cam.name == "gripper_camera_rgb":
+            cam.name = C.GRIPPER_CAMERA
+        else:
+            spec.delete(cam)
+
+
+def build_scene(library: ObjectLibrary, table: Table, max_objects: int, max_render_size: tuple[int, int] = (1920, 1440)) -> Scene:
+    """Build and compile the scene.
+
+    Args:
+        library: object models; every slot can take any of them.
+        table: table geometry.
+        max_objects: number of object slots (1-10).
+        max_render_size: largest (width, height) any camera will render at.
+    """
+    if not 1 <= max_objects <= 10:
+        raise ConfigError(f"max_objects={max_objects}; allowed: 1 to 10")
+    spec = fetch_spec()
+    spec.compiler.alignfree = False  # body frame = footprint centre, as Scene.assign relies on
+    spec.option.timestep = TIMESTEP
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    spec.option.impratio = 10.0
+    spec.visual.global_.offwidth = int(max_render_size[0])
+    spec.visual.global_.offheight = int(max_render_size[1])
+    spec.visual.quality.shadowsize = 0
+    _edit_robot_cameras(spec)
+    _add_environment(spec, table)
+    materials = _add_assets(spec, library)
+    classes = tuple(library.models)
+    for slot in range(max_objects):
+        body = spec.worldbody.add_body()
+        body.name = f"object{slot}"
+        body.add_freejoint().name = f"object{slot}:joint"
+        # Inertials change per episode (Scene.assign): no "simple body" shortcuts, and a
+        # typical object's inertia at compile time so the solver's scaling fits real objects.
+        body.simple = 0
+        body.explicitinertial = True
+        body.mass = 0.4
+        body.ipos = [0.0, 0.0, 0.05]
+        body.inertia = [1e-3, 1e-3, 1e-3]
+        for cls, model in library.models.items():
+            for k, part in enumerate(model.visual):
+                _add_part(body, part, f"object{slot}/{cls}/visual{k}", GROUP_HIDDEN, False, materials.get(part.mesh or ""))
+            shown_group = GROUP_COLLISION if model.visual else GROUP_HIDDEN
+            for k, part in enumerate(model.collision):
+                # Compiled colliding so MuJoCo's per-body collision masks include them; assign() switches them.
+                _add_part(body, part, f"object{slot}/{cls}/collision{k}", shown_group, True, None)
+    model = spec.compile()
+    return _index(model, library, table, max_objects, classes)
+
+
+def _ids(model: mujoco.MjModel, kind: mujoco.mjtObj, names: tuple[str, ...]) -> npt.NDArray[np.int64]:
+    return np.array([mujoco.mj_name2id(model, kind, n) for n in names], dtype=np.int64)
+
+
+def _index(model: mujoco.MjModel, library: ObjectLibrary, table: Table, max_objects: int, classes: tuple[str, ...]) -> Scene:
+    J = mujoco.mjtObj.mjOBJ_JOINT
+    jp = _ids(model, J, C.PLANNING_JOINTS)
+    jf = _ids(model, J, C.FINGER_JOINTS)
+    jh = _ids(model, J, C.HEAD_JOINTS)
+    A = mujoco.mjtObj.mjOBJ_ACTUATOR
+    slot_bodies = _ids(model, mujoco.mjtObj.mjOBJ_BODY, tuple(f"object{i}" for i in range(max_objects)))
+    slot_joints = _ids(model, J, tuple(f"object{i}:joint" for i in range(max_objects)))
+    seg_class = np.zeros(model.ngeom, np.int32)
+    seg_instance = np.zeros(model.ngeom, np.int32)
+    shown: list[dict[str, np.ndarray]] = [{} for _ in range(max_objects)]
+    colliding: list[dict[str, np.ndarray]] = [{} for _ in range(max_objects)]
+    for g in range(model.ngeom):
+        name = model.geom(g).name
+        body_name = model.body(model.geom_bodyid[g]).name
+        if body_name.startswith(C.PREFIX):
+            seg_class[g] = seg_instance[g] = SEG_ROBOT
+        elif name == "table_top":
+            seg_class[g] = seg_instance[g] = SEG_TABLE
+        elif name.startswith("object"):
+            slot_s, cls, part = name.split("/")
+            slot = int(slot_s[len("object"):])
+            seg_class[g] = SEG_FIRST_OBJECT + OBJECT_NAMES.index(cls)
+            seg_instance[g] = SEG_FIRST_OBJECT + slot
+            model_has_visual = bool(library.models[cls].visual)
+            if part.startswith("visual") or not model_has_visual:
+                shown[slot].setdefault(cls, []).append(g)  # type: ignore[attr-defined]
+            if part.startswith("collision"):
+                colliding[slot].setdefault(cls, []).append(g)  # type: ignore[attr-defined]
+    shown_a = [{k: np.asarray(v, np.int64) for k, v in d.items()} for d in shown]
+    colliding_a = [{k: np.asarray(v, np.int64) for k, v in d.items()} for d in colliding]
+    cams = {model.camera(i).name: i for i in range(model.ncam)}
+    scene = Scene(
+        model=model, library=library, table=table, max_objects=max_objects, classes=classes,
+        qpos_planning=model.jnt_qposadr[jp].astype(np.int64), dof_planning=model.jnt_dofadr[jp].astype(np.int64),
+        qpos_fingers=model.jnt_qposadr[jf].astype(np.int64), dof_fingers=model.jnt_dofadr[jf].astype(np.int64),
+        qpos_head=model.jnt_qposadr[jh].astype(np.int64),
+        act_planning=_ids(model, A, C.PLANNING_JOINTS), act_head=_ids(model, A, C.HEAD_JOINTS),
+        act_fingers=_ids(model, A, C.FINGER_JOINTS),
+        grip_site=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, C.GRIP_SITE),
+        slot_bodies=slot_bodies, slot_qpos=model.jnt_qposadr[slot_joints].astype(np.int64),
+        slot_dof=model.jnt_dofadr[slot_joints].astype(np.int64),
+        seg_class=seg_class, seg_instance=seg_instance, camera_ids=cams,
+        home_qpos=np.zeros(model.nq), _shown=shown_a, _colliding=colliding_a,
+        _inertial={n: _box_inertial(m) for n, m in library.models.items()},
+        slot_class=[None] * max_objects,
+    )
+    q = model.qpos0.copy()
+    for name, v in HOME_QPOS.items():
+        q[model.jnt_qposadr[mujoco.mj_name2id(model, J, name)]] = v
+    for i in range(max_objects):
+        q[scene.slot_qpos[i] : scene.slot_qpos[i] + 7] = scene.park_pose(i)
+        scene.assign(i, None)
+    scene.home_qpos = q
+    return scene

@@ -1,0 +1,61 @@
+"""The table and the part of it the Fetch can reach."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from fetch_tidy.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class Table:
+    """A rectangular table in front of the Fetch (base at the origin facing +x); metres.
+
+    Attributes:
+        center: (x, y) of the table top's centre.
+        half_size: (x, y) half extents of the top.
+        height: z of the top surface.
+        reach_center: (x, y) of the shoulder pan axis, from which reach is measured.
+        reach: (min, max) horizontal distance from ``reach_center`` at which the
+            gripper can take an object from above (measured with the IK solver,
+            grip point 5 cm above the top: see ``benchmarks/reach_map.py``).
+        work_half_width: objects are placed with |y| at most this.
+        margin: keep-out band along the table's edges.
+    """
+
+    center: tuple[float, float] = (0.68, 0.0)
+    half_size: tuple[float, float] = (0.33, 0.60)
+    height: float = 0.42
+    reach_center: tuple[float, float] = (0.033, 0.0)
+    reach: tuple[float, float] = (0.36, 0.75)
+    work_half_width: float = 0.45
+    margin: float = 0.03
+
+    def __post_init__(self) -> None:
+        if min(self.half_size) <= 0 or self.height <= 0:
+            raise ConfigError(f"table half_size {self.half_size} and height {self.height} must be positive")
+        if not 0 < self.reach[0] < self.reach[1]:
+            raise ConfigError(f"table reach {self.reach} must be 0 < min < max")
+
+    @property
+    def x_range(self) -> tuple[float, float]:
+        """(min, max) x of the usable top (inside the margin)."""
+        return (self.center[0] - self.half_size[0] + self.margin, self.center[0] + self.half_size[0] - self.margin)
+
+    @property
+    def y_range(self) -> tuple[float, float]:
+        """(min, max) y of the usable top (inside the margin)."""
+        return (self.center[1] - self.half_size[1] + self.margin, self.center[1] + self.half_size[1] - self.margin)
+
+    def reachable(self, x: float, y: float) -> bool:
+        """True when an object centred at (x, y) is on the work area and within reach."""
+        r = math.hypot(x - self.reach_center[0], y - self.reach_center[1])
+        x0, x1 = self.x_range
+        return self.reach[0] <= r <= self.reach[1] and abs(y - self.center[1]) <= self.work_half_width and x0 <= x <= x1
+
+    def footprint_on_table(self, corners_xy: list[tuple[float, float]]) -> bool:
+        """True when every corner lies inside the usable top."""
+        x0, x1 = self.x_range
+        y0, y1 = self.y_range
+        return all(x0 <= x <= x1 and y0 <= y <= y1 for x, y in corners_xy)

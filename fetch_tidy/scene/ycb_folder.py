@@ -1,0 +1,171 @@
+"""Read real YCB objects from a folder, in either of the two supported layouts.
+
+* **MuJoCo layout** (as shipped for development in ``shared/ycb``): ``objects.json``
+  beside ``meshes/NAME.msh`` and ``textures/NAME.png``; the JSON gives each
+  object's collision primitive, mass and visual-mesh offset.
+* **Official YCB layout** (``fetch-tidy assets ycb`` downloads it):
+  ``NAME/google_16k/textured.obj`` and ``NAME/google_16k/texture_map.png``.
+  Collision shapes are fitted to the mesh bounds from the catalogue's shape
+  (cylinder, box, or the mesh's convex hull), masses come from the catalogue.
+
+In both, each body is re-centred so that its origin is the centre of the
+footprint at the bottom, z up, and textures are downscaled once and cached.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from fetch_tidy.errors import ObjectSetError
+from fetch_tidy.scene.asset_cache import downscaled_texture, mesh_bounds
+from fetch_tidy.scene.catalog import CATALOG, OBJECT_NAMES
+from fetch_tidy.scene.object_model import MeshAsset, ObjectModel, Part
+
+YCB_ENV = "FETCH_TIDY_YCB_DIR"
+LAYOUT_MUJOCO = "mujoco"
+LAYOUT_OFFICIAL = "google_16k"
+
+
+def detect_layout(folder: Path) -> str:
+    """Return the layout of ``folder`` or raise saying what a YCB folder must hold."""
+    if not folder.is_dir():
+        raise ObjectSetError(f"YCB folder {folder} does not exist or is not a folder")
+    if (folder / "objects.json").is_file():
+        return LAYOUT_MUJOCO
+    if any((folder / n / "google_16k" / "textured.obj").is_file() for n in OBJECT_NAMES):
+        return LAYOUT_OFFICIAL
+    raise ObjectSetError(
+        f"{folder} is not a YCB folder: expected objects.json with meshes/ and textures/ "
+        f"(MuJoCo layout) or NAME/google_16k/textured.obj (official YCB layout) for NAME in "
+        f"{', '.join(OBJECT_NAMES)}"
+    )
+
+
+def available_objects(folder: Path) -> tuple[str, ...]:
+    """Names of the catalogue objects present in ``folder``."""
+    layout = detect_layout(folder)
+    if layout == LAYOUT_MUJOCO:
+        objs = _read_index(folder)
+        return tuple(n for n in OBJECT_NAMES if n in objs)
+    return tuple(n for n in OBJECT_NAMES if (folder / n / "google_16k" / "textured.obj").is_file())
+
+
+def load_ycb_models(
+    folder: Path, names: tuple[str, ...], cache_dir: Path, texture_size: int = 1024
+) -> dict[str, ObjectModel]:
+    """Load the models of ``names`` from a YCB folder.
+
+    Args:
+        folder: a YCB folder in one of the two layouts.
+        names: object names to load (each must be present).
+        cache_dir: where downscaled textures and mesh bounds are cached.
+        texture_size: longest side of the textures used, pixels.
+
+    Raises:
+        ObjectSetError: the folder is missing or malformed, or lacks a requested object.
+    """
+    folder = Path(folder).resolve()
+    layout = detect_layout(folder)
+    present = available_objects(folder)
+    missing = [n for n in names if n not in present]
+    if missing:
+        raise ObjectSetError(
+            f"YCB folder {folder} lacks {', '.join(missing)}; it holds: {', '.join(present) or 'nothing'}"
+        )
+    if layout == LAYOUT_MUJOCO:
+        index = _read_index(folder)
+        return {n: _mujoco_layout_model(folder, n, index[n], cache_dir, texture_size) for n in names}
+    return {n: _official_layout_model(folder, n, cache_dir, texture_size) for n in names}
+
+
+def _read_index(folder: Path) -> dict[str, Any]:
+    path = folder / "objects.json"
+    try:
+        data = json.loads(path.read_text())
+        objs = data["objects"]
+        if not isinstance(objs, dict):
+            raise TypeError("'objects' is not a mapping")
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise ObjectSetError(f"{path} is malformed: {exc!r}; expected {{'objects': {{NAME: {{...}}}}}}") from None
+    return objs
+
+
+def _euler_quat(euler: list[float]) -> np.ndarray:
+    q = np.zeros(4)
+    mujoco.mju_euler2Quat(q, np.asarray(euler, dtype=np.float64), "xyz")
+    return q
+
+
+def _rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    out = np.zeros(3)
+    mujoco.mju_rotVecQuat(out, v, q)
+    return out
+
+
+def _tuple3(v: np.ndarray) -> tuple[float, float, float]:
+    return (float(v[0]), float(v[1]), float(v[2]))
+
+
+def _mujoco_layout_model(
+    folder: Path, name: str, entry: dict[str, Any], cache_dir: Path, texture_size: int
+) -> ObjectModel:
+    where = f"{folder / 'objects.json'} entry {name!r}"
+    try:
+        mesh = folder / entry["mesh"]
+        texture = folder / entry["texture"]
+        vpos = np.asarray(entry["visual_offset"]["pos"], dtype=np.float64)
+        vquat = _euler_quat(entry["visual_offset"]["euler"])
+        mass = float(entry["mass_kg"])
+        col = entry["collision"]
+        ctype = str(col["type"])
+        cpos = np.asarray(col["pos"], dtype=np.float64)
+        csize = tuple(float(s) for s in col.get("size", ()))
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ObjectSetError(f"{where} is malformed: missing or bad field {exc!s}") from None
+    for f in (mesh, texture):
+        if not f.is_file():
+            raise ObjectSetError(f"{where} names {f}, which does not exist")
+    if ctype not in ("box", "cylinder", "mesh"):
+        raise ObjectSetError(f"{where}: collision type {ctype!r}; allowed: box, cylinder, mesh")
+    lo, hi = mesh_bounds(mesh, cache_dir)
+    centre = _rotate(vquat, (lo + hi) / 2) + vpos
+    shift = np.array([-centre[0], -centre[1], 0.0])
+    visual = Part("mesh", pos=_tuple3(vpos + shift), quat=tuple(vquat), mesh=name)  # type: ignore[arg-type]
+    if ctype == "mesh":
+        collision = Part("mesh", pos=visual.pos, quat=visual.quat, mesh=name)
+    else:
+        collision = Part(ctype, csize, _tuple3(cpos + shift))
+    tex = downscaled_texture(texture, texture_size, cache_dir)
+    return ObjectModel(
+        info=CATALOG[name], source="ycb", mass=mass, visual=(visual,), collision=(collision,),
+        meshes={name: MeshAsset(mesh, tex)},
+    )
+
+
+def _official_layout_model(folder: Path, name: str, cache_dir: Path, texture_size: int) -> ObjectModel:
+    base = folder / name / "google_16k"
+    mesh, texture = base / "textured.obj", base / "texture_map.png"
+    if not texture.is_file():
+        raise ObjectSetError(f"{base} lacks texture_map.png")
+    lo, hi = mesh_bounds(mesh, cache_dir)
+    c = (lo + hi) / 2
+    half = (hi - lo) / 2
+    pos = (-float(c[0]), -float(c[1]), -float(lo[2]))
+    visual = Part("mesh", pos=pos, mesh=name)
+    info = CATALOG[name]
+    if info.shape == "cylinder":
+        collision = Part("cylinder", (float(max(half[0], half[1])), float(half[2])), (0.0, 0.0, float(half[2])))
+    elif info.shape == "box":
+        collision = Part("box", (float(half[0]), float(half[1]), float(half[2])), (0.0, 0.0, float(half[2])))
+    else:
+        collision = Part("mesh", pos=pos, mesh=name)
+    tex = downscaled_texture(texture, texture_size, cache_dir)
+    return ObjectModel(
+        info=info, source="ycb", mass=info.mass, visual=(visual,), collision=(collision,),
+        meshes={name: MeshAsset(mesh, tex)},
+    )
