@@ -21,6 +21,7 @@ from fetch_tidy.geometry import quat_tilt, yaw_quat
 from fetch_tidy.rendering import SceneRenderer
 from fetch_tidy.scene.asset_cache import default_cache_dir
 from fetch_tidy.scene.builder import HOME_QPOS, NUM_SEG_CLASSES, SEG_FIRST_OBJECT, Scene, build_scene
+from fetch_tidy.scene.catalog import OBJECT_NAMES
 from fetch_tidy.scene.messy import sample_classes, sample_drop_poses
 from fetch_tidy.scene.object_sets import find_ycb_dir, load_library
 from fetch_tidy.scene.tidy import tidy_layout
@@ -33,6 +34,10 @@ _UNSTABLE = (
     (mujoco.mjtWarning.mjWARN_BADQPOS, "bad qpos (simulation unstable)"),
 )
 _UPRIGHT_TILT = 0.2  # radians; more than this counts as toppled
+#: Length of the robot part of ``observation``; object slots follow, 8 values each.
+OBS_ROBOT_DIM = 21
+#: Where the grip-site position sits in ``observation``.
+OBS_GRIP_POS = slice(18, 21)
 
 
 class FetchTidyEnv(gym.Env):
@@ -40,8 +45,8 @@ class FetchTidyEnv(gym.Env):
 
     Observations are a dict in the goal-conditioned convention:
 
-    * ``observation`` (float64, 19 + 8 * max_objects): torso + arm joint positions (8)
-      and velocities (8), finger positions (2), finger opening (1, metres), then per
+    * ``observation`` (float64, 21 + 8 * max_objects): torso + arm joint positions (8)
+      and velocities (8), finger positions (2), grip-site position (3, metres), then per
       object slot its pose (x, y, z, qw, qx, qy, qz) and a presence flag; absent slots are zeros.
     * ``achieved_goal`` / ``desired_goal`` (float64, 3 * max_objects): object positions
       (footprint centre at the bottom, metres) and their goals; absent slots are zeros in both.
@@ -87,7 +92,7 @@ class FetchTidyEnv(gym.Env):
         self._ctrl_lo = m.actuator_ctrlrange[sc.act_planning, 0].copy()
         self._ctrl_hi = m.actuator_ctrlrange[sc.act_planning, 1].copy()
         self._home_ctrl = np.array([HOME_QPOS[m.actuator(i).name] for i in range(m.nu)])
-        obs_dim = 19 + 8 * n
+        obs_dim = OBS_ROBOT_DIM + 8 * n
         obs_spaces: dict[str, spaces.Space[Any]] = {
             "observation": spaces.Box(-np.inf, np.inf, (obs_dim,), np.float64),
             "achieved_goal": spaces.Box(-np.inf, np.inf, (3 * n,), np.float64),
@@ -114,7 +119,9 @@ class FetchTidyEnv(gym.Env):
         log.info("FetchTidy-v0 built: object set %s, %d slots, control %s", library.describe(), n, cfg.control)
 
     # ----------------------------------------------------------------- episode
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[dict[str, Any], dict[str, Any]]:
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, Any], dict[str, Any]]:
         """Sample and settle a messy scene.
 
         Options:
@@ -145,7 +152,8 @@ class FetchTidyEnv(gym.Env):
             unknown = [n for n in names if n not in self.scene.classes]
             if unknown or not 1 <= len(names) <= cfg.max_objects:
                 raise SceneError(
-                    f"options['objects']={names}: need 1 to {cfg.max_objects} names from {', '.join(self.scene.classes)}"
+                    f"options['objects']={names}: need 1 to {cfg.max_objects} names "
+                    f"from {', '.join(self.scene.classes)}"
                 )
             return names
         n = options.get("n_objects")
@@ -196,7 +204,9 @@ class FetchTidyEnv(gym.Env):
         """Apply one action for ``n_substeps`` physics steps."""
         a = np.asarray(action, dtype=np.float64)
         if a.shape != self.action_space.shape:
-            raise InvalidActionError(f"action shape {a.shape}; expected {self.action_space.shape} ({self.config.control} mode)")
+            raise InvalidActionError(
+                f"action shape {a.shape}; expected {self.action_space.shape} ({self.config.control} mode)"
+            )
         if not np.isfinite(a).all():
             raise InvalidActionError(f"action holds NaN or infinity: {a.tolist()}")
         a = np.clip(a, self.action_space.low, self.action_space.high)
@@ -215,7 +225,11 @@ class FetchTidyEnv(gym.Env):
         if truncated:
             info["unstable"] = reason
             log.warning("episode truncated: %s", reason)
-        reward = float(compute_reward(obs["achieved_goal"], obs["desired_goal"], self.config.distance_threshold, self.config.reward_type))
+        reward = float(
+            compute_reward(
+                obs["achieved_goal"], obs["desired_goal"], self.config.distance_threshold, self.config.reward_type
+            )
+        )
         return obs, reward, False, truncated, info
 
     def _ee_targets(self, delta: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
@@ -268,7 +282,7 @@ class FetchTidyEnv(gym.Env):
             objs[i, 7] = 1.0
         fingers = d.qpos[sc.qpos_fingers]
         observation = np.concatenate(
-            [d.qpos[sc.qpos_planning], d.qvel[sc.dof_planning], fingers, [fingers.sum()], objs.ravel()]
+            [d.qpos[sc.qpos_planning], d.qvel[sc.dof_planning], fingers, d.site_xpos[sc.grip_site], objs.ravel()]
         )
         obs: dict[str, Any] = {
             "observation": observation,
@@ -286,18 +300,26 @@ class FetchTidyEnv(gym.Env):
         return obs
 
     def _info(self) -> dict[str, Any]:
+        """Fixed-size info (vector envs stack it): arrays have one entry per slot, padding slots last.
+
+        ``placed`` / ``distances``: per slot (padding slots count as placed at distance 0, as in
+        :func:`compute_reward`); ``object_classes``: catalogue class id per slot, -1 for padding.
+        """
         s = self._success
-        n = len(self.object_names)
+        classes = np.full(self.config.max_objects, -1, np.int64)
+        classes[: len(self.object_names)] = [OBJECT_NAMES.index(n) for n in self.object_names]
         return {
             "is_success": s["is_success"],
-            "placed": s["placed"][:n].copy(),
-            "distances": s["distances"][:n].copy(),
-            "n_objects": n,
-            "objects": tuple(self.object_names),
+            "placed": s["placed"].copy(),
+            "distances": s["distances"].copy(),
+            "n_objects": len(self.object_names),
+            "object_classes": classes,
             "object_set": self.scene.library.kind,
         }
 
-    def compute_reward(self, achieved_goal: npt.ArrayLike, desired_goal: npt.ArrayLike, info: Any) -> npt.NDArray[np.float64]:
+    def compute_reward(
+        self, achieved_goal: npt.ArrayLike, desired_goal: npt.ArrayLike, info: Any
+    ) -> npt.NDArray[np.float64]:
         """Vectorised reward for HER-style relabelling; ``info`` is unused (the goals say everything)."""
         return compute_reward(achieved_goal, desired_goal, self.config.distance_threshold, self.config.reward_type)
 

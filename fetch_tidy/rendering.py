@@ -78,7 +78,9 @@ class SceneRenderer:
         self._cam.fixedcamid = self.camera_id(camera)
         rect = self._viewport(width, height)
         self._gl.make_current()
-        mujoco.mjv_updateScene(self._model, data, self._opt, self._pert, self._cam, mujoco.mjtCatBit.mjCAT_ALL, self._scn)
+        mujoco.mjv_updateScene(
+            self._model, data, self._opt, self._pert, self._cam, mujoco.mjtCatBit.mjCAT_ALL, self._scn
+        )
         self._scn.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = segment
         self._scn.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = segment
         mujoco.mjr_render(rect, self._scn, self._ctx)

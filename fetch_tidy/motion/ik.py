@@ -42,7 +42,9 @@ class ArmIK:
         J = mujoco.mjtObj.mjOBJ_JOINT
         ids = [mujoco.mj_name2id(self.model, J, n) for n in C.PLANNING_JOINTS]
         self.qpos_idx = self.model.jnt_qposadr[ids]
-        frozen = [int(self.model.jnt_dofadr[mujoco.mj_name2id(self.model, J, n)]) for n in C.HEAD_JOINTS + C.FINGER_JOINTS]
+        frozen = [
+            int(self.model.jnt_dofadr[mujoco.mj_name2id(self.model, J, n)]) for n in C.HEAD_JOINTS + C.FINGER_JOINTS
+        ]
         self.frame_task = mink.FrameTask(C.GRIP_SITE, "site", position_cost=1.0, orientation_cost=1.0, lm_damping=1e-3)
         self.posture_task = mink.PostureTask(self.model, cost=posture_cost)
         self._constraints = [mink.DofFreezingTask(self.model, dof_indices=frozen)]
@@ -64,13 +66,26 @@ class ArmIK:
     ) -> npt.NDArray[np.float64]:
         """One differential-IK step: torso + arm joint velocities (8,) moving the grip site toward the target."""
         self._set(q_planning)
-        self.frame_task.set_target(mink.SE3.from_rotation_and_translation(mink.SO3(np.asarray(target_quat, float)), np.asarray(target_pos, float)))
+        self.frame_task.set_target(
+            mink.SE3.from_rotation_and_translation(
+                mink.SO3(np.asarray(target_quat, float)), np.asarray(target_pos, float)
+            )
+        )
         self.posture_task.set_target(self.configuration.q)
         vel = mink.solve_ik(
-            self.configuration, [self.frame_task, self.posture_task], dt, self._solver, damping=1e-3,
-            limits=self._limits, constraints=self._constraints,
+            self.configuration,
+            [self.frame_task, self.posture_task],
+            dt,
+            self._solver,
+            damping=1e-3,
+            limits=self._limits,
+            constraints=self._constraints,
         )
-        return vel[self.model.jnt_dofadr[[mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in C.PLANNING_JOINTS]]]
+        return vel[
+            self.model.jnt_dofadr[
+                [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in C.PLANNING_JOINTS]
+            ]
+        ]
 
     def solve(
         self,
@@ -89,14 +104,21 @@ class ArmIK:
         """
         q = np.zeros(len(self.qpos_idx)) if seed is None else np.array(seed, dtype=np.float64)
         self._set(q)
-        target = mink.SE3.from_rotation_and_translation(mink.SO3(np.asarray(target_quat, float)), np.asarray(target_pos, float))
+        target = mink.SE3.from_rotation_and_translation(
+            mink.SO3(np.asarray(target_quat, float)), np.asarray(target_pos, float)
+        )
         self.frame_task.set_target(target)
         self.posture_task.set_target(self.configuration.q)
         err_p = err_r = np.inf
         for it in range(1, max_iters + 1):
             vel = mink.solve_ik(
-                self.configuration, [self.frame_task, self.posture_task], dt, self._solver, damping=1e-3,
-                limits=self._limits, constraints=self._constraints,
+                self.configuration,
+                [self.frame_task, self.posture_task],
+                dt,
+                self._solver,
+                damping=1e-3,
+                limits=self._limits,
+                constraints=self._constraints,
             )
             self.configuration.integrate_inplace(vel, dt)
             e = self.frame_task.compute_error(self.configuration)

@@ -38,10 +38,17 @@ TIMESTEP = 0.002
 #: Tucked arm (Fetch's own tuck pose) and head looking down at the table.
 HOME_QPOS: dict[str, float] = {
     C.TORSO_JOINT: 0.05,
-    C.ARM_JOINTS[0]: 1.32, C.ARM_JOINTS[1]: 1.40, C.ARM_JOINTS[2]: -0.2, C.ARM_JOINTS[3]: 1.72,
-    C.ARM_JOINTS[4]: 0.0, C.ARM_JOINTS[5]: 1.66, C.ARM_JOINTS[6]: 0.0,
-    C.HEAD_JOINTS[0]: 0.0, C.HEAD_JOINTS[1]: 0.75,
-    C.FINGER_JOINTS[0]: C.FINGER_OPEN, C.FINGER_JOINTS[1]: C.FINGER_OPEN,
+    C.ARM_JOINTS[0]: 1.32,
+    C.ARM_JOINTS[1]: 1.40,
+    C.ARM_JOINTS[2]: -0.2,
+    C.ARM_JOINTS[3]: 1.72,
+    C.ARM_JOINTS[4]: 0.0,
+    C.ARM_JOINTS[5]: 1.66,
+    C.ARM_JOINTS[6]: 0.0,
+    C.HEAD_JOINTS[0]: 0.0,
+    C.HEAD_JOINTS[1]: 0.75,
+    C.FINGER_JOINTS[0]: C.FINGER_OPEN,
+    C.FINGER_JOINTS[1]: C.FINGER_OPEN,
 }
 
 _GEOM_TYPES = {
@@ -153,7 +160,9 @@ def _box_inertial(model: ObjectModel) -> tuple[float, np.ndarray, np.ndarray]:
     hx, hy = model.info.half_extents
     h = model.info.height
     m = model.mass
-    inertia = np.array([m * ((2 * hy) ** 2 + h**2), m * ((2 * hx) ** 2 + h**2), m * ((2 * hx) ** 2 + (2 * hy) ** 2)]) / 12
+    inertia = (
+        np.array([m * ((2 * hy) ** 2 + h**2), m * ((2 * hx) ** 2 + h**2), m * ((2 * hx) ** 2 + (2 * hy) ** 2)]) / 12
+    )
     return m, np.array([0.0, 0.0, h / 2]), inertia
 
 
@@ -245,7 +254,9 @@ def _edit_robot_cameras(spec: mujoco.MjSpec) -> None:
             spec.delete(cam)
 
 
-def build_scene(library: ObjectLibrary, table: Table, max_objects: int, max_render_size: tuple[int, int] = (1920, 1440)) -> Scene:
+def build_scene(
+    library: ObjectLibrary, table: Table, max_objects: int, max_render_size: tuple[int, int] = (1920, 1440)
+) -> Scene:
     """Build and compile the scene.
 
     Args:
@@ -282,7 +293,9 @@ def build_scene(library: ObjectLibrary, table: Table, max_objects: int, max_rend
         body.inertia = [1e-3, 1e-3, 1e-3]
         for cls, model in library.models.items():
             for k, part in enumerate(model.visual):
-                _add_part(body, part, f"object{slot}/{cls}/visual{k}", GROUP_HIDDEN, False, materials.get(part.mesh or ""))
+                _add_part(
+                    body, part, f"object{slot}/{cls}/visual{k}", GROUP_HIDDEN, False, materials.get(part.mesh or "")
+                )
             shown_group = GROUP_COLLISION if model.visual else GROUP_HIDDEN
             for k, part in enumerate(model.collision):
                 # Compiled colliding so MuJoCo's per-body collision masks include them; assign() switches them.
@@ -295,7 +308,9 @@ def _ids(model: mujoco.MjModel, kind: mujoco.mjtObj, names: tuple[str, ...]) -> 
     return np.array([mujoco.mj_name2id(model, kind, n) for n in names], dtype=np.int64)
 
 
-def _index(model: mujoco.MjModel, library: ObjectLibrary, table: Table, max_objects: int, classes: tuple[str, ...]) -> Scene:
+def _index(
+    model: mujoco.MjModel, library: ObjectLibrary, table: Table, max_objects: int, classes: tuple[str, ...]
+) -> Scene:
     J = mujoco.mjtObj.mjOBJ_JOINT
     jp = _ids(model, J, C.PLANNING_JOINTS)
     jf = _ids(model, J, C.FINGER_JOINTS)
@@ -316,7 +331,7 @@ def _index(model: mujoco.MjModel, library: ObjectLibrary, table: Table, max_obje
             seg_class[g] = seg_instance[g] = SEG_TABLE
         elif name.startswith("object"):
             slot_s, cls, part = name.split("/")
-            slot = int(slot_s[len("object"):])
+            slot = int(slot_s[len("object") :])
             seg_class[g] = SEG_FIRST_OBJECT + OBJECT_NAMES.index(cls)
             seg_instance[g] = SEG_FIRST_OBJECT + slot
             model_has_visual = bool(library.models[cls].visual)
@@ -328,17 +343,29 @@ def _index(model: mujoco.MjModel, library: ObjectLibrary, table: Table, max_obje
     colliding_a = [{k: np.asarray(v, np.int64) for k, v in d.items()} for d in colliding]
     cams = {model.camera(i).name: i for i in range(model.ncam)}
     scene = Scene(
-        model=model, library=library, table=table, max_objects=max_objects, classes=classes,
-        qpos_planning=model.jnt_qposadr[jp].astype(np.int64), dof_planning=model.jnt_dofadr[jp].astype(np.int64),
-        qpos_fingers=model.jnt_qposadr[jf].astype(np.int64), dof_fingers=model.jnt_dofadr[jf].astype(np.int64),
+        model=model,
+        library=library,
+        table=table,
+        max_objects=max_objects,
+        classes=classes,
+        qpos_planning=model.jnt_qposadr[jp].astype(np.int64),
+        dof_planning=model.jnt_dofadr[jp].astype(np.int64),
+        qpos_fingers=model.jnt_qposadr[jf].astype(np.int64),
+        dof_fingers=model.jnt_dofadr[jf].astype(np.int64),
         qpos_head=model.jnt_qposadr[jh].astype(np.int64),
-        act_planning=_ids(model, A, C.PLANNING_JOINTS), act_head=_ids(model, A, C.HEAD_JOINTS),
+        act_planning=_ids(model, A, C.PLANNING_JOINTS),
+        act_head=_ids(model, A, C.HEAD_JOINTS),
         act_fingers=_ids(model, A, C.FINGER_JOINTS),
         grip_site=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, C.GRIP_SITE),
-        slot_bodies=slot_bodies, slot_qpos=model.jnt_qposadr[slot_joints].astype(np.int64),
+        slot_bodies=slot_bodies,
+        slot_qpos=model.jnt_qposadr[slot_joints].astype(np.int64),
         slot_dof=model.jnt_dofadr[slot_joints].astype(np.int64),
-        seg_class=seg_class, seg_instance=seg_instance, camera_ids=cams,
-        home_qpos=np.zeros(model.nq), _shown=shown_a, _colliding=colliding_a,
+        seg_class=seg_class,
+        seg_instance=seg_instance,
+        camera_ids=cams,
+        home_qpos=np.zeros(model.nq),
+        _shown=shown_a,
+        _colliding=colliding_a,
         _inertial={n: _box_inertial(m) for n, m in library.models.items()},
         slot_class=[None] * max_objects,
     )

@@ -80,9 +80,7 @@ def object_info(name: str) -> ObjectInfo:
     try:
         return CATALOG[name]
     except KeyError:
-        raise UnknownNameError(
-            f"unknown object {name!r}; known objects: {', '.join(OBJECT_NAMES)}"
-        ) from None
+        raise UnknownNameError(f"unknown object {name!r}; known objects: {', '.join(OBJECT_NAMES)}") from None
 
 
 def validate_names(names: tuple[str, ...] | list[str]) -> tuple[str, ...]:

@@ -51,7 +51,9 @@ def fetch_asset_dir() -> Path:
     """Folder of gymnasium-robotics' MuJoCo assets, found without importing the package."""
     spec = importlib.util.find_spec("gymnasium_robotics")
     if spec is None or not spec.submodule_search_locations:
-        raise SceneError("gymnasium-robotics is not installed; it provides the Fetch model (pip install gymnasium-robotics)")
+        raise SceneError(
+            "gymnasium-robotics is not installed; it provides the Fetch model (pip install gymnasium-robotics)"
+        )
     path = Path(next(iter(spec.submodule_search_locations))) / "envs" / "assets"
     if not (path / "fetch" / "robot.xml").is_file():
         raise SceneError(f"the Fetch model is missing from {path / 'fetch'}")

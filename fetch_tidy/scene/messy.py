@@ -15,7 +15,12 @@ from fetch_tidy.scene.tidy import TidyStyle, tidy_layout
 
 
 def sample_classes(
-    rng: np.random.Generator, pool: Sequence[str], count: int, table: Table, style: TidyStyle = TidyStyle(), tries: int = 200
+    rng: np.random.Generator,
+    pool: Sequence[str],
+    count: int,
+    table: Table,
+    style: TidyStyle = TidyStyle(),
+    tries: int = 200,
 ) -> list[str]:
     """Draw ``count`` class names from ``pool`` with repeats, such that their tidy layout fits.
 
@@ -33,13 +38,31 @@ def sample_classes(
 
 
 def sample_drop_poses(
-    rng: np.random.Generator, names: Sequence[str], table: Table, clearance: float = 0.02, tries: int = 500
+    rng: np.random.Generator,
+    names: Sequence[str],
+    table: Table,
+    clearance: float = 0.01,
+    tries: int = 300,
+    restarts: int = 30,
 ) -> npt.NDArray[np.float64]:
     """Random non-overlapping (x, y, yaw) drop spots in the reachable area, one per name (footprint circles).
+
+    Largest objects are placed first; each gets ``tries`` random spots, and the
+    whole placement starts over up to ``restarts`` times.
 
     Raises:
         SceneError: the objects could not be spread without overlap.
     """
+    for _ in range(restarts):
+        poses = _try_drop_poses(rng, names, table, clearance, tries)
+        if poses is not None:
+            return poses
+    raise SceneError(f"could not place {len(names)} objects without overlap in the reachable area")
+
+
+def _try_drop_poses(
+    rng: np.random.Generator, names: Sequence[str], table: Table, clearance: float, tries: int
+) -> npt.NDArray[np.float64] | None:
     x_lo, x_hi = table.x_range
     out = np.zeros((len(names), 3))
     radii = [object_info(n).footprint_radius for n in names]
@@ -56,5 +79,5 @@ def sample_drop_poses(
                 placed.append(i)
                 break
         else:
-            raise SceneError(f"could not place {len(names)} objects without overlap in the reachable area")
+            return None
     return out

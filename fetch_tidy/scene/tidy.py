@@ -67,7 +67,9 @@ def tidy_layout(names: Sequence[str], table: Table, style: TidyStyle = TidyStyle
                 need = w
             group_w = sum(oriented_extents(names[j])[2] for j in group) + style.gap * (len(group) - 1)
             starts_group = k == group[0]
-            if rows[-1] and (used + need > width or (starts_group and used + style.group_gap + group_w > width and group_w <= width)):
+            if rows[-1] and (
+                used + need > width or (starts_group and used + style.group_gap + group_w > width and group_w <= width)
+            ):
                 rows.append([])
                 used = 0.0
                 need = w

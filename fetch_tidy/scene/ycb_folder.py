@@ -142,7 +142,11 @@ def _mujoco_layout_model(
         collision = Part(ctype, csize, _tuple3(cpos + shift))
     tex = downscaled_texture(texture, texture_size, cache_dir)
     return ObjectModel(
-        info=CATALOG[name], source="ycb", mass=mass, visual=(visual,), collision=(collision,),
+        info=CATALOG[name],
+        source="ycb",
+        mass=mass,
+        visual=(visual,),
+        collision=(collision,),
         meshes={name: MeshAsset(mesh, tex)},
     )
 
@@ -166,6 +170,10 @@ def _official_layout_model(folder: Path, name: str, cache_dir: Path, texture_siz
         collision = Part("mesh", pos=pos, mesh=name)
     tex = downscaled_texture(texture, texture_size, cache_dir)
     return ObjectModel(
-        info=info, source="ycb", mass=info.mass, visual=(visual,), collision=(collision,),
+        info=info,
+        source="ycb",
+        mass=info.mass,
+        visual=(visual,),
+        collision=(collision,),
         meshes={name: MeshAsset(mesh, tex)},
     )

@@ -1,0 +1,150 @@
+"""The ``fetch-tidy`` command line: render episodes, fetch YCB assets, describe the env."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+import time
+from pathlib import Path
+
+from fetch_tidy.errors import FetchTidyError
+
+
+def _size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"size {text!r}; expected WIDTHxHEIGHT, e.g. 640x480") from None
+    if w < 1 or h < 1:
+        raise argparse.ArgumentTypeError(f"size {text!r}; both sides must be >= 1")
+    return w, h
+
+
+def _env_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--object-set", default="auto", choices=("auto", "ycb", "proxy"), help="object models (default auto)"
+    )
+    p.add_argument(
+        "--ycb-dir", type=Path, default=None, help="YCB folder (default $FETCH_TIDY_YCB_DIR or the download cache)"
+    )
+    p.add_argument("--seed", type=int, default=0, help="episode seed")
+    p.add_argument("--n-objects", type=int, default=None, help="objects on the table (default: drawn from 4-8)")
+
+
+def _cmd_render(args: argparse.Namespace) -> int:
+    import gymnasium as gym
+
+    from fetch_tidy.agents.scripted import HoverAgent
+    from fetch_tidy.video import write_mp4
+
+    env = gym.make(
+        "FetchTidy-v0",
+        render_mode="rgb_array",
+        control="ee",
+        object_set=args.object_set,
+        ycb_dir=args.ycb_dir,
+        render_camera=args.camera,
+        render_size=args.size,
+        max_objects=8,
+    )
+    try:
+        options = {"n_objects": args.n_objects} if args.n_objects else None
+        obs, info = env.reset(seed=args.seed, options=options)
+        agent = HoverAgent(env.unwrapped.config.max_objects)
+        print(f"object set: {info['object_set']}; objects: {', '.join(env.unwrapped.object_names)}")
+        t0 = time.perf_counter()
+
+        def frames():
+            nonlocal obs
+            yield env.render()
+            for _ in range(args.steps):
+                obs, _, terminated, truncated, step_info = env.step(agent.act(obs))
+                yield env.render()
+                if terminated or truncated:
+                    print(f"episode ended early: {step_info.get('unstable', 'terminated')}")
+                    break
+
+        n = write_mp4(frames(), args.out, fps=env.metadata["render_fps"])
+        print(f"wrote {n} frames ({time.perf_counter() - t0:.1f} s) to {args.out.resolve()}")
+    finally:
+        env.close()
+    return 0
+
+
+def _cmd_assets(args: argparse.Namespace) -> int:
+    from fetch_tidy.scene.asset_cache import default_cache_dir
+    from fetch_tidy.scene.catalog import OBJECT_NAMES
+    from fetch_tidy.scene.download import YCB_BASE_URL, download_ycb
+
+    out = args.out or default_cache_dir() / "ycb"
+    names = args.objects.split(",") if args.objects else OBJECT_NAMES
+    done = download_ycb(out, names, base_url=args.base_url or YCB_BASE_URL, force=args.force)
+    print(f"{len(done)} YCB objects in {out.resolve()}; use them with --ycb-dir {out} or FETCH_TIDY_YCB_DIR={out}")
+    return 0
+
+
+def _cmd_info(args: argparse.Namespace) -> int:
+    import gymnasium as gym
+
+    env = gym.make("FetchTidy-v0", object_set=args.object_set, ycb_dir=args.ycb_dir)
+    try:
+        obs, info = env.reset(seed=args.seed)
+        u = env.unwrapped
+        print(f"object set: {u.scene.library.describe()}")
+        print(f"objects this episode: {', '.join(u.object_names)}")
+        print(f"cameras: {', '.join(u.scene.camera_ids)}")
+        print(f"control: {u.config.control} at {1 / u.config.control_dt:.0f} Hz; action space {env.action_space}")
+        for k, v in env.observation_space.spaces.items():
+            print(f"observation[{k!r}]: {v}")
+    finally:
+        env.close()
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``fetch-tidy``."""
+    parser = argparse.ArgumentParser(prog="fetch-tidy", description=__doc__)
+    parser.add_argument("-v", "--verbose", action="store_true", help="log at INFO level")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("render", help="run an episode headless and write it to an MP4")
+    _env_args(p)
+    p.add_argument("--out", type=Path, default=Path("out/episode.mp4"), help="MP4 to write (default out/episode.mp4)")
+    p.add_argument("--steps", type=int, default=150, help="env steps (default 150)")
+    p.add_argument("--camera", default="render", help="camera to film (default render)")
+    p.add_argument("--size", type=_size, default=(640, 480), help="frame size WxH (default 640x480)")
+    p.set_defaults(func=_cmd_render)
+
+    p = sub.add_parser("assets", help="download assets")
+    asub = p.add_subparsers(dest="asset", required=True)
+    y = asub.add_parser("ycb", help="download the official YCB google_16k meshes of the ten objects")
+    y.add_argument("--out", type=Path, default=None, help="folder (default: the fetch-tidy cache, found automatically)")
+    y.add_argument("--objects", default=None, help="comma-separated object names (default: all ten)")
+    y.add_argument("--base-url", default=None, help="mirror of the YCB archives (http:// or file://)")
+    y.add_argument("--force", action="store_true", help="download again even if present")
+    y.set_defaults(func=_cmd_assets)
+
+    p = sub.add_parser("info", help="describe the env: object set, cameras, spaces")
+    _env_args(p)
+    p.set_defaults(func=_cmd_info)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``fetch-tidy`` command."""
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(
+        level=logging.INFO if args.verbose else logging.WARNING, format="%(levelname)s %(name)s: %(message)s"
+    )
+    import fetch_tidy  # noqa: F401  (registers the envs)
+
+    try:
+        return int(args.func(args))
+    except FetchTidyError as exc:
+        print(f"fetch-tidy: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,65 @@
+"""Shared fixtures: a YCB folder found the way users give it, a private asset cache, fixture meshes."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+
+@pytest.fixture(scope="session")
+def cache_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return tmp_path_factory.mktemp("cache")
+
+
+@pytest.fixture(scope="session")
+def ycb_dir() -> Path:
+    """The YCB folder of ``$FETCH_TIDY_YCB_DIR``; tests that need real meshes skip without it."""
+    path = os.environ.get("FETCH_TIDY_YCB_DIR")
+    if not path or not Path(path).is_dir():
+        pytest.skip("no YCB folder: set FETCH_TIDY_YCB_DIR to a YCB folder to run the real-mesh tests")
+    return Path(path)
+
+
+@pytest.fixture
+def official_ycb():
+    """Factory writing a tiny object in the official YCB layout; see :func:`write_official_fixture`."""
+    return write_official_fixture
+
+
+def write_official_fixture(
+    root: Path, name: str = "005_tomato_soup_can", size: float = 0.033, height: float = 0.1
+) -> Path:
+    """Write a tiny object laid out like the official YCB download: NAME/google_16k/{textured.obj,texture_map.png}."""
+    base = root / name / "google_16k"
+    base.mkdir(parents=True)
+    # A box with its footprint off-centre (the official meshes are not centred on their footprint).
+    x0, x1, y0, y1, z0, z1 = -size + 0.01, size + 0.01, -size - 0.02, size - 0.02, 0.005, 0.005 + height
+    v = [(x, y, z) for z in (z0, z1) for y in (y0, y1) for x in (x0, x1)]
+    faces = [
+        (1, 2, 4),
+        (1, 4, 3),
+        (5, 7, 8),
+        (5, 8, 6),
+        (1, 5, 6),
+        (1, 6, 2),
+        (3, 4, 8),
+        (3, 8, 7),
+        (1, 3, 7),
+        (1, 7, 5),
+        (2, 6, 8),
+        (2, 8, 4),
+    ]
+    lines = [f"v {x} {y} {z}" for x, y, z in v] + ["vt 0 0", "vt 1 0", "vt 1 1", "vt 0 1"]
+    lines += [f"f {a}/{1} {b}/{2} {c}/{3}" for a, b, c in faces]
+    (base / "textured.obj").write_text("\n".join(lines) + "\n")
+    img = np.zeros((64, 64, 3), np.uint8)
+    img[:32] = (40, 40, 200)
+    img[32:] = (230, 230, 230)
+    cv2.imwrite(str(base / "texture_map.png"), img)
+    return root

@@ -1,0 +1,93 @@
+"""The canonical tidy rule: pure, collision-free, reachable (checked with IK), grouped by class."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fetch_tidy.envs.config import DEFAULT_OBJECTS
+from fetch_tidy.errors import SceneError
+from fetch_tidy.motion.ik import ArmIK
+from fetch_tidy.scene.catalog import OBJECT_NAMES, object_info
+from fetch_tidy.scene.messy import sample_classes, sample_drop_poses
+from fetch_tidy.scene.table import Table
+from fetch_tidy.scene.tidy import TidyStyle, oriented_extents, tidy_layout
+
+TABLE = Table()
+
+
+def _boxes(names, poses):
+    out = []
+    for n, (x, y, _) in zip(names, poses, strict=True):
+        _, ex, ey = oriented_extents(n)
+        out.append((x - ex / 2, x + ex / 2, y - ey / 2, y + ey / 2))
+    return out
+
+
+def _min_clearance(names, poses) -> float:
+    boxes = _boxes(names, poses)
+    best = np.inf
+    for i in range(len(boxes)):
+        for j in range(i + 1, len(boxes)):
+            a, b = boxes[i], boxes[j]
+            dx = max(b[0] - a[1], a[0] - b[1])
+            dy = max(b[2] - a[3], a[2] - b[3])
+            best = min(best, max(dx, dy))
+    return best
+
+
+def _draws():
+    rng = np.random.default_rng(7)
+    for n in range(1, 11):
+        for _ in range(4):
+            yield sample_classes(rng, DEFAULT_OBJECTS, n, TABLE)
+
+
+@pytest.mark.parametrize("names", list(_draws()), ids=lambda ns: f"{len(ns)}objs")
+def test_layout_collision_free_and_on_table(names):
+    poses = tidy_layout(names, TABLE)
+    assert poses.shape == (len(names), 3)
+    if len(names) > 1:
+        assert _min_clearance(names, poses) >= TidyStyle().gap - 1e-9
+    for (x0, x1, y0, y1), (x, y, _) in zip(_boxes(names, poses), poses, strict=True):
+        assert TABLE.footprint_on_table([(x0, y0), (x1, y1)])
+        assert TABLE.reachable(x, y)
+
+
+def test_all_ten_objects_fit_and_are_reachable_by_ik():
+    names = list(OBJECT_NAMES)
+    poses = tidy_layout(names, TABLE)
+    ik = ArmIK()
+    seeds = [np.array([0.2, 0.0, 0.6, 0.0, 1.5, 0.0, 1.0, 0.0]), np.array([0.35, 0, 0.3, 0, 1.2, 0, 1.4, 0])]
+    for n, (x, y, _) in zip(names, poses, strict=True):
+        grasp_z = TABLE.height + min(object_info(n).height / 2, 0.05)
+        assert any(ik.solve([x, y, grasp_z], seed=s).converged for s in seeds), n
+
+
+def test_layout_is_pure_and_grouped():
+    names = ["004_sugar_box", "010_potted_meat_can", "004_sugar_box", "003_cracker_box"]
+    a = tidy_layout(names, TABLE)
+    b = tidy_layout(list(names), TABLE)
+    np.testing.assert_array_equal(a, b)
+    # Same-class objects share a row and a yaw and sit next to each other.
+    i, j = 0, 2
+    assert a[i, 0] == a[j, 0] and a[i, 2] == a[j, 2]
+    assert abs(a[i, 1] - a[j, 1]) < abs(a[i, 1] - a[1, 1]) or abs(a[i, 1] - a[j, 1]) < abs(a[j, 1] - a[1, 1])
+    # Groups in catalogue order along the row: cracker (left, +y), then sugar, then potted meat.
+    assert a[3, 1] > max(a[0, 1], a[2, 1]) > a[1, 1]
+
+
+def test_too_many_large_objects_is_a_clear_error():
+    with pytest.raises(SceneError, match="fewer"):
+        tidy_layout(["035_power_drill"] * 10, TABLE)
+
+
+def test_drop_poses_do_not_overlap_and_are_reachable():
+    rng = np.random.default_rng(3)
+    names = sample_classes(rng, DEFAULT_OBJECTS, 8, TABLE)
+    poses = sample_drop_poses(rng, names, TABLE)
+    for i in range(len(names)):
+        assert TABLE.reachable(poses[i, 0], poses[i, 1])
+        for j in range(i + 1, len(names)):
+            d = np.hypot(*(poses[i, :2] - poses[j, :2]))
+            assert d >= object_info(names[i]).footprint_radius + object_info(names[j]).footprint_radius
