@@ -18,13 +18,15 @@ from fetch_tidy.envs.config import FetchTidyConfig
 from fetch_tidy.envs.rewards import compute_reward, goal_distances
 from fetch_tidy.errors import InvalidActionError, SceneError
 from fetch_tidy.geometry import quat_tilt, yaw_quat
+from fetch_tidy.motion.ik import TOP_DOWN_QUAT, ArmIK
 from fetch_tidy.rendering import SceneRenderer
 from fetch_tidy.scene.asset_cache import default_cache_dir
 from fetch_tidy.scene.builder import HOME_QPOS, NUM_SEG_CLASSES, SEG_FIRST_OBJECT, Scene, build_scene
 from fetch_tidy.scene.catalog import OBJECT_NAMES
+from fetch_tidy.scene.fetch_robot import VELOCITY_LIMITS
 from fetch_tidy.scene.messy import sample_classes, sample_drop_poses
 from fetch_tidy.scene.object_sets import find_ycb_dir, load_library
-from fetch_tidy.scene.tidy import tidy_layout
+from fetch_tidy.scene.tidy import oriented_extents, tidy_layout
 
 log = logging.getLogger(__name__)
 
@@ -54,7 +56,9 @@ class FetchTidyEnv(gym.Env):
       (H, W, 2 int32: class id, instance id) when listed in ``image_obs``.
 
     Actions: ``joint`` mode, 9 values: torso + arm position targets within joint
-    limits, then the gripper in [-1, 1] (-1 closed, 1 open); ``ee`` mode, 4 values
+    limits, then the gripper in [-1, 1] (-1 closed, 1 open); the controller moves
+    its setpoints toward the targets no faster than the Fetch's joint speed limits
+    (:data:`fetch_tidy.scene.fetch_robot.VELOCITY_LIMITS`); ``ee`` mode, 4 values
     in [-1, 1]: grip-site displacement (times ``ee_step`` metres) and the gripper,
     the gripper held pointing down. Control runs at ``1 / (n_substeps * 2 ms)`` Hz
     (25 Hz by default). Rewards come from :func:`compute_reward`.
@@ -76,7 +80,7 @@ class FetchTidyEnv(gym.Env):
         ycb_dir = None if cfg.object_set == "proxy" else find_ycb_dir(cfg.ycb_dir, dict(os.environ), cache)
         library = load_library(cfg.object_set, cfg.objects, ycb_dir, cache, cfg.texture_size)
         # Fail now, not at reset, when even the smallest objects cannot make a tidy table.
-        smallest = min(cfg.objects, key=lambda n: tidy_footprint_width(n))
+        smallest = min(cfg.objects, key=lambda n: oriented_extents(n)[2])
         try:
             tidy_layout([smallest] * cfg.min_objects, cfg.table, cfg.tidy_style)
         except SceneError as exc:
@@ -85,13 +89,14 @@ class FetchTidyEnv(gym.Env):
         self.model = self.scene.model
         self.data = mujoco.MjData(self.model)
         self._renderer: SceneRenderer | None = None
-        self._ik = None
+        self._ik: ArmIK | None = None
         n = cfg.max_objects
         m = self.model
         sc = self.scene
         self._ctrl_lo = m.actuator_ctrlrange[sc.act_planning, 0].copy()
         self._ctrl_hi = m.actuator_ctrlrange[sc.act_planning, 1].copy()
         self._home_ctrl = np.array([HOME_QPOS[m.actuator(i).name] for i in range(m.nu)])
+        self._max_slew = np.array([VELOCITY_LIMITS[n] for n in C.PLANNING_JOINTS]) * cfg.control_dt
         obs_dim = OBS_ROBOT_DIM + 8 * n
         obs_spaces: dict[str, spaces.Space[Any]] = {
             "observation": spaces.Box(-np.inf, np.inf, (obs_dim,), np.float64),
@@ -177,7 +182,7 @@ class FetchTidyEnv(gym.Env):
             if cfg.allow_toppled:
                 q = self.np_random.normal(size=4)
                 q /= np.linalg.norm(q)
-                z = cfg.table.height + 0.02 + float(np.max(cfg.table.half_size) * 0 + 0.12)
+                z = cfg.table.height + 0.15  # high enough for any orientation to clear the top
             else:
                 q, z = yaw_quat(yaw), cfg.table.height + 0.003
             d.qpos[a : a + 3] = (x, y, z)
@@ -211,10 +216,9 @@ class FetchTidyEnv(gym.Env):
             raise InvalidActionError(f"action holds NaN or infinity: {a.tolist()}")
         a = np.clip(a, self.action_space.low, self.action_space.high)
         sc, d = self.scene, self.data
-        if self.config.control == "joint":
-            d.ctrl[sc.act_planning] = a[:8]
-        else:
-            d.ctrl[sc.act_planning] = self._ee_targets(a[:3])
+        target = a[:8] if self.config.control == "joint" else self._ee_targets(a[:3])
+        current = d.ctrl[sc.act_planning]
+        d.ctrl[sc.act_planning] = current + np.clip(target - current, -self._max_slew, self._max_slew)
         d.ctrl[sc.act_fingers] = (a[-1] + 1.0) / 2.0 * C.FINGER_OPEN
         mujoco.mj_step(self.model, d, nstep=self.config.n_substeps)
         reason = self._unstable()
@@ -233,8 +237,6 @@ class FetchTidyEnv(gym.Env):
         return obs, reward, False, truncated, info
 
     def _ee_targets(self, delta: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-        from fetch_tidy.motion.ik import TOP_DOWN_QUAT, ArmIK
-
         if self._ik is None:
             self._ik = ArmIK()
         sc, d, cfg = self.scene, self.data, self.config
@@ -361,10 +363,3 @@ class FetchTidyEnv(gym.Env):
             self._renderer.close()
             self._renderer = None
         super().close()
-
-
-def tidy_footprint_width(name: str) -> float:
-    """Width along a tidy row of one object (metres): how much room it needs."""
-    from fetch_tidy.scene.tidy import oriented_extents
-
-    return oriented_extents(name)[2]

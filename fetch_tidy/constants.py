@@ -54,7 +54,7 @@ ARM_BODIES: tuple[str, ...] = (
 FINGER_OPEN = 0.05
 
 HEAD_CAMERA = "head"
-SCENE_CAMERAS: tuple[str, ...] = ("front", "left", "back", "right")
+SCENE_CAMERAS: tuple[str, ...] = ("front", "left", "top", "right")
 RENDER_CAMERA = "render"
 CAMERAS: tuple[str, ...] = (HEAD_CAMERA, *SCENE_CAMERAS, RENDER_CAMERA, "gripper")
 GRIPPER_CAMERA = "gripper"

@@ -139,7 +139,12 @@ def test_nan_action_raises_and_out_of_range_is_clipped(env):
     with pytest.raises(InvalidActionError, match="shape"):
         env.step(np.zeros(3))
     big = np.full(env.action_space.shape, 1e6)
+    before = env.data.ctrl[env.scene.act_planning].copy()
     env.step(big)
+    moved = env.data.ctrl[env.scene.act_planning] - before
+    assert np.all(moved >= -1e-12) and np.all(moved <= env._max_slew + 1e-12)  # slewing toward the clipped target
+    for _ in range(120):
+        env.step(big)
     np.testing.assert_allclose(env.data.ctrl[env.scene.act_planning], env.action_space.high[:8], rtol=1e-6)
 
 

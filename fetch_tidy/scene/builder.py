@@ -46,7 +46,7 @@ HOME_QPOS: dict[str, float] = {
     C.ARM_JOINTS[5]: 1.66,
     C.ARM_JOINTS[6]: 0.0,
     C.HEAD_JOINTS[0]: 0.0,
-    C.HEAD_JOINTS[1]: 0.75,
+    C.HEAD_JOINTS[1]: 0.9,
     C.FINGER_JOINTS[0]: C.FINGER_OPEN,
     C.FINGER_JOINTS[1]: C.FINGER_OPEN,
 }
@@ -63,9 +63,9 @@ _GEOM_TYPES = {
 def scene_camera_poses(table: Table) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Position and look-at target of the four fixed scene cameras and the render camera.
 
-    ``front`` stands across the table facing the robot, ``back`` behind and above
-    the robot looking over it, ``left`` and ``right`` at the robot's left (+y)
-    and right (-y) of the table.
+    ``front`` stands across the table facing the robot, ``top`` above the table's
+    near edge looking down over the robot's head, ``left`` and ``right`` at the
+    robot's left (+y) and right (-y) of the table.
     """
     cx, cy = table.center
     z = table.height
@@ -74,9 +74,9 @@ def scene_camera_poses(table: Table) -> dict[str, tuple[np.ndarray, np.ndarray]]
     return {
         "front": (np.array([cx + d, cy, z + 0.75]), target),
         "left": (np.array([cx, cy + d + 0.1, z + 0.75]), target),
-        "back": (np.array([-0.45, cy, z + 1.25]), target),
+        "top": (np.array([cx - 0.3, cy, z + 1.35]), target),
         "right": (np.array([cx, cy - d - 0.1, z + 0.75]), target),
-        C.RENDER_CAMERA: (np.array([cx + 1.15, cy + 1.05, z + 1.0]), np.array([cx - 0.25, cy, z + 0.1])),
+        C.RENDER_CAMERA: (np.array([cx + 0.85, cy + 0.8, z + 0.75]), np.array([cx - 0.3, cy, z + 0.15])),
     }
 
 
@@ -232,6 +232,13 @@ def _add_environment(spec: mujoco.MjSpec, table: Table) -> None:
         light.diffuse = [diffuse] * 3
         light.specular = [0.1] * 3
         light.castshadow = False
+    sky = spec.add_texture()
+    sky.name = "sky"
+    sky.type = mujoco.mjtTexture.mjTEXTURE_SKYBOX
+    sky.builtin = mujoco.mjtBuiltin.mjBUILTIN_GRADIENT
+    sky.rgb1 = [0.78, 0.82, 0.88]
+    sky.rgb2 = [0.35, 0.38, 0.42]
+    sky.width = sky.height = 64
     spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
     spec.visual.headlight.diffuse = [0.25, 0.25, 0.25]
     spec.visual.headlight.specular = [0.0, 0.0, 0.0]
@@ -270,7 +277,8 @@ def build_scene(
     spec = fetch_spec()
     spec.compiler.alignfree = False  # body frame = footprint centre, as Scene.assign relies on
     spec.option.timestep = TIMESTEP
-    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    # Full implicit: implicitfast blew up on objects the arm sets spinning (random-action rollouts).
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICIT
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     spec.option.impratio = 10.0
     spec.visual.global_.offwidth = int(max_render_size[0])

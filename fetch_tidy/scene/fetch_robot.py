@@ -28,6 +28,19 @@ class JointGains:
     force: float
 
 
+#: Joint speed limits of the Fetch (rad/s; m/s for the torso), from its published URDF. The
+#: env's controllers slew their setpoints toward a target no faster than this.
+VELOCITY_LIMITS: dict[str, float] = {
+    C.TORSO_JOINT: 0.1,
+    C.ARM_JOINTS[0]: 1.256,
+    C.ARM_JOINTS[1]: 1.454,
+    C.ARM_JOINTS[2]: 1.571,
+    C.ARM_JOINTS[3]: 1.521,
+    C.ARM_JOINTS[4]: 1.571,
+    C.ARM_JOINTS[5]: 2.268,
+    C.ARM_JOINTS[6]: 2.268,
+}
+
 #: Actuator gains; damping ratio 1 on each (critically damped tracking).
 GAINS: dict[str, JointGains] = {
     C.TORSO_JOINT: JointGains(20000.0, 2000.0),
@@ -80,6 +93,11 @@ def fetch_spec() -> mujoco.MjSpec:
         spec.delete(tex)
     _tune_joints(spec)
     _add_actuators(spec)
+    for geom in spec.geoms:
+        # MuJoCo's default contact softness instead of the model's very stiff 0.01 s / 0.99
+        # impedance, which flings light objects the arm touches.
+        geom.solref = [0.02, 1.0]
+        geom.solimp = [0.9, 0.95, 0.001, 0.5, 2.0]
     for body in spec.bodies:
         if body.name.startswith(C.PREFIX) and body.name != C.BASE_BODY:
             body.gravcomp = 1.0
@@ -104,6 +122,10 @@ def _tune_joints(spec: mujoco.MjSpec) -> None:
         j = spec.joint(name)
         j.armature = 1.0
         j.damping = [20.0, 0.0, 0.0]
+    for name in C.FINGER_BODIES:
+        body = spec.body(name)
+        body.mass = 0.2  # the model's 4 kg fingers hit objects like hammers
+        body.inertia = [2e-4, 2e-4, 2e-4]
 
 
 def _add_actuators(spec: mujoco.MjSpec) -> None:

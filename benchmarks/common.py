@@ -1,0 +1,58 @@
+"""Shared helpers of the benchmark scripts: machine description and result-table writing."""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import sys
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+PACKAGES = ("fetch-tidy", "mujoco", "gymnasium", "mink", "numpy", "torch")
+
+
+def machine() -> dict[str, Any]:
+    """CPU, core count, Python and package versions of this run."""
+    cpu = platform.processor()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    versions = {}
+    for p in PACKAGES:
+        try:
+            versions[p] = metadata.version(p)
+        except metadata.PackageNotFoundError:
+            versions[p] = "not installed"
+    return {
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "python": sys.version.split()[0],
+        "mujoco_gl": os.environ.get("MUJOCO_GL", ""),
+        "packages": versions,
+    }
+
+
+def write_json(path: Path, data: dict[str, Any]) -> None:
+    """Write ``data`` as indented JSON, creating the folder."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(data, indent=2) + "\n")
+
+
+def replace_section(results_md: Path, key: str, body: str) -> None:
+    """Replace (or append) the block between ``<!-- key:start -->`` and ``<!-- key:end -->`` in RESULTS.md."""
+    start, end = f"<!-- {key}:start -->", f"<!-- {key}:end -->"
+    text = results_md.read_text() if results_md.exists() else "# Benchmark results\n"
+    block = f"{start}\n{body.rstrip()}\n{end}"
+    if start in text and end in text:
+        a = text.index(start)
+        b = text.index(end) + len(end)
+        text = text[:a] + block + text[b:]
+    else:
+        text = text.rstrip() + "\n\n" + block + "\n"
+    results_md.write_text(text)
