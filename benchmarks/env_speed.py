@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import shutil
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -42,7 +43,19 @@ def bench_set(kind: str, ycb_dir: Path | None, steps: int, cache: Path) -> dict[
     FetchTidyEnv(**kw).close()  # first build: fills the texture cache
     first_build = time.perf_counter() - t
     construct = _timeit(lambda: FetchTidyEnv(**kw).close(), 3)
-    res: dict[str, float] = {"env_construction_first_s": first_build, "env_construction_cached_s": min(construct)}
+    res: dict[str, float] = {"env_construction_first_s": first_build, "env_construction_again_s": min(construct)}
+    code = (
+        "import time; t = time.perf_counter(); from fetch_tidy.envs import FetchTidyEnv; "
+        f"FetchTidyEnv(object_set={kind!r}, ycb_dir={str(ycb_dir) if ycb_dir else None!r}, "
+        f"min_objects=8, max_objects=8, cache_dir={str(cache)!r}); print(time.perf_counter() - t)"
+    )
+    fresh = [
+        float(
+            subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()[-1]
+        )
+        for _ in range(3)
+    ]
+    res["env_construction_cached_s"] = min(fresh)
 
     env = FetchTidyEnv(**kw, control="joint")
     resets = []
@@ -65,11 +78,17 @@ def bench_set(kind: str, ycb_dir: Path | None, steps: int, cache: Path) -> dict[
     for a in actions:
         env.step(a)
     env_time = time.perf_counter() - t
+    # The same control sequence again, straight into mj_step (the controls the env applied, replayed).
     env.reset(seed=0)
     m, d, sub = env.model, env.data, env.config.n_substeps
-    t = time.perf_counter()
+    applied = []
     for a in actions:
-        d.ctrl[env.scene.act_planning] = a[:8]
+        env.step(a)
+        applied.append(d.ctrl.copy())
+    env.reset(seed=0)
+    t = time.perf_counter()
+    for ctrl in applied:
+        d.ctrl[:] = ctrl
         mujoco.mj_step(m, d, nstep=sub)
     raw_time = time.perf_counter() - t
     res["joint_env_steps_per_s"] = steps / env_time
@@ -114,8 +133,9 @@ TARGETS = {
 
 def _markdown(results: dict[str, dict[str, float]], command: str, info: dict) -> str:
     rows = [
-        ("env construction, first build (s)", "env_construction_first_s", "{:.2f}"),
-        ("env construction, cached (s)", "env_construction_cached_s", "{:.2f}"),
+        ("env construction, first build: textures and meshes processed (s)", "env_construction_first_s", "{:.2f}"),
+        ("env construction, new process, asset cache warm, incl. imports (s)", "env_construction_cached_s", "{:.2f}"),
+        ("env construction, again in the same process (s)", "env_construction_again_s", "{:.2f}"),
         ("reset incl. drop and settle, median (ms)", "reset_median_ms", "{:.1f}"),
         ("reset, worst of 20 (ms)", "reset_max_ms", "{:.1f}"),
         ("env steps/s, joint mode", "joint_env_steps_per_s", "{:.0f}"),

@@ -35,6 +35,7 @@ class FetchTidyConfig:
         ycb_dir: YCB folder; None reads ``$FETCH_TIDY_YCB_DIR`` or the download cache.
         cache_dir: cache of processed assets; None for the default (``$FETCH_TIDY_CACHE``).
         texture_size: longest side of object textures, pixels.
+        mesh_faces: triangles per drawn YCB mesh (decimated once and cached; 0: the full 16k-face meshes).
         control: ``"joint"`` (torso + arm position targets + gripper) or ``"ee"``
             (delta xyz + gripper through differential IK).
         n_substeps: physics steps (of 2 ms) per env step; 20 gives 25 Hz control.
@@ -57,6 +58,7 @@ class FetchTidyConfig:
     ycb_dir: str | Path | None = None
     cache_dir: str | Path | None = None
     texture_size: int = 1024
+    mesh_faces: int = 2000
     control: str = "joint"
     n_substeps: int = 20
     ee_step: float = 0.05
@@ -92,6 +94,8 @@ class FetchTidyConfig:
         for label, size in (("obs_size", self.obs_size), ("render_size", self.render_size)):
             if len(size) != 2 or min(size) < 1:
                 raise ConfigError(f"{label}={size}; must be (width, height) with both >= 1")
+        if self.texture_size < 1 or self.mesh_faces < 0:
+            raise ConfigError(f"texture_size={self.texture_size} must be >= 1, mesh_faces={self.mesh_faces} >= 0")
         if self.distance_threshold <= 0 or self.ee_step <= 0:
             raise ConfigError("distance_threshold and ee_step must be positive")
 

@@ -78,7 +78,7 @@ class FetchTidyEnv(gym.Env):
         self.metadata = {"render_modes": ["rgb_array"], "render_fps": round(1.0 / cfg.control_dt)}
         cache = Path(cfg.cache_dir).expanduser() if cfg.cache_dir is not None else default_cache_dir()
         ycb_dir = None if cfg.object_set == "proxy" else find_ycb_dir(cfg.ycb_dir, dict(os.environ), cache)
-        library = load_library(cfg.object_set, cfg.objects, ycb_dir, cache, cfg.texture_size)
+        library = load_library(cfg.object_set, cfg.objects, ycb_dir, cache, cfg.texture_size, cfg.mesh_faces)
         # Fail now, not at reset, when even the smallest objects cannot make a tidy table.
         smallest = min(cfg.objects, key=lambda n: oriented_extents(n)[2])
         try:

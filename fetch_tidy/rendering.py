@@ -7,11 +7,29 @@ the model's off-screen buffer.
 
 from __future__ import annotations
 
+import importlib
+import os
+from typing import Any
+
 import mujoco
 import numpy as np
 import numpy.typing as npt
 
 from fetch_tidy.errors import ConfigError, UnknownNameError
+
+_BACKENDS = ("egl", "osmesa", "glfw")
+
+
+def gl_context_class(backend: str | None = None) -> Any:
+    """The GL context class of ``backend`` (default ``$MUJOCO_GL``, else ``egl``).
+
+    Chosen here rather than by ``mujoco.GLContext``, which is fixed when mujoco is
+    first imported: code that imports mujoco before fetch_tidy still renders headless.
+    """
+    name = (backend or os.environ.get("MUJOCO_GL") or "egl").lower()
+    if name not in _BACKENDS:
+        raise ConfigError(f"MUJOCO_GL={name!r}; allowed: {', '.join(_BACKENDS)}")
+    return importlib.import_module(f"mujoco.{name}").GLContext
 
 
 class SceneRenderer:
@@ -34,7 +52,7 @@ class SceneRenderer:
         self._model = model
         self._max_w = int(model.vis.global_.offwidth)
         self._max_h = int(model.vis.global_.offheight)
-        self._gl = mujoco.GLContext(self._max_w, self._max_h)
+        self._gl = gl_context_class()(self._max_w, self._max_h)
         self._gl.make_current()
         self._ctx = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._ctx)

@@ -140,3 +140,14 @@ def test_record_video_wrapper(tmp_path, cache_dir):
     e.close()
     videos = list(tmp_path.glob("*.mp4"))
     assert len(videos) == 1 and read_mp4_frames(videos[0]) == 6
+
+
+def test_renders_headless_when_mujoco_was_imported_first():
+    code = (
+        "import os; os.environ.pop('MUJOCO_GL', None); import mujoco; from fetch_tidy.envs import FetchTidyEnv; "
+        "e = FetchTidyEnv(object_set='proxy'); e.reset(seed=0); "
+        "print(e.render_images('front', 32, 24)['rgb'].std() > 0)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip().splitlines()[-1] == "True"

@@ -24,7 +24,8 @@ def default_cache_dir() -> Path:
     return Path(base) / "fetch-tidy"
 
 
-def _key(path: Path, *extra: object) -> str:
+def cache_key(path: Path, *extra: object) -> str:
+    """Short hash of a file's path, size, mtime and ``extra``: a cache entry stays valid while these do."""
     st = path.stat()
     text = f"{path.resolve()}|{st.st_size}|{st.st_mtime_ns}|" + "|".join(map(str, extra))
     return hashlib.sha1(text.encode()).hexdigest()[:16]
@@ -45,7 +46,7 @@ def downscaled_texture(src: Path, max_size: int, cache_dir: Path) -> Path:
         max_size: longest side in pixels of the cached copy; a smaller source is returned as is.
         cache_dir: folder of the cache.
     """
-    out = cache_dir / "textures" / f"{src.stem}-{max_size}-{_key(src, max_size)}.png"
+    out = cache_dir / "textures" / f"{src.stem}-{max_size}-{cache_key(src, max_size)}.png"
     if out.exists():
         return out
     img = cv2.imread(str(src), cv2.IMREAD_COLOR)
@@ -91,7 +92,7 @@ def read_obj_vertices(path: Path) -> np.ndarray:
 
 def mesh_bounds(path: Path, cache_dir: Path) -> tuple[np.ndarray, np.ndarray]:
     """Axis-aligned (min, max) corners of a mesh's vertices, metres; cached per file."""
-    out = cache_dir / "bounds" / f"{path.stem}-{_key(path)}.json"
+    out = cache_dir / "bounds" / f"{path.stem}-{cache_key(path)}.json"
     if out.exists():
         d = json.loads(out.read_text())
         return np.asarray(d["min"]), np.asarray(d["max"])

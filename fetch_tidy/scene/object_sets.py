@@ -62,6 +62,7 @@ def load_library(
     ycb_dir: Path | None,
     cache_dir: Path,
     texture_size: int = 1024,
+    mesh_faces: int = 2000,
 ) -> ObjectLibrary:
     """Resolve ``object_set`` and load the models of ``names``.
 
@@ -85,6 +86,8 @@ def load_library(
         lib = ObjectLibrary("proxy", None, None, {n: proxy_model(n) for n in names})
     else:
         layout = detect_layout(ycb_dir)
-        lib = ObjectLibrary("ycb", ycb_dir, layout, load_ycb_models(ycb_dir, names, cache_dir, texture_size))
+        lib = ObjectLibrary(
+            "ycb", ycb_dir, layout, load_ycb_models(ycb_dir, names, cache_dir, texture_size, mesh_faces)
+        )
     log.info("object set: %s", lib.describe())
     return lib

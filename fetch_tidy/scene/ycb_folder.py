@@ -15,6 +15,7 @@ footprint at the bottom, z up, and textures are downscaled once and cached.
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +25,7 @@ import numpy as np
 from fetch_tidy.errors import ObjectSetError
 from fetch_tidy.scene.asset_cache import downscaled_texture, mesh_bounds
 from fetch_tidy.scene.catalog import CATALOG, OBJECT_NAMES
+from fetch_tidy.scene.mesh_decimation import decimated_mesh
 from fetch_tidy.scene.object_model import MeshAsset, ObjectModel, Part
 
 YCB_ENV = "FETCH_TIDY_YCB_DIR"
@@ -56,7 +58,7 @@ def available_objects(folder: Path) -> tuple[str, ...]:
 
 
 def load_ycb_models(
-    folder: Path, names: tuple[str, ...], cache_dir: Path, texture_size: int = 1024
+    folder: Path, names: tuple[str, ...], cache_dir: Path, texture_size: int = 1024, mesh_faces: int = 2000
 ) -> dict[str, ObjectModel]:
     """Load the models of ``names`` from a YCB folder.
 
@@ -65,6 +67,7 @@ def load_ycb_models(
         names: object names to load (each must be present).
         cache_dir: where downscaled textures and mesh bounds are cached.
         texture_size: longest side of the textures used, pixels.
+        mesh_faces: triangles per drawn mesh (decimated copies are cached); 0 keeps the full mesh.
 
     Raises:
         ObjectSetError: the folder is missing or malformed, or lacks a requested object.
@@ -79,8 +82,17 @@ def load_ycb_models(
         )
     if layout == LAYOUT_MUJOCO:
         index = _read_index(folder)
-        return {n: _mujoco_layout_model(folder, n, index[n], cache_dir, texture_size) for n in names}
-    return {n: _official_layout_model(folder, n, cache_dir, texture_size) for n in names}
+        models = {n: _mujoco_layout_model(folder, n, index[n], cache_dir, texture_size) for n in names}
+    else:
+        models = {n: _official_layout_model(folder, n, cache_dir, texture_size) for n in names}
+    if mesh_faces > 0:
+        models = {n: _with_decimated_meshes(m, mesh_faces, cache_dir) for n, m in models.items()}
+    return models
+
+
+def _with_decimated_meshes(model: ObjectModel, mesh_faces: int, cache_dir: Path) -> ObjectModel:
+    meshes = {k: replace(a, file=decimated_mesh(a.file, mesh_faces, cache_dir)) for k, a in model.meshes.items()}
+    return replace(model, meshes=meshes)
 
 
 def _read_index(folder: Path) -> dict[str, Any]:

@@ -1,0 +1,31 @@
+"""Decimated visual meshes keep their shape and their texture coordinates."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fetch_tidy.scene.mesh_decimation import decimate, decimated_mesh, load_mesh_arrays
+
+
+def test_decimated_ycb_mesh_keeps_bounds_and_uvs(ycb_dir, cache_dir):
+    src = ycb_dir / "meshes" / "003_cracker_box.msh"
+    v, uv, f = load_mesh_arrays(src)
+    out = decimated_mesh(src, 2000, cache_dir)
+    v2, uv2, f2 = load_mesh_arrays(out)
+    assert len(f2) <= 2000 < len(f)
+    np.testing.assert_allclose(v2.min(0), v.min(0), atol=2e-3)
+    np.testing.assert_allclose(v2.max(0), v.max(0), atol=2e-3)
+    # Every kept vertex is an original vertex with that vertex's texture coordinate.
+    for i in range(0, len(v2), 37):
+        d = np.linalg.norm(v - v2[i], axis=1)
+        same = d < 1e-6
+        assert same.any()
+        assert np.min(np.linalg.norm(uv[same] - uv2[i], axis=1)) < 1e-6
+    assert decimated_mesh(src, 2000, cache_dir) == out  # cached
+
+
+def test_small_mesh_is_left_alone():
+    v = np.random.default_rng(0).normal(size=(4, 3))
+    f = np.array([[0, 1, 2], [0, 2, 3]])
+    v2, uv2, f2 = decimate(v, None, f, 100)
+    assert v2 is v and f2 is f and uv2 is None
