@@ -7,19 +7,30 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from fetch_tidy.envs.fetch_tidy_env import OBS_GRIP_POS, OBS_ROBOT_DIM
+
 
 class HoverAgent:
-    """Visits each object with the gripper, 12 cm above it, in ``ee`` control mode.
+    """Visits each object with the gripper at a safe height above the table, in ``ee`` control mode.
 
     Reads object positions from the state observation, like any scripted
-    baseline; it never grasps.
+    baseline, and never goes lower than ``hover_height`` above the table top,
+    so it does not touch the objects; it does not grasp.
+
+    Args:
+        max_objects: the env's ``max_objects`` (object slots in the observation).
+        table_height: z of the table top, metres.
+        hover_height: gripper height above the table top, metres (above the tallest object).
+        dwell_steps: steps to stay over each object.
     """
 
-    def __init__(self, max_objects: int, dwell_steps: int = 12) -> None:
+    def __init__(
+        self, max_objects: int, table_height: float, hover_height: float = 0.35, dwell_steps: int = 10
+    ) -> None:
         self.max_objects = max_objects
+        self.safe_z = table_height + hover_height
         self.dwell_steps = dwell_steps
-        self._target = 0
-        self._dwell = 0
+        self.reset()
 
     def reset(self) -> None:
         """Start again from the first object."""
@@ -29,13 +40,15 @@ class HoverAgent:
     def act(self, obs: dict[str, Any]) -> npt.NDArray[np.float32]:
         """One ``ee`` action (dx, dy, dz, gripper) in [-1, 1]."""
         state = obs["observation"]
-        grip = state[18:21]
-        objs = state[21:].reshape(self.max_objects, 8)
+        grip = state[OBS_GRIP_POS]
+        objs = state[OBS_ROBOT_DIM:].reshape(self.max_objects, 8)
         present = np.flatnonzero(objs[:, 7] > 0.5)
         if present.size == 0:
             return np.zeros(4, np.float32)
         slot = present[self._target % present.size]
-        goal = objs[slot, :3] + np.array([0.0, 0.0, 0.22])
+        goal = np.array([objs[slot, 0], objs[slot, 1], self.safe_z])
+        if grip[2] < self.safe_z - 0.03:  # climb first, then travel
+            goal = np.array([grip[0], grip[1], self.safe_z])
         delta = goal - grip
         if np.linalg.norm(delta) < 0.02:
             self._dwell += 1

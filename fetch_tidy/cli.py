@@ -21,6 +21,16 @@ def _size(text: str) -> tuple[int, int]:
     return w, h
 
 
+def _positive(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        v = 0
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}; expected a whole number >= 1")
+    return v
+
+
 def _env_args(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--object-set", default="auto", choices=("auto", "ycb", "proxy"), help="object models (default auto)"
@@ -29,7 +39,7 @@ def _env_args(p: argparse.ArgumentParser) -> None:
         "--ycb-dir", type=Path, default=None, help="YCB folder (default $FETCH_TIDY_YCB_DIR or the download cache)"
     )
     p.add_argument("--seed", type=int, default=0, help="episode seed")
-    p.add_argument("--n-objects", type=int, default=None, help="objects on the table (default: drawn from 4-8)")
+    p.add_argument("--n-objects", type=_positive, default=None, help="objects on the table (default: drawn from 4-8)")
 
 
 def _cmd_render(args: argparse.Namespace) -> int:
@@ -51,7 +61,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
     try:
         options = {"n_objects": args.n_objects} if args.n_objects else None
         obs, info = env.reset(seed=args.seed, options=options)
-        agent = HoverAgent(env.unwrapped.config.max_objects)
+        agent = HoverAgent(env.unwrapped.config.max_objects, env.unwrapped.config.table.height)
         print(f"object set: {info['object_set']}; objects: {', '.join(env.unwrapped.object_names)}")
         t0 = time.perf_counter()
 
@@ -111,7 +121,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("render", help="run an episode headless and write it to an MP4")
     _env_args(p)
     p.add_argument("--out", type=Path, default=Path("out/episode.mp4"), help="MP4 to write (default out/episode.mp4)")
-    p.add_argument("--steps", type=int, default=150, help="env steps (default 150)")
+    p.add_argument("--steps", type=_positive, default=150, help="env steps (default 150)")
     p.add_argument("--camera", default="render", help="camera to film (default render)")
     p.add_argument("--size", type=_size, default=(640, 480), help="frame size WxH (default 640x480)")
     p.set_defaults(func=_cmd_render)

@@ -243,3 +243,19 @@ def test_observations_digest_changes_with_actions(env):
     h0 = hashlib.sha256(obs0["observation"].tobytes()).hexdigest()
     obs1, *_ = env.step(env.action_space.sample())
     assert hashlib.sha256(obs1["observation"].tobytes()).hexdigest() != h0
+
+
+def test_joint_targets_are_tracked(env):
+    """From a pose above the table, a 0.2 rad step on every arm joint (5 cm torso) settles within 1 s."""
+    from fetch_tidy.motion.ik import ArmIK
+
+    env.reset(seed=0, options={"n_objects": 4})
+    start = ArmIK().solve([0.6, 0.0, 0.8], seed=[0.2, 0, 0.6, 0, 1.5, 0, 1.0, 0])
+    assert start.converged
+    for _ in range(100):
+        env.step(np.append(start.q, 1.0))
+    np.testing.assert_allclose(env.data.qpos[env.scene.qpos_planning], start.q, atol=1e-3)
+    target = start.q + np.array([0.05] + [0.2] * 7)
+    for _ in range(25):  # 1 s at 25 Hz
+        env.step(np.append(target, 1.0))
+    np.testing.assert_allclose(env.data.qpos[env.scene.qpos_planning], target, atol=2e-3)
