@@ -58,7 +58,7 @@ class DmEnvAdapter(dm_env.Environment):
         return {k: _spec(s, k) for k, s in self.env.observation_space.spaces.items()}  # type: ignore[attr-defined]
 
     def action_spec(self) -> specs.BoundedArray:
-        return _spec(self.env.action_space, "action")  # type: ignore[return-value]
+        return _spec(self.env.action_space, "action")
 
     def close(self) -> None:
         self.env.close()

@@ -111,6 +111,7 @@ class FetchTidyEnv(gym.Env):
         if "segmentation" in cfg.image_obs:
             obs_spaces["segmentation"] = spaces.Box(0, max(NUM_SEG_CLASSES, SEG_FIRST_OBJECT + n), (h, w, 2), np.int32)
         self.observation_space = spaces.Dict(obs_spaces)
+        self.action_space: spaces.Box
         if cfg.control == "joint":
             lo = np.append(self._ctrl_lo, -1.0)
             hi = np.append(self._ctrl_hi, 1.0)
@@ -349,7 +350,7 @@ class FetchTidyEnv(gym.Env):
             out["segmentation"] = self.renderer.segmentation(self.data, camera, width, height)
         return out
 
-    def render(self) -> npt.NDArray[np.uint8] | None:  # type: ignore[override]
+    def render(self) -> npt.NDArray[np.uint8] | None:
         """The render camera's RGB frame (``render_mode="rgb_array"``), else None."""
         if self.render_mode is None:
             gym.logger.warn("render() called without render_mode='rgb_array'; nothing rendered")

@@ -26,5 +26,5 @@ def compute_reward(
     dense is minus the sum of the object distances (metres)."""
     dist = goal_distances(achieved_goal, desired_goal)
     if reward_type == "sparse":
-        return -(dist > threshold).any(axis=-1).astype(np.float64)
-    return -dist.sum(axis=-1)
+        return np.where((dist > threshold).any(axis=-1), -1.0, 0.0)
+    return np.asarray(-dist.sum(axis=-1), dtype=np.float64)

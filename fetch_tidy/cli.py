@@ -1,4 +1,8 @@
-"""The ``fetch-tidy`` command line: render episodes, fetch YCB assets, describe the env."""
+"""The ``fetch-tidy`` command line: render episodes, fetch YCB assets, describe the env.
+
+The command line is the top of the stack: unlike the library modules of
+``fetch_tidy``, it may use ``fetch_tidy.envs`` and ``fetch_tidy.agents``.
+"""
 
 from __future__ import annotations
 
@@ -7,6 +11,7 @@ import logging
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from fetch_tidy.errors import FetchTidyError
 
@@ -61,8 +66,9 @@ def _cmd_render(args: argparse.Namespace) -> int:
     try:
         options = {"n_objects": args.n_objects} if args.n_objects else None
         obs, info = env.reset(seed=args.seed, options=options)
-        agent = HoverAgent(env.unwrapped.config.max_objects, env.unwrapped.config.table.height)
-        print(f"object set: {info['object_set']}; objects: {', '.join(env.unwrapped.object_names)}")
+        u: Any = env.unwrapped
+        agent = HoverAgent(u.config.max_objects, u.config.table.height)
+        print(f"object set: {info['object_set']}; objects: {', '.join(u.object_names)}")
         t0 = time.perf_counter()
 
         def frames():
@@ -100,12 +106,12 @@ def _cmd_info(args: argparse.Namespace) -> int:
     env = gym.make("FetchTidy-v0", object_set=args.object_set, ycb_dir=args.ycb_dir)
     try:
         obs, info = env.reset(seed=args.seed)
-        u = env.unwrapped
+        u: Any = env.unwrapped
         print(f"object set: {u.scene.library.describe()}")
         print(f"objects this episode: {', '.join(u.object_names)}")
         print(f"cameras: {', '.join(u.scene.camera_ids)}")
         print(f"control: {u.config.control} at {1 / u.config.control_dt:.0f} Hz; action space {env.action_space}")
-        for k, v in env.observation_space.spaces.items():
+        for k, v in u.observation_space.spaces.items():
             print(f"observation[{k!r}]: {v}")
     finally:
         env.close()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from pathlib import Path
+from typing import Any
 
 import imageio.v2 as imageio
 import numpy as np
@@ -18,6 +19,7 @@ def write_mp4(frames: Iterable[npt.NDArray[np.uint8]], path: str | Path, fps: fl
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     n = 0
+    writer: Any
     with imageio.get_writer(str(path), fps=fps, codec="libx264", quality=7, macro_block_size=16) as writer:
         for frame in frames:
             writer.append_data(np.asarray(frame, dtype=np.uint8))
@@ -27,5 +29,6 @@ def write_mp4(frames: Iterable[npt.NDArray[np.uint8]], path: str | Path, fps: fl
 
 def read_mp4_frames(path: str | Path) -> int:
     """Decode ``path`` and return how many frames it holds."""
+    reader: Any
     with imageio.get_reader(str(path)) as reader:
         return sum(1 for _ in reader)

@@ -328,8 +328,8 @@ def _index(
     slot_joints = _ids(model, J, tuple(f"object{i}:joint" for i in range(max_objects)))
     seg_class = np.zeros(model.ngeom, np.int32)
     seg_instance = np.zeros(model.ngeom, np.int32)
-    shown: list[dict[str, np.ndarray]] = [{} for _ in range(max_objects)]
-    colliding: list[dict[str, np.ndarray]] = [{} for _ in range(max_objects)]
+    shown: list[dict[str, list[int]]] = [{} for _ in range(max_objects)]
+    colliding: list[dict[str, list[int]]] = [{} for _ in range(max_objects)]
     for g in range(model.ngeom):
         name = model.geom(g).name
         body_name = model.body(model.geom_bodyid[g]).name
@@ -344,9 +344,9 @@ def _index(
             seg_instance[g] = SEG_FIRST_OBJECT + slot
             model_has_visual = bool(library.models[cls].visual)
             if part.startswith("visual") or not model_has_visual:
-                shown[slot].setdefault(cls, []).append(g)  # type: ignore[attr-defined]
+                shown[slot].setdefault(cls, []).append(g)
             if part.startswith("collision"):
-                colliding[slot].setdefault(cls, []).append(g)  # type: ignore[attr-defined]
+                colliding[slot].setdefault(cls, []).append(g)
     shown_a = [{k: np.asarray(v, np.int64) for k, v in d.items()} for d in shown]
     colliding_a = [{k: np.asarray(v, np.int64) for k, v in d.items()} for d in colliding]
     cams = {model.camera(i).name: i for i in range(model.ncam)}

@@ -147,7 +147,7 @@ def _mujoco_layout_model(
     lo, hi = mesh_bounds(mesh, cache_dir)
     centre = _rotate(vquat, (lo + hi) / 2) + vpos
     shift = np.array([-centre[0], -centre[1], 0.0])
-    visual = Part("mesh", pos=_tuple3(vpos + shift), quat=tuple(vquat), mesh=name)  # type: ignore[arg-type]
+    visual = Part("mesh", pos=_tuple3(vpos + shift), quat=tuple(vquat), mesh=name)
     if ctype == "mesh":
         collision = Part("mesh", pos=visual.pos, quat=visual.quat, mesh=name)
     else:
