@@ -42,6 +42,7 @@ class ArmIK:
         J = mujoco.mjtObj.mjOBJ_JOINT
         ids = [mujoco.mj_name2id(self.model, J, n) for n in C.PLANNING_JOINTS]
         self.qpos_idx = self.model.jnt_qposadr[ids]
+        self.dof_idx = self.model.jnt_dofadr[ids]
         frozen = [
             int(self.model.jnt_dofadr[mujoco.mj_name2id(self.model, J, n)]) for n in C.HEAD_JOINTS + C.FINGER_JOINTS
         ]
@@ -55,6 +56,26 @@ class ArmIK:
         q[self.qpos_idx] = q_planning
         self.configuration.update(q)
 
+    def _aim(self, q_planning: npt.ArrayLike, target_pos: npt.ArrayLike, target_quat: npt.ArrayLike) -> None:
+        """Start from ``q_planning`` with the grip-site target set and the posture held at the start."""
+        self._set(q_planning)
+        rot = mink.SO3(np.asarray(target_quat, dtype=np.float64))
+        self.frame_task.set_target(
+            mink.SE3.from_rotation_and_translation(rot, np.asarray(target_pos, dtype=np.float64))
+        )
+        self.posture_task.set_target(self.configuration.q)
+
+    def _velocity(self, dt: float) -> npt.NDArray[np.float64]:
+        return mink.solve_ik(
+            self.configuration,
+            [self.frame_task, self.posture_task],
+            dt,
+            self._solver,
+            damping=1e-3,
+            limits=self._limits,
+            constraints=self._constraints,
+        )
+
     def grip_pose(self, q_planning: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Forward kinematics: grip-site position (3,) and wxyz quaternion (4,) for torso + arm values."""
         self._set(q_planning)
@@ -65,27 +86,8 @@ class ArmIK:
         self, q_planning: npt.ArrayLike, target_pos: npt.ArrayLike, target_quat: npt.ArrayLike, dt: float
     ) -> npt.NDArray[np.float64]:
         """One differential-IK step: torso + arm joint velocities (8,) moving the grip site toward the target."""
-        self._set(q_planning)
-        self.frame_task.set_target(
-            mink.SE3.from_rotation_and_translation(
-                mink.SO3(np.asarray(target_quat, float)), np.asarray(target_pos, float)
-            )
-        )
-        self.posture_task.set_target(self.configuration.q)
-        vel = mink.solve_ik(
-            self.configuration,
-            [self.frame_task, self.posture_task],
-            dt,
-            self._solver,
-            damping=1e-3,
-            limits=self._limits,
-            constraints=self._constraints,
-        )
-        return vel[
-            self.model.jnt_dofadr[
-                [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in C.PLANNING_JOINTS]
-            ]
-        ]
+        self._aim(q_planning, target_pos, target_quat)
+        return self._velocity(dt)[self.dof_idx]
 
     def solve(
         self,
@@ -100,29 +102,17 @@ class ArmIK:
         """Iterate differential IK from ``seed`` (torso + arm, default the model's zero pose).
 
         Returns an :class:`IKResult` whose ``converged`` is False when the
-        tolerances were not met; its ``q`` is then the best attempt, not a solution.
+        tolerances were not met; its ``q`` is then the closest attempt, not a solution.
         """
         q = np.zeros(len(self.qpos_idx)) if seed is None else np.array(seed, dtype=np.float64)
-        self._set(q)
-        target = mink.SE3.from_rotation_and_translation(
-            mink.SO3(np.asarray(target_quat, float)), np.asarray(target_pos, float)
-        )
-        self.frame_task.set_target(target)
-        self.posture_task.set_target(self.configuration.q)
-        err_p = err_r = np.inf
+        self._aim(q, target_pos, target_quat)
+        best = (np.inf, np.inf, self.configuration.q[self.qpos_idx].copy())
         for it in range(1, max_iters + 1):
-            vel = mink.solve_ik(
-                self.configuration,
-                [self.frame_task, self.posture_task],
-                dt,
-                self._solver,
-                damping=1e-3,
-                limits=self._limits,
-                constraints=self._constraints,
-            )
-            self.configuration.integrate_inplace(vel, dt)
+            self.configuration.integrate_inplace(self._velocity(dt), dt)
             e = self.frame_task.compute_error(self.configuration)
             err_p, err_r = float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))
+            if err_p + 0.1 * err_r < best[0] + 0.1 * best[1]:
+                best = (err_p, err_r, self.configuration.q[self.qpos_idx].copy())
             if err_p < pos_tol and err_r < rot_tol:
                 return IKResult(self.configuration.q[self.qpos_idx].copy(), True, err_p, err_r, it)
-        return IKResult(self.configuration.q[self.qpos_idx].copy(), False, err_p, err_r, max_iters)
+        return IKResult(best[2], False, best[0], best[1], max_iters)
