@@ -20,6 +20,7 @@ from fetch_tidy.scene.tidy import TidyStyle
 DEFAULT_OBJECTS: tuple[str, ...] = tuple(n for n in OBJECT_NAMES if n != "002_master_chef_can")
 CONTROL_MODES = ("joint", "ee")
 REWARD_TYPES = ("sparse", "dense")
+ARM_STARTS = ("auto", "tucked", "ready")
 IMAGE_MODALITIES = ("rgb", "depth", "segmentation")
 
 
@@ -38,6 +39,9 @@ class FetchTidyConfig:
         mesh_faces: triangles per drawn YCB mesh (decimated once and cached; 0: the full 16k-face meshes).
         control: ``"joint"`` (torso + arm position targets + gripper) or ``"ee"``
             (delta xyz + gripper through differential IK).
+        arm_start: arm pose at reset: ``"tucked"`` (Fetch's tuck, out of the cameras' way),
+            ``"ready"`` (gripper pointing down 30 cm above the table's near part) or ``"auto"``
+            (ready in ``ee`` mode, tucked in ``joint`` mode).
         n_substeps: physics steps (of 2 ms) per env step; 20 gives 25 Hz control.
         ee_step: metres per unit of ``ee`` action.
         distance_threshold: an object is placed within this distance of its goal, metres.
@@ -60,6 +64,7 @@ class FetchTidyConfig:
     texture_size: int = 1024
     mesh_faces: int = 2000
     control: str = "joint"
+    arm_start: str = "auto"
     n_substeps: int = 20
     ee_step: float = 0.05
     distance_threshold: float = 0.03
@@ -85,6 +90,7 @@ class FetchTidyConfig:
         _choice("object_set", self.object_set, OBJECT_SETS)
         _choice("control", self.control, CONTROL_MODES)
         _choice("reward_type", self.reward_type, REWARD_TYPES)
+        _choice("arm_start", self.arm_start, ARM_STARTS)
         for m in self.image_obs:
             _choice("image_obs entry", m, IMAGE_MODALITIES)
         for name in (self.obs_camera, self.render_camera):

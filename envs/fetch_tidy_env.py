@@ -38,6 +38,8 @@ _UNSTABLE = (
 _UPRIGHT_TILT = 0.2  # radians; more than this counts as toppled
 #: Length of the robot part of ``observation``; object slots follow, 8 values each.
 OBS_ROBOT_DIM = 21
+#: IK seed of the ``ready`` arm pose (torso + arm), elbow up.
+READY_SEED = np.array([0.2, 0.0, 0.6, 0.0, 1.5, 0.0, 1.0, 0.0])
 #: Where the grip-site position sits in ``observation``.
 OBS_GRIP_POS = slice(18, 21)
 
@@ -86,16 +88,27 @@ class FetchTidyEnv(gym.Env):
         except SceneError as exc:
             raise SceneError(f"min_objects={cfg.min_objects} is impossible with these objects: {exc}") from None
         self.scene: Scene = build_scene(library, cfg.table, cfg.max_objects)
+        self._ik: ArmIK | None = None
         self.model = self.scene.model
         self.data = mujoco.MjData(self.model)
         self._renderer: SceneRenderer | None = None
-        self._ik: ArmIK | None = None
         n = cfg.max_objects
         m = self.model
         sc = self.scene
         self._ctrl_lo = m.actuator_ctrlrange[sc.act_planning, 0].copy()
         self._ctrl_hi = m.actuator_ctrlrange[sc.act_planning, 1].copy()
         self._home_ctrl = np.array([HOME_QPOS[m.actuator(i).name] for i in range(m.nu)])
+        self._home_qpos = sc.home_qpos.copy()
+        if cfg.arm_start == "ready" or (cfg.arm_start == "auto" and cfg.control == "ee"):
+            self._ik = ArmIK()
+            t = cfg.table
+            ready = self._ik.solve([t.x_range[0] + 0.12, t.center[1], t.height + 0.30], seed=READY_SEED)
+            if not ready.converged:
+                raise SceneError(
+                    f"no IK solution for the ready pose above this table ({ready.position_error:.3f} m off)"
+                )
+            self._home_qpos[sc.qpos_planning] = ready.q
+            self._home_ctrl[sc.act_planning] = ready.q
         self._max_slew = np.array([VELOCITY_LIMITS[n] for n in C.PLANNING_JOINTS]) * cfg.control_dt
         obs_dim = OBS_ROBOT_DIM + 8 * n
         obs_spaces: dict[str, spaces.Space[Any]] = {
@@ -174,7 +187,7 @@ class FetchTidyEnv(gym.Env):
         cfg, sc, m, d = self.config, self.scene, self.model, self.data
         poses = sample_drop_poses(self.np_random, names, cfg.table)
         mujoco.mj_resetData(m, d)
-        d.qpos[:] = sc.home_qpos
+        d.qpos[:] = self._home_qpos
         d.ctrl[:] = self._home_ctrl
         for slot in range(sc.max_objects):
             sc.assign(slot, names[slot] if slot < len(names) else None)

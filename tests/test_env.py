@@ -259,3 +259,17 @@ def test_joint_targets_are_tracked(env):
     for _ in range(25):  # 1 s at 25 Hz
         env.step(np.append(target, 1.0))
     np.testing.assert_allclose(env.data.qpos[env.scene.qpos_planning], target, atol=2e-3)
+
+
+def test_arm_start_poses(cache_dir):
+    ee = FetchTidyEnv(object_set="proxy", control="ee", cache_dir=cache_dir)
+    obs, _ = ee.reset(seed=0)
+    grip = obs["observation"][18:21]
+    assert grip[2] == pytest.approx(ee.config.table.height + 0.30, abs=0.01)  # auto: ready in ee mode
+    joint = FetchTidyEnv(object_set="proxy", control="joint", cache_dir=cache_dir)
+    obs_j, _ = joint.reset(seed=0)
+    assert obs_j["observation"][18:21][0] < 0.3  # auto: tucked in joint mode, the gripper by the body
+    with pytest.raises(ConfigError, match="tucked"):
+        FetchTidyEnv(object_set="proxy", arm_start="up", cache_dir=cache_dir)
+    ee.close()
+    joint.close()

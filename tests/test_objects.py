@@ -138,3 +138,19 @@ def test_download_from_a_local_mirror(tmp_path, official_ycb):
     with pytest.raises(DownloadError, match="could not fetch"):
         download_ycb(out, ["003_cracker_box"], base_url=mirror.as_uri())
     assert not (out / "003_cracker_box").exists()
+
+
+def test_cli_assets_ycb_from_a_local_mirror(tmp_path, official_ycb, capsys):
+    from fetch_tidy.cli import main
+
+    src = official_ycb(tmp_path / "src")
+    mirror = tmp_path / "mirror"
+    mirror.mkdir()
+    with tarfile.open(mirror / "005_tomato_soup_can_google_16k.tgz", "w:gz") as tar:
+        tar.add(src / "005_tomato_soup_can", arcname="005_tomato_soup_can")
+    out = tmp_path / "ycb"
+    rc = main(["assets", "ycb", "--out", str(out), "--objects", "005_tomato_soup_can", "--base-url", mirror.as_uri()])
+    assert rc == 0
+    assert "1 YCB objects" in capsys.readouterr().out
+    assert detect_layout(out) == "google_16k"
+    assert main(["assets", "ycb", "--out", str(out), "--objects", "banana"]) == 2

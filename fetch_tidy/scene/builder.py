@@ -76,7 +76,7 @@ def scene_camera_poses(table: Table) -> dict[str, tuple[np.ndarray, np.ndarray]]
         "left": (np.array([cx, cy + d + 0.1, z + 0.75]), target),
         "top": (np.array([cx - 0.3, cy, z + 1.35]), target),
         "right": (np.array([cx, cy - d - 0.1, z + 0.75]), target),
-        C.RENDER_CAMERA: (np.array([cx + 0.85, cy + 0.8, z + 0.75]), np.array([cx - 0.3, cy, z + 0.15])),
+        C.RENDER_CAMERA: (np.array([cx + 1.15, cy + 1.05, z + 0.95]), np.array([cx - 0.3, cy, z + 0.3])),
     }
 
 
