@@ -47,7 +47,7 @@ def download_ycb(
                 with urllib.request.urlopen(url, timeout=timeout) as resp, archive.open("wb") as fh:
                     shutil.copyfileobj(resp, fh)
                 with tarfile.open(archive) as tar:
-                    tar.extractall(Path(tmp) / "x", filter="data")
+                    _safe_extract(tar, Path(tmp) / "x")
             except (OSError, tarfile.TarError) as exc:
                 raise DownloadError(f"could not fetch {url}: {exc}") from None
             got = Path(tmp) / "x" / name / "google_16k"
@@ -59,3 +59,16 @@ def download_ycb(
             os.replace(got, target)
         done.append(out / name)
     return done
+
+
+def _safe_extract(tar: tarfile.TarFile, dest: Path) -> None:
+    """Extract regular files and folders only, none outside ``dest`` (tarfile's "data" filter where it exists)."""
+    if hasattr(tarfile, "data_filter"):
+        tar.extractall(dest, filter="data")
+        return
+    root = dest.resolve()
+    for member in tar.getmembers():
+        target = (dest / member.name).resolve()
+        if not (member.isfile() or member.isdir()) or not target.is_relative_to(root):
+            raise DownloadError(f"refusing archive member {member.name!r}")
+    tar.extractall(dest)  # noqa: S202 - members checked above
