@@ -74,23 +74,32 @@ def bench_set(kind: str, ycb_dir: Path | None, steps: int, cache: Path) -> dict[
         np.clip(env.data.qpos[env.scene.qpos_planning] + rng.normal(0, 0.3, 8), lo[:8], hi[:8]) for _ in range(20)
     ]
     actions = [np.append(targets[(i // 50) % 20], 1.0).astype(np.float32) for i in range(steps)]
-    t = time.perf_counter()
-    for a in actions:
-        env.step(a)
-    env_time = time.perf_counter() - t
-    # The same control sequence again, straight into mj_step (the controls the env applied, replayed).
-    env.reset(seed=0)
     m, d, sub = env.model, env.data, env.config.n_substeps
-    applied = []
+    applied = []  # the controls the env applies, replayed into bare mj_step below
     for a in actions:
         env.step(a)
         applied.append(d.ctrl.copy())
-    env.reset(seed=0)
-    t = time.perf_counter()
-    for ctrl in applied:
-        d.ctrl[:] = ctrl
-        mujoco.mj_step(m, d, nstep=sub)
-    raw_time = time.perf_counter() - t
+
+    def run_env() -> float:
+        env.reset(seed=0)
+        t = time.perf_counter()
+        for a in actions:
+            env.step(a)
+        return time.perf_counter() - t
+
+    def run_raw() -> float:
+        env.reset(seed=0)
+        t = time.perf_counter()
+        for ctrl in applied:
+            d.ctrl[:] = ctrl
+            mujoco.mj_step(m, d, nstep=sub)
+        return time.perf_counter() - t
+
+    # Interleaved repeats, best of each: the same trajectory through the env and through mj_step alone.
+    env_time = raw_time = np.inf
+    for _ in range(3):
+        env_time = min(env_time, run_env())
+        raw_time = min(raw_time, run_raw())
     res["joint_env_steps_per_s"] = steps / env_time
     res["raw_physics_env_steps_per_s"] = steps / raw_time
     res["raw_mj_step_per_s"] = steps * sub / raw_time

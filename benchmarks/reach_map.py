@@ -18,7 +18,7 @@ import cv2
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import machine, write_json  # noqa: E402
+from common import machine, replace_section, write_json  # noqa: E402
 
 from fetch_tidy.motion.ik import ArmIK  # noqa: E402
 from fetch_tidy.scene.table import Table  # noqa: E402
@@ -75,6 +75,16 @@ def main() -> None:
             "reached": ok.tolist(),
         },
     )
+    body = (
+        "## Reach of top-down grasps\n\n"
+        f"Command: `python {' '.join(sys.argv)}`\n\n"
+        f"Grip point {args.height * 100:.0f} cm above the table top, grid step {args.step * 100:.1f} cm: "
+        f"top-down IK (mink, 4 seeds) converged at {covered} of the {len(inside)} grid points of the table's "
+        f"reachable band (where messy scenes and tidy layouts put objects) and at {int(ok.sum())} of "
+        f"{ok.size} points over the whole table. Map: `benchmarks/results/reach_map.png` (green reached, "
+        "red not, circled: the band)."
+    )
+    replace_section(Path(__file__).resolve().parent / "RESULTS.md", "reach", body)
     print(f"{covered}/{len(inside)} grid points of the reachable band solved; wrote {args.out / 'reach_map.png'}")
 
 
