@@ -23,9 +23,9 @@ import mujoco
 import numpy as np
 
 from fetch_tidy.errors import ObjectSetError
-from fetch_tidy.scene.asset_cache import downscaled_texture, mesh_bounds
+from fetch_tidy.scene.asset_cache import downscaled_texture
 from fetch_tidy.scene.catalog import CATALOG, OBJECT_NAMES
-from fetch_tidy.scene.mesh_decimation import decimated_mesh
+from fetch_tidy.scene.meshes import decimated_mesh, mesh_bounds
 from fetch_tidy.scene.object_model import MeshAsset, ObjectModel, Part
 
 YCB_ENV = "FETCH_TIDY_YCB_DIR"

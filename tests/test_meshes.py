@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fetch_tidy.scene.mesh_decimation import decimate, decimated_mesh, load_mesh_arrays
+from fetch_tidy.scene.meshes import decimate, decimated_mesh, load_mesh_arrays, mesh_bounds
 
 
 def test_decimated_ycb_mesh_keeps_bounds_and_uvs(ycb_dir, cache_dir):
@@ -29,3 +29,10 @@ def test_small_mesh_is_left_alone():
     f = np.array([[0, 1, 2], [0, 2, 3]])
     v2, uv2, f2 = decimate(v, None, f, 100)
     assert v2 is v and f2 is f and uv2 is None
+
+
+def test_bounds_of_an_obj_mesh(tmp_path, official_ycb, cache_dir):
+    root = official_ycb(tmp_path / "ycb", size=0.03, height=0.1)
+    lo, hi = mesh_bounds(root / "005_tomato_soup_can" / "google_16k" / "textured.obj", cache_dir)
+    np.testing.assert_allclose(lo, [-0.02, -0.05, 0.005], atol=1e-6)
+    np.testing.assert_allclose(hi, [0.04, 0.01, 0.105], atol=1e-6)

@@ -1,16 +1,17 @@
-"""Decimated copies of textured visual meshes, so rendering is not bound by 16k-face YCB meshes.
+"""Mesh files: read them as MuJoCo does, their bounds, and decimated copies for fast rendering.
 
+Decimated copies keep rendering from being bound by the 16k-face YCB meshes.
 The source mesh is read through MuJoCo itself (so ``.msh`` and ``.obj`` are
 interpreted exactly as MuJoCo reads them) and simplified with quadric edge
 collapse (fast-simplification); each kept vertex then snaps to the original
 vertex it replaced that lies nearest its new position, with that vertex's
-texture coordinate, so textures stay in place. The result is written once as a
-MuJoCo ``.msh`` file in the asset cache.
+texture coordinate, so textures stay in place. The result is written once as
+a MuJoCo ``.msh`` file in the asset cache.
 """
 
 from __future__ import annotations
 
-import os
+import json
 from pathlib import Path
 
 import fast_simplification
@@ -19,7 +20,7 @@ import numpy as np
 import numpy.typing as npt
 
 from fetch_tidy.errors import ObjectSetError
-from fetch_tidy.scene.asset_cache import cache_key
+from fetch_tidy.scene.asset_cache import atomic_write_bytes, cache_key
 
 MeshArrays = tuple[npt.NDArray[np.float64], npt.NDArray[np.float64] | None, npt.NDArray[np.int64]]
 
@@ -85,10 +86,7 @@ def write_msh(path: Path, verts: npt.ArrayLike, uv: npt.ArrayLike | None, faces:
     f = np.asarray(faces, np.int32)
     t = np.asarray(uv, np.float32) if uv is not None else np.zeros((0, 2), np.float32)
     header = np.array([len(v), 0, len(t), len(f)], np.int32)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(f".tmp{os.getpid()}")
-    tmp.write_bytes(header.tobytes() + v.tobytes() + t.tobytes() + f.tobytes())
-    os.replace(tmp, path)
+    atomic_write_bytes(path, header.tobytes() + v.tobytes() + t.tobytes() + f.tobytes())
 
 
 def decimated_mesh(src: Path, max_faces: int, cache_dir: Path) -> Path:
@@ -97,3 +95,15 @@ def decimated_mesh(src: Path, max_faces: int, cache_dir: Path) -> Path:
     if not out.exists():
         write_msh(out, *decimate(*load_mesh_arrays(src), max_faces))
     return out
+
+
+def mesh_bounds(path: Path, cache_dir: Path) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """Axis-aligned (min, max) corners (3,) of a mesh in its file's frame, metres; cached per file."""
+    out = cache_dir / "bounds" / f"{path.stem}-{cache_key(path)}.json"
+    if out.exists():
+        d = json.loads(out.read_text())
+        return np.asarray(d["min"]), np.asarray(d["max"])
+    verts = load_mesh_arrays(path)[0]
+    lo, hi = verts.min(0), verts.max(0)
+    atomic_write_bytes(out, json.dumps({"min": lo.tolist(), "max": hi.tolist()}).encode())
+    return lo, hi
