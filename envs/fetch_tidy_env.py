@@ -210,10 +210,16 @@ class FetchTidyEnv(gym.Env):
             if np.abs(d.qvel[dofs]).max() < cfg.settle_speed and steps >= 20:
                 break
         d.time = 0.0
+        t = cfg.table
         for slot in range(len(names)):
             a = sc.slot_qpos[slot]
-            on_table = abs(d.qpos[a + 2] - cfg.table.height) < 0.02
-            if not on_table and not cfg.allow_toppled:
+            com = d.xipos[sc.slot_bodies[slot]]
+            on_table = (
+                t.height < com[2] < t.height + 0.25
+                and abs(com[0] - t.center[0]) < t.half_size[0]
+                and abs(com[1] - t.center[1]) < t.half_size[1]
+            )
+            if not on_table:
                 return False
             if not cfg.allow_toppled and quat_tilt(d.qpos[a + 3 : a + 7]) > _UPRIGHT_TILT:
                 return False

@@ -273,3 +273,20 @@ def test_arm_start_poses(cache_dir):
         FetchTidyEnv(object_set="proxy", arm_start="up", cache_dir=cache_dir)
     ee.close()
     joint.close()
+
+
+def test_allow_toppled_drops_in_any_orientation_but_keeps_objects_on_the_table(cache_dir):
+    from fetch_tidy.geometry import quat_tilt
+
+    e = FetchTidyEnv(object_set="proxy", allow_toppled=True, cache_dir=cache_dir)
+    tilts = []
+    for seed in range(5):
+        e.reset(seed=seed)
+        t = e.config.table
+        for slot in range(len(e.object_names)):
+            com = e.data.xipos[e.scene.slot_bodies[slot]]
+            assert com[2] > t.height and abs(com[0] - t.center[0]) < t.half_size[0]
+            a = e.scene.slot_qpos[slot]
+            tilts.append(quat_tilt(e.data.qpos[a + 3 : a + 7]))
+    assert max(tilts) > 1.0  # some objects lie on their side
+    e.close()
