@@ -122,12 +122,18 @@ def test_missing_or_malformed_ycb_folder_errors(tmp_path, cache_dir, official_yc
         load_library("ycb", ("003_cracker_box",), None, cache_dir)
 
 
-def test_download_from_a_local_mirror(tmp_path, official_ycb):
+def _local_mirror(tmp_path: Path, official_ycb) -> Path:
+    """A folder laid out like the YCB download site, holding NAME_google_16k.tgz for the soup can."""
     src = official_ycb(tmp_path / "src")
     mirror = tmp_path / "mirror"
     mirror.mkdir()
     with tarfile.open(mirror / "005_tomato_soup_can_google_16k.tgz", "w:gz") as tar:
         tar.add(src / "005_tomato_soup_can", arcname="005_tomato_soup_can")
+    return mirror
+
+
+def test_download_from_a_local_mirror(tmp_path, official_ycb):
+    mirror = _local_mirror(tmp_path, official_ycb)
     out = tmp_path / "out"
     done = download_ycb(out, ["005_tomato_soup_can"], base_url=mirror.as_uri())
     assert done == [out / "005_tomato_soup_can"]
@@ -143,11 +149,7 @@ def test_download_from_a_local_mirror(tmp_path, official_ycb):
 def test_cli_assets_ycb_from_a_local_mirror(tmp_path, official_ycb, capsys):
     from fetch_tidy.cli import main
 
-    src = official_ycb(tmp_path / "src")
-    mirror = tmp_path / "mirror"
-    mirror.mkdir()
-    with tarfile.open(mirror / "005_tomato_soup_can_google_16k.tgz", "w:gz") as tar:
-        tar.add(src / "005_tomato_soup_can", arcname="005_tomato_soup_can")
+    mirror = _local_mirror(tmp_path, official_ycb)
     out = tmp_path / "ycb"
     rc = main(["assets", "ycb", "--out", str(out), "--objects", "005_tomato_soup_can", "--base-url", mirror.as_uri()])
     assert rc == 0
