@@ -132,6 +132,7 @@ class FetchTidyEnv(gym.Env):
         else:
             self.action_space = spaces.Box(-1.0, 1.0, (4,), np.float32)
         self.object_names: list[str] = []
+        self._object_classes = np.full(n, -1, np.int64)
         self.goal_poses = np.zeros((0, 3))
         self._desired = np.zeros(3 * n)
         self._success: dict[str, Any] = {}
@@ -157,6 +158,8 @@ class FetchTidyEnv(gym.Env):
         else:
             raise SceneError("could not settle a messy scene with every object upright on the table in 20 tries")
         self.object_names = names
+        self._object_classes = np.full(cfg.max_objects, -1, np.int64)
+        self._object_classes[: len(names)] = [OBJECT_NAMES.index(n) for n in names]
         self.goal_poses = tidy_layout(names, cfg.table, cfg.tidy_style)
         self._desired = np.zeros(3 * cfg.max_objects)
         for i, (x, y, _) in enumerate(self.goal_poses):
@@ -328,14 +331,12 @@ class FetchTidyEnv(gym.Env):
         :func:`compute_reward`); ``object_classes``: catalogue class id per slot, -1 for padding.
         """
         s = self._success
-        classes = np.full(self.config.max_objects, -1, np.int64)
-        classes[: len(self.object_names)] = [OBJECT_NAMES.index(n) for n in self.object_names]
         return {
             "is_success": s["is_success"],
             "placed": s["placed"].copy(),
             "distances": s["distances"].copy(),
             "n_objects": len(self.object_names),
-            "object_classes": classes,
+            "object_classes": self._object_classes.copy(),
             "object_set": self.scene.library.kind,
         }
 
