@@ -15,7 +15,7 @@ from gymnasium import spaces
 
 from fetch_tidy import constants as C
 from fetch_tidy.envs.config import FetchTidyConfig
-from fetch_tidy.envs.rewards import compute_reward, goal_distances
+from fetch_tidy.envs.rewards import compute_reward, goal_distances, reward_from_distances
 from fetch_tidy.errors import InvalidActionError, SceneError
 from fetch_tidy.geometry import quat_tilt, yaw_quat
 from fetch_tidy.motion.ik import TOP_DOWN_QUAT, ArmIK
@@ -253,9 +253,7 @@ class FetchTidyEnv(gym.Env):
             info["unstable"] = reason
             log.warning("episode truncated: %s", reason)
         reward = float(
-            compute_reward(
-                obs["achieved_goal"], obs["desired_goal"], self.config.distance_threshold, self.config.reward_type
-            )
+            reward_from_distances(self._success["distances"], self.config.distance_threshold, self.config.reward_type)
         )
         return obs, reward, False, truncated, info
 

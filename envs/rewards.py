@@ -24,7 +24,11 @@ def compute_reward(
 ) -> npt.NDArray[np.float64]:
     """Reward (...,): sparse is 0 when every object is within ``threshold`` of its goal and -1 otherwise;
     dense is minus the sum of the object distances (metres)."""
-    dist = goal_distances(achieved_goal, desired_goal)
+    return reward_from_distances(goal_distances(achieved_goal, desired_goal), threshold, reward_type)
+
+
+def reward_from_distances(dist: npt.NDArray[np.float64], threshold: float, reward_type: str) -> npt.NDArray[np.float64]:
+    """The reward of :func:`compute_reward` from per-object distances (..., n_slots)."""
     if reward_type == "sparse":
         return np.where((dist > threshold).any(axis=-1), -1.0, 0.0)
     return np.asarray(-dist.sum(axis=-1), dtype=np.float64)
