@@ -132,6 +132,7 @@ class FetchTidyEnv(gym.Env):
         else:
             self.action_space = spaces.Box(-1.0, 1.0, (4,), np.float32)
         self.object_names: list[str] = []
+        self._pose_idx = np.zeros((0, 7), np.int64)  # qpos indices (n_objects, 7) of the objects' poses
         self._object_classes = np.full(n, -1, np.int64)
         self.goal_poses = np.zeros((0, 3))
         self._desired = np.zeros(3 * n)
@@ -158,6 +159,7 @@ class FetchTidyEnv(gym.Env):
         else:
             raise SceneError("could not settle a messy scene with every object upright on the table in 20 tries")
         self.object_names = names
+        self._pose_idx = self.scene.slot_qpos[: len(names), None] + np.arange(7)
         self._object_classes = np.full(cfg.max_objects, -1, np.int64)
         self._object_classes[: len(names)] = [OBJECT_NAMES.index(n) for n in names]
         self.goal_poses = tidy_layout(names, cfg.table, cfg.tidy_style)
@@ -278,9 +280,7 @@ class FetchTidyEnv(gym.Env):
     # ------------------------------------------------------------- observation
     def _achieved(self) -> npt.NDArray[np.float64]:
         out = np.zeros(3 * self.config.max_objects)
-        for i in range(len(self.object_names)):
-            a = self.scene.slot_qpos[i]
-            out[3 * i : 3 * i + 3] = self.data.qpos[a : a + 3]
+        out[: 3 * len(self._pose_idx)] = self.data.qpos[self._pose_idx[:, :3]].ravel()
         return out
 
     def _evaluate(self) -> None:
@@ -299,10 +299,9 @@ class FetchTidyEnv(gym.Env):
     def _obs(self) -> dict[str, Any]:
         sc, d, n = self.scene, self.data, self.config.max_objects
         objs = np.zeros((n, 8))
-        for i in range(len(self.object_names)):
-            a = sc.slot_qpos[i]
-            objs[i, :7] = d.qpos[a : a + 7]
-            objs[i, 7] = 1.0
+        k = len(self._pose_idx)
+        objs[:k, :7] = d.qpos[self._pose_idx]
+        objs[:k, 7] = 1.0
         fingers = d.qpos[sc.qpos_fingers]
         observation = np.concatenate(
             [d.qpos[sc.qpos_planning], d.qvel[sc.dof_planning], fingers, d.site_xpos[sc.grip_site], objs.ravel()]
