@@ -219,12 +219,7 @@ class FetchTidyEnv(gym.Env):
         for slot in range(len(names)):
             a = sc.slot_qpos[slot]
             com = d.xipos[sc.slot_bodies[slot]]
-            on_table = (
-                t.height < com[2] < t.height + 0.25
-                and abs(com[0] - t.center[0]) < t.half_size[0]
-                and abs(com[1] - t.center[1]) < t.half_size[1]
-            )
-            if not on_table:
+            if not (t.height < com[2] < t.height + 0.25 and t.covers(com[0], com[1])):
                 return False
             if not cfg.allow_toppled and quat_tilt(d.qpos[a + 3 : a + 7]) > _UPRIGHT_TILT:
                 return False

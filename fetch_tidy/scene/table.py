@@ -54,6 +54,10 @@ class Table:
         x0, x1 = self.x_range
         return self.reach[0] <= r <= self.reach[1] and abs(y - self.center[1]) <= self.work_half_width and x0 <= x <= x1
 
+    def covers(self, x: float, y: float) -> bool:
+        """True when the point (x, y) lies over the table top (edges included, no margin)."""
+        return abs(x - self.center[0]) <= self.half_size[0] and abs(y - self.center[1]) <= self.half_size[1]
+
     def footprint_on_table(self, corners_xy: list[tuple[float, float]]) -> bool:
         """True when every corner lies inside the usable top."""
         x0, x1 = self.x_range
