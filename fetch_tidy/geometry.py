@@ -1,4 +1,4 @@
-"""Small rigid-body helpers: yaw quaternions, camera look-at, quaternion to yaw/tilt (wxyz)."""
+"""Small rigid-body helpers: yaw quaternions, tilt from upright, camera look-at (wxyz quaternions)."""
 
 from __future__ import annotations
 
@@ -14,12 +14,6 @@ Array = npt.NDArray[np.float64]
 def yaw_quat(yaw: float) -> Array:
     """Quaternion (w, x, y, z) of a rotation by ``yaw`` radians about +z."""
     return np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
-
-
-def quat_yaw(q: npt.ArrayLike) -> float:
-    """Yaw (radians, about +z) of a wxyz quaternion: the heading of its x axis in the xy plane."""
-    w, x, y, z = np.asarray(q, dtype=np.float64)
-    return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
 def quat_tilt(q: npt.ArrayLike) -> float:
@@ -43,8 +37,3 @@ def look_at_quat(pos: npt.ArrayLike, target: npt.ArrayLike, up: npt.ArrayLike = 
     q = np.zeros(4)
     mujoco.mju_mat2Quat(q, mat.reshape(-1))
     return q
-
-
-def wrap_angle(a: npt.ArrayLike) -> npt.NDArray[np.float64]:
-    """Wrap angles to [-pi, pi)."""
-    return (np.asarray(a, dtype=np.float64) + np.pi) % (2 * np.pi) - np.pi

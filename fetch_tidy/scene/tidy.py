@@ -105,11 +105,3 @@ def tidy_layout(names: Sequence[str], table: Table, style: TidyStyle = TidyStyle
         if not table.reachable(gx, gy):
             raise SceneError(f"tidy spot of {names[k]} at ({gx:.2f}, {gy:.2f}) is out of reach; fewer objects fit")
     return out
-
-
-def footprint_corners(name: str, x: float, y: float, yaw: float) -> npt.NDArray[np.float64]:
-    """Corners (4, 2) of the footprint rectangle of ``name`` at pose (x, y, yaw)."""
-    hx, hy = object_info(name).half_extents
-    c, s = math.cos(yaw), math.sin(yaw)
-    local = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]])
-    return local @ np.array([[c, s], [-s, c]]) + np.array([x, y])
