@@ -21,7 +21,7 @@ from fetch_tidy.geometry import quat_tilt, yaw_quat
 from fetch_tidy.motion.ik import TOP_DOWN_QUAT, ArmIK
 from fetch_tidy.rendering import SceneRenderer
 from fetch_tidy.scene.asset_cache import default_cache_dir
-from fetch_tidy.scene.builder import HOME_QPOS, NUM_SEG_CLASSES, SEG_FIRST_OBJECT, Scene, build_scene
+from fetch_tidy.scene.builder import NUM_SEG_CLASSES, SEG_FIRST_OBJECT, Scene, build_scene
 from fetch_tidy.scene.catalog import OBJECT_NAMES
 from fetch_tidy.scene.fetch_robot import VELOCITY_LIMITS
 from fetch_tidy.scene.messy import sample_classes, sample_drop_poses
@@ -97,7 +97,6 @@ class FetchTidyEnv(gym.Env):
         sc = self.scene
         self._ctrl_lo = m.actuator_ctrlrange[sc.act_planning, 0].copy()
         self._ctrl_hi = m.actuator_ctrlrange[sc.act_planning, 1].copy()
-        self._home_ctrl = np.array([HOME_QPOS[m.actuator(i).name] for i in range(m.nu)])
         self._home_qpos = sc.home_qpos.copy()
         if cfg.arm_start == "ready" or (cfg.arm_start == "auto" and cfg.control == "ee"):
             self._ik = ArmIK()
@@ -108,7 +107,8 @@ class FetchTidyEnv(gym.Env):
                     f"no IK solution for the ready pose above this table ({ready.position_error:.3f} m off)"
                 )
             self._home_qpos[sc.qpos_planning] = ready.q
-            self._home_ctrl[sc.act_planning] = ready.q
+        # Every actuator holds its joint where the home pose puts it.
+        self._home_ctrl = self._home_qpos[m.jnt_qposadr[m.actuator_trnid[:, 0]]]
         self._max_slew = np.array([VELOCITY_LIMITS[n] for n in C.PLANNING_JOINTS]) * cfg.control_dt
         obs_dim = OBS_ROBOT_DIM + 8 * n
         obs_spaces: dict[str, spaces.Space[Any]] = {
