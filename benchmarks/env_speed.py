@@ -100,6 +100,17 @@ def bench_set(kind: str, ycb_dir: Path | None, steps: int, cache: Path) -> dict[
     for _ in range(3):
         env_time = min(env_time, run_env())
         raw_time = min(raw_time, run_raw())
+    # The env's own Python work per step, with the physics call stubbed out: noise-free overhead.
+    env.reset(seed=0)
+    real_step = mujoco.mj_step
+    mujoco.mj_step = lambda *args, **kwargs: None
+    try:
+        t = time.perf_counter()
+        for a in actions:
+            env.step(a)
+        res["joint_python_us_per_step"] = 1e6 * (time.perf_counter() - t) / len(actions)
+    finally:
+        mujoco.mj_step = real_step
     res["joint_env_steps_per_s"] = steps / env_time
     res["raw_physics_env_steps_per_s"] = steps / raw_time
     res["raw_mj_step_per_s"] = steps * sub / raw_time
@@ -119,15 +130,11 @@ def bench_set(kind: str, ycb_dir: Path | None, steps: int, cache: Path) -> dict[
     env.reset(seed=0)
     for cam, (w, h), key in (("render", (640, 480), "render_fps_640x480"), ("head", (128, 96), "render_fps_128x96")):
         env.render_images(cam, w, h, ("rgb",))
-        n = 60
-        t = time.perf_counter()
-        for _ in range(n):
-            env.render_images(cam, w, h, ("rgb",))
-        res[key] = n / (time.perf_counter() - t)
-        t = time.perf_counter()
-        for _ in range(n):
-            env.render_images(cam, w, h, ("rgb", "depth"))
-        res[key.replace("render_fps", "rgbd_fps")] = n / (time.perf_counter() - t)
+        for modalities, name in ((("rgb",), key), (("rgb", "depth"), key.replace("render_fps", "rgbd_fps"))):
+            # Best of 3 blocks of 40 frames: the machine is shared, the fastest block is the renderer's own speed.
+            frames = lambda c=cam, w=w, h=h, m=modalities: [env.render_images(c, w, h, m) for _ in range(40)]  # noqa: E731
+            block = min(_timeit(frames, 3))
+            res[name] = 40 / block
     env.close()
     return res
 
@@ -152,6 +159,7 @@ def _markdown(results: dict[str, dict[str, float]], command: str, info: dict) ->
         ("raw physics, env steps/s (20 mj_step each)", "raw_physics_env_steps_per_s", "{:.0f}"),
         ("raw mj_step/s", "raw_mj_step_per_s", "{:.0f}"),
         ("joint-mode overhead vs raw physics (x)", "joint_overhead_ratio", "{:.3f}"),
+        ("env Python work per joint-mode step, physics stubbed out (us)", "joint_python_us_per_step", "{:.0f}"),
         ("render fps, 640x480 RGB (render camera)", "render_fps_640x480", "{:.1f}"),
         ("render fps, 640x480 RGB + depth", "rgbd_fps_640x480", "{:.1f}"),
         ("render fps, 128x96 RGB (head camera)", "render_fps_128x96", "{:.1f}"),
@@ -164,6 +172,9 @@ def _markdown(results: dict[str, dict[str, float]], command: str, info: dict) ->
         f"Command: `{command}`  ",
         f"Machine: {info['cpu']}, {info['cores']} cores, Python {info['python']}, "
         + ", ".join(f"{k} {v}" for k, v in info["packages"].items()),
+        "",
+        "Timings are the best of repeated runs where noted; on this shared 2-core machine single runs vary",
+        "by up to a quarter. The Python-work row (physics stubbed out) is the stable measure of env overhead.",
         "",
         "| measure | " + " | ".join(sets) + " | target |",
         "|---|" + "---|" * len(sets) + "---|",
