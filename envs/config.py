@@ -15,9 +15,14 @@ from fetch_tidy.scene.object_sets import OBJECT_SETS
 from fetch_tidy.scene.table import Table
 from fetch_tidy.scene.tidy import TidyStyle
 
-#: Objects the default episodes draw from: all but the master chef can, whose
-#: 10.2 cm diameter is wider than the Fetch gripper opens (10 cm).
-DEFAULT_OBJECTS: tuple[str, ...] = tuple(n for n in OBJECT_NAMES if n != "002_master_chef_can")
+#: Objects the robot cannot pick with its top-down grasps, and why; they stay available
+#: through ``objects=``, but the default episodes leave them out.
+HARD_OBJECTS: dict[str, str] = {
+    "002_master_chef_can": "its 10.2 cm diameter is as wide as the Fetch gripper opens (10.2 cm)",
+    "035_power_drill": "lying flat it is 18 x 19 cm and 6 cm thick: no side fits between the fingers",
+}
+#: Objects the default episodes draw from: every object the robot handles.
+DEFAULT_OBJECTS: tuple[str, ...] = tuple(n for n in OBJECT_NAMES if n not in HARD_OBJECTS)
 CONTROL_MODES = ("joint", "ee")
 REWARD_TYPES = ("sparse", "dense")
 ARM_STARTS = ("auto", "tucked", "ready")

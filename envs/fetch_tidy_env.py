@@ -191,7 +191,7 @@ class FetchTidyEnv(gym.Env):
         """Drop ``names`` at random spots and settle; False if one toppled (unless allowed) or left the table."""
         cfg, sc, m, d = self.config, self.scene, self.model, self.data
         poses = sample_drop_poses(self.np_random, names, cfg.table)
-        mujoco.mj_resetData(m, d)
+        mujoco.mj_resetData(m, d)  # also turns every attach weld off
         d.qpos[:] = self._home_qpos
         d.ctrl[:] = self._home_ctrl
         for slot in range(sc.max_objects):
@@ -253,6 +253,40 @@ class FetchTidyEnv(gym.Env):
             reward_from_distances(self._success["distances"], self.config.distance_threshold, self.config.reward_type)
         )
         return obs, reward, False, truncated, info
+
+    def attach(self, slot: int | None) -> None:
+        """Weld the object in ``slot`` to the gripper where it is now, or release every weld (None).
+
+        The comparison mode ``grasp="attach"`` of the agents uses this, as the thesis
+        attached objects to the hand in Gazebo; physical grasping never calls it.
+        """
+        sc, m, d = self.scene, self.model, self.data
+        d.eq_active[sc.slot_welds] = 0
+        if slot is None:
+            return
+        if not 0 <= slot < len(self.object_names):
+            raise SceneError(f"attach(slot={slot}); this episode has slots 0 to {len(self.object_names) - 1}")
+        g = m.body(C.GRIPPER_BODY).id
+        b = sc.slot_bodies[slot]
+        inv = np.zeros(4)
+        mujoco.mju_negQuat(inv, d.xquat[g])
+        rel_pos = np.zeros(3)
+        mujoco.mju_rotVecQuat(rel_pos, d.xpos[b] - d.xpos[g], inv)
+        rel_quat = np.zeros(4)
+        mujoco.mju_mulQuat(rel_quat, inv, d.xquat[b])
+        e = sc.slot_welds[slot]
+        m.eq_data[e, :3] = 0.0  # anchor at body2's origin
+        m.eq_data[e, 3:6] = rel_pos
+        m.eq_data[e, 6:10] = rel_quat
+        m.eq_data[e, 10] = 1.0
+        d.eq_active[e] = 1
+
+    def object_poses(self) -> npt.NDArray[np.float64]:
+        """Simulator truth: pose (x, y, z, qw, qx, qy, qz) of every object of this episode, (n, 7).
+
+        For oracle agents and evaluation; agents that perceive must not read it.
+        """
+        return self.data.qpos[self._pose_idx].copy()
 
     def _ee_targets(self, delta: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         if self._ik is None:

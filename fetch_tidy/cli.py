@@ -118,6 +118,46 @@ def _cmd_info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _range(text: str) -> tuple[int, int]:
+    try:
+        parts = [int(v) for v in text.split("-")]
+    except ValueError:
+        parts = []
+    if len(parts) == 1:
+        parts *= 2
+    if len(parts) != 2 or not 1 <= parts[0] <= parts[1] <= 10:
+        raise argparse.ArgumentTypeError(f"objects {text!r}; expected MIN-MAX with 1 <= MIN <= MAX <= 10, e.g. 4-8")
+    return parts[0], parts[1]
+
+
+def _cmd_benchmark(args: argparse.Namespace) -> int:
+    from fetch_tidy.agents.benchmark import BenchmarkConfig, run_benchmark
+
+    cfg = BenchmarkConfig(
+        agent=args.agent,
+        episodes=args.episodes,
+        seed=args.seed,
+        objects=args.objects,
+        object_set=args.object_set,
+        ycb_dir=None if args.ycb_dir is None else str(args.ycb_dir),
+        grasp=args.grasp,
+        workers=args.workers,
+        videos=args.videos,
+        planner=args.planner,
+        object_names=tuple(args.object_names.split(",")) if args.object_names else None,
+    )
+    t0 = time.perf_counter()
+    results = run_benchmark(cfg, args.out)
+    s = results["summary"]
+    print(
+        f"arrangement success {s['arrangement_success_rate']:.0%}, object placement {s['object_placement_rate']:.1%} "
+        f"over {s['episodes']} episodes; planning median {s['planning_time_median_s'] * 1e3:.1f} ms, "
+        f"p95 {s['planning_time_p95_s'] * 1e3:.1f} ms; episode wall time median {s['episode_wall_time_median_s']:.1f} s"
+    )
+    print(f"wrote {args.out.resolve()}/results.json, results.md and plots ({time.perf_counter() - t0:.0f} s)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``fetch-tidy``."""
     parser = argparse.ArgumentParser(prog="fetch-tidy", description=__doc__)
@@ -140,6 +180,27 @@ def build_parser() -> argparse.ArgumentParser:
     y.add_argument("--base-url", default=None, help="mirror of the YCB archives (http:// or file://)")
     y.add_argument("--force", action="store_true", help="download again even if present")
     y.set_defaults(func=_cmd_assets)
+
+    from fetch_tidy.agents.benchmark import AGENT_NAMES
+    from fetch_tidy.agents.pick_place import GRASP_MODES
+    from fetch_tidy.motion.planner import PLANNERS
+
+    p = sub.add_parser("benchmark", help="run an agent on seeded episodes and report arrangement success")
+    p.add_argument("--agent", default="oracle", choices=AGENT_NAMES, help="agent to run (default oracle)")
+    p.add_argument("--episodes", type=_positive, default=10, help="episodes (default 10)")
+    p.add_argument("--seed", type=int, default=0, help="base seed; episode i runs on seed*1000+i (default 0)")
+    p.add_argument("--objects", type=_range, default=(4, 8), help="objects per episode, MIN-MAX (default 4-8)")
+    p.add_argument(
+        "--object-set", default="auto", choices=("auto", "ycb", "proxy"), help="object models (default auto)"
+    )
+    p.add_argument("--ycb-dir", type=Path, default=None, help="YCB folder (default $FETCH_TIDY_YCB_DIR or the cache)")
+    p.add_argument("--object-names", default=None, help="comma-separated classes to draw from (default: env default)")
+    p.add_argument("--grasp", default="physical", choices=GRASP_MODES, help="grasping (default physical friction)")
+    p.add_argument("--planner", default="RRTConnect", choices=tuple(PLANNERS), help="OMPL planner")
+    p.add_argument("--workers", type=_positive, default=1, help="parallel worker processes (default 1)")
+    p.add_argument("--videos", type=int, default=0, help="film the first K episodes as MP4 (default 0)")
+    p.add_argument("--out", type=Path, default=Path("out/benchmark"), help="output folder (default out/benchmark)")
+    p.set_defaults(func=_cmd_benchmark)
 
     p = sub.add_parser("info", help="describe the env: object set, cameras, spaces")
     _env_args(p)

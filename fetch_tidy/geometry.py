@@ -16,6 +16,12 @@ def yaw_quat(yaw: float) -> Array:
     return np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
 
 
+def quat_yaw(q: npt.ArrayLike) -> float:
+    """Heading (radians) of a body's x axis about +z, from its quaternion (w, x, y, z)."""
+    w, x, y, z = np.asarray(q, dtype=np.float64)
+    return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+
 def quat_tilt(q: npt.ArrayLike) -> float:
     """Angle (radians) between the body's z axis and world +z: 0 when upright."""
     w, x, y, z = np.asarray(q, dtype=np.float64)

@@ -44,3 +44,26 @@ def test_differential_step_moves_toward_the_target(ik):
     assert np.linalg.norm(target - pos1) < 0.3 * np.linalg.norm(target - pos0)
     assert abs(abs(np.dot(quat1, TOP_DOWN_QUAT)) - 1.0) < 1e-3
     assert quat_tilt(TOP_DOWN_QUAT) == pytest.approx(np.pi / 2)
+
+
+def test_random_targets_are_reached_within_2_mm_and_1_degree_or_reported(ik):
+    rng = np.random.default_rng(7)
+    converged = 0
+    for _ in range(40):
+        target = rng.uniform([0.2, -0.7, 0.3], [1.1, 0.7, 1.1])  # some out of reach
+        yaw = rng.uniform(-np.pi, np.pi)
+        quat = np.array([np.cos(yaw / 2), 0, 0, np.sin(yaw / 2)])
+        full = np.zeros(4)
+        import mujoco
+
+        mujoco.mju_mulQuat(full, quat, TOP_DOWN_QUAT)
+        res = ik.solve_seeds(target, full, [SEED, np.zeros(8)])
+        pos, q = ik.grip_pose(res.q)
+        pos_err = np.linalg.norm(pos - target)
+        ang_err = 2 * np.degrees(np.arccos(min(1.0, abs(float(np.dot(q, full))))))
+        if res.converged:
+            converged += 1
+            assert pos_err <= 2e-3 and ang_err <= 1.0
+        else:
+            assert pos_err > 2e-3 or ang_err > 1.0 - 1e-9 or res.orientation_error >= 1e-2
+    assert 10 <= converged < 40  # both outcomes were exercised

@@ -20,7 +20,9 @@ def env(tmp_path_factory):
 
 def test_fetch_is_edited_for_joint_control(env):
     m = env.model
-    assert m.nmocap == 0 and m.neq == 0
+    # No mocap weld; the only equalities are the per-slot attach welds, off unless grasp="attach".
+    assert m.nmocap == 0 and m.neq == env.config.max_objects
+    assert not m.eq_active0.any() and not env.data.eq_active.any()
     base = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, C.BASE_BODY)
     assert m.body_jntnum[base] == 0 and np.allclose(m.body_pos[base], 0)
     names = [m.actuator(i).name for i in range(m.nu)]

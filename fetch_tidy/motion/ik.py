@@ -116,3 +116,38 @@ class ArmIK:
             if err_p < pos_tol and err_r < rot_tol:
                 return IKResult(self.configuration.q[self.qpos_idx].copy(), True, err_p, err_r, it)
         return IKResult(best[2], False, best[0], best[1], max_iters)
+
+    def solve_seeds(
+        self, target_pos: npt.ArrayLike, target_quat: npt.ArrayLike, seeds: list[npt.NDArray[np.float64]]
+    ) -> IKResult:
+        """:meth:`solve` from each seed in turn; the first converged result, else the closest failure."""
+        best: IKResult | None = None
+        for seed in seeds:
+            r = self.solve(target_pos, target_quat, seed)
+            if r.converged:
+                return r
+            if best is None or r.position_error < best.position_error:
+                best = r
+        if best is None:
+            raise ValueError("solve_seeds needs at least one seed")
+        return best
+
+    def line(
+        self, q_start: npt.ArrayLike, end_pos: npt.ArrayLike, quat: npt.ArrayLike, step: float = 0.02
+    ) -> tuple[npt.NDArray[np.float64], bool]:
+        """Waypoints (n, 8) moving the grip site in a straight line from where ``q_start`` puts it to ``end_pos``.
+
+        Each waypoint is solved from the previous one, every ``step`` metres; the flag
+        is False (and the waypoints stop) where a point has no converged solution.
+        """
+        q = np.asarray(q_start, dtype=np.float64)
+        p0, _ = self.grip_pose(q)
+        p1 = np.asarray(end_pos, dtype=np.float64)
+        n = max(1, int(np.ceil(np.linalg.norm(p1 - p0) / step)))
+        out = [q]
+        for t in np.linspace(0.0, 1.0, n + 1)[1:]:
+            r = self.solve(p0 + (p1 - p0) * t, quat, out[-1])
+            if not r.converged:
+                return np.array(out), False
+            out.append(r.q)
+        return np.array(out), True

@@ -97,6 +97,7 @@ class Scene:
         grip_site: id of the grip site.
         slot_bodies: body id per slot (max_objects,).
         slot_qpos / slot_dof: first qpos / dof address of each slot's free joint.
+        slot_welds: id of the (normally inactive) gripper-to-slot weld per slot.
         seg_class / seg_instance: per-geom segmentation ids (ngeom,), for objects those of the slot's class.
         camera_ids: camera name -> id.
         home_qpos: full qpos of the home pose with every slot parked.
@@ -119,6 +120,7 @@ class Scene:
     slot_bodies: npt.NDArray[np.int64]
     slot_qpos: npt.NDArray[np.int64]
     slot_dof: npt.NDArray[np.int64]
+    slot_welds: npt.NDArray[np.int64]
     seg_class: npt.NDArray[np.int32]
     seg_instance: npt.NDArray[np.int32]
     camera_ids: dict[str, int]
@@ -308,6 +310,14 @@ def build_scene(
             for k, part in enumerate(model.collision):
                 # Compiled colliding so MuJoCo's per-body collision masks include them; assign() switches them.
                 _add_part(body, part, f"object{slot}/{cls}/collision{k}", shown_group, True, None)
+        # A weld from the gripper to the slot, off unless grasp="attach" turns it on while held.
+        weld = spec.add_equality()
+        weld.name = f"attach{slot}"
+        weld.type = mujoco.mjtEq.mjEQ_WELD
+        weld.objtype = mujoco.mjtObj.mjOBJ_BODY
+        weld.name1 = C.GRIPPER_BODY
+        weld.name2 = body.name
+        weld.active = False
     model = spec.compile()
     return _index(model, library, table, max_objects, classes)
 
@@ -368,6 +378,7 @@ def _index(
         slot_bodies=slot_bodies,
         slot_qpos=model.jnt_qposadr[slot_joints].astype(np.int64),
         slot_dof=model.jnt_dofadr[slot_joints].astype(np.int64),
+        slot_welds=_ids(model, mujoco.mjtObj.mjOBJ_EQUALITY, tuple(f"attach{i}" for i in range(max_objects))),
         seg_class=seg_class,
         seg_instance=seg_instance,
         camera_ids=cams,

@@ -1,6 +1,7 @@
 """The Fetch robot from gymnasium-robotics' MJCF, edited at load time for joint-space control.
 
-Edits: the mocap body and its weld are removed; the base's slide joints are
+Edits: the mocap body and its weld are removed; link pairs whose meshes overlap
+near the tuck are excluded from contacts; the base's slide joints are
 removed so the base is fixed at the world origin facing +x; position
 actuators drive the torso, the seven arm joints, the head and both fingers;
 the arm, torso and head are gravity compensated; the continuous roll joints
@@ -41,6 +42,19 @@ VELOCITY_LIMITS: dict[str, float] = {
     C.ARM_JOINTS[6]: 2.268,
 }
 
+#: Joint acceleration limits used to time trajectories (rad/s^2; m/s^2 for the torso), after
+#: the Fetch's MoveIt configuration.
+ACCELERATION_LIMITS: dict[str, float] = {
+    C.TORSO_JOINT: 0.5,
+    C.ARM_JOINTS[0]: 1.5,
+    C.ARM_JOINTS[1]: 1.5,
+    C.ARM_JOINTS[2]: 1.5,
+    C.ARM_JOINTS[3]: 1.5,
+    C.ARM_JOINTS[4]: 1.5,
+    C.ARM_JOINTS[5]: 2.5,
+    C.ARM_JOINTS[6]: 2.5,
+}
+
 #: Actuator gains; damping ratio 1 on each (critically damped tracking).
 GAINS: dict[str, JointGains] = {
     C.TORSO_JOINT: JointGains(20000.0, 2000.0),
@@ -56,6 +70,9 @@ GAINS: dict[str, JointGains] = {
     C.FINGER_JOINTS[0]: JointGains(2000.0, 60.0),
     C.FINGER_JOINTS[1]: JointGains(2000.0, 60.0),
 }
+
+#: Robot link pairs that never collide with each other (their meshes overlap near the tuck).
+OVERLAPPING_LINKS: tuple[tuple[str, str], ...] = ((C.PREFIX + "torso_lift_link", C.PREFIX + "shoulder_lift_link"),)
 
 _CONTINUOUS = (C.ARM_JOINTS[2], C.ARM_JOINTS[4], C.ARM_JOINTS[6])
 
@@ -93,6 +110,11 @@ def fetch_spec() -> mujoco.MjSpec:
         spec.delete(tex)
     _tune_joints(spec)
     _add_actuators(spec)
+    for a, b in OVERLAPPING_LINKS:
+        # The meshes of these links overlap near the tuck (a modelling artefact); without the
+        # exclusion their contact blocks the shoulder pan in simulation.
+        ex = spec.add_exclude()
+        ex.bodyname1, ex.bodyname2 = a, b
     for geom in spec.geoms:
         # MuJoCo's default contact softness instead of the model's very stiff 0.01 s / 0.99
         # impedance, which flings light objects the arm touches.

@@ -1,0 +1,46 @@
+"""The agent interface every fetch-tidy agent implements, and what an episode reports."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Protocol, runtime_checkable
+
+from fetch_tidy.agents.pick_place import MoveReport
+
+
+@dataclass
+class EpisodeReport:
+    """What an agent did in one episode.
+
+    Attributes:
+        moves: one report per pick-and-place, in order.
+        steps: env steps taken.
+        sim_time: simulated seconds.
+        step_wall_time: wall seconds spent inside ``env.step`` (physics and control).
+        truncated: the env truncated the episode (time limit or unstable physics).
+        gave_up: why the agent stopped before every object was at its goal ("" otherwise).
+    """
+
+    moves: list[MoveReport] = field(default_factory=list)
+    steps: int = 0
+    sim_time: float = 0.0
+    step_wall_time: float = 0.0
+    truncated: bool = False
+    gave_up: str = ""
+
+
+@runtime_checkable
+class Agent(Protocol):
+    """An agent that tidies the table of a FetchTidy-v0 episode.
+
+    ``run_episode`` gets an env just reset (and the reset's observation) and acts
+    until it is done; it returns an :class:`EpisodeReport`. The benchmark judges
+    the final scene itself, from the simulator, whatever the agent reports.
+    ``on_step`` is called after each env step with ``(obs, info)`` (videos, logs).
+    """
+
+    name: str
+
+    def run_episode(self, env: Any, obs: dict[str, Any], on_step: Any = None) -> EpisodeReport:
+        """Tidy the table of the episode ``env`` was just reset to."""
+        ...

@@ -1,0 +1,270 @@
+"""The arrangement benchmark: run an agent on seeded episodes, judge the final tables, and report.
+
+Each episode runs in a fresh worker process (with one worker too), so an
+episode's result depends only on its seed and settings, never on what ran
+before it: ``--workers K`` gives the same results as a serial run. Finished
+episodes are written one file each under ``DIR/episodes/`` as they complete;
+a rerun with the same settings skips them (an interrupted run resumes).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import multiprocessing as mp
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from fetch_tidy.errors import ConfigError
+
+log = logging.getLogger(__name__)
+
+#: Agents the benchmark can run, by name.
+AGENT_NAMES = ("oracle",)
+
+
+@dataclass(frozen=True)
+class BenchmarkConfig:
+    """Settings of one benchmark run.
+
+    Attributes:
+        agent: agent name, one of :data:`AGENT_NAMES`.
+        episodes: number of episodes.
+        seed: base seed; episode ``i`` runs on seed ``seed * 1000 + i``.
+        objects: (min, max) objects per episode.
+        object_set: ``auto``, ``ycb`` or ``proxy``.
+        ycb_dir: YCB folder (None: ``$FETCH_TIDY_YCB_DIR`` or the download cache).
+        grasp: ``physical`` (friction) or ``attach`` (weld while held).
+        workers: parallel worker processes.
+        videos: how many episodes (the first ones) to film as MP4.
+        planner: OMPL planner name.
+        object_names: object classes to draw from (None: the env's default set).
+    """
+
+    agent: str = "oracle"
+    episodes: int = 10
+    seed: int = 0
+    objects: tuple[int, int] = (4, 8)
+    object_set: str = "auto"
+    ycb_dir: str | None = None
+    grasp: str = "physical"
+    workers: int = 1
+    videos: int = 0
+    planner: str = "RRTConnect"
+    object_names: tuple[str, ...] | None = None
+
+    def __post_init__(self) -> None:
+        if self.agent not in AGENT_NAMES:
+            raise ConfigError(f"agent={self.agent!r}; allowed: {', '.join(AGENT_NAMES)}")
+        if self.episodes < 1 or self.workers < 1 or self.videos < 0:
+            raise ConfigError("episodes and workers must be >= 1, videos >= 0")
+        lo, hi = self.objects
+        if not 1 <= lo <= hi <= 10:
+            raise ConfigError(f"objects={lo}-{hi}; need 1 <= MIN <= MAX <= 10")
+
+    def episode_seed(self, index: int) -> int:
+        """Seed of episode ``index``."""
+        return self.seed * 1000 + index
+
+    def key(self) -> dict[str, Any]:
+        """The settings that decide results (a resumed run must match them)."""
+        d = dataclasses.asdict(self)
+        for k in ("workers", "videos", "episodes"):
+            d.pop(k)
+        result: dict[str, Any] = json.loads(json.dumps(d))  # as stored: tuples become lists
+        return result
+
+
+def _make_env(cfg: BenchmarkConfig, render: bool) -> Any:
+    import gymnasium as gym
+
+    import fetch_tidy  # noqa: F401  (registers the env)
+
+    kwargs: dict[str, Any] = {
+        "object_set": cfg.object_set,
+        "ycb_dir": cfg.ycb_dir,
+        "min_objects": cfg.objects[0],
+        "max_objects": cfg.objects[1],
+        "control": "joint",
+    }
+    if cfg.object_names is not None:
+        kwargs["objects"] = cfg.object_names
+    if render:
+        kwargs.update(render_mode="rgb_array", render_size=(512, 384))
+    # The benchmark bounds episodes by the agent's own move budget: 90 s of simulated time per object.
+    steps = int(90.0 / 0.04) * cfg.objects[1]
+    return gym.make("FetchTidy-v0", max_episode_steps=steps, **kwargs)
+
+
+def _make_agent(cfg: BenchmarkConfig, seed: int) -> Any:
+    from fetch_tidy.agents.oracle import OracleConfig, OracleGoalAgent
+    from fetch_tidy.agents.pick_place import PickPlaceConfig
+    from fetch_tidy.motion.planner import PlannerConfig
+
+    skill = PickPlaceConfig(grasp=cfg.grasp, planner=PlannerConfig(planner=cfg.planner))
+    return OracleGoalAgent(OracleConfig(skill=skill), seed=seed)
+
+
+def run_one(cfg: BenchmarkConfig, index: int, video_path: str | None) -> dict[str, Any]:
+    """Run and judge episode ``index``; the per-episode record written to results.json."""
+    from fetch_tidy.judge import judge_arrangement
+    from fetch_tidy.video import write_mp4
+
+    seed = cfg.episode_seed(index)
+    env = _make_env(cfg, render=video_path is not None)
+    try:
+        frames: list[np.ndarray] = []
+        on_step: Callable[[dict[str, Any], dict[str, Any]], None] | None = None
+        if video_path is not None:
+            count = [0]
+
+            def on_step(obs: dict[str, Any], info: dict[str, Any]) -> None:
+                count[0] += 1
+                if count[0] % 3 == 0:  # every third 25 Hz control step: ~8 frames per simulated second
+                    frames.append(env.render())
+
+        obs, info = env.reset(seed=seed)
+        core = env.unwrapped
+        if video_path is not None:
+            frames.append(env.render())
+        agent = _make_agent(cfg, seed)
+        t0 = time.perf_counter()
+        report = agent.run_episode(env, obs, on_step)
+        wall = time.perf_counter() - t0
+        names = list(core.object_names)
+        verdict = judge_arrangement(names, core.object_poses(), core.goal_poses, core.config.table)
+        if video_path is not None:
+            frames.append(env.render())
+            write_mp4(frames, video_path, fps=16)  # twice real time
+    finally:
+        env.close()
+    plans = [p for m in report.moves for p in m.plans]
+    return {
+        "index": index,
+        "seed": seed,
+        "n_objects": len(names),
+        "objects": names,
+        "success": verdict.success,
+        "placement_rate": verdict.placement_rate,
+        "placed": [o.placed for o in verdict.objects],
+        "position_error_m": [round(o.position_error, 5) for o in verdict.objects],
+        "yaw_error_deg": [None if o.yaw_error_deg is None else round(o.yaw_error_deg, 2) for o in verdict.objects],
+        "upright": [o.upright for o in verdict.objects],
+        "on_table": [o.on_table for o in verdict.objects],
+        "overlaps": verdict.overlaps,
+        "moves": len(report.moves),
+        "moves_placed": sum(m.placed for m in report.moves),
+        "grasp_attempts": sum(m.attempts for m in report.moves),
+        "grasp_retries": sum(max(0, m.attempts - 1) for m in report.moves),
+        "move_failures": [f"{m.name}: {m.reason}" for m in report.moves if not m.placed],
+        "plans": len(plans),
+        "plans_succeeded": sum(p.success for p in plans),
+        "planning_times_s": [round(p.planning_time, 6) for p in plans],
+        "planning_wall_time_s": round(sum(p.planning_time for p in plans), 4),
+        "step_wall_time_s": round(report.step_wall_time, 4),
+        "episode_wall_time_s": round(wall, 3),
+        "sim_time_s": round(report.sim_time, 2),
+        "truncated": report.truncated,
+        "gave_up": report.gave_up,
+        "video": video_path,
+    }
+
+
+def _worker(job: tuple[BenchmarkConfig, int, str | None, str]) -> dict[str, Any]:
+    cfg, index, video, out_file = job
+    record = run_one(cfg, index, video)
+    tmp = Path(out_file).with_suffix(".tmp")
+    tmp.write_text(json.dumps(record))
+    tmp.replace(out_file)  # atomic: a record is either complete or absent
+    return record
+
+
+def run_benchmark(cfg: BenchmarkConfig, out: str | Path, progress: bool = True) -> dict[str, Any]:
+    """Run (or resume) the benchmark into ``out``; return the results written to ``out/results.json``."""
+    out = Path(out)
+    ep_dir = out / "episodes"
+    ep_dir.mkdir(parents=True, exist_ok=True)
+    key_file = out / "settings.json"
+    if key_file.exists() and json.loads(key_file.read_text()) != cfg.key():
+        raise ConfigError(f"{out} holds a run with other settings ({key_file}); choose another --out or delete it")
+    key_file.write_text(json.dumps(cfg.key(), indent=1))
+    records: dict[int, dict[str, Any]] = {}
+    jobs = []
+    for i in range(cfg.episodes):
+        f = ep_dir / f"ep{i:04d}.json"
+        if f.exists():
+            records[i] = json.loads(f.read_text())
+            continue
+        video = str(out / "videos" / f"ep{i:04d}_seed{cfg.episode_seed(i)}.mp4") if i < cfg.videos else None
+        jobs.append((cfg, i, video, str(f)))
+    if records:
+        log.info("resuming: %d of %d episodes already done", len(records), cfg.episodes)
+    if jobs:
+        ctx = mp.get_context("spawn")
+        with ctx.Pool(min(cfg.workers, len(jobs)), maxtasksperchild=1) as pool:
+            bar = tqdm(
+                total=cfg.episodes, initial=len(records), desc=f"{cfg.agent} {cfg.object_set}", disable=not progress
+            )
+            for rec in pool.imap_unordered(_worker, jobs):
+                records[rec["index"]] = rec
+                bar.update(1)
+                bar.set_postfix(success=f"{np.mean([r['success'] for r in records.values()]):.0%}")
+            bar.close()
+    episodes = [records[i] for i in range(cfg.episodes)]
+    results = {"settings": dataclasses.asdict(cfg), "summary": summarize(episodes), "episodes": episodes}
+    (out / "results.json").write_text(json.dumps(results, indent=1))
+    from fetch_tidy.agents.report import write_report
+
+    write_report(results, out)
+    return results
+
+
+def summarize(episodes: list[dict[str, Any]]) -> dict[str, Any]:
+    """Totals over episodes: success rates, errors, planning and episode times."""
+    times = np.array([t for e in episodes for t in e["planning_times_s"]] or [np.nan])
+    placed = [p for e in episodes for p in e["placed"]]
+    pos = [x for e in episodes for x in e["position_error_m"]]
+    yaw = [x for e in episodes for x in e["yaw_error_deg"] if x is not None]
+    moves = sum(e["moves"] for e in episodes)
+    attempts = sum(e["grasp_attempts"] for e in episodes)
+    plans = sum(e["plans"] for e in episodes)
+    by_count: dict[str, dict[str, float]] = {}
+    for n in sorted({e["n_objects"] for e in episodes}):
+        sel = [e for e in episodes if e["n_objects"] == n]
+        by_count[str(n)] = {
+            "episodes": len(sel),
+            "arrangement_success_rate": float(np.mean([e["success"] for e in sel])),
+            "object_placement_rate": float(np.mean([p for e in sel for p in e["placed"]])),
+            "episode_wall_time_median_s": float(np.median([e["episode_wall_time_s"] for e in sel])),
+        }
+    by_class: dict[str, float] = {}
+    for name in sorted({o for e in episodes for o in e["objects"]}):
+        flags = [p for e in episodes for o, p in zip(e["objects"], e["placed"], strict=True) if o == name]
+        by_class[name] = float(np.mean(flags))
+    return {
+        "episodes": len(episodes),
+        "objects": len(placed),
+        "arrangement_success_rate": float(np.mean([e["success"] for e in episodes])),
+        "object_placement_rate": float(np.mean(placed)),
+        "position_error_median_m": float(np.median(pos)),
+        "yaw_error_median_deg": float(np.median(yaw)) if yaw else None,
+        "pick_success_rate": sum(e["moves_placed"] for e in episodes) / max(1, moves),
+        "grasp_attempts": attempts,
+        "grasp_retries": sum(e["grasp_retries"] for e in episodes),
+        "planning_queries": plans,
+        "planning_success_rate": sum(e["plans_succeeded"] for e in episodes) / max(1, plans),
+        "planning_time_median_s": float(np.nanmedian(times)),
+        "planning_time_p95_s": float(np.nanpercentile(times, 95)),
+        "episode_wall_time_median_s": float(np.median([e["episode_wall_time_s"] for e in episodes])),
+        "sim_time_median_s": float(np.median([e["sim_time_s"] for e in episodes])),
+        "truncated_episodes": sum(e["truncated"] for e in episodes),
+        "by_object_count": by_count,
+        "placement_rate_by_class": by_class,
+    }

@@ -1,0 +1,102 @@
+"""OracleGoalAgent: tidies with the simulator's true goal and object poses, the upper bound for perception."""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from fetch_tidy.agents.base import EpisodeReport
+from fetch_tidy.agents.executor import ArmExecutor, EpisodeTruncated
+from fetch_tidy.agents.pick_place import PickPlace, PickPlaceConfig
+from fetch_tidy.errors import ConfigError, SceneError
+from fetch_tidy.geometry import quat_yaw
+from fetch_tidy.motion.ordering import next_move
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class OracleConfig:
+    """Settings of :class:`OracleGoalAgent`.
+
+    Attributes:
+        skill: pick-and-place settings (``skill.grasp`` picks physical or attach grasping).
+        max_moves_per_object: moves allowed per object (buffer moves and re-placements included).
+        clearance: free space the task ordering keeps around footprints, metres.
+    """
+
+    skill: PickPlaceConfig = field(default_factory=PickPlaceConfig)
+    max_moves_per_object: int = 3
+    clearance: float = 0.015
+
+    def __post_init__(self) -> None:
+        if self.max_moves_per_object < 1:
+            raise ConfigError(f"max_moves_per_object={self.max_moves_per_object}; must be >= 1")
+
+
+class OracleGoalAgent:
+    """Reads the goal poses and object poses from the simulator, orders the moves, and picks and places.
+
+    It sees what no robot sees (true poses): an upper bound for the imagined-goal
+    agent, which must get both from camera images. It acts only through the env's
+    ``joint`` action space.
+
+    Args:
+        config: agent settings.
+        seed: seed of its motion planner.
+    """
+
+    name = "oracle"
+
+    def __init__(self, config: OracleConfig | None = None, seed: int = 0) -> None:
+        self.config = config or OracleConfig()
+        self.seed = seed
+
+    def run_episode(
+        self,
+        env: Any,
+        obs: dict[str, Any],
+        on_step: Callable[[dict[str, Any], dict[str, Any]], None] | None = None,
+    ) -> EpisodeReport:
+        """Tidy the table of the episode ``env`` was just reset to."""
+        core = env.unwrapped
+        executor = ArmExecutor(env, on_step)
+        skill = PickPlace(executor, core.object_poses, self.config.skill, self.seed)
+        names = list(core.object_names)
+        goals = [(float(g[0]), float(g[1]), float(g[2])) for g in core.goal_poses]
+        report = EpisodeReport()
+        moves = np.zeros(len(names), int)
+        given_up = np.zeros(len(names), bool)
+        try:
+            while True:
+                poses = core.object_poses()
+                flat = [(float(p[0]), float(p[1]), quat_yaw(p[3:])) for p in poses]
+                try:
+                    move = next_move(names, flat, goals, core.config.table, self.config.clearance, given_up.tolist())
+                except SceneError as exc:
+                    report.gave_up = str(exc)
+                    break
+                if move is None:
+                    break
+                result = skill.move(move.index, move.target)
+                report.moves.append(result)
+                moves[move.index] += 1
+                if moves[move.index] >= self.config.max_moves_per_object:
+                    given_up[move.index] = True
+                if not result.placed:
+                    log.info("move of %s failed: %s", result.name, result.reason)
+        except EpisodeTruncated as exc:
+            report.truncated = True
+            report.gave_up = f"episode truncated: {exc}"
+        if given_up.any() and not report.gave_up:
+            report.gave_up = (
+                f"gave up on {int(given_up.sum())} object(s) after {self.config.max_moves_per_object} moves"
+            )
+        report.steps = executor.steps
+        report.sim_time = executor.steps * executor.dt
+        report.step_wall_time = executor.step_time
+        return report

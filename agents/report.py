@@ -1,0 +1,104 @@
+"""Benchmark reports: a Markdown table and PNG plots of a results.json."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+def markdown_table(results: dict[str, Any]) -> str:
+    """Per-object-count rows and a total row of the main metrics."""
+    s = results["summary"]
+    cfg = results["settings"]
+    lines = [
+        f"Agent `{cfg['agent']}`, object set `{cfg['object_set']}`, grasp `{cfg['grasp']}`, planner "
+        f"`{cfg['planner']}`, {s['episodes']} episodes (seed {cfg['seed']}), "
+        f"{cfg['objects'][0]}-{cfg['objects'][1]} objects.",
+        "",
+        "| objects | episodes | arrangement success | object placement | episode wall time (median) |",
+        "|---|---|---|---|---|",
+    ]
+    for n, row in s["by_object_count"].items():
+        lines.append(
+            f"| {n} | {row['episodes']} | {row['arrangement_success_rate']:.0%} | {row['object_placement_rate']:.1%} "
+            f"| {row['episode_wall_time_median_s']:.1f} s |"
+        )
+    lines.append(
+        f"| **all** | {s['episodes']} | **{s['arrangement_success_rate']:.0%}** | **{s['object_placement_rate']:.1%}** "
+        f"| {s['episode_wall_time_median_s']:.1f} s |"
+    )
+    yaw = "n/a" if s["yaw_error_median_deg"] is None else f"{s['yaw_error_median_deg']:.1f} deg"
+    lines += [
+        "",
+        f"- pick success (moves that ended with the object released at its target): {s['pick_success_rate']:.1%}; "
+        f"grasp attempts {s['grasp_attempts']}, retries {s['grasp_retries']}",
+        f"- planning: {s['planning_queries']} queries, {s['planning_success_rate']:.1%} solved, "
+        f"median {s['planning_time_median_s'] * 1e3:.1f} ms, p95 {s['planning_time_p95_s'] * 1e3:.1f} ms",
+        f"- median errors: position {s['position_error_median_m'] * 100:.2f} cm, yaw {yaw}",
+        f"- median simulated time per episode {s['sim_time_median_s']:.0f} s; "
+        f"truncated episodes {s['truncated_episodes']}",
+        "- placement rate by object: "
+        + ", ".join(f"{k.split('_', 1)[1]} {v:.0%}" for k, v in s["placement_rate_by_class"].items()),
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def plot(results: dict[str, Any], out: Path) -> list[Path]:
+    """``success_vs_objects.png`` and ``time_breakdown.png`` in ``out``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    s, eps = results["summary"], results["episodes"]
+    counts = [int(n) for n in s["by_object_count"]]
+    rows = list(s["by_object_count"].values())
+    paths = []
+    fig, ax = plt.subplots(figsize=(6, 4))
+    x = np.arange(len(counts))
+    ax.bar(x - 0.2, [r["arrangement_success_rate"] for r in rows], 0.4, label="arrangement success")
+    ax.bar(x + 0.2, [r["object_placement_rate"] for r in rows], 0.4, label="object placement")
+    ax.set_xticks(x, [str(c) for c in counts])
+    ax.set_xlabel("objects on the table")
+    ax.set_ylim(0, 1.05)
+    ax.set_ylabel("rate")
+    ax.set_title(
+        f"{results['settings']['agent']} / {results['settings']['object_set']} / {results['settings']['grasp']}"
+    )
+    ax.legend(loc="lower left")
+    fig.tight_layout()
+    paths.append(out / "success_vs_objects.png")
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    parts: dict[str, list[float]] = {"planning": [], "physics + control": [], "other (IK, ordering)": []}
+    for n in counts:
+        sel = [e for e in eps if e["n_objects"] == n]
+        plan = float(np.mean([e["planning_wall_time_s"] for e in sel]))
+        step = float(np.mean([e["step_wall_time_s"] for e in sel]))
+        wall = float(np.mean([e["episode_wall_time_s"] for e in sel]))
+        parts["planning"].append(plan)
+        parts["physics + control"].append(step)
+        parts["other (IK, ordering)"].append(max(0.0, wall - plan - step))
+    bottom = np.zeros(len(counts))
+    for label, vals in parts.items():
+        ax.bar([str(c) for c in counts], vals, bottom=bottom, label=label)
+        bottom += np.array(vals)
+    ax.set_xlabel("objects on the table")
+    ax.set_ylabel("mean wall seconds per episode")
+    ax.set_title("where an episode's wall time goes")
+    ax.legend()
+    fig.tight_layout()
+    paths.append(out / "time_breakdown.png")
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+    return paths
+
+
+def write_report(results: dict[str, Any], out: Path) -> None:
+    """Write ``results.md`` and the plots next to ``results.json``."""
+    (out / "results.md").write_text(markdown_table(results))
+    plot(results, out)

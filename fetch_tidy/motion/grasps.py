@@ -1,0 +1,111 @@
+"""Top-down grasps of the Fetch gripper: where the grip site goes and which way the fingers close."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from fetch_tidy import constants as C
+from fetch_tidy.motion.ik import TOP_DOWN_QUAT
+from fetch_tidy.scene.catalog import object_info
+
+#: Distance from the grip site down to the fingertips when the gripper points down, metres.
+FINGERTIP_BELOW_GRIP = 0.0185
+#: Widest object the fingers close on with room to spare (they open to 10.2 cm), metres.
+MAX_GRASP_WIDTH = 0.092
+#: Fingertips stop this far above the table, metres.
+TIP_CLEARANCE = 0.008
+#: How far the fingertips reach down from an object's top, metres: deepest first (the firmest
+#: hold); shallower grasps lift the palm over taller neighbours.
+GRASP_DEPTHS = (0.05, 0.035, 0.02)
+
+
+def hand_quat(yaw: float) -> npt.NDArray[np.float64]:
+    """Gripper orientation (w, x, y, z) pointing down, turned by ``yaw`` about +z; yaw 0 closes along world y."""
+    q = np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
+    out = np.zeros(4)
+    w1, x1, y1, z1 = q
+    w2, x2, y2, z2 = TOP_DOWN_QUAT
+    out[:] = (
+        w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+        w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+        w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+        w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+    )
+    return out
+
+
+def wrap_angle(angle: float) -> float:
+    """``angle`` in (-pi, pi]."""
+    a = math.fmod(angle + math.pi, 2 * math.pi)
+    if a <= 0:
+        a += 2 * math.pi
+    return a - math.pi
+
+
+@dataclass(frozen=True)
+class Grasp:
+    """A top-down grasp of one object.
+
+    Attributes:
+        hand_yaw: gripper yaw (radians, in (-pi, pi]); fingers close along (-sin, cos) of it.
+        offset: hand yaw minus object yaw at the grasp (in (-pi, pi]); the place yaw is goal yaw plus this.
+        grip_height: grip-site height above the object's bottom, metres.
+        width: object width between the fingers, metres.
+    """
+
+    hand_yaw: float
+    offset: float
+    grip_height: float
+    width: float
+
+    @property
+    def opening(self) -> float:
+        """Per-finger opening (metres) for the approach: the width plus 1.5 cm a side, capped."""
+        return min(C.FINGER_OPEN, self.width / 2 + 0.015)
+
+
+def grip_heights(name: str) -> list[float]:
+    """Grip-site heights above the object's bottom for top-down grasps of ``name``, metres, deepest first."""
+    h = object_info(name).height
+    tips = sorted({round(max(TIP_CLEARANCE, h - d), 4) for d in GRASP_DEPTHS})
+    return [t + FINGERTIP_BELOW_GRIP for t in tips]
+
+
+def top_down_grasps(name: str, yaw: float, n_symmetric: int = 4) -> list[Grasp]:
+    """Candidate top-down grasps of ``name`` standing with heading ``yaw``, best first.
+
+    Boxes and bottles are closed across a side narrower than :data:`MAX_GRASP_WIDTH`
+    (the narrower side first), from either side (hand yaws half a turn apart: the
+    fingers look the same, but the object then turns with the hand differently);
+    rotationally symmetric objects at ``2 * n_symmetric`` headings. An empty list
+    means the object is too wide for the gripper.
+    """
+    info = object_info(name)
+    hx, hy = info.half_extents
+    out = []
+    for z in grip_heights(name):
+        if info.symmetric:
+            if 2 * hx > MAX_GRASP_WIDTH:
+                return []
+            hands = [math.pi / 2 + k * math.pi / n_symmetric for k in range(2 * n_symmetric)]  # close along x first
+            out += [Grasp(wrap_angle(h), wrap_angle(h - yaw), z, 2 * hx) for h in hands]
+            continue
+        for width, direction in sorted([(2 * hx, 0.0), (2 * hy, math.pi / 2)]):
+            if width > MAX_GRASP_WIDTH:
+                continue
+            for flip in (0.0, math.pi):
+                # Fingers close along the hand's y axis: hand yaw = closing direction - pi/2.
+                hand = wrap_angle(yaw + direction - math.pi / 2 + flip)
+                out.append(Grasp(hand, wrap_angle(hand - yaw), z, width))
+    return out
+
+
+def place_yaws(grasp: Grasp, goal_yaw: float, symmetric: bool, n_symmetric: int = 4) -> list[float]:
+    """Hand yaws that put the held object at ``goal_yaw`` (any of several for a symmetric object)."""
+    if symmetric:
+        return [wrap_angle(math.pi / 2 + k * math.pi / n_symmetric) for k in range(2 * n_symmetric)]
+    return [wrap_angle(goal_yaw + grasp.offset)]

@@ -1,0 +1,137 @@
+"""Task ordering: which object to move next so none is put where another still stands.
+
+Objects are oriented rectangles on the table (their footprints, grown by a
+clearance for the fingers). An object may go to its goal once no other object
+stands on that goal; when every remaining goal is taken (a cycle, e.g. two
+objects that swap places), one blocking object goes to a free buffer spot first.
+Objects already at their goal are left alone.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from fetch_tidy.errors import SceneError
+from fetch_tidy.scene.catalog import object_info
+from fetch_tidy.scene.footprint import Pose2, footprint_corners, footprints_overlap
+from fetch_tidy.scene.table import Table
+
+
+@dataclass(frozen=True)
+class Move:
+    """One pick-and-place: object index, where it goes (x, y, yaw), and whether that is a buffer spot."""
+
+    index: int
+    target: Pose2
+    to_buffer: bool
+
+
+def at_goal(name: str, pose: Pose2, goal: Pose2, pos_tol: float = 0.02, yaw_tol: float = math.radians(10.0)) -> bool:
+    """True when ``pose`` is within ``pos_tol`` metres and ``yaw_tol`` (ignored for symmetric objects) of ``goal``."""
+    if math.hypot(pose[0] - goal[0], pose[1] - goal[1]) > pos_tol:
+        return False
+    if object_info(name).symmetric:
+        return True
+    return abs(math.remainder(pose[2] - goal[2], 2 * math.pi)) <= yaw_tol
+
+
+def _blocked(i: int, names: Sequence[str], poses: Sequence[Pose2], goals: Sequence[Pose2], clearance: float) -> bool:
+    return any(
+        j != i and footprints_overlap(names[i], goals[i], names[j], poses[j], clearance) for j in range(len(names))
+    )
+
+
+def buffer_spot(
+    i: int,
+    names: Sequence[str],
+    poses: Sequence[Pose2],
+    goals: Sequence[Pose2],
+    table: Table,
+    clearance: float,
+    step: float = 0.02,
+) -> Pose2 | None:
+    """A reachable spot for object ``i`` that overlaps no goal and no other object, nearest to where it stands."""
+    x0, x1 = table.x_range
+    y0, y1 = -table.work_half_width + table.center[1], table.work_half_width + table.center[1]
+    best: tuple[float, Pose2] | None = None
+    for x in np.arange(x0, x1 + 1e-9, step):
+        for y in np.arange(y0, y1 + 1e-9, step):
+            spot = (float(x), float(y), poses[i][2])
+            if not table.reachable(spot[0], spot[1]):
+                continue
+            corners = footprint_corners(names[i], spot)
+            if not table.footprint_on_table([tuple(c) for c in corners]):
+                continue
+            if any(footprints_overlap(names[i], spot, names[j], goals[j], clearance) for j in range(len(names))):
+                continue
+            if any(
+                j != i and footprints_overlap(names[i], spot, names[j], poses[j], clearance) for j in range(len(names))
+            ):
+                continue
+            d = math.hypot(spot[0] - poses[i][0], spot[1] - poses[i][1])
+            if best is None or d < best[0]:
+                best = (d, spot)
+    return None if best is None else best[1]
+
+
+def next_move(
+    names: Sequence[str],
+    poses: Sequence[Pose2],
+    goals: Sequence[Pose2],
+    table: Table,
+    clearance: float = 0.015,
+    done: Sequence[bool] | None = None,
+) -> Move | None:
+    """The next move toward the goals, or None when every object is at its goal.
+
+    Args:
+        names / poses / goals: object classes, current and goal (x, y, yaw), one per object.
+        table: where buffer spots may go.
+        clearance: free space kept around footprints for the fingers, metres.
+        done: objects to count as at their goal regardless of the tolerance check.
+
+    Raises:
+        SceneError: a cycle cannot be broken because no buffer spot is free.
+    """
+    n = len(names)
+    finished = [(done is not None and done[i]) or at_goal(names[i], poses[i], goals[i]) for i in range(n)]
+    pending = [i for i in range(n) if not finished[i]]
+    if not pending:
+        return None
+    free = [i for i in pending if not _blocked(i, names, poses, goals, clearance)]
+    if free:
+        # Farthest goals first: the arm then never reaches over objects it has just placed.
+        i = max(free, key=lambda k: (goals[k][0], -k))
+        return Move(i, goals[i], False)
+    # A cycle: move one object that stands on a pending goal out of the way.
+    blockers = [
+        j
+        for j in pending
+        if any(footprints_overlap(names[i], goals[i], names[j], poses[j], clearance) for i in pending)
+    ]
+    for j in blockers:
+        spot = buffer_spot(j, names, poses, goals, table, clearance)
+        if spot is not None:
+            return Move(j, spot, True)
+    if not blockers:
+        raise SceneError("every remaining goal is taken by objects that cannot be moved")
+    raise SceneError("every remaining goal is taken and no buffer spot is free on the table")
+
+
+def plan_order(
+    names: Sequence[str], poses: Sequence[Pose2], goals: Sequence[Pose2], table: Table, clearance: float = 0.015
+) -> list[Move]:
+    """The whole sequence of moves, assuming each move puts its object exactly at its target."""
+    current = list(poses)
+    moves: list[Move] = []
+    for _ in range(3 * len(names) + 1):
+        move = next_move(names, current, goals, table, clearance)
+        if move is None:
+            return moves
+        moves.append(move)
+        current[move.index] = move.target
+    raise SceneError("task ordering did not converge")

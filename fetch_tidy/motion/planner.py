@@ -1,0 +1,166 @@
+"""Joint-space motion planning of the Fetch arm with OMPL (RRT-Connect by default)."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+from ompl import base as ob
+from ompl import geometric as og
+from ompl import util as ou
+
+from fetch_tidy.errors import ConfigError
+from fetch_tidy.motion.collision import CollisionChecker
+
+#: Planner names :class:`PlannerConfig` accepts, mapped to OMPL's geometric planners.
+PLANNERS: dict[str, type] = {
+    "RRTConnect": og.RRTConnect,
+    "RRT": og.RRT,
+    "RRTstar": og.RRTstar,
+    "PRM": og.PRM,
+    "KPIECE1": og.KPIECE1,
+    "BKPIECE1": og.BKPIECE1,
+    "LBKPIECE1": og.LBKPIECE1,
+}
+
+ou.setLogLevel(ou.LogLevel.LOG_WARN)
+
+
+def _seed_ompl(seed: int) -> None:
+    """Seed OMPL's process-wide generator; OMPL allows this only before its first random number,
+    so later calls in the same process keep the first seed (plans stay reproducible per process)."""
+    if ou.RNG.getSeed() != int(seed) + 1 and not _OMPL_SEEDED:
+        ou.RNG.setSeed(int(seed) + 1)  # OMPL rejects seed 0
+    _OMPL_SEEDED.append(True)
+
+
+_OMPL_SEEDED: list[bool] = []  # OMPL's generator is process-global; remember that it was seeded
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Settings of :class:`MotionPlanner`.
+
+    Attributes:
+        planner: OMPL planner name, one of :data:`PLANNERS`.
+        timeout: seconds per planning attempt.
+        attempts: attempts (each with a fresh planner) before giving up.
+        resolution: collision-check step along edges, radians (max-norm).
+        simplify_time: seconds of OMPL path simplification (shortcuts, smoothing); 0 turns it off.
+    """
+
+    planner: str = "RRTConnect"
+    timeout: float = 1.0
+    attempts: int = 3
+    resolution: float = 0.02
+    simplify_time: float = 0.05
+
+    def __post_init__(self) -> None:
+        if self.planner not in PLANNERS:
+            raise ConfigError(f"planner={self.planner!r}; allowed: {', '.join(PLANNERS)}")
+        if self.timeout <= 0 or self.attempts < 1 or self.resolution <= 0 or self.simplify_time < 0:
+            raise ConfigError("timeout and resolution must be positive, attempts >= 1, simplify_time >= 0")
+
+
+@dataclass
+class PlanResult:
+    """Outcome of a planning query.
+
+    Attributes:
+        success: a collision-free path was found.
+        path: (n, 8) waypoints, start first, goal last (empty on failure).
+        planning_time: wall seconds spent, all attempts and simplification included.
+        attempts: attempts used.
+        checks: collision checks made.
+        reason: why it failed ("" on success).
+    """
+
+    success: bool
+    path: npt.NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 8)))
+    planning_time: float = 0.0
+    attempts: int = 0
+    checks: int = 0
+    reason: str = ""
+
+
+class MotionPlanner:
+    """Plans collision-free torso + arm paths between configurations.
+
+    Args:
+        checker: collision checker holding the world to avoid.
+        lower / upper: joint limits (8,) of torso + arm.
+        config: planner settings.
+        seed: seed of OMPL's random generator (plans are reproducible for one seed).
+    """
+
+    def __init__(
+        self,
+        checker: CollisionChecker,
+        lower: npt.ArrayLike,
+        upper: npt.ArrayLike,
+        config: PlannerConfig | None = None,
+        seed: int = 0,
+    ) -> None:
+        self.checker = checker
+        self.config = config or PlannerConfig()
+        self.lower = np.asarray(lower, dtype=np.float64)
+        self.upper = np.asarray(upper, dtype=np.float64)
+        self.dim = len(self.lower)
+        _seed_ompl(seed)
+        self._space = ob.RealVectorStateSpace(self.dim)
+        bounds = ob.RealVectorBounds(self.dim)
+        for i in range(self.dim):
+            bounds.setLow(i, float(self.lower[i]))
+            bounds.setHigh(i, float(self.upper[i]))
+        self._space.setBounds(bounds)
+        self._extent = float(self._space.getMaximumExtent())
+
+    def _state(self, q: npt.NDArray[np.float64]) -> ob.State:
+        s = self._space.allocState()
+        for i in range(self.dim):
+            s[i] = float(q[i])
+        return s
+
+    def _valid(self, s: ob.State) -> bool:
+        return self.checker.is_free([s[i] for i in range(self.dim)])
+
+    def plan(self, q_start: npt.ArrayLike, q_goal: npt.ArrayLike) -> PlanResult:
+        """A collision-free path from ``q_start`` to ``q_goal`` (torso + arm, (8,) each)."""
+        t0 = time.perf_counter()
+        c0 = self.checker.checks
+        start = np.clip(np.asarray(q_start, dtype=np.float64), self.lower, self.upper)
+        goal = np.asarray(q_goal, dtype=np.float64)
+        if np.any(goal < self.lower - 1e-3) or np.any(goal > self.upper + 1e-3):
+            return self._fail("goal outside the joint limits", t0, c0, 0)
+        goal = np.clip(goal, self.lower, self.upper)  # IK may overshoot a limit by a hair
+        for label, q in (("start", start), ("goal", goal)):
+            hits = self.checker.collisions(q)
+            if hits:
+                a, b, dist = hits[0]
+                return self._fail(f"{label} in collision: {a} / {b} ({dist * 100:.1f} cm)", t0, c0, 0)
+        # A straight line is the best path when it is free: no sampling needed.
+        if self.checker.segment_free(start, goal, self.config.resolution):
+            return PlanResult(True, np.stack([start, goal]), time.perf_counter() - t0, 0, self.checker.checks - c0)
+        cfg = self.config
+        for attempt in range(1, cfg.attempts + 1):
+            ss = og.SimpleSetup(self._space)
+            ss.setStateValidityChecker(self._valid)
+            si = ss.getSpaceInformation()
+            si.setStateValidityCheckingResolution(cfg.resolution / self._extent)
+            ss.setPlanner(PLANNERS[cfg.planner](si))
+            ss.setStartAndGoalStates(self._state(start), self._state(goal))
+            solved = ss.solve(cfg.timeout)
+            if bool(solved) and ss.haveExactSolutionPath():
+                if cfg.simplify_time > 0:
+                    ss.simplifySolution(cfg.simplify_time)
+                states = ss.getSolutionPath().getStates()
+                path = np.array([[s[i] for i in range(self.dim)] for s in states])
+                return PlanResult(True, path, time.perf_counter() - t0, attempt, self.checker.checks - c0)
+        return self._fail(f"no path in {cfg.attempts} x {cfg.timeout:.1f} s of {cfg.planner}", t0, c0, cfg.attempts)
+
+    def _fail(self, reason: str, t0: float, c0: int, attempts: int) -> PlanResult:
+        return PlanResult(
+            False, np.zeros((0, self.dim)), time.perf_counter() - t0, attempts, self.checker.checks - c0, reason
+        )

@@ -1,0 +1,64 @@
+"""The arrangement benchmark: results files, resuming, and parallel runs identical to serial ones."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from fetch_tidy.agents.benchmark import BenchmarkConfig, run_benchmark
+from fetch_tidy.cli import main
+from fetch_tidy.errors import ConfigError
+
+TIMING_KEYS = ("planning_times_s", "planning_wall_time_s", "step_wall_time_s", "episode_wall_time_s", "video")
+
+
+def _strip(records):
+    return [{k: v for k, v in r.items() if k not in TIMING_KEYS} for r in records]
+
+
+@pytest.mark.slow
+@pytest.mark.ci_subset
+def test_parallel_run_matches_serial_and_resumes(tmp_path):
+    cfg = BenchmarkConfig(episodes=3, seed=5, objects=(2, 3), object_set="proxy", workers=1)
+    serial = run_benchmark(cfg, tmp_path / "serial", progress=False)
+    parallel = run_benchmark(BenchmarkConfig(**{**cfg.__dict__, "workers": 2}), tmp_path / "par", progress=False)
+    assert _strip(serial["episodes"]) == _strip(parallel["episodes"])
+    s = serial["summary"]
+    for key in (
+        "arrangement_success_rate",
+        "object_placement_rate",
+        "planning_time_median_s",
+        "planning_time_p95_s",
+        "episode_wall_time_median_s",
+    ):
+        assert key in s
+    out = tmp_path / "serial"
+    assert (out / "results.md").read_text().startswith("Agent `oracle`")
+    assert (out / "success_vs_objects.png").stat().st_size > 1000 and (out / "time_breakdown.png").exists()
+    # A rerun finds every episode done and recomputes the same summary without running any.
+    (out / "episodes" / "ep0001.json").unlink()
+    again = run_benchmark(cfg, out, progress=False)
+    assert _strip(again["episodes"]) == _strip(serial["episodes"])
+    assert json.loads((out / "results.json").read_text())["summary"]["episodes"] == 3
+
+
+def test_resuming_with_other_settings_is_refused(tmp_path):
+    (tmp_path / "settings.json").write_text(json.dumps({"agent": "oracle", "seed": 99}))
+    with pytest.raises(ConfigError, match="other settings"):
+        run_benchmark(BenchmarkConfig(episodes=1, object_set="proxy"), tmp_path, progress=False)
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--objects", "9-4"], "MIN-MAX"),
+        (["--agent", "psychic"], "invalid choice"),
+        (["--episodes", "0"], "whole number"),
+        (["--grasp", "glue"], "invalid choice"),
+    ],
+)
+def test_cli_rejects_bad_arguments(args, message, capsys):
+    with pytest.raises(SystemExit):
+        main(["benchmark", *args])
+    assert message in capsys.readouterr().err

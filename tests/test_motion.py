@@ -1,0 +1,92 @@
+"""Collision checking and RRT-Connect planning of the Fetch arm in a FetchTidy scene."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fetch_tidy.envs import FetchTidyEnv
+from fetch_tidy.envs.fetch_tidy_env import READY_SEED
+from fetch_tidy.errors import ConfigError
+from fetch_tidy.motion.collision import CollisionChecker
+from fetch_tidy.motion.grasps import hand_quat, top_down_grasps
+from fetch_tidy.motion.ik import ArmIK
+from fetch_tidy.motion.planner import MotionPlanner, PlannerConfig
+
+
+@pytest.fixture(scope="module")
+def scene(tmp_path_factory):
+    env = FetchTidyEnv(object_set="proxy", cache_dir=tmp_path_factory.mktemp("cache"))
+    env.reset(seed=3, options={"objects": ["003_cracker_box", "006_mustard_bottle", "005_tomato_soup_can"]})
+    yield env
+    env.close()
+
+
+def _limits(env):
+    m = env.model
+    j = m.actuator_trnid[env.scene.act_planning, 0]
+    return m.jnt_range[j, 0], m.jnt_range[j, 1]
+
+
+def test_checker_sees_table_objects_and_the_tuck_is_free(scene):
+    checker = CollisionChecker(scene.scene, clearance=0.01)
+    checker.sync(scene.data.qpos)
+    assert checker.is_free(scene.data.qpos[scene.scene.qpos_planning])  # the tucked start pose
+    ik = ArmIK()
+    box = scene.object_poses()[0]
+    # The gripper inside the cracker box: a collision with that object.
+    r = ik.solve(box[:3] + [0, 0, 0.08], hand_quat(0.0), READY_SEED)
+    assert r.converged
+    hits = checker.collisions(r.q)
+    assert any("object0" in (a, b) for a, b, _ in hits)
+    checker.ignore((0,))
+    assert not any("object0" in (a, b) for a, b, _ in checker.collisions(r.q))
+    # Fingertips 5 mm into the table top.
+    low = ik.solve([0.55, 0.3, scene.config.table.height + 0.0185 - 0.005], hand_quat(0.0), READY_SEED)
+    assert low.converged and any("table" in (a, b) for a, b, _ in checker.collisions(low.q))
+
+
+def test_planned_paths_are_collision_free_at_fine_resolution(scene):
+    checker = CollisionChecker(scene.scene, clearance=0.01)
+    checker.sync(scene.data.qpos)
+    lo, hi = _limits(scene)
+    planner = MotionPlanner(checker, lo, hi, PlannerConfig(timeout=2.0), seed=1)
+    ik = ArmIK()
+    start = scene.data.qpos[scene.scene.qpos_planning].copy()
+    names = scene.object_names
+    fine = CollisionChecker(scene.scene, clearance=0.0)
+    fine.sync(scene.data.qpos)
+    for slot, pose in enumerate(scene.object_poses()):
+        g = top_down_grasps(names[slot], 0.0)[0]
+        # Above the object, beyond the other objects: the path has to leave the tuck and swing over the table.
+        r = ik.solve_seeds(pose[:3] + [0, 0, 0.3], hand_quat(g.hand_yaw), [READY_SEED])
+        assert r.converged
+        result = planner.plan(start, r.q)
+        assert result.success, result.reason
+        np.testing.assert_allclose(result.path[0], start, atol=1e-9)
+        np.testing.assert_allclose(result.path[-1], r.q, atol=1e-6)
+        for a, b in zip(result.path[:-1], result.path[1:], strict=True):
+            assert fine.segment_free(a, b, step=0.002)
+        start = r.q
+
+
+def test_failures_say_why(scene):
+    checker = CollisionChecker(scene.scene)
+    checker.sync(scene.data.qpos)
+    lo, hi = _limits(scene)
+    planner = MotionPlanner(checker, lo, hi, PlannerConfig(timeout=0.2, attempts=1))
+    start = scene.data.qpos[scene.scene.qpos_planning].copy()
+    outside = start.copy()
+    outside[1] = hi[1] + 0.5
+    assert "joint limits" in planner.plan(start, outside).reason
+    ik = ArmIK()
+    box = scene.object_poses()[0]
+    inside = ik.solve(box[:3] + [0, 0, 0.08], hand_quat(0.0), READY_SEED).q
+    res = planner.plan(start, inside)
+    assert not res.success and "goal in collision" in res.reason and "object0" in res.reason
+
+
+def test_planner_is_chosen_by_name():
+    assert PlannerConfig(planner="PRM").planner == "PRM"
+    with pytest.raises(ConfigError, match="RRTConnect"):
+        PlannerConfig(planner="Dijkstra")

@@ -1,0 +1,67 @@
+"""Task ordering: nothing is placed on a standing object; cycles go through a buffer; done objects stay."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from fetch_tidy.errors import SceneError
+from fetch_tidy.motion.ordering import at_goal, next_move, plan_order
+from fetch_tidy.scene.footprint import footprints_overlap
+from fetch_tidy.scene.table import Table
+
+TABLE = Table()
+SOUP = "005_tomato_soup_can"
+GEL = "009_gelatin_box"
+
+
+def _replay(names, poses, goals):
+    """Apply the planned moves and check that no move lands on an object that still stands there."""
+    current = list(poses)
+    moves = plan_order(names, poses, goals, TABLE)
+    for m in moves:
+        for j, other in enumerate(current):
+            if j != m.index:
+                assert not footprints_overlap(names[m.index], m.target, names[j], other), (m, j)
+        current[m.index] = m.target
+    return moves, current
+
+
+def test_two_objects_that_swap_places_use_a_buffer():
+    names = [SOUP, SOUP]
+    a, b = (0.55, 0.0, 0.0), (0.55, 0.1, 0.0)
+    moves, final = _replay(names, [a, b], [b, a])
+    assert len(moves) == 3 and moves[0].to_buffer
+    assert all(at_goal(n, p, g) for n, p, g in zip(names, final, [b, a], strict=True))
+
+
+def test_a_three_cycle_is_broken_once():
+    names = [SOUP, GEL, SOUP]
+    spots = [(0.5, -0.12, 0.0), (0.5, 0.0, 0.0), (0.5, 0.12, 0.0)]
+    goals = [spots[1], spots[2], spots[0]]
+    moves, final = _replay(names, spots, goals)
+    assert sum(m.to_buffer for m in moves) == 1 and len(moves) == 4
+    assert all(at_goal(n, p, g) for n, p, g in zip(names, final, goals, strict=True))
+
+
+def test_objects_at_their_goal_are_left_alone_and_free_goals_go_first():
+    names = [SOUP, GEL, SOUP]
+    poses = [(0.5, 0.0, 0.0), (0.6, 0.3, 0.4), (0.45, -0.25, 0.0)]
+    goals = [(0.5, 0.005, 1.0), (0.62, -0.1, 0.0), (0.5, 0.2, 0.0)]  # object 0 is there (a can: yaw ignored)
+    moves, _ = _replay(names, poses, goals)
+    assert [m.index for m in moves] == [1, 2]  # the farther goal first
+    assert next_move(names, goals, goals, TABLE) is None
+
+
+def test_a_box_turned_too_far_is_not_at_its_goal():
+    assert not at_goal(GEL, (0.5, 0.0, math.radians(20)), (0.5, 0.0, 0.0))
+    assert at_goal(GEL, (0.5, 0.0, math.radians(5)), (0.5, 0.0, 0.0))
+
+
+def test_no_buffer_spot_is_an_error():
+    tiny = Table(half_size=(0.12, 0.12), center=(0.5, 0.0), work_half_width=0.1)
+    names = [SOUP, SOUP]
+    a, b = (0.45, 0.0, 0.0), (0.55, 0.0, 0.0)
+    with pytest.raises(SceneError, match="buffer"):
+        next_move(names, [a, b], [b, a], tiny)

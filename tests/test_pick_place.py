@@ -1,0 +1,68 @@
+"""Pick-and-place in FetchTidy-v0: friction grasps carry objects with no weld; the oracle tidies a small table."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fetch_tidy.agents.executor import ArmExecutor
+from fetch_tidy.agents.oracle import OracleConfig, OracleGoalAgent
+from fetch_tidy.agents.pick_place import PickPlace, PickPlaceConfig
+from fetch_tidy.envs import FetchTidyEnv
+from fetch_tidy.errors import ConfigError
+from fetch_tidy.judge import judge_arrangement
+
+
+@pytest.fixture
+def env(cache_dir):
+    e = FetchTidyEnv(object_set="proxy", cache_dir=cache_dir, min_objects=1, max_objects=3)
+    yield e
+    e.close()
+
+
+def _carry(env, grasp):
+    env.reset(seed=4, options={"objects": ["005_tomato_soup_can", "009_gelatin_box"]})
+    table = env.config.table.height
+    held = []
+
+    def on_step(obs, info):
+        obj = env.object_poses()[0]
+        grip = env.data.site_xpos[env.scene.grip_site]
+        if obj[2] > table + 0.03:  # off the table: only the hand can hold it up
+            held.append((obj[:3] - grip, env.data.eq_active.copy()))
+
+    skill = PickPlace(ArmExecutor(env, on_step), env.object_poses, PickPlaceConfig(grasp=grasp))
+    target = (0.62, -0.25, 0.0)
+    report = skill.move(0, target)
+    return report, held, target
+
+
+def test_a_friction_grasp_carries_the_object_with_no_equality_active(env):
+    report, held, target = _carry(env, "physical")
+    assert report.placed, report.reason
+    assert len(held) > 50  # lifted for two seconds at least
+    offsets = np.array([h[0] for h in held])
+    assert np.ptp(offsets, axis=0).max() < 0.02  # it moves with the hand
+    assert not any(h[1].any() for h in held)  # and no weld holds it
+    final = env.object_poses()[0]
+    assert np.hypot(final[0] - target[0], final[1] - target[1]) < 0.03
+
+
+def test_attach_mode_welds_only_while_held(env):
+    report, held, _ = _carry(env, "attach")
+    assert report.placed, report.reason
+    assert held and all(h[1][env.scene.slot_welds[0]] for h in held)
+    assert not env.data.eq_active.any()
+
+
+def test_bad_grasp_mode_is_rejected():
+    with pytest.raises(ConfigError, match="physical, attach"):
+        PickPlaceConfig(grasp="glue")
+
+
+def test_the_oracle_tidies_three_objects(env):
+    env.reset(seed=11, options={"objects": ["003_cracker_box", "005_tomato_soup_can", "008_pudding_box"]})
+    report = OracleGoalAgent(OracleConfig()).run_episode(env, {})
+    verdict = judge_arrangement(env.object_names, env.object_poses(), env.goal_poses, env.config.table)
+    assert verdict.success, (report, verdict)
+    assert report.moves and all(m.placed for m in report.moves)
