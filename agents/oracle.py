@@ -71,24 +71,34 @@ class OracleGoalAgent:
         report = EpisodeReport()
         moves = np.zeros(len(names), int)
         given_up = np.zeros(len(names), bool)
+        # Objects the skill could not even start on (no free grasp or place pose now, e.g. a
+        # neighbour in the fingers' way): set aside until some other object has moved.
+        waiting = np.zeros(len(names), bool)
         try:
             while True:
                 poses = core.object_poses()
                 flat = [(float(p[0]), float(p[1]), quat_yaw(p[3:])) for p in poses]
+                done = (given_up | waiting).tolist()
                 try:
-                    move = next_move(names, flat, goals, core.config.table, self.config.clearance, given_up.tolist())
+                    move = next_move(names, flat, goals, core.config.table, self.config.clearance, done)
                 except SceneError as exc:
                     report.gave_up = str(exc)
                     break
                 if move is None:
+                    if waiting.any():
+                        report.gave_up = f"no grasp or place pose free for {int(waiting.sum())} object(s)"
                     break
                 result = skill.move(move.index, move.target)
                 report.moves.append(result)
+                if not result.placed:
+                    log.info("move of %s failed: %s", result.name, result.reason)
+                if not result.placed and not result.executed:
+                    waiting[move.index] = True
+                    continue
+                waiting[:] = False
                 moves[move.index] += 1
                 if moves[move.index] >= self.config.max_moves_per_object:
                     given_up[move.index] = True
-                if not result.placed:
-                    log.info("move of %s failed: %s", result.name, result.reason)
         except EpisodeTruncated as exc:
             report.truncated = True
             report.gave_up = f"episode truncated: {exc}"

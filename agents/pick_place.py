@@ -19,6 +19,7 @@ from fetch_tidy.motion.grasps import (
     FINGERTIP_BELOW_GRIP,
     Grasp,
     hand_quat,
+    hand_yaw_of,
     place_yaws,
     top_down_grasps,
     wrap_angle,
@@ -84,7 +85,8 @@ class MoveReport:
         slot / name: the object.
         target: (x, y, yaw) it was taken to.
         placed: the skill released it at the target (the agent checks where it ended up).
-        attempts: grasp attempts (1 when the first grasp held).
+        executed: the robot moved (False when no grasp or place pose was free, nothing was tried).
+        attempts: grasp attempts the robot made (1 when the first grasp held).
         plans: every planning query of the move.
         reason: why the move failed ("" when placed).
     """
@@ -93,6 +95,7 @@ class MoveReport:
     name: str
     target: tuple[float, float, float]
     placed: bool = False
+    executed: bool = False
     attempts: int = 0
     plans: list[PlanResult] = field(default_factory=list)
     reason: str = ""
@@ -213,18 +216,65 @@ class PickPlace:
             if pick is None:
                 continue
             q_grasp, q_pre = pick
-            place_pos = np.array([gx, gy, self.table.height + g.grip_height + cfg.place_drop])
-            pq = hand_quat(yaw)
-            place = self.ik.solve_seeds(place_pos, pq, [q_grasp, *self._seeds(gx, gy)])
-            if not place.converged or not self._free(place.q, g.opening, (slot,), CONTACT_CLEARANCE):
-                why = "no collision-free place pose"
+            # As planned, the object sits centred between the fingers at the grasp height.
+            placed = self._place(slot, g, (gx, gy), yaw, np.zeros(2), g.grip_height, q_grasp)
+            if isinstance(placed, str):
+                why = placed
                 continue
-            preplace = self.ik.solve(place_pos + [0, 0, cfg.lift], pq, place.q)
-            if not preplace.converged or not self._free(preplace.q, g.opening, (slot,)):
-                why = "the spot above the place pose is unreachable or taken"
-                continue
-            return _MovePlan(g, q_pre, q_grasp, place.q, preplace.q, pq)
+            return _MovePlan(g, q_pre, q_grasp, *placed)
         return why
+
+    def _place(
+        self,
+        slot: int,
+        g: Grasp,
+        goal_xy: tuple[float, float],
+        hand_yaw: float,
+        offset_xy: npt.NDArray[np.float64],
+        height: float,
+        seed: npt.NDArray[np.float64],
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]] | str:
+        """Place and pre-place joint values and the hand quaternion that set the object down at ``goal_xy``.
+
+        ``offset_xy`` is the object's position in the hand's frame (turning with the hand yaw)
+        and ``height`` the grip site above the object's bottom, both as held.
+        """
+        c, s_ = math.cos(hand_yaw), math.sin(hand_yaw)
+        shift = np.array([c * offset_xy[0] - s_ * offset_xy[1], s_ * offset_xy[0] + c * offset_xy[1]])
+        place_pos = np.array(
+            [goal_xy[0] - shift[0], goal_xy[1] - shift[1], self.table.height + height + self.config.place_drop]
+        )
+        pq = hand_quat(hand_yaw)
+        place = self.ik.solve_seeds(place_pos, pq, [seed, *self._seeds(goal_xy[0], goal_xy[1])])
+        if not place.converged or not self._free(place.q, g.opening, (slot,), CONTACT_CLEARANCE):
+            return "no collision-free place pose"
+        preplace = self.ik.solve(place_pos + [0, 0, self.config.lift], pq, place.q)
+        if not preplace.converged or not self._free(preplace.q, g.opening, (slot,)):
+            return "the spot above the place pose is unreachable or taken"
+        return place.q, preplace.q, pq
+
+    def _replan_place(
+        self, slot: int, name: str, g: Grasp, target: tuple[float, float, float], poses: npt.NDArray[np.float64]
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]] | None:
+        """The place poses for the object as it is actually held (it may turn or slide as the fingers close)."""
+        held = poses[slot]
+        grip, quat = self.ik.grip_pose(self.executor.q)
+        hand = hand_yaw_of(quat)
+        c, s_ = math.cos(hand), math.sin(hand)
+        d = held[:2] - grip[:2]
+        offset_xy = np.array([c * d[0] + s_ * d[1], -s_ * d[0] + c * d[1]])  # in the hand's yaw frame
+        height = float(grip[2] - held[2])
+        turn = wrap_angle(quat_yaw(held[3:]) - hand)  # object yaw relative to the hand
+        if object_info(name).symmetric:
+            yaws = sorted(place_yaws(g, target[2], True), key=lambda y: abs(wrap_angle(y - hand)))
+        else:
+            yaws = [wrap_angle(target[2] - turn)]
+        self.checker.hold(None)  # place checks ignore the held object's slot anyway
+        for yaw in yaws:
+            placed = self._place(slot, g, (target[0], target[1]), yaw, offset_xy, height, self.executor.q)
+            if not isinstance(placed, str):
+                return placed
+        return None
 
     def _transit(self, q_goal: npt.NDArray[np.float64], speed: float, report: MoveReport) -> bool:
         self._escape(report)
@@ -261,8 +311,7 @@ class PickPlace:
         name = self.core.object_names[slot]
         poses = self.perceive()
         report = MoveReport(slot, name, tuple(float(v) for v in target))  # type: ignore[arg-type]
-        for attempt in range(1, self.config.max_attempts + 1):
-            report.attempts = attempt
+        for _ in range(self.config.max_attempts):
             report.reason = ""
             outcome = self._attempt(slot, name, poses, target, report)
             if outcome == "placed":
@@ -291,6 +340,8 @@ class PickPlace:
             report.reason = plan
             return "fatal"
         g = plan.grasp
+        report.executed = True
+        report.attempts += 1
         ex.set_fingers(g.opening, steps=0)
         self.checker.set_fingers(g.opening)
         self.checker.ignore(())
@@ -319,20 +370,43 @@ class PickPlace:
         if ex.finger_gap < 0.5 * g.width:
             report.reason = "object slipped during the lift"
             return self._drop(report, "retry")
-        if not self._transit(plan.q_preplace, cfg.carry_speed, report):
+        # Look at the object in the hand: where it really sits sets the place pose and the carry's checks.
+        poses = self.perceive()
+        replanned = self._replan_place(slot, name, g, target, poses)
+        if replanned is None:  # keep the planned poses: the object may land a little off
+            replanned = (plan.q_place, plan.q_preplace, plan.place_quat)
+        q_place, q_preplace, place_quat = replanned
+        self.checker.sync(self._world(poses))
+        self.checker.hold(slot)
+        self.checker.set_fingers(g.width / 2)
+        self.checker.ignore(())
+        if not self._transit(q_preplace, cfg.carry_speed, report):
             return self._drop(report, "fatal")
         if ex.finger_gap < 0.5 * g.width:
             report.reason = "object slipped during the transit"
             return self._drop(report, "retry")
-        place_pos, _ = self.ik.grip_pose(plan.q_place)
-        if not self._line(place_pos, plan.place_quat, report):
+        # Look again above the spot (the object can turn in the fingers while the wrist turns) and
+        # correct the hand before setting the object down.
+        poses = self.perceive()
+        corrected = self._replan_place(slot, name, g, target, poses)
+        self.checker.sync(self._world(poses))
+        self.checker.hold(slot)
+        self.checker.set_fingers(g.width / 2)
+        self.checker.ignore(())
+        if corrected is not None and np.abs(corrected[1] - ex.q).max() > 0.005:
+            if self._transit(corrected[1], cfg.line_speed, report):
+                q_place, q_preplace, place_quat = corrected
+            else:
+                report.reason = ""
+        place_pos, _ = self.ik.grip_pose(q_place)
+        if not self._line(place_pos, place_quat, report):
             return self._drop(report, "fatal")
         self.core.attach(None)
         ex.set_fingers(g.opening, steps=10)
         self.checker.hold(None)
         self.checker.max_hand_tilt = None
         rise = object_info(name).height + cfg.approach + FINGERTIP_BELOW_GRIP - g.grip_height
-        self._line(place_pos + [0, 0, rise], plan.place_quat, report)
+        self._line(place_pos + [0, 0, rise], place_quat, report)
         return "placed"
 
     def _drop(self, report: MoveReport, outcome: str) -> str:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
 import numpy.typing as npt
 
@@ -36,6 +37,14 @@ def hand_quat(yaw: float) -> npt.NDArray[np.float64]:
         w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
     )
     return out
+
+
+def hand_yaw_of(quat: npt.ArrayLike) -> float:
+    """Yaw of a (near) top-down gripper orientation: the inverse of :func:`hand_quat`."""
+    mat = np.zeros(9)
+    mujoco.mju_quat2Mat(mat, np.asarray(quat, dtype=np.float64))
+    y_axis = mat.reshape(3, 3)[:, 1]  # the fingers' closing direction, (-sin, cos) of the yaw
+    return math.atan2(-y_axis[0], y_axis[1])
 
 
 def wrap_angle(angle: float) -> float:

@@ -13,8 +13,17 @@ Pose2 = tuple[float, float, float]  # x, y, yaw (metres, radians)
 
 
 def footprint_corners(name: str, pose: Pose2, grow: float = 0.0) -> npt.NDArray[np.float64]:
-    """Corners (4, 2) of ``name``'s footprint at ``pose``, each side pushed out by ``grow`` metres."""
-    hx, hy = object_info(name).half_extents
+    """Corners (k, 2) of ``name``'s footprint polygon at ``pose``, each side pushed out by ``grow`` metres.
+
+    Boxes and bottles are their rectangle (4 corners); cylinders an octagon around
+    their circle, the same at any yaw.
+    """
+    info = object_info(name)
+    if info.shape == "cylinder":
+        r = (info.half_extents[0] + grow) / math.cos(math.pi / 8)
+        a = np.arange(8) * math.pi / 4 + math.pi / 8
+        return np.stack([r * np.cos(a), r * np.sin(a)], axis=1) + np.array(pose[:2])
+    hx, hy = info.half_extents
     hx, hy = hx + grow, hy + grow
     c, s = math.cos(pose[2]), math.sin(pose[2])
     local = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]])
@@ -24,13 +33,13 @@ def footprint_corners(name: str, pose: Pose2, grow: float = 0.0) -> npt.NDArray[
 def footprints_overlap(name_a: str, pose_a: Pose2, name_b: str, pose_b: Pose2, clearance: float = 0.0) -> bool:
     """True when two footprints, each grown by ``clearance / 2`` (negative: shrunk), intersect.
 
-    Separating-axis test on the two rectangles.
+    Separating-axis test on the two convex polygons.
     """
     a = footprint_corners(name_a, pose_a, clearance / 2)
     b = footprint_corners(name_b, pose_b, clearance / 2)
     for poly in (a, b):
-        for k in range(2):
-            edge = poly[k + 1] - poly[k]
+        edges = np.roll(poly, -1, axis=0) - poly
+        for edge in edges:
             axis = np.array([-edge[1], edge[0]])
             pa, pb = a @ axis, b @ axis
             if pa.max() < pb.min() or pb.max() < pa.min():
