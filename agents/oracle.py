@@ -8,13 +8,15 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from fetch_tidy.agents.base import EpisodeReport
 from fetch_tidy.agents.executor import ArmExecutor, EpisodeTruncated
 from fetch_tidy.agents.pick_place import PickPlace, PickPlaceConfig
 from fetch_tidy.errors import ConfigError, SceneError
 from fetch_tidy.geometry import quat_yaw
-from fetch_tidy.motion.ordering import next_move
+from fetch_tidy.motion.ordering import Move, at_goal, buffer_spot, next_move
+from fetch_tidy.scene.table import Table
 
 log = logging.getLogger(__name__)
 
@@ -30,7 +32,7 @@ class OracleConfig:
     """
 
     skill: PickPlaceConfig = field(default_factory=PickPlaceConfig)
-    max_moves_per_object: int = 3
+    max_moves_per_object: int = 4
     clearance: float = 0.015
 
     def __post_init__(self) -> None:
@@ -74,6 +76,7 @@ class OracleGoalAgent:
         # Objects the skill could not even start on (no free grasp or place pose now, e.g. a
         # neighbour in the fingers' way): set aside until some other object has moved.
         waiting = np.zeros(len(names), bool)
+        blocked: set[int] = set()
         try:
             while True:
                 poses = core.object_poses()
@@ -84,6 +87,10 @@ class OracleGoalAgent:
                 except SceneError as exc:
                     report.gave_up = str(exc)
                     break
+                if move is None and waiting.any():
+                    # Stuck: a grasp is blocked by objects that will not move by themselves (e.g. already
+                    # at their goal). Take one of them to a buffer spot; it comes back later.
+                    move = self._clear_way(names, flat, goals, core.config.table, blocked, moves, given_up)
                 if move is None:
                     if waiting.any():
                         report.gave_up = f"no grasp or place pose free for {int(waiting.sum())} object(s)"
@@ -94,11 +101,15 @@ class OracleGoalAgent:
                     log.info("move of %s failed: %s", result.name, result.reason)
                 if not result.placed and not result.executed:
                     waiting[move.index] = True
+                    blocked.update(result.blocked_by)
                     continue
                 waiting[:] = False
+                blocked.clear()
                 moves[move.index] += 1
                 if moves[move.index] >= self.config.max_moves_per_object:
-                    given_up[move.index] = True
+                    p = core.object_poses()[move.index]
+                    k = move.index
+                    given_up[k] = not at_goal(names[k], (float(p[0]), float(p[1]), quat_yaw(p[3:])), goals[k])
         except EpisodeTruncated as exc:
             report.truncated = True
             report.gave_up = f"episode truncated: {exc}"
@@ -110,3 +121,22 @@ class OracleGoalAgent:
         report.sim_time = executor.steps * executor.dt
         report.step_wall_time = executor.step_time
         return report
+
+    def _clear_way(
+        self,
+        names: list[str],
+        flat: list[tuple[float, float, float]],
+        goals: list[tuple[float, float, float]],
+        table: Table,
+        blocked: set[int],
+        moves: npt.NDArray[np.int64],
+        given_up: npt.NDArray[np.bool_],
+    ) -> Move | None:
+        """A move of one object in the way of a blocked grasp to a buffer spot (None if none can go)."""
+        for j in sorted(blocked):
+            if given_up[j]:
+                continue
+            spot = buffer_spot(j, names, flat, goals, table, self.config.clearance)
+            if spot is not None:
+                return Move(j, spot, True)
+        return None

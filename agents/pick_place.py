@@ -45,11 +45,13 @@ class PickPlaceConfig:
             held, for comparison with the thesis's Gazebo set-up).
         max_attempts: grasp attempts per move (a missed or slipped grasp is retried).
         approach: fingertips start the descent this far above the object's top, metres.
-        lift: the held object is lifted this far before the transit, metres.
+        lift: the held object is lifted at least this far before the transit, and higher
+            when needed to clear the tallest other object by 3 cm, metres.
         place_drop: the object is released this far above the table, metres.
         speed / line_speed / carry_speed: fractions of the joint limits for free transits,
             straight approaches, and transits while holding.
         clearance: distance kept from the table and objects while planning, metres.
+        carry_clearance: distance kept between a held object and the world, metres.
         carry_tilt: largest tilt of the gripper from pointing down while holding, radians.
         planner: motion planner settings.
     """
@@ -63,6 +65,7 @@ class PickPlaceConfig:
     line_speed: float = 0.25
     carry_speed: float = 0.6
     clearance: float = 0.01
+    carry_clearance: float = 0.025
     carry_tilt: float = 0.3
     planner: PlannerConfig = field(default_factory=PlannerConfig)
 
@@ -86,6 +89,7 @@ class MoveReport:
         target: (x, y, yaw) it was taken to.
         placed: the skill released it at the target (the agent checks where it ended up).
         executed: the robot moved (False when no grasp or place pose was free, nothing was tried).
+        blocked_by: when no grasp was free, the objects in the way.
         attempts: grasp attempts the robot made (1 when the first grasp held).
         plans: every planning query of the move.
         reason: why the move failed ("" when placed).
@@ -96,6 +100,7 @@ class MoveReport:
     target: tuple[float, float, float]
     placed: bool = False
     executed: bool = False
+    blocked_by: tuple[int, ...] = ()
     attempts: int = 0
     plans: list[PlanResult] = field(default_factory=list)
     reason: str = ""
@@ -139,6 +144,7 @@ class PickPlace:
         self.scene = self.core.scene
         self.ik = ArmIK()
         self.checker = CollisionChecker(self.scene, self.config.clearance)
+        self.checker.held_clearance = self.config.carry_clearance
         m = self.scene.model
         jids = m.actuator_trnid[self.scene.act_planning, 0]
         self.planner = MotionPlanner(
@@ -147,6 +153,8 @@ class PickPlace:
         self._vmax = np.array([VELOCITY_LIMITS[n] for n in C.PLANNING_JOINTS])
         self._amax = np.array([ACCELERATION_LIMITS[n] for n in C.PLANNING_JOINTS])
         self.table = self.core.config.table
+        #: Objects whose place made every grasp of the last impossible move collide (they could move away).
+        self.last_blockers: set[int] = set()
 
     # ----------------------------------------------------------------- world
     def _world(self, poses: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
@@ -174,6 +182,11 @@ class PickPlace:
         return [aimed, READY_SEED, self.executor.q]
 
     # ------------------------------------------------------------- planning
+    def _lift_height(self, slot: int) -> float:
+        """How far to lift the object in ``slot``: its bottom clears the tallest other object by 3 cm."""
+        others = [object_info(n).height for i, n in enumerate(self.core.object_names) if i != slot]
+        return max([self.config.lift, *(h + 0.03 for h in others)])
+
     def _candidate(
         self, slot: int, name: str, pose: npt.NDArray[np.float64], target: tuple[float, float, float]
     ) -> _MovePlan | str:
@@ -194,6 +207,7 @@ class PickPlace:
         pairs.sort(key=lambda p: (heights.index(p[0].grip_height), abs(wrap_angle(p[1] - p[0].hand_yaw))))
         rise = info.height + cfg.approach + FINGERTIP_BELOW_GRIP
         why = "no collision-free top-down grasp"
+        blockers: set[int] = set()
         picks: dict[int, tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]] | None] = {}
         for g, yaw in pairs:
             key = id(g)
@@ -206,6 +220,7 @@ class PickPlace:
                     why = "no IK solution for the grasp"
                     continue
                 if not self._free(r.q, g.opening, (slot,), CONTACT_CLEARANCE):
+                    blockers.update(self.checker.blocking_slots(r.q, CONTACT_CLEARANCE))
                     continue
                 pre = self.ik.solve(grasp_pos + [0, 0, rise - g.grip_height], quat, r.q)
                 if not pre.converged or not self._free(pre.q, g.opening, ()):
@@ -222,6 +237,7 @@ class PickPlace:
                 why = placed
                 continue
             return _MovePlan(g, q_pre, q_grasp, *placed)
+        self.last_blockers = blockers - {slot}
         return why
 
     def _place(
@@ -248,7 +264,7 @@ class PickPlace:
         place = self.ik.solve_seeds(place_pos, pq, [seed, *self._seeds(goal_xy[0], goal_xy[1])])
         if not place.converged or not self._free(place.q, g.opening, (slot,), CONTACT_CLEARANCE):
             return "no collision-free place pose"
-        preplace = self.ik.solve(place_pos + [0, 0, self.config.lift], pq, place.q)
+        preplace = self.ik.solve(place_pos + [0, 0, self._lift_height(slot)], pq, place.q)
         if not preplace.converged or not self._free(preplace.q, g.opening, (slot,)):
             return "the spot above the place pose is unreachable or taken"
         return place.q, preplace.q, pq
@@ -335,9 +351,11 @@ class PickPlace:
         self.checker.hold(None)
         self.checker.max_hand_tilt = None
         self.checker.sync(self._world(poses))
+        self.last_blockers = set()
         plan = self._candidate(slot, name, poses[slot], target)
         if isinstance(plan, str):
             report.reason = plan
+            report.blocked_by = tuple(sorted(self.last_blockers))
             return "fatal"
         g = plan.grasp
         report.executed = True
@@ -365,7 +383,7 @@ class PickPlace:
         self.checker.hold(slot)
         self.checker.set_fingers(g.width / 2)
         self.checker.max_hand_tilt = cfg.carry_tilt
-        if not self._line(grasp_pos + [0, 0, cfg.lift], quat, report):
+        if not self._line(grasp_pos + [0, 0, self._lift_height(slot)], quat, report):
             return self._drop(report, "fatal")
         if ex.finger_gap < 0.5 * g.width:
             report.reason = "object slipped during the lift"

@@ -49,6 +49,8 @@ class CollisionChecker:
         #: While set (radians), poses whose gripper tilts further from pointing down are invalid:
         #: a held object then stays upright and its grasp is not loaded sideways.
         self.max_hand_tilt: float | None = None
+        #: Distance kept between a held object and the world (it swings a little in the fingers), metres.
+        self.held_clearance = clearance
         self._configure_geoms()
         self._update_skip()
         self.checks = 0
@@ -67,6 +69,7 @@ class CollisionChecker:
         # Contacts are reported up to the margin, so distances below the clearance are seen.
         m.geom_margin[:] = 0.0
         m.geom_margin[mover] = self.clearance
+        m.geom_margin[held & active] = max(self.clearance, self.held_clearance)
         m.geom_gap[:] = 0.0
 
     def sync(self, qpos: npt.ArrayLike) -> None:
@@ -137,7 +140,9 @@ class CollisionChecker:
         b2 = m.geom_bodyid[geoms[:, 1]]
         dist = con.dist[:n]
         both_robot = self._robot_body[b1] & self._robot_body[b2]
-        hit = np.where(both_robot, (dist < 0) & ~self._allowed[b1, b2], dist < clearance)
+        held = (b1 == self._held_body) | (b2 == self._held_body)
+        limit = np.where(held, max(clearance, self.held_clearance), clearance)
+        hit = np.where(both_robot, (dist < 0) & ~self._allowed[b1, b2], dist < limit)
         hit &= ~self._skip[b1, b2]
         return np.flatnonzero(hit)
 
@@ -161,6 +166,15 @@ class CollisionChecker:
             b1, b2 = m.geom_bodyid[con.geom1[k]], m.geom_bodyid[con.geom2[k]]
             out.append((m.body(b1).name, m.body(b2).name, float(con.dist[k])))
         return out
+
+    def blocking_slots(self, q: npt.ArrayLike, clearance: float | None = None) -> set[int]:
+        """Object slots in the way at torso + arm values ``q`` (those in offending contacts)."""
+        self._check(q)
+        m, con = self.model, self.data.contact
+        bodies: set[int] = set()
+        for k in self._offending(self.clearance if clearance is None else clearance):
+            bodies.update((int(m.geom_bodyid[con.geom1[k]]), int(m.geom_bodyid[con.geom2[k]])))
+        return {i for i, b in enumerate(self.scene.slot_bodies) if int(b) in bodies}
 
     def is_free(self, q: npt.ArrayLike, clearance: float | None = None) -> bool:
         """True when ``q`` (torso + arm) is collision-free (see :meth:`collisions`) and, while
