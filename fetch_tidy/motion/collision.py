@@ -35,6 +35,9 @@ class CollisionChecker:
         self.scene = scene
         self.clearance = clearance
         self.model = copy.deepcopy(scene.model)
+        # MuJoCo's midphase (per-body BVH) misses contacts inside the margin that do not overlap
+        # yet, i.e. exactly the near misses a clearance must see; without it checks are as fast.
+        self.model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_MIDPHASE
         self.data = mujoco.MjData(self.model)
         m = self.model
         self._robot_body = np.array([m.body(b).name.startswith(C.PREFIX) for b in range(m.nbody)])
