@@ -76,21 +76,31 @@ class OracleGoalAgent:
         # Objects the skill could not even start on (no free grasp or place pose now, e.g. a
         # neighbour in the fingers' way): set aside until some other object has moved.
         waiting = np.zeros(len(names), bool)
-        blocked: set[int] = set()
+        blocked: set[int] = set()  # objects in the way of the waiting ones
+        retry: list[int] = []  # waiting objects to try again right after a blocker was moved away
         try:
             while True:
                 poses = core.object_poses()
                 flat = [(float(p[0]), float(p[1]), quat_yaw(p[3:])) for p in poses]
-                done = (given_up | waiting).tolist()
-                try:
-                    move = next_move(names, flat, goals, core.config.table, self.config.clearance, done)
-                except SceneError as exc:
-                    report.gave_up = str(exc)
-                    break
+                move: Move | None = None
+                while retry and move is None:
+                    k = retry.pop(0)
+                    if not at_goal(names[k], flat[k], goals[k]):
+                        move = Move(k, goals[k], False)
+                if move is None:
+                    done = (given_up | waiting).tolist()
+                    try:
+                        move = next_move(names, flat, goals, core.config.table, self.config.clearance, done)
+                    except SceneError as exc:
+                        report.gave_up = str(exc)
+                        break
                 if move is None and waiting.any():
                     # Stuck: a grasp is blocked by objects that will not move by themselves (e.g. already
-                    # at their goal). Take one of them to a buffer spot; it comes back later.
-                    move = self._clear_way(names, flat, goals, core.config.table, blocked, moves, given_up)
+                    # at their goal). Take one of them to a buffer spot, then retry the blocked ones.
+                    move = self._clear_way(names, flat, goals, core.config.table, blocked, given_up)
+                    if move is not None:
+                        blocked.discard(move.index)
+                        retry = [int(k) for k in np.flatnonzero(waiting)]
                 if move is None:
                     if waiting.any():
                         report.gave_up = f"no grasp or place pose free for {int(waiting.sum())} object(s)"
@@ -103,8 +113,9 @@ class OracleGoalAgent:
                     waiting[move.index] = True
                     blocked.update(result.blocked_by)
                     continue
-                waiting[:] = False
-                blocked.clear()
+                if not move.to_buffer or not retry:
+                    waiting[:] = False
+                    blocked.clear()
                 moves[move.index] += 1
                 if moves[move.index] >= self.config.max_moves_per_object:
                     p = core.object_poses()[move.index]
@@ -129,7 +140,6 @@ class OracleGoalAgent:
         goals: list[tuple[float, float, float]],
         table: Table,
         blocked: set[int],
-        moves: npt.NDArray[np.int64],
         given_up: npt.NDArray[np.bool_],
     ) -> Move | None:
         """A move of one object in the way of a blocked grasp to a buffer spot (None if none can go)."""

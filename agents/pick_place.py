@@ -224,6 +224,8 @@ class PickPlace:
                     continue
                 pre = self.ik.solve(grasp_pos + [0, 0, rise - g.grip_height], quat, r.q)
                 if not pre.converged or not self._free(pre.q, g.opening, ()):
+                    if pre.converged:
+                        blockers.update(self.checker.blocking_slots(pre.q))
                     why = "pre-grasp pose unreachable or in collision"
                     continue
                 picks[key] = (r.q, pre.q)
@@ -264,10 +266,11 @@ class PickPlace:
         place = self.ik.solve_seeds(place_pos, pq, [seed, *self._seeds(goal_xy[0], goal_xy[1])])
         if not place.converged or not self._free(place.q, g.opening, (slot,), CONTACT_CLEARANCE):
             return "no collision-free place pose"
-        preplace = self.ik.solve(place_pos + [0, 0, self._lift_height(slot)], pq, place.q)
-        if not preplace.converged or not self._free(preplace.q, g.opening, (slot,)):
-            return "the spot above the place pose is unreachable or taken"
-        return place.q, preplace.q, pq
+        for lift in (self._lift_height(slot), self.config.lift):  # as high as the carry goes, else the minimum
+            preplace = self.ik.solve(place_pos + [0, 0, lift], pq, place.q)
+            if preplace.converged and self._free(preplace.q, g.opening, (slot,)):
+                return place.q, preplace.q, pq
+        return "the spot above the place pose is unreachable or taken"
 
     def _replan_place(
         self, slot: int, name: str, g: Grasp, target: tuple[float, float, float], poses: npt.NDArray[np.float64]
@@ -311,11 +314,19 @@ class PickPlace:
             if not self._line(pos + [0, 0, 0.05], quat, report):
                 return
 
-    def _line(self, end_pos: npt.ArrayLike, quat: npt.NDArray[np.float64], report: MoveReport) -> bool:
+    def _line(
+        self, end_pos: npt.ArrayLike, quat: npt.NDArray[np.float64], report: MoveReport, min_fraction: float = 1.0
+    ) -> bool:
+        """Move the grip site straight to ``end_pos``; with ``min_fraction`` < 1, going part of the
+        way (at least that fraction, e.g. a lift near the edge of the reach) is enough."""
+        start, _ = self.ik.grip_pose(self.executor.q)
         path, ok = self.ik.line(self.executor.q, end_pos, quat)
         if not ok:
-            report.reason = "no IK solution along a straight approach"
-            return False
+            reached, _ = self.ik.grip_pose(path[-1])
+            total = float(np.linalg.norm(np.asarray(end_pos) - start))
+            if total <= 0 or np.linalg.norm(reached - start) < min_fraction * total or len(path) < 2:
+                report.reason = "no IK solution along a straight approach"
+                return False
         self.executor.follow(
             time_parameterize(path, self._vmax, self._amax, self.config.line_speed, stop_at_waypoints=False), 0.005
         )
@@ -383,7 +394,8 @@ class PickPlace:
         self.checker.hold(slot)
         self.checker.set_fingers(g.width / 2)
         self.checker.max_hand_tilt = cfg.carry_tilt
-        if not self._line(grasp_pos + [0, 0, self._lift_height(slot)], quat, report):
+        lift = self._lift_height(slot)
+        if not self._line(grasp_pos + [0, 0, lift], quat, report, min_fraction=min(1.0, cfg.lift / lift)):
             return self._drop(report, "fatal")
         if ex.finger_gap < 0.5 * g.width:
             report.reason = "object slipped during the lift"

@@ -50,7 +50,7 @@ def test_planned_paths_are_collision_free_at_fine_resolution(scene):
     checker = CollisionChecker(scene.scene, clearance=0.01)
     checker.sync(scene.data.qpos)
     lo, hi = _limits(scene)
-    planner = MotionPlanner(checker, lo, hi, PlannerConfig(timeout=2.0), seed=1)
+    planner = MotionPlanner(checker, lo, hi, PlannerConfig(), seed=1)
     ik = ArmIK()
     start = scene.data.qpos[scene.scene.qpos_planning].copy()
     names = scene.object_names
@@ -74,7 +74,7 @@ def test_failures_say_why(scene):
     checker = CollisionChecker(scene.scene)
     checker.sync(scene.data.qpos)
     lo, hi = _limits(scene)
-    planner = MotionPlanner(checker, lo, hi, PlannerConfig(timeout=0.2, attempts=1))
+    planner = MotionPlanner(checker, lo, hi, PlannerConfig(max_checks=2000, attempts=1))
     start = scene.data.qpos[scene.scene.qpos_planning].copy()
     outside = start.copy()
     outside[1] = hi[1] + 0.5

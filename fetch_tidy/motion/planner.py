@@ -45,23 +45,26 @@ class PlannerConfig:
 
     Attributes:
         planner: OMPL planner name, one of :data:`PLANNERS`.
-        timeout: seconds per planning attempt.
+        max_checks: collision checks per planning attempt. This budget, not the clock, ends
+            an attempt, so a plan does not depend on how busy the machine is.
+        timeout: wall seconds per attempt, a safety net behind ``max_checks``.
         attempts: attempts (each with a fresh planner) before giving up.
         resolution: collision-check step along edges, radians (max-norm).
-        simplify_time: seconds of OMPL path simplification (shortcuts, smoothing); 0 turns it off.
+        simplify: shorten and smooth the path with OMPL's path simplifier (deterministic).
     """
 
     planner: str = "RRTConnect"
-    timeout: float = 1.0
+    max_checks: int = 20000
+    timeout: float = 5.0
     attempts: int = 3
     resolution: float = 0.02
-    simplify_time: float = 0.05
+    simplify: bool = True
 
     def __post_init__(self) -> None:
         if self.planner not in PLANNERS:
             raise ConfigError(f"planner={self.planner!r}; allowed: {', '.join(PLANNERS)}")
-        if self.timeout <= 0 or self.attempts < 1 or self.resolution <= 0 or self.simplify_time < 0:
-            raise ConfigError("timeout and resolution must be positive, attempts >= 1, simplify_time >= 0")
+        if self.timeout <= 0 or self.attempts < 1 or self.resolution <= 0 or self.max_checks < 1:
+            raise ConfigError("timeout and resolution must be positive, attempts and max_checks >= 1")
 
 
 @dataclass
@@ -151,14 +154,22 @@ class MotionPlanner:
             si.setStateValidityCheckingResolution(cfg.resolution / self._extent)
             ss.setPlanner(PLANNERS[cfg.planner](si))
             ss.setStartAndGoalStates(self._state(start), self._state(goal))
-            solved = ss.solve(cfg.timeout)
+            c_start, t_start = self.checker.checks, time.perf_counter()
+
+            def stop(c_start: int = c_start, t_start: float = t_start) -> bool:
+                return self.checker.checks - c_start > cfg.max_checks or time.perf_counter() - t_start > cfg.timeout
+
+            solved = ss.solve(ob.PlannerTerminationCondition(stop))
             if bool(solved) and ss.haveExactSolutionPath():
-                if cfg.simplify_time > 0:
-                    ss.simplifySolution(cfg.simplify_time)
-                states = ss.getSolutionPath().getStates()
+                path = ss.getSolutionPath()
+                if cfg.simplify:
+                    ss.getPathSimplifier().simplifyMax(path)
+                states = path.getStates()
                 path = np.array([[s[i] for i in range(self.dim)] for s in states])
                 return PlanResult(True, path, time.perf_counter() - t0, attempt, self.checker.checks - c0)
-        return self._fail(f"no path in {cfg.attempts} x {cfg.timeout:.1f} s of {cfg.planner}", t0, c0, cfg.attempts)
+        return self._fail(
+            f"no path in {cfg.attempts} attempts of {cfg.planner} ({cfg.max_checks} checks each)", t0, c0, cfg.attempts
+        )
 
     def _fail(self, reason: str, t0: float, c0: int, attempts: int) -> PlanResult:
         return PlanResult(
