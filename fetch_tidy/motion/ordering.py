@@ -54,7 +54,13 @@ def buffer_spot(
     clearance: float,
     step: float = 0.02,
 ) -> Pose2 | None:
-    """A reachable spot for object ``i`` that overlaps no goal and no other object, nearest to where it stands."""
+    """A reachable spot for object ``i`` that overlaps no goal and no other object, nearest to where it stands.
+
+    The spot keeps ``clearance`` plus a 2 cm margin from goals and objects, so that a move
+    landing a few millimetres off still frees the goal it was meant to free, and it is at
+    least 3 cm from the object's current place (a move that changes something).
+    """
+    clearance = clearance + 0.02
     x0, x1 = table.x_range
     y0, y1 = -table.work_half_width + table.center[1], table.work_half_width + table.center[1]
     best: tuple[float, Pose2] | None = None
@@ -73,6 +79,8 @@ def buffer_spot(
             ):
                 continue
             d = math.hypot(spot[0] - poses[i][0], spot[1] - poses[i][1])
+            if d < 0.03:
+                continue
             if best is None or d < best[0]:
                 best = (d, spot)
     return None if best is None else best[1]
