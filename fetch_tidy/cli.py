@@ -158,6 +158,38 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_tidy(args: argparse.Namespace) -> int:
+    from fetch_tidy.agents.benchmark import BenchmarkConfig, run_one
+
+    n = args.n_objects
+    cfg = BenchmarkConfig(
+        agent=args.agent,
+        episodes=1,
+        seed=0,
+        objects=(n, n) if n else (4, 8),
+        object_set=args.object_set,
+        ycb_dir=None if args.ycb_dir is None else str(args.ycb_dir),
+        grasp=args.grasp,
+    )
+    t0 = time.perf_counter()
+    video = None if args.no_video else str(args.out)
+    # Episode "index" args.seed of base seed 0 runs on env seed args.seed.
+    rec = run_one(cfg, args.seed, video)
+    placed = sum(rec["placed"])
+    print(f"objects: {', '.join(rec['objects'])}")
+    print(
+        f"{'tidy' if rec['success'] else 'NOT tidy'}: {placed} of {rec['n_objects']} objects placed, "
+        f"{rec['moves']} moves, {rec['sim_time_s']:.0f} s simulated, {rec['episode_wall_time_s']:.1f} s wall"
+    )
+    for failure in rec["move_failures"]:
+        print(f"  failed move: {failure}")
+    if rec["gave_up"]:
+        print(f"  agent stopped: {rec['gave_up']}")
+    if video:
+        print(f"wrote {Path(video).resolve()} ({time.perf_counter() - t0:.0f} s)")
+    return 0 if rec["success"] else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``fetch-tidy``."""
     parser = argparse.ArgumentParser(prog="fetch-tidy", description=__doc__)
@@ -184,6 +216,14 @@ def build_parser() -> argparse.ArgumentParser:
     from fetch_tidy.agents.benchmark import AGENT_NAMES
     from fetch_tidy.agents.pick_place import GRASP_MODES
     from fetch_tidy.motion.planner import PLANNERS
+
+    p = sub.add_parser("tidy", help="tidy one messy table with an agent and film it (MP4)")
+    _env_args(p)
+    p.add_argument("--agent", default="oracle", choices=AGENT_NAMES, help="agent (default oracle)")
+    p.add_argument("--grasp", default="physical", choices=GRASP_MODES, help="grasping (default physical friction)")
+    p.add_argument("--out", type=Path, default=Path("out/tidy.mp4"), help="MP4 to write (default out/tidy.mp4)")
+    p.add_argument("--no-video", action="store_true", help="do not render (faster)")
+    p.set_defaults(func=_cmd_tidy)
 
     p = sub.add_parser("benchmark", help="run an agent on seeded episodes and report arrangement success")
     p.add_argument("--agent", default="oracle", choices=AGENT_NAMES, help="agent to run (default oracle)")

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Set up fetch-tidy from nothing and run one job.
 #
-#   scripts/quickstart.sh demo [fetch-tidy render options]   # an episode rendered headless to an MP4
+#   scripts/quickstart.sh demo [fetch-tidy tidy options]     # the robot tidies a table; film to an MP4
 #   scripts/quickstart.sh test [pytest options]              # the test suite
 #
 # Installs what is missing: Debian's Mesa EGL and venv packages (apt-get, as root or
@@ -52,6 +52,6 @@ fi
 
 export MUJOCO_GL=${MUJOCO_GL:-egl}
 if [ "$job" = demo ]; then
-  exec "$venv/bin/fetch-tidy" render "$@"
+  exec "$venv/bin/fetch-tidy" tidy "$@"
 fi
 exec "$venv/bin/python" -m pytest "$@"

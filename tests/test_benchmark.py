@@ -62,3 +62,10 @@ def test_cli_rejects_bad_arguments(args, message, capsys):
     with pytest.raises(SystemExit):
         main(["benchmark", *args])
     assert message in capsys.readouterr().err
+
+
+def test_cli_tidy_runs_one_episode_and_reports(capsys):
+    code = main(["tidy", "--object-set", "proxy", "--seed", "2", "--n-objects", "2", "--no-video"])
+    out = capsys.readouterr().out
+    assert "objects placed" in out
+    assert code == (0 if out.splitlines()[1].startswith("tidy") else 1)
