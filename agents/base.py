@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
 from fetch_tidy.agents.pick_place import MoveReport
+from fetch_tidy.motion.planner import PlanResult
 
 
 @dataclass
@@ -17,6 +18,7 @@ class EpisodeReport:
         steps: env steps taken.
         sim_time: simulated seconds.
         step_wall_time: wall seconds spent inside ``env.step`` (physics and control).
+        other_plans: planning queries outside the moves (e.g. the final retract).
         truncated: the env truncated the episode (time limit or unstable physics).
         gave_up: why the agent stopped before every object was at its goal ("" otherwise).
     """
@@ -25,8 +27,14 @@ class EpisodeReport:
     steps: int = 0
     sim_time: float = 0.0
     step_wall_time: float = 0.0
+    other_plans: list[PlanResult] = field(default_factory=list)
     truncated: bool = False
     gave_up: str = ""
+
+    @property
+    def plans(self) -> list[PlanResult]:
+        """Every planning query of the episode, in order."""
+        return [p for m in self.moves for p in m.plans] + self.other_plans
 
 
 @runtime_checkable

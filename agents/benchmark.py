@@ -145,7 +145,7 @@ def run_one(cfg: BenchmarkConfig, index: int, video_path: str | None) -> dict[st
             write_mp4(frames, video_path, fps=16)  # twice real time
     finally:
         env.close()
-    plans = [p for m in report.moves for p in m.plans]
+    plans = report.plans
     return {
         "index": index,
         "seed": seed,
@@ -161,6 +161,7 @@ def run_one(cfg: BenchmarkConfig, index: int, video_path: str | None) -> dict[st
         "overlaps": verdict.overlaps,
         "moves": len(report.moves),
         "moves_placed": sum(m.placed for m in report.moves),
+        "moves_deferred": sum(not m.executed for m in report.moves),
         "grasp_attempts": sum(m.attempts for m in report.moves),
         "grasp_retries": sum(max(0, m.attempts - 1) for m in report.moves),
         "move_failures": [f"{m.name}: {m.reason}" for m in report.moves if not m.placed],
@@ -255,7 +256,9 @@ def summarize(episodes: list[dict[str, Any]]) -> dict[str, Any]:
         "object_placement_rate": float(np.mean(placed)),
         "position_error_median_m": float(np.median(pos)),
         "yaw_error_median_deg": float(np.median(yaw)) if yaw else None,
-        "pick_success_rate": sum(e["moves_placed"] for e in episodes) / max(1, moves),
+        "pick_success_rate": sum(e["moves_placed"] for e in episodes)
+        / max(1, moves - sum(e.get("moves_deferred", 0) for e in episodes)),
+        "moves_deferred": sum(e.get("moves_deferred", 0) for e in episodes),
         "grasp_attempts": attempts,
         "grasp_retries": sum(e["grasp_retries"] for e in episodes),
         "planning_queries": plans,

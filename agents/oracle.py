@@ -29,11 +29,13 @@ class OracleConfig:
         skill: pick-and-place settings (``skill.grasp`` picks physical or attach grasping).
         max_moves_per_object: moves allowed per object (buffer moves and re-placements included).
         clearance: free space the task ordering keeps around footprints, metres.
+        retract: finish with the arm back in its tuck, out of the head camera's view.
     """
 
     skill: PickPlaceConfig = field(default_factory=PickPlaceConfig)
     max_moves_per_object: int = 4
     clearance: float = 0.015
+    retract: bool = True
 
     def __post_init__(self) -> None:
         if self.max_moves_per_object < 1:
@@ -87,13 +89,13 @@ class OracleGoalAgent:
                     k = retry.pop(0)
                     if not at_goal(names[k], flat[k], goals[k]):
                         move = Move(k, goals[k], False)
+                stuck = ""
                 if move is None:
                     done = (given_up | waiting).tolist()
                     try:
                         move = next_move(names, flat, goals, core.config.table, self.config.clearance, done)
                     except SceneError as exc:
-                        report.gave_up = str(exc)
-                        break
+                        stuck = str(exc)
                 if move is None and waiting.any():
                     # Stuck: a grasp is blocked by objects that will not move by themselves (e.g. already
                     # at their goal). Take one of them to a buffer spot, then retry the blocked ones.
@@ -104,6 +106,7 @@ class OracleGoalAgent:
                 if move is None:
                     if waiting.any():
                         report.gave_up = f"no grasp or place pose free for {int(waiting.sum())} object(s)"
+                    report.gave_up = stuck or report.gave_up
                     break
                 result = skill.move(move.index, move.target)
                 report.moves.append(result)
@@ -121,6 +124,8 @@ class OracleGoalAgent:
                     p = core.object_poses()[move.index]
                     k = move.index
                     given_up[k] = not at_goal(names[k], (float(p[0]), float(p[1]), quat_yaw(p[3:])), goals[k])
+            if self.config.retract:
+                report.other_plans.append(skill.retract(core.scene.home_qpos[core.scene.qpos_planning]))
         except EpisodeTruncated as exc:
             report.truncated = True
             report.gave_up = f"episode truncated: {exc}"

@@ -239,7 +239,7 @@ class PickPlace:
                 why = placed
                 continue
             return _MovePlan(g, q_pre, q_grasp, *placed)
-        self.last_blockers = blockers - {slot}
+        self.last_blockers = (self.last_blockers | blockers) - {slot}
         return why
 
     def _place(
@@ -264,12 +264,17 @@ class PickPlace:
         )
         pq = hand_quat(hand_yaw)
         place = self.ik.solve_seeds(place_pos, pq, [seed, *self._seeds(goal_xy[0], goal_xy[1])])
-        if not place.converged or not self._free(place.q, g.opening, (slot,), CONTACT_CLEARANCE):
+        if not place.converged:
+            return "no IK solution for the place pose"
+        if not self._free(place.q, g.opening, (slot,), CONTACT_CLEARANCE):
+            self.last_blockers |= self.checker.blocking_slots(place.q, CONTACT_CLEARANCE)
             return "no collision-free place pose"
         for lift in (self._lift_height(slot), self.config.lift):  # as high as the carry goes, else the minimum
             preplace = self.ik.solve(place_pos + [0, 0, lift], pq, place.q)
             if preplace.converged and self._free(preplace.q, g.opening, (slot,)):
                 return place.q, preplace.q, pq
+            if preplace.converged:
+                self.last_blockers |= self.checker.blocking_slots(preplace.q)
         return "the spot above the place pose is unreachable or taken"
 
     def _replan_place(
@@ -333,6 +338,17 @@ class PickPlace:
         return True
 
     # -------------------------------------------------------------- execute
+    def retract(self, q_home: npt.ArrayLike) -> PlanResult:
+        """Take the empty hand back to ``q_home`` (torso + arm), out of the cameras' view."""
+        self.checker.hold(None)
+        self.checker.max_hand_tilt = None
+        self.checker.sync(self._world(self.perceive()))
+        self.checker.set_fingers(float(self.core.data.qpos[self.scene.qpos_fingers].mean()))
+        self.checker.ignore(())
+        report = MoveReport(-1, "", (0.0, 0.0, 0.0))
+        self._transit(np.asarray(q_home, dtype=np.float64), self.config.speed, report)
+        return report.plans[-1]
+
     def move(self, slot: int, target: tuple[float, float, float]) -> MoveReport:
         """Take the object in ``slot`` to ``target`` (x, y, yaw on the table)."""
         name = self.core.object_names[slot]

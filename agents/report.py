@@ -32,8 +32,9 @@ def markdown_table(results: dict[str, Any]) -> str:
     yaw = "n/a" if s["yaw_error_median_deg"] is None else f"{s['yaw_error_median_deg']:.1f} deg"
     lines += [
         "",
-        f"- pick success (moves that ended with the object released at its target): {s['pick_success_rate']:.1%}; "
-        f"grasp attempts {s['grasp_attempts']}, retries {s['grasp_retries']}",
+        f"- pick success (moves the robot started that ended with the object released at its target): "
+        f"{s['pick_success_rate']:.1%}; grasp attempts {s['grasp_attempts']}, retries {s['grasp_retries']}; "
+        f"moves deferred because no grasp or place pose was free {s.get('moves_deferred', 0)}",
         f"- planning: {s['planning_queries']} queries, {s['planning_success_rate']:.1%} solved, "
         f"median {s['planning_time_median_s'] * 1e3:.1f} ms, p95 {s['planning_time_p95_s'] * 1e3:.1f} ms",
         f"- median errors: position {s['position_error_median_m'] * 100:.2f} cm, yaw {yaw}",

@@ -16,6 +16,9 @@ from fetch_tidy.scene.fetch_robot import OVERLAPPING_LINKS
 # with the world and with itself; table and resting objects never with each other.
 _ROBOT_TYPE, _ROBOT_AFFINITY = 1, 3
 _WORLD_TYPE, _WORLD_AFFINITY = 2, 0
+#: Robot links may overlap this much (metres) before it counts as a self-collision: the links'
+#: convex hulls are coarse, and in Fetch's own tuck the gripper's hull dips 3 mm into the torso's.
+SELF_TOLERANCE = 0.005
 
 
 class CollisionChecker:
@@ -24,7 +27,7 @@ class CollisionChecker:
     The world (table, objects) is frozen at :meth:`sync`; a held object follows the
     gripper (:meth:`hold`). A configuration is in collision when a robot or held-object
     geom is closer than ``clearance`` to the world, or when two robot links (not an
-    allowed pair) interpenetrate.
+    allowed pair) interpenetrate by more than :data:`SELF_TOLERANCE`.
 
     Args:
         scene: the env's scene (its model at the time of the call is copied).
@@ -145,7 +148,7 @@ class CollisionChecker:
         both_robot = self._robot_body[b1] & self._robot_body[b2]
         held = (b1 == self._held_body) | (b2 == self._held_body)
         limit = np.where(held, max(clearance, self.held_clearance), clearance)
-        hit = np.where(both_robot, (dist < 0) & ~self._allowed[b1, b2], dist < limit)
+        hit = np.where(both_robot, (dist < -SELF_TOLERANCE) & ~self._allowed[b1, b2], dist < limit)
         hit &= ~self._skip[b1, b2]
         return np.flatnonzero(hit)
 
