@@ -23,6 +23,7 @@ import numpy as np
 from tqdm import tqdm
 
 from fetch_tidy.errors import ConfigError
+from fetch_tidy.scene.catalog import validate_names
 
 log = logging.getLogger(__name__)
 
@@ -44,6 +45,7 @@ class BenchmarkConfig:
         grasp: ``physical`` (friction) or ``attach`` (weld while held).
         workers: parallel worker processes.
         videos: how many episodes (the first ones) to film as MP4.
+        video_episodes: further episode indices to film.
         planner: OMPL planner name.
         object_names: object classes to draw from (None: the env's default set).
     """
@@ -57,6 +59,7 @@ class BenchmarkConfig:
     grasp: str = "physical"
     workers: int = 1
     videos: int = 0
+    video_episodes: tuple[int, ...] = ()
     planner: str = "RRTConnect"
     object_names: tuple[str, ...] | None = None
 
@@ -65,6 +68,11 @@ class BenchmarkConfig:
             raise ConfigError(f"agent={self.agent!r}; allowed: {', '.join(AGENT_NAMES)}")
         if self.episodes < 1 or self.workers < 1 or self.videos < 0:
             raise ConfigError("episodes and workers must be >= 1, videos >= 0")
+        bad = [i for i in self.video_episodes if not 0 <= i < self.episodes]
+        if bad:
+            raise ConfigError(f"video episodes {bad}; allowed: 0 to {self.episodes - 1}")
+        if self.object_names is not None:
+            validate_names(tuple(self.object_names))
         lo, hi = self.objects
         if not 1 <= lo <= hi <= 10:
             raise ConfigError(f"objects={lo}-{hi}; need 1 <= MIN <= MAX <= 10")
@@ -76,7 +84,7 @@ class BenchmarkConfig:
     def key(self) -> dict[str, Any]:
         """The settings that decide results (a resumed run must match them)."""
         d = dataclasses.asdict(self)
-        for k in ("workers", "videos", "episodes"):
+        for k in ("workers", "videos", "video_episodes", "episodes"):
             d.pop(k)
         result: dict[str, Any] = json.loads(json.dumps(d))  # as stored: tuples become lists
         return result
@@ -192,6 +200,7 @@ def run_benchmark(cfg: BenchmarkConfig, out: str | Path, progress: bool = True) 
     out = Path(out)
     ep_dir = out / "episodes"
     ep_dir.mkdir(parents=True, exist_ok=True)
+    _make_env(cfg, render=False).close()  # bad settings (objects, YCB folder) fail here, with their message
     key_file = out / "settings.json"
     if key_file.exists() and json.loads(key_file.read_text()) != cfg.key():
         raise ConfigError(f"{out} holds a run with other settings ({key_file}); choose another --out or delete it")
@@ -203,7 +212,8 @@ def run_benchmark(cfg: BenchmarkConfig, out: str | Path, progress: bool = True) 
         if f.exists():
             records[i] = json.loads(f.read_text())
             continue
-        video = str(out / "videos" / f"ep{i:04d}_seed{cfg.episode_seed(i)}.mp4") if i < cfg.videos else None
+        filmed = i < cfg.videos or i in cfg.video_episodes
+        video = str(out / "videos" / f"ep{i:04d}_seed{cfg.episode_seed(i)}.mp4") if filmed else None
         jobs.append((cfg, i, video, str(f)))
     if records:
         log.info("resuming: %d of %d episodes already done", len(records), cfg.episodes)

@@ -130,6 +130,18 @@ def _range(text: str) -> tuple[int, int]:
     return parts[0], parts[1]
 
 
+def _videos(text: str) -> tuple[int, tuple[int, ...]]:
+    try:
+        if "," in text:  # episode indices; one index is written "I,"
+            return 0, tuple(int(v) for v in text.split(",") if v)
+        count = int(text)
+    except ValueError:
+        count = -1
+    if count < 0:
+        raise argparse.ArgumentTypeError(f"videos {text!r}; expected a count K >= 0 or episode indices I,J,...")
+    return count, ()
+
+
 def _cmd_benchmark(args: argparse.Namespace) -> int:
     from fetch_tidy.agents.benchmark import BenchmarkConfig, run_benchmark
 
@@ -142,7 +154,8 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
         ycb_dir=None if args.ycb_dir is None else str(args.ycb_dir),
         grasp=args.grasp,
         workers=args.workers,
-        videos=args.videos,
+        videos=args.videos[0],
+        video_episodes=args.videos[1],
         planner=args.planner,
         object_names=tuple(args.object_names.split(",")) if args.object_names else None,
     )
@@ -238,7 +251,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--grasp", default="physical", choices=GRASP_MODES, help="grasping (default physical friction)")
     p.add_argument("--planner", default="RRTConnect", choices=tuple(PLANNERS), help="OMPL planner")
     p.add_argument("--workers", type=_positive, default=1, help="parallel worker processes (default 1)")
-    p.add_argument("--videos", type=int, default=0, help="film the first K episodes as MP4 (default 0)")
+    p.add_argument(
+        "--videos",
+        type=_videos,
+        default=(0, ()),
+        help="film the first K episodes as MP4 (K), or the listed episodes (I,J or one as I,); default none",
+    )
     p.add_argument("--out", type=Path, default=Path("out/benchmark"), help="output folder (default out/benchmark)")
     p.set_defaults(func=_cmd_benchmark)
 

@@ -8,7 +8,7 @@ import pytest
 
 from fetch_tidy.agents.benchmark import BenchmarkConfig, run_benchmark
 from fetch_tidy.cli import main
-from fetch_tidy.errors import ConfigError
+from fetch_tidy.errors import ConfigError, ObjectSetError, UnknownNameError
 
 TIMING_KEYS = ("planning_times_s", "planning_wall_time_s", "step_wall_time_s", "episode_wall_time_s", "video")
 
@@ -69,3 +69,12 @@ def test_cli_tidy_runs_one_episode_and_reports(capsys):
     out = capsys.readouterr().out
     assert "objects placed" in out
     assert code == (0 if out.splitlines()[1].startswith("tidy") else 1)
+
+
+def test_bad_benchmark_settings_fail_before_any_episode(tmp_path):
+    with pytest.raises(UnknownNameError, match="known objects"):
+        BenchmarkConfig(object_names=("bogus",))
+    with pytest.raises(ConfigError, match="allowed: 0 to 4"):
+        BenchmarkConfig(episodes=5, video_episodes=(7,))
+    with pytest.raises(ObjectSetError, match="does not exist"):
+        run_benchmark(BenchmarkConfig(object_set="ycb", ycb_dir=str(tmp_path / "none")), tmp_path / "out")
