@@ -405,40 +405,27 @@ class PickPlace:
         if cfg.grasp == "attach":
             self.core.attach(slot)
         # The held object travels with the hand in the collision checks, as it sits at the grasp.
-        self.checker.sync(self._world(poses))
-        self.checker.data.qpos[self.scene.qpos_planning] = plan.q_grasp
-        self.checker.hold(slot)
-        self.checker.set_fingers(g.width / 2)
-        self.checker.max_hand_tilt = cfg.carry_tilt
+        self._check_holding(slot, g, poses)
         lift = self._lift_height(slot)
-        if not self._line(grasp_pos + [0, 0, lift], quat, report, min_fraction=min(1.0, cfg.lift / lift)):
-            return self._drop(report, "fatal")
-        if ex.finger_gap < 0.5 * g.width:
-            report.reason = "object slipped during the lift"
-            return self._drop(report, "retry")
+        lifted = self._line(grasp_pos + [0, 0, lift], quat, report, min_fraction=min(1.0, cfg.lift / lift))
+        failed = self._held_check(lifted, g, "lift", report)
+        if failed:
+            return failed
         # Look at the object in the hand: where it really sits sets the place pose and the carry's checks.
         poses = self.perceive()
         replanned = self._replan_place(slot, name, g, target, poses)
         if replanned is None:  # keep the planned poses: the object may land a little off
             replanned = (plan.q_place, plan.q_preplace, plan.place_quat)
         q_place, q_preplace, place_quat = replanned
-        self.checker.sync(self._world(poses))
-        self.checker.hold(slot)
-        self.checker.set_fingers(g.width / 2)
-        self.checker.ignore(())
-        if not self._transit(q_preplace, cfg.carry_speed, report):
-            return self._drop(report, "fatal")
-        if ex.finger_gap < 0.5 * g.width:
-            report.reason = "object slipped during the transit"
-            return self._drop(report, "retry")
+        self._check_holding(slot, g, poses)
+        failed = self._held_check(self._transit(q_preplace, cfg.carry_speed, report), g, "transit", report)
+        if failed:
+            return failed
         # Look again above the spot (the object can turn in the fingers while the wrist turns) and
         # correct the hand before setting the object down.
         poses = self.perceive()
         corrected = self._replan_place(slot, name, g, target, poses)
-        self.checker.sync(self._world(poses))
-        self.checker.hold(slot)
-        self.checker.set_fingers(g.width / 2)
-        self.checker.ignore(())
+        self._check_holding(slot, g, poses)
         if corrected is not None and np.abs(corrected[1] - ex.q).max() > 0.005:
             if self._transit(corrected[1], cfg.line_speed, report):
                 q_place, q_preplace, place_quat = corrected
@@ -454,6 +441,24 @@ class PickPlace:
         rise = object_info(name).height + cfg.approach + FINGERTIP_BELOW_GRIP - g.grip_height
         self._line(place_pos + [0, 0, rise], place_quat, report)
         return "placed"
+
+    def _held_check(self, moved: bool, g: Grasp, stage: str, report: MoveReport) -> str:
+        """After a motion while holding: "" when it went and the object is still between the fingers,
+        else drop it and return the outcome ("fatal" if the motion failed, "retry" after a slip)."""
+        if not moved:
+            return self._drop(report, "fatal")
+        if self.executor.finger_gap < 0.5 * g.width:
+            report.reason = f"object slipped during the {stage}"
+            return self._drop(report, "retry")
+        return ""
+
+    def _check_holding(self, slot: int, g: Grasp, poses: npt.NDArray[np.float64]) -> None:
+        """From now on the checks carry the object in ``slot`` where ``poses`` and the joints put it."""
+        self.checker.sync(self._world(poses))
+        self.checker.hold(slot)
+        self.checker.set_fingers(g.width / 2)
+        self.checker.ignore(())
+        self.checker.max_hand_tilt = self.config.carry_tilt
 
     def _drop(self, report: MoveReport, outcome: str) -> str:
         """Let go of whatever is held (the object falls where it is)."""
