@@ -207,13 +207,7 @@ class FetchTidyEnv(gym.Env):
             d.qpos[a : a + 3] = (x, y, z)
             d.qpos[a + 3 : a + 7] = q
         mujoco.mj_forward(m, d)
-        dofs = np.concatenate([np.arange(s, s + 6) for s in sc.slot_dof[: len(names)]])
-        steps = 0
-        while steps < cfg.settle_max_steps:
-            mujoco.mj_step(m, d, nstep=10)
-            steps += 10
-            if np.abs(d.qvel[dofs]).max() < cfg.settle_speed and steps >= 20:
-                break
+        self._settle(len(names))
         d.time = 0.0
         t = cfg.table
         for slot in range(len(names)):
@@ -224,6 +218,39 @@ class FetchTidyEnv(gym.Env):
             if not cfg.allow_toppled and quat_tilt(d.qpos[a + 3 : a + 7]) > _UPRIGHT_TILT:
                 return False
         return not self._unstable()
+
+    def _settle(self, n: int) -> None:
+        """Step until the first ``n`` objects move slower than ``settle_speed`` (or ``settle_max_steps``)."""
+        cfg, sc, m, d = self.config, self.scene, self.model, self.data
+        dofs = np.concatenate([np.arange(s, s + 6) for s in sc.slot_dof[:n]])
+        steps = 0
+        while steps < cfg.settle_max_steps:
+            mujoco.mj_step(m, d, nstep=10)
+            steps += 10
+            if np.abs(d.qvel[dofs]).max() < cfg.settle_speed and steps >= 20:
+                break
+
+    def arrange(self, poses: npt.ArrayLike) -> None:
+        """Stand this episode's objects upright at ``poses`` ((n, 3): x, y, yaw) and let them settle.
+
+        The robot keeps its joints; e.g. ``env.arrange(env.goal_poses)`` makes the tidy twin of
+        the messy scene (the dataset generator does this). Simulated time is not advanced.
+        """
+        p = np.asarray(poses, dtype=np.float64)
+        n = len(self.object_names)
+        if p.shape != (n, 3) or not np.isfinite(p).all():
+            raise SceneError(f"arrange() needs finite (x, y, yaw) for each of the {n} objects; got shape {p.shape}")
+        d, t = self.data, self.config.table
+        time0 = d.time
+        d.qvel[:] = 0.0
+        for slot, (x, y, yaw) in enumerate(p):
+            a = self.scene.slot_qpos[slot]
+            d.qpos[a : a + 3] = (x, y, t.height + 0.003)
+            d.qpos[a + 3 : a + 7] = yaw_quat(yaw)
+        mujoco.mj_forward(self.model, d)
+        self._settle(n)
+        d.time = time0
+        self._evaluate()
 
     def step(self, action: npt.ArrayLike) -> tuple[dict[str, Any], float, bool, bool, dict[str, Any]]:
         """Apply one action for ``n_substeps`` physics steps."""

@@ -203,6 +203,53 @@ def _cmd_tidy(args: argparse.Namespace) -> int:
     return 0 if rec["success"] else 1
 
 
+def _cmd_data_generate(args: argparse.Namespace) -> int:
+    import functools
+
+    from fetch_tidy.data.generate import GenerateConfig, generate
+    from fetch_tidy.envs import FetchTidyEnv
+
+    if args.pairs < 1:
+        raise FetchTidyError(f"--pairs {args.pairs}; need at least 1")
+    cfg = GenerateConfig(
+        pairs=args.pairs,
+        views=tuple(v for v in args.views.split(",") if v),
+        size=args.size,
+        seed=args.seed,
+        shard_size=args.shard_size,
+        workers=args.workers,
+    )
+    settings = {
+        "object_set": args.object_set,
+        "ycb_dir": None if args.ycb_dir is None else str(args.ycb_dir),
+        "min_objects": args.objects[0],
+        "max_objects": args.objects[1],
+        "control": "joint",
+        "arm_start": "tucked",
+    }
+    env = FetchTidyEnv(**settings)  # fails here, with its message, on bad settings
+    settings["object_set_used"] = env.scene.library.describe()
+    env.close()
+    make_env = functools.partial(FetchTidyEnv, **{k: v for k, v in settings.items() if k != "object_set_used"})
+    t0 = time.perf_counter()
+    manifest = generate(args.out, cfg, make_env, settings)
+    run = manifest["last_run"]
+    rate = run["pairs_made"] / max(run["seconds"], 1e-9)
+    print(
+        f"{cfg.pairs} pairs in {args.out.resolve()} ({run['pairs_made']} made now, {rate:.1f} pairs/s, "
+        f"{time.perf_counter() - t0:.0f} s); views {', '.join(cfg.views)} at {cfg.size[0]}x{cfg.size[1]}"
+    )
+    return 0
+
+
+def _cmd_data_show(args: argparse.Namespace) -> int:
+    from fetch_tidy.data.sheet import contact_sheet
+
+    path = contact_sheet(args.dir, args.out, pairs=args.pairs, view=args.view)
+    print(f"wrote {path.resolve()}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``fetch-tidy``."""
     parser = argparse.ArgumentParser(prog="fetch-tidy", description=__doc__)
@@ -259,6 +306,27 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--out", type=Path, default=Path("out/benchmark"), help="output folder (default out/benchmark)")
     p.set_defaults(func=_cmd_benchmark)
+
+    p = sub.add_parser("data", help="the paired messy/tidy scene dataset")
+    dsub = p.add_subparsers(dest="data_command", required=True)
+    g = dsub.add_parser("generate", help="render messy scenes and their tidy twins into a sharded dataset")
+    g.add_argument("--out", type=Path, required=True, help="dataset folder (a rerun resumes it)")
+    g.add_argument("--pairs", type=int, required=True, help="messy/tidy pairs")
+    g.add_argument("--views", default="head,front,left,top,right", help="cameras, comma-separated")
+    g.add_argument("--size", type=_size, default=(128, 96), help="image size WxH (default 128x96, the training size)")
+    g.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    g.add_argument("--object-set", default="auto", choices=("auto", "ycb", "proxy"), help="object models")
+    g.add_argument("--ycb-dir", type=Path, default=None, help="YCB folder (default $FETCH_TIDY_YCB_DIR or the cache)")
+    g.add_argument("--objects", type=_range, default=(4, 8), help="objects per scene, MIN-MAX (default 4-8)")
+    g.add_argument("--workers", type=_positive, default=1, help="parallel worker processes (default 1)")
+    g.add_argument("--shard-size", type=_positive, default=50, help="pairs per shard file (default 50)")
+    g.set_defaults(func=_cmd_data_generate)
+    sh = dsub.add_parser("show", help="contact sheet: messy RGB | mask | tidy RGB | mask")
+    sh.add_argument("dir", type=Path, help="dataset folder")
+    sh.add_argument("--out", type=Path, default=Path("out/pairs.png"), help="PNG to write (default out/pairs.png)")
+    sh.add_argument("--pairs", type=_positive, default=6, help="pairs to show (default 6)")
+    sh.add_argument("--view", default=None, help="camera (default: the dataset's first view)")
+    sh.set_defaults(func=_cmd_data_show)
 
     p = sub.add_parser("info", help="describe the env: object set, cameras, spaces")
     _env_args(p)

@@ -1,0 +1,1 @@
+"""The paired messy/tidy scene dataset: generation, on-disk shards, and a PyTorch reader."""

@@ -1,0 +1,83 @@
+"""A PyTorch ``Dataset`` over a paired messy/tidy dataset folder, with splits by scene."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch.utils.data import Dataset
+
+from fetch_tidy.data.shards import read_manifest, read_shard
+from fetch_tidy.errors import ConfigError
+
+SPLITS = ("train", "val", "test", "all")
+
+
+def split_of(index: int) -> str:
+    """Split of pair ``index``: pairs 8 and 9 of every ten are val and test, the rest train.
+
+    Splits are by scene: a pair (its messy scene and its tidy twin) is in exactly one split.
+    """
+    r = index % 10
+    return "val" if r == 8 else "test" if r == 9 else "train"
+
+
+class PairDataset(Dataset):
+    """Pairs of one split; item ``k`` is a dict of tensors for one pair and view.
+
+    Keys: ``messy_rgb`` / ``tidy_rgb`` (3, H, W) float in [0, 1]; ``messy_semantic`` /
+    ``tidy_semantic`` and ``messy_instance`` / ``tidy_instance`` (H, W) int64; ``messy_depth`` /
+    ``tidy_depth`` (1, H, W) float metres; ``view`` (int, index into the manifest's views),
+    ``pair_index`` (int).
+
+    Args:
+        root: dataset folder.
+        split: ``train``, ``val``, ``test`` or ``all``.
+        views: view names to serve (default: all of the dataset's).
+    """
+
+    def __init__(self, root: str | Path, split: str = "train", views: tuple[str, ...] | None = None) -> None:
+        if split not in SPLITS:
+            raise ConfigError(f"split={split!r}; allowed: {', '.join(SPLITS)}")
+        self.root = Path(root)
+        self.manifest = read_manifest(self.root)
+        gen = self.manifest["generation"]
+        if not self.manifest.get("complete"):
+            raise ConfigError(f"{root} is incomplete; rerun the same `fetch-tidy data generate` command to finish it")
+        all_views = list(gen["views"])
+        chosen = list(views) if views is not None else all_views
+        unknown = [v for v in chosen if v not in all_views]
+        if unknown:
+            raise ConfigError(f"views {unknown} are not in this dataset; it has {', '.join(all_views)}")
+        self.views = [all_views.index(v) for v in chosen]
+        self.shard_size = int(gen["shard_size"])
+        pairs = [i for i in range(int(gen["pairs"])) if split == "all" or split_of(i) == split]
+        self.items = [(i, v) for i in pairs for v in self.views]
+        self._cache: tuple[int, dict[str, np.ndarray]] | None = None
+
+    def __len__(self) -> int:
+        return len(self.items)
+
+    def _shard(self, index: int) -> dict[str, np.ndarray]:
+        if self._cache is None or self._cache[0] != index:
+            self._cache = (index, read_shard(self.root, index))
+        return self._cache[1]
+
+    def pair(self, index: int) -> dict[str, np.ndarray]:
+        """Every array of pair ``index`` (all views), as stored."""
+        shard = self._shard(index // self.shard_size)
+        k = index % self.shard_size
+        return {key: (arr if key == "intrinsics" else arr[k]) for key, arr in shard.items()}
+
+    def __getitem__(self, k: int) -> dict[str, Any]:
+        index, view = self.items[k]
+        p = self.pair(index)
+        out: dict[str, Any] = {"view": view, "pair_index": index}
+        for s, scene in enumerate(("messy", "tidy")):
+            out[f"{scene}_rgb"] = torch.from_numpy(p["rgb"][s, view]).permute(2, 0, 1).float() / 255.0
+            out[f"{scene}_semantic"] = torch.from_numpy(p["semantic"][s, view].astype(np.int64))
+            out[f"{scene}_instance"] = torch.from_numpy(p["instance"][s, view].astype(np.int64))
+            out[f"{scene}_depth"] = torch.from_numpy(p["depth"][s, view].astype(np.float32))[None]
+        return out

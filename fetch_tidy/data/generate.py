@@ -1,0 +1,215 @@
+"""Generate paired messy/tidy scenes: a messy table as FetchTidy-v0's reset makes it, and its tidy twin.
+
+The generator gets an env factory from its caller (the command line passes one that builds
+``FetchTidy-v0``), so this library module does not depend on the env package. Pair ``i``
+of a run with seed ``S`` is drawn from seed ``(S, i)`` alone: shards can be made in any
+order, by any worker, and a resumed run makes the same data as an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+from tqdm import tqdm
+
+from fetch_tidy import constants as C
+from fetch_tidy.data.shards import FORMAT_VERSION, done_shards, read_manifest, write_manifest, write_shard
+from fetch_tidy.errors import ConfigError
+from fetch_tidy.rendering import camera_extrinsics, camera_intrinsics
+from fetch_tidy.scene.catalog import object_info
+
+#: The views of a pair by default: what the robot sees, and the thesis's four fixed cameras.
+DEFAULT_VIEWS: tuple[str, ...] = (C.HEAD_CAMERA, *C.SCENE_CAMERAS)
+#: Default image size (width, height): what 2 CPU cores can train the goal-imagination models on in hours.
+TRAINING_SIZE = (128, 96)
+
+
+@dataclass(frozen=True)
+class GenerateConfig:
+    """What to generate.
+
+    Attributes:
+        pairs: number of messy/tidy pairs.
+        views: camera names to render, each for both scenes.
+        size: (width, height) of every image.
+        seed: base seed; pair ``i`` comes from ``(seed, i)``.
+        shard_size: pairs per shard file.
+        workers: parallel worker processes.
+    """
+
+    pairs: int
+    views: tuple[str, ...] = DEFAULT_VIEWS
+    size: tuple[int, int] = TRAINING_SIZE
+    seed: int = 0
+    shard_size: int = 50
+    workers: int = 1
+
+    def __post_init__(self) -> None:
+        if self.pairs < 1:
+            raise ConfigError(f"pairs={self.pairs}; need at least 1")
+        if not self.views:
+            raise ConfigError(f"no views; choose from {', '.join(C.CAMERAS)}")
+        for v in self.views:
+            if v not in C.CAMERAS:
+                raise ConfigError(f"unknown view {v!r}; allowed: {', '.join(C.CAMERAS)}")
+        if len(self.size) != 2 or min(self.size) < 8 or max(self.size) > 1920:
+            raise ConfigError(f"size={self.size}; need (width, height) from 8 to 1920")
+        if self.shard_size < 1 or self.workers < 1:
+            raise ConfigError("shard_size and workers must be >= 1")
+
+    @property
+    def n_shards(self) -> int:
+        """Number of shard files."""
+        return -(-self.pairs // self.shard_size)
+
+    def pair_seed(self, index: int) -> int:
+        """Env seed of pair ``index``."""
+        return int(np.random.SeedSequence([self.seed, index]).generate_state(1)[0])
+
+
+def _render_scene(env: Any, views: Sequence[str], size: tuple[int, int]) -> dict[str, np.ndarray]:
+    w, h = size
+    m, d = env.model, env.data
+    out: dict[str, list[np.ndarray]] = {k: [] for k in ("rgb", "semantic", "instance", "depth", "extrinsics")}
+    poses_cam = []
+    poses = env.object_poses()
+    for view in views:
+        img = env.render_images(view, w, h, ("rgb", "depth", "segmentation"))
+        cam = env.scene.camera_ids[view]
+        ext = camera_extrinsics(d, cam)
+        out["rgb"].append(img["rgb"])
+        out["semantic"].append(img["segmentation"][0].astype(np.uint8))
+        out["instance"].append(img["segmentation"][1].astype(np.uint8))
+        out["depth"].append(img["depth"].astype(np.float16))
+        out["extrinsics"].append(ext)
+        poses_cam.append([ext @ _pose_matrix(p) for p in poses])
+    res = {k: np.stack(v) for k, v in out.items()}
+    res["poses"] = poses
+    res["poses_camera"] = np.array(poses_cam).reshape(len(views), len(poses), 4, 4)
+    res["intrinsics"] = np.stack([camera_intrinsics(m, env.scene.camera_ids[v], w, h) for v in views])
+    return res
+
+
+def _pose_matrix(pose: np.ndarray) -> np.ndarray:
+    mat = np.zeros(9)
+    mujoco.mju_quat2Mat(mat, pose[3:])
+    out = np.eye(4)
+    out[:3, :3] = mat.reshape(3, 3)
+    out[:3, 3] = pose[:3]
+    return out
+
+
+def make_pair(env: Any, cfg: GenerateConfig, index: int) -> dict[str, np.ndarray]:
+    """Pair ``index``: the messy scene of its seed and the same objects placed by the tidy rule, rendered."""
+    env.reset(seed=cfg.pair_seed(index))
+    messy = _render_scene(env, cfg.views, cfg.size)
+    env.arrange(env.goal_poses)
+    tidy = _render_scene(env, cfg.views, cfg.size)
+    n_max = env.config.max_objects
+    n = len(env.object_names)
+    classes = np.full(n_max, -1, np.int16)
+    classes[:n] = [object_info(nm).class_id for nm in env.object_names]
+    pair: dict[str, np.ndarray] = {}
+    for key in ("rgb", "semantic", "instance", "depth", "extrinsics"):
+        pair[key] = np.stack([messy[key], tidy[key]])
+    poses = np.zeros((2, n_max, 7))
+    poses[0, :n], poses[1, :n] = messy["poses"], tidy["poses"]
+    cam = np.zeros((2, len(cfg.views), n_max, 4, 4))
+    cam[0, :, :n], cam[1, :, :n] = messy["poses_camera"], tidy["poses_camera"]
+    pair.update(
+        poses=poses,
+        poses_camera=cam,
+        classes=classes,
+        n_objects=np.array(n),
+        intrinsics=messy["intrinsics"],
+        pair_index=np.array(index),
+        seed=np.array(cfg.pair_seed(index), dtype=np.int64),
+    )
+    return pair
+
+
+def _make_shard(job: tuple[Callable[[], Any], GenerateConfig, str, int]) -> int:
+    make_env, cfg, out, shard = job
+    env = make_env()
+    try:
+        lo, hi = shard * cfg.shard_size, min(cfg.pairs, (shard + 1) * cfg.shard_size)
+        pairs = [make_pair(env, cfg, i) for i in range(lo, hi)]
+    finally:
+        env.close()
+    arrays = {k: np.stack([p[k] for p in pairs]) for k in pairs[0] if k != "intrinsics"}
+    arrays["intrinsics"] = pairs[0]["intrinsics"]
+    write_shard(Path(out), shard, arrays)
+    return hi - lo
+
+
+def generate(
+    out: str | Path,
+    cfg: GenerateConfig,
+    make_env: Callable[[], Any],
+    env_settings: dict[str, Any],
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Generate (or resume) the dataset ``cfg`` into ``out``; return its manifest.
+
+    Args:
+        out: dataset folder (created).
+        cfg: what to generate.
+        make_env: picklable factory of the env that makes the scenes (FetchTidy-v0 in joint
+            mode, arm tucked away from the table).
+        env_settings: the env's settings, recorded in the manifest (object set, object counts, ...).
+    """
+    root = Path(out)
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+        probe = root / ".write-test"
+        probe.write_text("ok")
+        probe.unlink()
+    except OSError as exc:
+        raise ConfigError(f"cannot write the dataset to {root}: {exc.strerror or exc}") from None
+    params = {
+        "format_version": FORMAT_VERSION,
+        "generation": {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(cfg).items() if k != "workers"},
+        "env": env_settings,
+    }
+    if (root / "manifest.json").exists():
+        old = read_manifest(root)
+        if {k: old.get(k) for k in params} != params:
+            raise ConfigError(f"{root} holds a dataset made with other settings; choose another --out or delete it")
+    manifest = {**params, "package_version": _version(), "complete": False, "shards_done": 0}
+    write_manifest(root, manifest)
+    todo = [i for i in range(cfg.n_shards) if i not in set(done_shards(root, cfg.n_shards))]
+    done_pairs = cfg.pairs - sum(min(cfg.pairs, (i + 1) * cfg.shard_size) - i * cfg.shard_size for i in todo)
+    t0 = time.perf_counter()
+    bar = tqdm(total=cfg.pairs, initial=done_pairs, unit="pair", desc="pairs", disable=not progress)
+    jobs = [(make_env, cfg, str(root), i) for i in todo]
+    if cfg.workers == 1 or len(jobs) <= 1:
+        for job in jobs:
+            bar.update(_make_shard(job))
+    else:
+        with mp.get_context("spawn").Pool(min(cfg.workers, len(jobs))) as pool:
+            for n in pool.imap_unordered(_make_shard, jobs):
+                bar.update(n)
+    bar.close()
+    made = cfg.pairs - done_pairs
+    manifest.update(
+        complete=True,
+        shards_done=cfg.n_shards,
+        last_run={"pairs_made": made, "seconds": round(time.perf_counter() - t0, 2)},
+    )
+    write_manifest(root, manifest)
+    return manifest
+
+
+def _version() -> str:
+    try:
+        return metadata.version("fetch-tidy")
+    except metadata.PackageNotFoundError:
+        return "unknown"

@@ -1,0 +1,41 @@
+"""Contact sheets of a paired dataset: messy RGB | messy mask | tidy RGB | tidy mask, one row per pair."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from fetch_tidy.data.dataset import PairDataset
+from fetch_tidy.errors import ConfigError
+
+
+def colorize(mask: np.ndarray) -> np.ndarray:
+    """RGB (H, W, 3) uint8 of an id mask: background black, each id its own fixed colour."""
+    rng = np.random.default_rng(12345)
+    palette = rng.integers(60, 256, (256, 3), dtype=np.uint8)
+    palette[0] = 0
+    return palette[mask.astype(np.int64) % 256]
+
+
+def contact_sheet(root: str | Path, out: str | Path, pairs: int = 6, view: str | None = None) -> Path:
+    """Write a PNG of the first ``pairs`` pairs of ``root`` seen from ``view`` (default: the first view)."""
+    ds = PairDataset(root, "all")
+    views = list(ds.manifest["generation"]["views"])
+    v = views.index(view) if view is not None else 0
+    if view is not None and view not in views:
+        raise ConfigError(f"view {view!r} is not in this dataset; it has {', '.join(views)}")
+    rows = []
+    for i in range(min(pairs, int(ds.manifest["generation"]["pairs"]))):
+        p = ds.pair(i)
+        rows.append(
+            np.concatenate(
+                [p["rgb"][0, v], colorize(p["semantic"][0, v]), p["rgb"][1, v], colorize(p["semantic"][1, v])], axis=1
+            )
+        )
+    sheet = np.concatenate(rows, axis=0)
+    path = Path(out)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    cv2.imwrite(str(path), cv2.cvtColor(sheet, cv2.COLOR_RGB2BGR))
+    return path
