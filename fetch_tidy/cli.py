@@ -208,6 +208,7 @@ def _cmd_data_generate(args: argparse.Namespace) -> int:
 
     from fetch_tidy.data.generate import GenerateConfig, generate
     from fetch_tidy.envs import FetchTidyEnv
+    from fetch_tidy.scene.tidy import TidyStyle
 
     if args.pairs < 1:
         raise FetchTidyError(f"--pairs {args.pairs}; need at least 1")
@@ -219,18 +220,19 @@ def _cmd_data_generate(args: argparse.Namespace) -> int:
         shard_size=args.shard_size,
         workers=args.workers,
     )
-    settings = {
+    env_kwargs: dict[str, Any] = {
         "object_set": args.object_set,
         "ycb_dir": None if args.ycb_dir is None else str(args.ycb_dir),
         "min_objects": args.objects[0],
         "max_objects": args.objects[1],
         "control": "joint",
         "arm_start": "tucked",
+        "tidy_style": TidyStyle(arrangement=args.style),
     }
-    env = FetchTidyEnv(**settings)  # fails here, with its message, on bad settings
-    settings["object_set_used"] = env.scene.library.describe()
+    env = FetchTidyEnv(**env_kwargs)  # fails here, with its message, on bad settings
+    settings = {**env_kwargs, "tidy_style": args.style, "object_set_used": env.scene.library.describe()}
     env.close()
-    make_env = functools.partial(FetchTidyEnv, **{k: v for k, v in settings.items() if k != "object_set_used"})
+    make_env = functools.partial(FetchTidyEnv, **env_kwargs)
     t0 = time.perf_counter()
     manifest = generate(args.out, cfg, make_env, settings)
     run = manifest["last_run"]
@@ -307,6 +309,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=Path("out/benchmark"), help="output folder (default out/benchmark)")
     p.set_defaults(func=_cmd_benchmark)
 
+    from fetch_tidy.scene.tidy import ARRANGEMENTS
+
     p = sub.add_parser("data", help="the paired messy/tidy scene dataset")
     dsub = p.add_subparsers(dest="data_command", required=True)
     g = dsub.add_parser("generate", help="render messy scenes and their tidy twins into a sharded dataset")
@@ -319,6 +323,7 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--ycb-dir", type=Path, default=None, help="YCB folder (default $FETCH_TIDY_YCB_DIR or the cache)")
     g.add_argument("--objects", type=_range, default=(4, 8), help="objects per scene, MIN-MAX (default 4-8)")
     g.add_argument("--workers", type=_positive, default=1, help="parallel worker processes (default 1)")
+    g.add_argument("--style", default="rows", choices=ARRANGEMENTS, help="tidy style of the tidy scenes (default rows)")
     g.add_argument("--shard-size", type=_positive, default=50, help="pairs per shard file (default 50)")
     g.set_defaults(func=_cmd_data_generate)
     sh = dsub.add_parser("show", help="contact sheet: messy RGB | mask | tidy RGB | mask")

@@ -91,3 +91,38 @@ def test_drop_poses_do_not_overlap_and_are_reachable():
         for j in range(i + 1, len(names)):
             d = np.hypot(*(poses[i, :2] - poses[j, :2]))
             assert d >= object_info(names[i]).footprint_radius + object_info(names[j]).footprint_radius
+
+
+@pytest.mark.parametrize("arrangement", ["columns", "size"])
+def test_other_styles_give_reachable_non_overlapping_upright_layouts(arrangement):
+    from fetch_tidy.scene.footprint import footprints_overlap
+    from fetch_tidy.scene.tidy import TidyStyle
+
+    style = TidyStyle(arrangement=arrangement)
+    rng = np.random.default_rng(11)
+    for _ in range(30):
+        names = sample_classes(rng, DEFAULT_OBJECTS, int(rng.integers(4, 9)), TABLE, style)
+        goals = tidy_layout(names, TABLE, style)
+        assert all(TABLE.reachable(x, y) for x, y, _ in goals)
+        for i in range(len(names)):
+            for j in range(i + 1, len(names)):
+                assert not footprints_overlap(names[i], tuple(goals[i]), names[j], tuple(goals[j]), 0.02)
+    canonical = tidy_layout(names, TABLE)
+    assert not np.allclose(canonical[:, :2], goals[:, :2])  # a different arrangement
+
+
+def test_columns_run_front_to_back_by_class():
+    from fetch_tidy.scene.tidy import TidyStyle
+
+    names = ["005_tomato_soup_can"] * 3 + ["009_gelatin_box"] * 2
+    goals = tidy_layout(names, TABLE, TidyStyle(arrangement="columns"))
+    assert np.ptp(goals[:3, 1]) < 1e-9 and np.ptp(goals[:3, 0]) > 0.1  # the cans share a line along x
+    assert abs(goals[3, 1] - goals[0, 1]) > 0.05  # the boxes stand in another line
+
+
+def test_unknown_style_is_rejected():
+    from fetch_tidy.errors import ConfigError
+    from fetch_tidy.scene.tidy import TidyStyle
+
+    with pytest.raises(ConfigError, match="rows, columns, size"):
+        TidyStyle(arrangement="spiral")

@@ -1,14 +1,18 @@
-"""The canonical tidy rule: where each object of a scene goes when the table is tidy.
+"""Tidy rules: where each object of a scene goes when the table is tidy, in one of several styles.
 
-A pure function of the object list and the table. Objects of one class are
-grouped together and the groups come in catalogue order. Every object stands
-upright, turned so that its long side lies along the row (yaw 0 or pi/2), so
-the gripper closes across the short side, from the gaps between rows. Objects go into straight rows across
-the table (along y, from the robot's left to its right); the first row is the
-one nearest the robot. Neighbours in a row are ``gap`` apart (``group_gap``
-between classes) so an open gripper fits between them; rows are ``row_gap``
-apart. A group that does not fit in what is left of a row starts the next one.
-The whole block is centred in the table's reachable band.
+Pure functions of the object list and the table. The canonical style, ``rows``: objects of
+one class are grouped together and the groups come in catalogue order. Every object stands
+upright, turned so that its long side lies along the row (yaw 0 or pi/2), so the gripper
+closes across the short side, from the gaps between rows. Objects go into straight rows
+across the table (along y, from the robot's left to its right); the first row is the one
+nearest the robot. Neighbours in a row are ``gap`` apart (``group_gap`` between classes) so
+an open gripper fits between them; rows are ``row_gap`` apart. A group that does not fit in
+what is left of a row starts the next one. The whole block is centred in the table's
+reachable band.
+
+The other styles (``TidyStyle.arrangement``): ``columns``, the same class groups in lines
+running front to back (along x), side by side from left to right; ``size``, every object in
+rows as above but sorted by footprint, largest first, whatever its class.
 """
 
 from __future__ import annotations
@@ -20,18 +24,28 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from fetch_tidy.errors import SceneError
+from fetch_tidy.errors import ConfigError, SceneError
 from fetch_tidy.scene.catalog import object_info
 from fetch_tidy.scene.table import Table
+
+#: Tidy styles, by name.
+ARRANGEMENTS = ("rows", "columns", "size")
 
 
 @dataclass(frozen=True)
 class TidyStyle:
-    """Spacing of the canonical layout, metres."""
+    """A tidy style: its arrangement (one of :data:`ARRANGEMENTS`) and spacing, metres."""
 
     gap: float = 0.03
     group_gap: float = 0.06
     row_gap: float = 0.06
+    arrangement: str = "rows"
+
+    def __post_init__(self) -> None:
+        if self.arrangement not in ARRANGEMENTS:
+            raise ConfigError(f"tidy arrangement {self.arrangement!r}; allowed: {', '.join(ARRANGEMENTS)}")
+        if min(self.gap, self.group_gap, self.row_gap) < 0:
+            raise ConfigError("tidy gaps must be >= 0")
 
 
 def oriented_extents(name: str) -> tuple[float, float, float]:
@@ -50,58 +64,104 @@ def tidy_layout(names: Sequence[str], table: Table, style: TidyStyle = TidyStyle
     """
     if not names:
         return np.zeros((0, 3))
-    order = sorted(range(len(names)), key=lambda i: (object_info(names[i]).class_id, i))
-    width = 2 * table.work_half_width
-    rows: list[list[int]] = [[]]
-    used = 0.0
-    i = 0
-    while i < len(order):
-        cls = names[order[i]]
-        group = [k for k in order[i:] if names[k] == cls]
-        for k in group:
-            w = oriented_extents(names[k])[2]
-            if rows[-1]:
-                same = names[rows[-1][-1]] == cls
-                need = (style.gap if same else style.group_gap) + w
-            else:
-                need = w
-            group_w = sum(oriented_extents(names[j])[2] for j in group) + style.gap * (len(group) - 1)
-            starts_group = k == group[0]
-            if rows[-1] and (
-                used + need > width or (starts_group and used + style.group_gap + group_w > width and group_w <= width)
-            ):
-                rows.append([])
-                used = 0.0
-                need = w
-            if w > width:
-                raise SceneError(f"{names[k]} is wider than the work area ({width:.2f} m)")
-            rows[-1].append(k)
-            used += need
-        i += len(group)
-    depths = [max(oriented_extents(names[k])[1] for k in row) for row in rows]
-    total = sum(depths) + style.row_gap * (len(rows) - 1)
     x_lo, x_hi = table.x_range
     x_near = max(x_lo, table.reach_center[0] + table.reach[0])
     x_far = min(x_hi, table.reach_center[0] + table.reach[1])
-    if total > x_far - x_near:
-        raise SceneError(
-            f"{len(names)} objects need {len(rows)} rows, {total:.2f} m deep; the reachable band is "
-            f"{x_far - x_near:.2f} m deep (fewer or smaller objects fit)"
-        )
-    out = np.zeros((len(names), 3))
-    x = (x_near + x_far) / 2 - total / 2
-    for row, depth in zip(rows, depths, strict=True):
-        xc = x + depth / 2
-        widths = [oriented_extents(names[k])[2] for k in row]
-        gaps = [style.gap if names[a] == names[b] else style.group_gap for a, b in zip(row, row[1:], strict=False)]
-        row_w = sum(widths) + sum(gaps)
-        y = table.center[1] + row_w / 2
-        for j, k in enumerate(row):
-            y -= widths[j] / 2
-            out[k] = (xc, y, oriented_extents(names[k])[0])
-            y -= widths[j] / 2 + (gaps[j] if j < len(gaps) else 0.0)
-        x += depth + style.row_gap
+    if style.arrangement == "size":
+        order = sorted(range(len(names)), key=lambda k: (-_area(names[k]), object_info(names[k]).class_id, k))
+        groups = list(range(len(names)))  # every object its own group, with plain gaps between all
+        gap_between = {(a, b): style.gap for a in groups for b in groups}
+    else:
+        order = sorted(range(len(names)), key=lambda i: (object_info(names[i]).class_id, i))
+        groups = [object_info(n).class_id for n in names]
+        gap_between = {}
+    if style.arrangement == "columns":
+        # Lines run along x through the reachable band; lines are stacked along y.
+        along, across = _lines(names, order, groups, gap_between, style, x_far - x_near, 2 * table.work_half_width)
+        out = np.zeros((len(names), 3))
+        for k, (a, c, yaw) in enumerate(zip(along, across, _yaws(names), strict=True)):
+            out[k] = ((x_near + x_far) / 2 + a, table.center[1] + c, yaw - math.pi / 2)
+    else:
+        along, across = _lines(names, order, groups, gap_between, style, 2 * table.work_half_width, x_far - x_near)
+        out = np.zeros((len(names), 3))
+        for k, (a, c, yaw) in enumerate(zip(along, across, _yaws(names), strict=True)):
+            out[k] = ((x_near + x_far) / 2 + c, table.center[1] - a, yaw)
     for k, (gx, gy, _) in enumerate(out):
         if not table.reachable(gx, gy):
             raise SceneError(f"tidy spot of {names[k]} at ({gx:.2f}, {gy:.2f}) is out of reach; fewer objects fit")
     return out
+
+
+def _area(name: str) -> float:
+    hx, hy = object_info(name).half_extents
+    return 4 * hx * hy
+
+
+def _yaws(names: Sequence[str]) -> list[float]:
+    return [oriented_extents(n)[0] for n in names]
+
+
+def _lines(
+    names: Sequence[str],
+    order: list[int],
+    groups: list[int],
+    gaps: dict[tuple[int, int], float],
+    style: TidyStyle,
+    width: float,
+    depth: float,
+) -> tuple[list[float], list[float]]:
+    """Lay objects (in ``order``) into lines at most ``width`` long, lines stacked ``depth`` deep.
+
+    Returns each object's position along its line (centred on 0, first object at the
+    negative end) and across the lines (centred on 0, first line at the negative end).
+    Objects of one group stay together in a line when they fit; ``gaps`` overrides the gap
+    between two objects (default: ``gap`` within a group, ``group_gap`` between groups).
+    """
+
+    def gap(a: int, b: int) -> float:
+        if (a, b) in gaps:
+            return gaps[(a, b)]
+        return style.gap if groups[a] == groups[b] else style.group_gap
+
+    lines: list[list[int]] = [[]]
+    used = 0.0
+    i = 0
+    while i < len(order):
+        group = [k for k in order[i:] if groups[k] == groups[order[i]]]
+        group_w = sum(oriented_extents(names[j])[2] for j in group) + sum(
+            gap(a, b) for a, b in zip(group, group[1:], strict=False)
+        )
+        for k in group:
+            w = oriented_extents(names[k])[2]
+            if w > width:
+                raise SceneError(f"{names[k]} is wider than the work area ({width:.2f} m)")
+            need = w + (gap(lines[-1][-1], k) if lines[-1] else 0.0)
+            starts_group = k == group[0]
+            if lines[-1] and (
+                used + need > width or (starts_group and used + need - w + group_w > width and group_w <= width)
+            ):
+                lines.append([])
+                used, need = 0.0, w
+            lines[-1].append(k)
+            used += need
+        i += len(group)
+    depths = [max(oriented_extents(names[k])[1] for k in line) for line in lines]
+    total = sum(depths) + style.row_gap * (len(lines) - 1)
+    if total > depth:
+        raise SceneError(
+            f"{len(names)} objects need {len(lines)} lines, {total:.2f} m deep; the reachable band is "
+            f"{depth:.2f} m deep (fewer or smaller objects fit)"
+        )
+    along = [0.0] * len(names)
+    across = [0.0] * len(names)
+    c = -total / 2
+    for line, d in zip(lines, depths, strict=True):
+        widths = [oriented_extents(names[k])[2] for k in line]
+        line_w = sum(widths) + sum(gap(a, b) for a, b in zip(line, line[1:], strict=False))
+        a = -line_w / 2
+        for j, k in enumerate(line):
+            along[k] = a + widths[j] / 2
+            across[k] = c + d / 2
+            a += widths[j] + (gap(k, line[j + 1]) if j + 1 < len(line) else 0.0)
+        c += d + style.row_gap
+    return along, across
