@@ -135,3 +135,30 @@ def test_unwritable_folder_and_other_settings_are_rejected(dataset, tmp_path):
         generate(blocker / "ds", CFG, functools.partial(FetchTidyEnv, **SETTINGS), SETTINGS, progress=False)
     with pytest.raises(ConfigError, match="other settings"):
         generate(dataset, GenerateConfig(pairs=7, seed=3), functools.partial(FetchTidyEnv, **SETTINGS), SETTINGS)
+
+
+@pytest.mark.slow
+@pytest.mark.ci_subset
+def test_a_run_killed_for_real_resumes_to_the_same_data(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    args = ["--pairs", "8", "--views", "top", "--size", "32x24", "--seed", "4", "--shard-size", "1"]
+    args += ["--object-set", "proxy", "--objects", "2-3"]
+    cmd = [sys.executable, "-m", "fetch_tidy.cli", "data", "generate"]
+    subprocess.run([*cmd, "--out", str(tmp_path / "whole"), *args], check=True, capture_output=True)
+    proc = subprocess.Popen([*cmd, "--out", str(tmp_path / "killed"), *args], stderr=subprocess.DEVNULL)
+    deadline = time.time() + 60
+    while not list((tmp_path / "killed").glob("shard-00002.npz")) and time.time() < deadline:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert not read_manifest(tmp_path / "killed")["complete"]
+    subprocess.run([*cmd, "--out", str(tmp_path / "killed"), *args], check=True, capture_output=True)
+    assert not list((tmp_path / "killed").glob("*.tmp-*"))
+    for i in range(8):
+        a, b = read_shard(tmp_path / "whole", i), read_shard(tmp_path / "killed", i)
+        for key in a:
+            np.testing.assert_array_equal(a[key], b[key], err_msg=f"shard {i} {key}")

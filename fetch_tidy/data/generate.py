@@ -183,6 +183,8 @@ def generate(
         old = read_manifest(root)
         if {k: old.get(k) for k in params} != params:
             raise ConfigError(f"{root} holds a dataset made with other settings; choose another --out or delete it")
+    for stale in root.glob("shard-*.npz.tmp-*"):  # left by a run that was killed while writing
+        stale.unlink()
     manifest = {**params, "package_version": _version(), "complete": False, "shards_done": 0}
     write_manifest(root, manifest)
     todo = [i for i in range(cfg.n_shards) if i not in set(done_shards(root, cfg.n_shards))]
