@@ -1,0 +1,82 @@
+"""Goal-imagination networks and losses: shapes, gradients, the structural loss in the objective, learning."""
+
+from __future__ import annotations
+
+import torch
+from torch.nn import functional as F
+
+from fetch_tidy.imagine.losses import feature_matching, latent_loss_d, latent_loss_g, multiscale_gan
+from fetch_tidy.imagine.pix2pixhd import GlobalGenerator, LocalEnhancer, MultiscaleDiscriminator
+from fetch_tidy.imagine.structure import LatentDiscriminator, StructureTextureEncoder
+from fetch_tidy.scene.builder import NUM_SEG_CLASSES
+
+C = NUM_SEG_CLASSES
+
+
+def _masks(seed: int, b: int = 2, h: int = 48, w: int = 64) -> torch.Tensor:
+    g = torch.Generator().manual_seed(seed)
+    labels = torch.randint(0, C, (b, h // 8, w // 8), generator=g)
+    labels = labels.repeat_interleave(8, 1).repeat_interleave(8, 2)
+    return F.one_hot(labels, C).permute(0, 3, 1, 2).float()
+
+
+def test_generators_and_discriminators_run_forward_and_backward():
+    torch.manual_seed(0)
+    x = _masks(1)
+    for g in (GlobalGenerator(C, C, ngf=8, n_down=3, n_blocks=2), LocalEnhancer(C, C, ngf=4, n_down=2, n_blocks=1)):
+        y = g(x)
+        assert y.shape == (2, C, 48, 64)
+        y.mean().backward()
+        assert all(p.grad is not None for p in g.parameters())
+    d = MultiscaleDiscriminator(2 * C, ndf=8, n_layers=3, n_scales=3)
+    outs = d(torch.cat([x, x], 1))
+    assert len(outs) == 3 and all(len(o) == 4 for o in outs)
+    assert outs[1][-1].shape[-1] < outs[0][-1].shape[-1]  # the second scale sees a smaller image
+    enc = StructureTextureEncoder(C, ch=8, s_ch=4, t_ch=16)
+    s, t = enc(x)
+    assert s.shape == (2, 4, 6, 8) and t.shape == (2, 16)
+
+
+def test_feature_matching_is_zero_for_identical_inputs_and_positive_otherwise():
+    torch.manual_seed(0)
+    d = MultiscaleDiscriminator(C, ndf=8)
+    a, b = _masks(1), _masks(2)
+    assert feature_matching(d(a), d(a)).item() == 0.0
+    assert feature_matching(d(a), d(b)).item() > 0.0
+
+
+def _generator_grads(lambda2: float) -> list[torch.Tensor]:
+    torch.manual_seed(0)
+    g = GlobalGenerator(C, C, ngf=8, n_down=3, n_blocks=1)
+    d = MultiscaleDiscriminator(2 * C, ndf=8, n_scales=2)
+    enc = StructureTextureEncoder(C, ch=8, s_ch=4)
+    dl = LatentDiscriminator(s_ch=4)
+    messy, tidy = _masks(3), _masks(4)
+    fake = torch.softmax(g(messy), 1)
+    loss = multiscale_gan(d(torch.cat([messy, fake], 1)), real=True)
+    loss = loss + 10.0 * feature_matching(d(torch.cat([messy, fake], 1)), d(torch.cat([messy, tidy], 1)))
+    loss = loss + lambda2 * latent_loss_g(dl(enc(messy)[0], enc(fake)[0]))
+    loss.backward()
+    return [p.grad.clone() for p in g.parameters()]
+
+
+def test_the_structural_loss_is_really_in_the_arrangement_objective():
+    without, with_latent = _generator_grads(0.0), _generator_grads(1.0)
+    assert any(not torch.allclose(a, b) for a, b in zip(without, with_latent, strict=True))
+    real, fake = torch.tensor([3.0, 2.0]), torch.tensor([-3.0, -2.0])
+    assert latent_loss_d(real, fake) < latent_loss_d(fake, real)  # the discriminator prefers telling them apart
+
+
+def test_a_short_training_run_lowers_the_loss():
+    torch.manual_seed(0)
+    g = GlobalGenerator(C, C, ngf=8, n_down=2, n_blocks=1)
+    opt = torch.optim.Adam(g.parameters(), lr=2e-3)
+    x, target = _masks(5), _masks(6).argmax(1)
+    losses = []
+    for _ in range(25):
+        loss = F.cross_entropy(g(x), target)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        losses.append(loss.item())
+    assert losses[-1] < 0.7 * losses[0]
