@@ -252,6 +252,31 @@ def _cmd_data_show(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_train(args: argparse.Namespace) -> int:
+    from fetch_tidy.imagine.train_arrange import ArrangeTrainConfig, ArrangeTrainer
+
+    cfg = ArrangeTrainConfig(
+        steps=args.steps,
+        batch=args.batch,
+        lambda_latent=0.0 if args.no_latent else args.lambda_latent,
+        view=args.view,
+        seed=args.seed,
+        checkpoint_every=args.checkpoint_every,
+    )
+    trainer = ArrangeTrainer(args.data, args.out, cfg)
+    if trainer.step:
+        print(f"resuming at step {trainer.step} of {cfg.steps}")
+    t0 = time.perf_counter()
+    trainer.train()
+    last = trainer.log[-1] if trainer.log else {}
+    print(
+        f"trained to step {trainer.step} in {time.perf_counter() - t0:.0f} s; "
+        f"last CE {last.get('g_ce', float('nan')):.3f}; "
+        f"wrote {args.out.resolve()}/checkpoint.pt, losses.json, losses.png"
+    )
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``fetch-tidy``."""
     parser = argparse.ArgumentParser(prog="fetch-tidy", description=__doc__)
@@ -332,6 +357,20 @@ def build_parser() -> argparse.ArgumentParser:
     sh.add_argument("--pairs", type=_positive, default=6, help="pairs to show (default 6)")
     sh.add_argument("--view", default=None, help="camera (default: the dataset's first view)")
     sh.set_defaults(func=_cmd_data_show)
+
+    p = sub.add_parser("train", help="train a goal-imagination stage (resumes from DIR's checkpoint)")
+    tsub = p.add_subparsers(dest="stage", required=True)
+    t = tsub.add_parser("arrange", help="messy mask -> tidy mask (pix2pixHD + structural loss)")
+    t.add_argument("--data", type=Path, required=True, help="dataset folder (fetch-tidy data generate)")
+    t.add_argument("--out", type=Path, required=True, help="run folder: checkpoint, loss log and curves")
+    t.add_argument("--steps", type=_positive, default=20000, help="training steps (default 20000)")
+    t.add_argument("--batch", type=_positive, default=8, help="batch size (default 8)")
+    t.add_argument("--view", default="head", help="camera of the training images (default head)")
+    t.add_argument("--lambda-latent", type=float, default=1.0, help="weight of the structural loss (default 1)")
+    t.add_argument("--no-latent", action="store_true", help="ablation: train without the structural loss")
+    t.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    t.add_argument("--checkpoint-every", type=_positive, default=500, help="steps between checkpoints")
+    t.set_defaults(func=_cmd_train)
 
     p = sub.add_parser("info", help="describe the env: object set, cameras, spaces")
     _env_args(p)
