@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -11,18 +10,13 @@ import numpy.typing as npt
 
 from fetch_tidy import constants as C
 from fetch_tidy.agents.executor import ArmExecutor
-from fetch_tidy.envs.fetch_tidy_env import READY_SEED
+from fetch_tidy.agents.move_poses import MovePoses
 from fetch_tidy.errors import ConfigError
-from fetch_tidy.geometry import quat_yaw
 from fetch_tidy.motion.collision import CollisionChecker
 from fetch_tidy.motion.grasps import (
     FINGERTIP_BELOW_GRIP,
     Grasp,
     hand_quat,
-    hand_yaw_of,
-    place_yaws,
-    top_down_grasps,
-    wrap_angle,
 )
 from fetch_tidy.motion.ik import ArmIK
 from fetch_tidy.motion.planner import MotionPlanner, PlannerConfig, PlanResult
@@ -31,9 +25,6 @@ from fetch_tidy.scene.catalog import object_info
 from fetch_tidy.scene.fetch_robot import ACCELERATION_LIMITS, VELOCITY_LIMITS
 
 GRASP_MODES = ("physical", "attach")
-#: Clearance (metres) checked at the grasp and place poses, where the fingers work close to
-#: the table and neighbours (they get there on straight lines, not planned transits).
-CONTACT_CLEARANCE = 0.002
 
 
 @dataclass(frozen=True)
@@ -106,16 +97,6 @@ class MoveReport:
     reason: str = ""
 
 
-@dataclass(frozen=True)
-class _MovePlan:
-    grasp: Grasp
-    q_pre: npt.NDArray[np.float64]
-    q_grasp: npt.NDArray[np.float64]
-    q_place: npt.NDArray[np.float64]
-    q_preplace: npt.NDArray[np.float64]
-    place_quat: npt.NDArray[np.float64]
-
-
 class PickPlace:
     """Moves objects one at a time with the env's robot.
 
@@ -152,9 +133,8 @@ class PickPlace:
         )
         self._vmax = np.array([VELOCITY_LIMITS[n] for n in C.PLANNING_JOINTS])
         self._amax = np.array([ACCELERATION_LIMITS[n] for n in C.PLANNING_JOINTS])
-        self.table = self.core.config.table
-        #: Objects whose place made every grasp of the last impossible move collide (they could move away).
-        self.last_blockers: set[int] = set()
+        #: Grasp, place and lift poses of a move, solved and checked against the believed world.
+        self.poses = MovePoses(self.core, self.ik, self.checker, self.config, lambda: self.executor.q)
 
     # ----------------------------------------------------------------- world
     def _world(self, poses: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
@@ -166,139 +146,6 @@ class PickPlace:
         for slot, pose in enumerate(poses):
             q[sc.slot_qpos[slot] : sc.slot_qpos[slot] + 7] = pose
         return q
-
-    def _free(
-        self, q: npt.NDArray[np.float64], opening: float, ignore: tuple[int, ...], clearance: float | None = None
-    ) -> bool:
-        self.checker.set_fingers(opening)
-        self.checker.ignore(ignore)
-        return self.checker.is_free(q, clearance)
-
-    def _seeds(self, x: float, y: float) -> list[npt.NDArray[np.float64]]:
-        # The ready pose turned toward the spot first: solutions stay on the elbow-up branch, whose
-        # configurations connect by short, easy paths; the current pose only as a last resort.
-        aimed = READY_SEED.copy()
-        aimed[1] = math.atan2(y, x)
-        return [aimed, READY_SEED, self.executor.q]
-
-    # ------------------------------------------------------------- planning
-    def _lift_height(self, slot: int) -> float:
-        """How far to lift the object in ``slot``: its bottom clears the tallest other object by 3 cm."""
-        others = [object_info(n).height for i, n in enumerate(self.core.object_names) if i != slot]
-        return max([self.config.lift, *(h + 0.03 for h in others)])
-
-    def _candidate(
-        self, slot: int, name: str, pose: npt.NDArray[np.float64], target: tuple[float, float, float]
-    ) -> _MovePlan | str:
-        """The best grasp + place pair with collision-free IK solutions, or why there is none.
-
-        Pairs are tried deepest grasp first, then with the least turn of the hand between
-        pick and place (the carry then needs the smallest wrist motion).
-        """
-        info = object_info(name)
-        cfg = self.config
-        x, y, bottom = pose[:3]
-        grasps = top_down_grasps(name, quat_yaw(pose[3:]))
-        if not grasps:
-            return f"{name} is wider than the gripper opens"
-        gx, gy, gyaw = target
-        heights = sorted({g.grip_height for g in grasps})
-        pairs = [(g, yaw) for g in grasps for yaw in place_yaws(g, gyaw, info.symmetric)]
-        pairs.sort(key=lambda p: (heights.index(p[0].grip_height), abs(wrap_angle(p[1] - p[0].hand_yaw))))
-        rise = info.height + cfg.approach + FINGERTIP_BELOW_GRIP
-        why = "no collision-free top-down grasp"
-        blockers: set[int] = set()
-        picks: dict[int, tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]] | None] = {}
-        for g, yaw in pairs:
-            key = id(g)
-            if key not in picks:
-                picks[key] = None
-                quat = hand_quat(g.hand_yaw)
-                grasp_pos = np.array([x, y, bottom + g.grip_height])
-                r = self.ik.solve_seeds(grasp_pos, quat, self._seeds(x, y))
-                if not r.converged:
-                    why = "no IK solution for the grasp"
-                    continue
-                if not self._free(r.q, g.opening, (slot,), CONTACT_CLEARANCE):
-                    blockers.update(self.checker.blocking_slots(r.q, CONTACT_CLEARANCE))
-                    continue
-                pre = self.ik.solve(grasp_pos + [0, 0, rise - g.grip_height], quat, r.q)
-                if not pre.converged or not self._free(pre.q, g.opening, ()):
-                    if pre.converged:
-                        blockers.update(self.checker.blocking_slots(pre.q))
-                    why = "pre-grasp pose unreachable or in collision"
-                    continue
-                picks[key] = (r.q, pre.q)
-            pick = picks[key]
-            if pick is None:
-                continue
-            q_grasp, q_pre = pick
-            # As planned, the object sits centred between the fingers at the grasp height.
-            placed = self._place(slot, g, (gx, gy), yaw, np.zeros(2), g.grip_height, q_grasp)
-            if isinstance(placed, str):
-                why = placed
-                continue
-            return _MovePlan(g, q_pre, q_grasp, *placed)
-        self.last_blockers = (self.last_blockers | blockers) - {slot}
-        return why
-
-    def _place(
-        self,
-        slot: int,
-        g: Grasp,
-        goal_xy: tuple[float, float],
-        hand_yaw: float,
-        offset_xy: npt.NDArray[np.float64],
-        height: float,
-        seed: npt.NDArray[np.float64],
-    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]] | str:
-        """Place and pre-place joint values and the hand quaternion that set the object down at ``goal_xy``.
-
-        ``offset_xy`` is the object's position in the hand's frame (turning with the hand yaw)
-        and ``height`` the grip site above the object's bottom, both as held.
-        """
-        c, s_ = math.cos(hand_yaw), math.sin(hand_yaw)
-        shift = np.array([c * offset_xy[0] - s_ * offset_xy[1], s_ * offset_xy[0] + c * offset_xy[1]])
-        place_pos = np.array(
-            [goal_xy[0] - shift[0], goal_xy[1] - shift[1], self.table.height + height + self.config.place_drop]
-        )
-        pq = hand_quat(hand_yaw)
-        place = self.ik.solve_seeds(place_pos, pq, [seed, *self._seeds(goal_xy[0], goal_xy[1])])
-        if not place.converged:
-            return "no IK solution for the place pose"
-        if not self._free(place.q, g.opening, (slot,), CONTACT_CLEARANCE):
-            self.last_blockers |= self.checker.blocking_slots(place.q, CONTACT_CLEARANCE)
-            return "no collision-free place pose"
-        for lift in (self._lift_height(slot), self.config.lift):  # as high as the carry goes, else the minimum
-            preplace = self.ik.solve(place_pos + [0, 0, lift], pq, place.q)
-            if preplace.converged and self._free(preplace.q, g.opening, (slot,)):
-                return place.q, preplace.q, pq
-            if preplace.converged:
-                self.last_blockers |= self.checker.blocking_slots(preplace.q)
-        return "the spot above the place pose is unreachable or taken"
-
-    def _replan_place(
-        self, slot: int, name: str, g: Grasp, target: tuple[float, float, float], poses: npt.NDArray[np.float64]
-    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]] | None:
-        """The place poses for the object as it is actually held (it may turn or slide as the fingers close)."""
-        held = poses[slot]
-        grip, quat = self.ik.grip_pose(self.executor.q)
-        hand = hand_yaw_of(quat)
-        c, s_ = math.cos(hand), math.sin(hand)
-        d = held[:2] - grip[:2]
-        offset_xy = np.array([c * d[0] + s_ * d[1], -s_ * d[0] + c * d[1]])  # in the hand's yaw frame
-        height = float(grip[2] - held[2])
-        turn = wrap_angle(quat_yaw(held[3:]) - hand)  # object yaw relative to the hand
-        if object_info(name).symmetric:
-            yaws = sorted(place_yaws(g, target[2], True), key=lambda y: abs(wrap_angle(y - hand)))
-        else:
-            yaws = [wrap_angle(target[2] - turn)]
-        self.checker.hold(None)  # place checks ignore the held object's slot anyway
-        for yaw in yaws:
-            placed = self._place(slot, g, (target[0], target[1]), yaw, offset_xy, height, self.executor.q)
-            if not isinstance(placed, str):
-                return placed
-        return None
 
     def _transit(self, q_goal: npt.NDArray[np.float64], speed: float, report: MoveReport) -> bool:
         self._escape(report)
@@ -378,11 +225,11 @@ class PickPlace:
         self.checker.hold(None)
         self.checker.max_hand_tilt = None
         self.checker.sync(self._world(poses))
-        self.last_blockers = set()
-        plan = self._candidate(slot, name, poses[slot], target)
+        self.poses.last_blockers = set()
+        plan = self.poses.candidate(slot, name, poses[slot], target)
         if isinstance(plan, str):
             report.reason = plan
-            report.blocked_by = tuple(sorted(self.last_blockers))
+            report.blocked_by = tuple(sorted(self.poses.last_blockers))
             return "fatal"
         g = plan.grasp
         report.executed = True
@@ -406,14 +253,14 @@ class PickPlace:
             self.core.attach(slot)
         # The held object travels with the hand in the collision checks, as it sits at the grasp.
         self._check_holding(slot, g, poses)
-        lift = self._lift_height(slot)
+        lift = self.poses.lift_height(slot)
         lifted = self._line(grasp_pos + [0, 0, lift], quat, report, min_fraction=min(1.0, cfg.lift / lift))
         failed = self._held_check(lifted, g, "lift", report)
         if failed:
             return failed
         # Look at the object in the hand: where it really sits sets the place pose and the carry's checks.
         poses = self.perceive()
-        replanned = self._replan_place(slot, name, g, target, poses)
+        replanned = self.poses.replan_place(slot, name, g, target, poses)
         if replanned is None:  # keep the planned poses: the object may land a little off
             replanned = (plan.q_place, plan.q_preplace, plan.place_quat)
         q_place, q_preplace, place_quat = replanned
@@ -424,7 +271,7 @@ class PickPlace:
         # Look again above the spot (the object can turn in the fingers while the wrist turns) and
         # correct the hand before setting the object down.
         poses = self.perceive()
-        corrected = self._replan_place(slot, name, g, target, poses)
+        corrected = self.poses.replan_place(slot, name, g, target, poses)
         self._check_holding(slot, g, poses)
         if corrected is not None and np.abs(corrected[1] - ex.q).max() > 0.005:
             if self._transit(corrected[1], cfg.line_speed, report):

@@ -77,15 +77,28 @@ def tidy_layout(names: Sequence[str], table: Table, style: TidyStyle = TidyStyle
         gap_between = {}
     if style.arrangement == "columns":
         # Lines run along x through the reachable band; lines are stacked along y.
-        along, across = _lines(names, order, groups, gap_between, style, x_far - x_near, 2 * table.work_half_width)
+        x_mid = (x_near + x_far) / 2
+        along, across = _lines(
+            names, order, groups, gap_between, style, x_far - x_near, 2 * table.work_half_width, x_mid, table.center[1]
+        )
         out = np.zeros((len(names), 3))
         for k, (a, c, yaw) in enumerate(zip(along, across, _yaws(names), strict=True)):
-            out[k] = ((x_near + x_far) / 2 + a, table.center[1] + c, yaw - math.pi / 2)
+            out[k] = (a, c, yaw - math.pi / 2)
     else:
-        along, across = _lines(names, order, groups, gap_between, style, 2 * table.work_half_width, x_far - x_near)
+        along, across = _lines(
+            names,
+            order,
+            groups,
+            gap_between,
+            style,
+            2 * table.work_half_width,
+            x_far - x_near,
+            table.center[1],
+            (x_near + x_far) / 2,
+        )
         out = np.zeros((len(names), 3))
         for k, (a, c, yaw) in enumerate(zip(along, across, _yaws(names), strict=True)):
-            out[k] = ((x_near + x_far) / 2 + c, table.center[1] - a, yaw)
+            out[k] = (c, a, yaw)
     for k, (gx, gy, _) in enumerate(out):
         if not table.reachable(gx, gy):
             raise SceneError(f"tidy spot of {names[k]} at ({gx:.2f}, {gy:.2f}) is out of reach; fewer objects fit")
@@ -109,11 +122,14 @@ def _lines(
     style: TidyStyle,
     width: float,
     depth: float,
+    along_mid: float,
+    across_mid: float,
 ) -> tuple[list[float], list[float]]:
     """Lay objects (in ``order``) into lines at most ``width`` long, lines stacked ``depth`` deep.
 
-    Returns each object's position along its line (centred on 0, first object at the
-    negative end) and across the lines (centred on 0, first line at the negative end).
+    Returns each object's coordinate along its line (each line centred on ``along_mid``,
+    the first object at the high end) and across the lines (the block centred on
+    ``across_mid``, the first line at the low end).
     Objects of one group stay together in a line when they fit; ``gaps`` overrides the gap
     between two objects (default: ``gap`` within a group, ``group_gap`` between groups).
     """
@@ -154,14 +170,16 @@ def _lines(
         )
     along = [0.0] * len(names)
     across = [0.0] * len(names)
-    c = -total / 2
+    c = across_mid - total / 2
     for line, d in zip(lines, depths, strict=True):
         widths = [oriented_extents(names[k])[2] for k in line]
-        line_w = sum(widths) + sum(gap(a, b) for a, b in zip(line, line[1:], strict=False))
-        a = -line_w / 2
+        line_gaps = [gap(a, b) for a, b in zip(line, line[1:], strict=False)]
+        line_w = sum(widths) + sum(line_gaps)
+        a = along_mid + line_w / 2
         for j, k in enumerate(line):
-            along[k] = a + widths[j] / 2
+            a -= widths[j] / 2
+            along[k] = a
             across[k] = c + d / 2
-            a += widths[j] + (gap(k, line[j + 1]) if j + 1 < len(line) else 0.0)
+            a -= widths[j] / 2 + (line_gaps[j] if j < len(line_gaps) else 0.0)
         c += d + style.row_gap
     return along, across
