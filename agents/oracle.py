@@ -15,6 +15,7 @@ from fetch_tidy.agents.executor import ArmExecutor, EpisodeTruncated
 from fetch_tidy.agents.pick_place import PickPlace, PickPlaceConfig
 from fetch_tidy.errors import ConfigError, SceneError
 from fetch_tidy.geometry import quat_yaw
+from fetch_tidy.motion.ik import ArmIK
 from fetch_tidy.motion.ordering import Move, at_goal, buffer_spot, next_move
 from fetch_tidy.scene.table import Table
 
@@ -59,6 +60,7 @@ class OracleGoalAgent:
     def __init__(self, config: OracleConfig | None = None, seed: int = 0) -> None:
         self.config = config or OracleConfig()
         self.seed = seed
+        self._ik: ArmIK | None = None  # built on the first episode, shared by the later ones
 
     def run_episode(
         self,
@@ -69,7 +71,9 @@ class OracleGoalAgent:
         """Tidy the table of the episode ``env`` was just reset to."""
         core = env.unwrapped
         executor = ArmExecutor(env, on_step)
-        skill = PickPlace(executor, core.object_poses, self.config.skill, self.seed)
+        if self._ik is None:
+            self._ik = ArmIK()
+        skill = PickPlace(executor, core.object_poses, self.config.skill, self.seed, self._ik)
         names = list(core.object_names)
         goals = [(float(g[0]), float(g[1]), float(g[2])) for g in core.goal_poses]
         report = EpisodeReport()
@@ -83,7 +87,7 @@ class OracleGoalAgent:
         try:
             while True:
                 poses = core.object_poses()
-                flat = [(float(p[0]), float(p[1]), quat_yaw(p[3:])) for p in poses]
+                flat = [_on_table(p) for p in poses]
                 move: Move | None = None
                 while retry and move is None:
                     k = retry.pop(0)
@@ -121,9 +125,8 @@ class OracleGoalAgent:
                     blocked.clear()
                 moves[move.index] += 1
                 if moves[move.index] >= self.config.max_moves_per_object:
-                    p = core.object_poses()[move.index]
                     k = move.index
-                    given_up[k] = not at_goal(names[k], (float(p[0]), float(p[1]), quat_yaw(p[3:])), goals[k])
+                    given_up[k] = not at_goal(names[k], _on_table(core.object_poses()[k]), goals[k])
             if self.config.retract:
                 report.other_plans.append(skill.retract(core.scene.home_qpos[core.scene.qpos_planning]))
         except EpisodeTruncated as exc:
@@ -155,3 +158,8 @@ class OracleGoalAgent:
             if spot is not None:
                 return Move(j, spot, True)
         return None
+
+
+def _on_table(pose: npt.NDArray[np.float64]) -> tuple[float, float, float]:
+    """(x, y, yaw) of an upright object from its pose (x, y, z, qw, qx, qy, qz)."""
+    return float(pose[0]), float(pose[1]), quat_yaw(pose[3:])

@@ -109,6 +109,7 @@ class PickPlace:
         perceive: returns the believed poses (n, 7) (x, y, z, qw, qx, qy, qz) of this episode's objects.
         config: skill settings.
         seed: seed of the motion planner.
+        ik: an IK solver to share (building one compiles the robot model).
     """
 
     def __init__(
@@ -117,13 +118,14 @@ class PickPlace:
         perceive: Callable[[], npt.NDArray[np.float64]],
         config: PickPlaceConfig | None = None,
         seed: int = 0,
+        ik: ArmIK | None = None,
     ) -> None:
         self.executor = executor
         self.perceive = perceive
         self.config = config or PickPlaceConfig()
         self.core = executor.core
         self.scene = self.core.scene
-        self.ik = ArmIK()
+        self.ik = ik or ArmIK()
         self.checker = CollisionChecker(self.scene, self.config.clearance)
         self.checker.held_clearance = self.config.carry_clearance
         m = self.scene.model

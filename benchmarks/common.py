@@ -56,3 +56,18 @@ def replace_section(results_md: Path, key: str, body: str) -> None:
     else:
         text = text.rstrip() + "\n\n" + block + "\n"
     results_md.write_text(text)
+
+
+def measure_section(title: str, command: str, machine_line: str, rows: list[tuple[str, str, str]]) -> str:
+    """A RESULTS.md section: title, command, machine, and a ``measure | value | target`` table."""
+    lines = [
+        f"## {title}",
+        "",
+        f"Command: `{command}`  ",
+        machine_line,
+        "",
+        "| measure | value | target |",
+        "|---|---|---|",
+    ]
+    lines += [f"| {label} | {value} | {target} |" for label, value, target in rows]
+    return "\n".join(lines)

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import machine, replace_section, write_json  # noqa: E402
+from common import machine, measure_section, replace_section, write_json  # noqa: E402
 
 from fetch_tidy.data.generate import DEFAULT_VIEWS, TRAINING_SIZE, GenerateConfig, generate  # noqa: E402
 from fetch_tidy.envs import FetchTidyEnv  # noqa: E402
@@ -52,20 +52,19 @@ def main() -> None:
     write_json(args.out / "data_speed.json", {"command": command, "machine": info, "rates": rates, "median": rate})
     mark = "✓" if rate >= TARGET else "✗"
     w, h = TRAINING_SIZE
-    body = "\n".join(
+    body = measure_section(
+        "Dataset generation speed",
+        command,
+        f"Machine: {info['cpu']}, {info['cores']} cores; object set {object_set}, {len(DEFAULT_VIEWS)} views "
+        f"({', '.join(DEFAULT_VIEWS)}) at {w}x{h}, RGB + depth + semantic + instance for both scenes of a pair.",
         [
-            "## Dataset generation speed",
-            "",
-            f"Command: `{command}`  ",
-            f"Machine: {info['cpu']}, {info['cores']} cores; object set {object_set}, {len(DEFAULT_VIEWS)} views "
-            f"({', '.join(DEFAULT_VIEWS)}) at {w}x{h}, RGB + depth + semantic + instance for both scenes of a pair.",
-            "",
-            "| measure | value | target |",
-            "|---|---|---|",
-            f"| pairs/s, median of {args.repeats} runs of {args.pairs} pairs, {args.workers} workers "
-            f"| {rate:.1f} {mark} | >= {TARGET:.0f} |",
-            f"| runs | {', '.join(f'{r:.1f}' for r in rates)} | |",
-        ]
+            (
+                f"pairs/s, median of {args.repeats} runs of {args.pairs} pairs, {args.workers} workers",
+                f"{rate:.1f} {mark}",
+                f">= {TARGET:.0f}",
+            ),
+            ("runs", ", ".join(f"{r:.1f}" for r in rates), ""),
+        ],
     )
     replace_section(Path(__file__).resolve().parent / "RESULTS.md", "data-speed", body)
     print(body)

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import machine, replace_section, write_json  # noqa: E402
+from common import machine, measure_section, replace_section, write_json  # noqa: E402
 
 from fetch_tidy.envs.fetch_tidy_env import READY_SEED  # noqa: E402
 from fetch_tidy.motion.grasps import hand_quat  # noqa: E402
@@ -63,21 +63,20 @@ def main() -> None:
     info = machine()
     write_json(args.out / "ik_speed.json", {"command": command, "machine": info, "results": res})
     mark = "✓" if res["converged_ms_median"] <= TARGET_MS else "✗"
-    body = "\n".join(
+    body = measure_section(
+        "IK speed (mink + daqp, torso + arm, top-down grasp poses)",
+        command,
+        f"Machine: {info['cpu']}, {info['cores']} cores",
         [
-            "## IK speed (mink + daqp, torso + arm, top-down grasp poses)",
-            "",
-            f"Command: `{command}`  ",
-            f"Machine: {info['cpu']}, {info['cores']} cores",
-            "",
-            "| measure | value | target |",
-            "|---|---|---|",
-            f"| converged solves | {ok} of {args.n} | |",
-            f"| wall time per converged solve, median (ms) | {res['converged_ms_median']:.2f} {mark} "
-            f"| <= {TARGET_MS} |",
-            f"| mean / p95 (ms) | {res['converged_ms_mean']:.2f} / {res['converged_ms_p95']:.2f} | |",
-            f"| iterations, median | {res['iterations_median']:.0f} | |",
-        ]
+            ("converged solves", f"{ok} of {args.n}", ""),
+            (
+                "wall time per converged solve, median (ms)",
+                f"{res['converged_ms_median']:.2f} {mark}",
+                f"<= {TARGET_MS}",
+            ),
+            ("mean / p95 (ms)", f"{res['converged_ms_mean']:.2f} / {res['converged_ms_p95']:.2f}", ""),
+            ("iterations, median", f"{res['iterations_median']:.0f}", ""),
+        ],
     )
     replace_section(Path(__file__).resolve().parent / "RESULTS.md", "ik-speed", body)
     print(body)

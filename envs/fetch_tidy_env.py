@@ -17,7 +17,7 @@ from fetch_tidy import constants as C
 from fetch_tidy.envs.config import FetchTidyConfig
 from fetch_tidy.envs.rewards import compute_reward, goal_distances, reward_from_distances
 from fetch_tidy.errors import InvalidActionError, SceneError
-from fetch_tidy.geometry import quat_tilt, yaw_quat
+from fetch_tidy.geometry import quat_tilt, relative_pose, yaw_quat
 from fetch_tidy.motion.ik import TOP_DOWN_QUAT, ArmIK
 from fetch_tidy.rendering import SceneRenderer
 from fetch_tidy.scene.asset_cache import default_cache_dir
@@ -295,12 +295,7 @@ class FetchTidyEnv(gym.Env):
             raise SceneError(f"attach(slot={slot}); this episode has slots 0 to {len(self.object_names) - 1}")
         g = m.body(C.GRIPPER_BODY).id
         b = sc.slot_bodies[slot]
-        inv = np.zeros(4)
-        mujoco.mju_negQuat(inv, d.xquat[g])
-        rel_pos = np.zeros(3)
-        mujoco.mju_rotVecQuat(rel_pos, d.xpos[b] - d.xpos[g], inv)
-        rel_quat = np.zeros(4)
-        mujoco.mju_mulQuat(rel_quat, inv, d.xquat[b])
+        rel_pos, rel_quat = relative_pose(d.xpos[g], d.xquat[g], d.xpos[b], d.xquat[b])
         e = sc.slot_welds[slot]
         m.eq_data[e, :3] = 0.0  # anchor at body2's origin
         m.eq_data[e, 3:6] = rel_pos

@@ -36,13 +36,17 @@ def _positive(text: str) -> int:
     return v
 
 
-def _env_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--object-set", default="auto", choices=("auto", "ycb", "proxy"), help="object models (default auto)"
-    )
+def _object_args(p: argparse.ArgumentParser) -> None:
+    from fetch_tidy.scene.object_sets import OBJECT_SETS
+
+    p.add_argument("--object-set", default="auto", choices=OBJECT_SETS, help="object models (default auto)")
     p.add_argument(
         "--ycb-dir", type=Path, default=None, help="YCB folder (default $FETCH_TIDY_YCB_DIR or the download cache)"
     )
+
+
+def _env_args(p: argparse.ArgumentParser) -> None:
+    _object_args(p)
     p.add_argument("--seed", type=int, default=0, help="episode seed")
     p.add_argument("--n-objects", type=_positive, default=None, help="objects on the table (default: drawn from 4-8)")
 
@@ -317,10 +321,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=_positive, default=10, help="episodes (default 10)")
     p.add_argument("--seed", type=int, default=0, help="base seed; episode i runs on seed*1000+i (default 0)")
     p.add_argument("--objects", type=_range, default=(4, 8), help="objects per episode, MIN-MAX (default 4-8)")
-    p.add_argument(
-        "--object-set", default="auto", choices=("auto", "ycb", "proxy"), help="object models (default auto)"
-    )
-    p.add_argument("--ycb-dir", type=Path, default=None, help="YCB folder (default $FETCH_TIDY_YCB_DIR or the cache)")
+    _object_args(p)
     p.add_argument("--object-names", default=None, help="comma-separated classes to draw from (default: env default)")
     p.add_argument("--grasp", default="physical", choices=GRASP_MODES, help="grasping (default physical friction)")
     p.add_argument("--planner", default="RRTConnect", choices=tuple(PLANNERS), help="OMPL planner")
@@ -344,8 +345,7 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--views", default="head,front,left,top,right", help="cameras, comma-separated")
     g.add_argument("--size", type=_size, default=(128, 96), help="image size WxH (default 128x96, the training size)")
     g.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
-    g.add_argument("--object-set", default="auto", choices=("auto", "ycb", "proxy"), help="object models")
-    g.add_argument("--ycb-dir", type=Path, default=None, help="YCB folder (default $FETCH_TIDY_YCB_DIR or the cache)")
+    _object_args(g)
     g.add_argument("--objects", type=_range, default=(4, 8), help="objects per scene, MIN-MAX (default 4-8)")
     g.add_argument("--workers", type=_positive, default=1, help="parallel worker processes (default 1)")
     g.add_argument("--style", default="rows", choices=ARRANGEMENTS, help="tidy style of the tidy scenes (default rows)")

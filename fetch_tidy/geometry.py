@@ -1,4 +1,4 @@
-"""Small rigid-body helpers: yaw quaternions, tilt from upright, camera look-at (wxyz quaternions)."""
+"""Small rigid-body helpers: yaw quaternions, tilt from upright, relative poses, camera look-at (wxyz quaternions)."""
 
 from __future__ import annotations
 
@@ -14,6 +14,30 @@ Array = npt.NDArray[np.float64]
 def yaw_quat(yaw: float) -> Array:
     """Quaternion (w, x, y, z) of a rotation by ``yaw`` radians about +z."""
     return np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
+
+
+def relative_pose(
+    frame_pos: npt.ArrayLike, frame_quat: npt.ArrayLike, pos: npt.ArrayLike, quat: npt.ArrayLike
+) -> tuple[Array, Array]:
+    """Pose (position (3,), quaternion (4,)) of a body at ``pos, quat`` in the frame at ``frame_pos, frame_quat``."""
+    inv = np.zeros(4)
+    mujoco.mju_negQuat(inv, np.asarray(frame_quat, dtype=np.float64))
+    rel_pos = np.zeros(3)
+    mujoco.mju_rotVecQuat(rel_pos, np.asarray(pos, dtype=np.float64) - np.asarray(frame_pos, dtype=np.float64), inv)
+    rel_quat = np.zeros(4)
+    mujoco.mju_mulQuat(rel_quat, inv, np.asarray(quat, dtype=np.float64))
+    return rel_pos, rel_quat
+
+
+def compose_pose(
+    frame_pos: npt.ArrayLike, frame_quat: npt.ArrayLike, rel_pos: npt.ArrayLike, rel_quat: npt.ArrayLike
+) -> tuple[Array, Array]:
+    """World pose of a body held at ``rel_pos, rel_quat`` in the frame at ``frame_pos, frame_quat``."""
+    pos = np.zeros(3)
+    mujoco.mju_rotVecQuat(pos, np.asarray(rel_pos, dtype=np.float64), np.asarray(frame_quat, dtype=np.float64))
+    quat = np.zeros(4)
+    mujoco.mju_mulQuat(quat, np.asarray(frame_quat, dtype=np.float64), np.asarray(rel_quat, dtype=np.float64))
+    return np.asarray(frame_pos, dtype=np.float64) + pos, quat
 
 
 def quat_yaw(q: npt.ArrayLike) -> float:

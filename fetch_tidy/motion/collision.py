@@ -9,6 +9,7 @@ import numpy as np
 import numpy.typing as npt
 
 from fetch_tidy import constants as C
+from fetch_tidy.geometry import compose_pose, relative_pose
 from fetch_tidy.scene.builder import Scene
 from fetch_tidy.scene.fetch_robot import OVERLAPPING_LINKS
 
@@ -45,6 +46,7 @@ class CollisionChecker:
         m = self.model
         self._robot_body = np.array([m.body(b).name.startswith(C.PREFIX) for b in range(m.nbody)])
         self._held_body = -1
+        self._held_qpos = -1  # qpos address of the held object's free joint
         self._held_offset = np.zeros(7)
         self._ignored: tuple[int, ...] = ()
         self._grip_array = np.array([m.body(n).id for n in (C.GRIPPER_BODY, *C.FINGER_BODIES)], np.int64)
@@ -103,14 +105,10 @@ class CollisionChecker:
         self._held_body = -1 if slot is None else int(sc.slot_bodies[slot])
         if slot is not None:
             mujoco.mj_kinematics(self.model, d)
-            g = self.model.body(C.GRIPPER_BODY).id
-            a = sc.slot_qpos[slot]
-            inv = np.zeros(4)
-            mujoco.mju_negQuat(inv, d.xquat[g])
-            rel_pos = np.zeros(3)
-            mujoco.mju_rotVecQuat(rel_pos, d.qpos[a : a + 3] - d.xpos[g], inv)
-            rel_quat = np.zeros(4)
-            mujoco.mju_mulQuat(rel_quat, inv, d.qpos[a + 3 : a + 7])
+            a = self._held_qpos = int(sc.slot_qpos[slot])
+            rel_pos, rel_quat = relative_pose(
+                d.xpos[self._gripper], d.xquat[self._gripper], d.qpos[a : a + 3], d.qpos[a + 3 : a + 7]
+            )
             self._held_offset = np.concatenate([rel_pos, rel_quat])
         self._configure_geoms()
         self._update_skip()
@@ -122,16 +120,10 @@ class CollisionChecker:
     def _place_held(self) -> None:
         if self._held_body < 0:
             return
-        d, sc = self.data, self.scene
-        slot = int(np.flatnonzero(sc.slot_bodies == self._held_body)[0])
-        a = sc.slot_qpos[slot]
-        g = self.model.body(C.GRIPPER_BODY).id
-        pos = np.zeros(3)
-        mujoco.mju_rotVecQuat(pos, self._held_offset[:3], d.xquat[g])
-        d.qpos[a : a + 3] = d.xpos[g] + pos
-        quat = np.zeros(4)
-        mujoco.mju_mulQuat(quat, d.xquat[g], self._held_offset[3:])
-        d.qpos[a + 3 : a + 7] = quat
+        d, a, g = self.data, self._held_qpos, self._gripper
+        d.qpos[a : a + 3], d.qpos[a + 3 : a + 7] = compose_pose(
+            d.xpos[g], d.xquat[g], self._held_offset[:3], self._held_offset[3:]
+        )
         mujoco.mj_kinematics(self.model, d)
 
     def _offending(self, clearance: float) -> npt.NDArray[np.int64]:

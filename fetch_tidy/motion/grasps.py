@@ -10,6 +10,7 @@ import numpy as np
 import numpy.typing as npt
 
 from fetch_tidy import constants as C
+from fetch_tidy.geometry import yaw_quat
 from fetch_tidy.motion.ik import TOP_DOWN_QUAT
 from fetch_tidy.scene.catalog import object_info
 
@@ -26,16 +27,8 @@ GRASP_DEPTHS = (0.05, 0.035, 0.02)
 
 def hand_quat(yaw: float) -> npt.NDArray[np.float64]:
     """Gripper orientation (w, x, y, z) pointing down, turned by ``yaw`` about +z; yaw 0 closes along world y."""
-    q = np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
     out = np.zeros(4)
-    w1, x1, y1, z1 = q
-    w2, x2, y2, z2 = TOP_DOWN_QUAT
-    out[:] = (
-        w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-        w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-        w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-        w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-    )
+    mujoco.mju_mulQuat(out, yaw_quat(yaw), TOP_DOWN_QUAT)
     return out
 
 

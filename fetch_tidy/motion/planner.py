@@ -29,11 +29,11 @@ ou.setLogLevel(ou.LogLevel.LOG_WARN)
 
 
 def _seed_ompl(seed: int) -> None:
-    """Seed OMPL's process-wide generator; OMPL allows this only before its first random number,
-    so later calls in the same process keep the first seed (plans stay reproducible per process)."""
-    if ou.RNG.getSeed() != int(seed) + 1 and not _OMPL_SEEDED:
+    """Seed OMPL's process-wide generator. OMPL honours a seed only before its first random
+    number, so only the first planner of a process sets it (plans are reproducible per process)."""
+    if not _OMPL_SEEDED:
         ou.RNG.setSeed(int(seed) + 1)  # OMPL rejects seed 0
-    _OMPL_SEEDED.append(True)
+        _OMPL_SEEDED.append(True)
 
 
 _OMPL_SEEDED: list[bool] = []  # OMPL's generator is process-global; remember that it was seeded
