@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from fetch_tidy.errors import FetchTidyError
+from fetch_tidy.errors import ConfigError, FetchTidyError
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -257,27 +257,87 @@ def _cmd_data_show(args: argparse.Namespace) -> int:
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
-    from fetch_tidy.imagine.train_arrange import ArrangeTrainConfig, ArrangeTrainer
+    import dataclasses
 
-    cfg = ArrangeTrainConfig(
-        steps=args.steps,
-        batch=args.batch,
-        lambda_latent=0.0 if args.no_latent else args.lambda_latent,
-        view=args.view,
-        seed=args.seed,
-        checkpoint_every=args.checkpoint_every,
-    )
-    trainer = ArrangeTrainer(args.data, args.out, cfg)
+    from fetch_tidy.imagine.stages import trainer_class
+
+    cls = trainer_class(args.stage)
+    fields = {f.name for f in dataclasses.fields(cls.config_class)}
+    overrides = {k: getattr(args, k) for k in ("steps", "batch", "lr", "view", "seed", "checkpoint_every")}
+    overrides = {k: v for k, v in overrides.items() if v is not None}
+    if args.no_latent:
+        if "lambda_latent" not in fields:
+            raise ConfigError(f"--no-latent is an option of the arrange stage, not of {args.stage}")
+        overrides["lambda_latent"] = 0.0
+    cfg = cls.config_class(**overrides)
+    trainer = cls(args.data, args.out, cfg)
     if trainer.step:
         print(f"resuming at step {trainer.step} of {cfg.steps}")
     t0 = time.perf_counter()
     trainer.train()
     last = trainer.log[-1] if trainer.log else {}
+    key = cls.curves[0]
     print(
-        f"trained to step {trainer.step} in {time.perf_counter() - t0:.0f} s; "
-        f"last CE {last.get('g_ce', float('nan')):.3f}; "
+        f"trained {args.stage} to step {trainer.step} in {time.perf_counter() - t0:.0f} s; "
+        f"last {key} {last.get(key, float('nan')):.4f}; "
         f"wrote {args.out.resolve()}/checkpoint.pt, losses.json, losses.png"
     )
+    return 0
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from fetch_tidy.imagine.weights import export_weights
+
+    path = export_weights(args.run, args.out)
+    print(f"wrote {path.resolve()} ({path.stat().st_size / 1e6:.2f} MB)")
+    return 0
+
+
+def _cmd_evaluate_imagine(args: argparse.Namespace) -> int:
+    from fetch_tidy.data.shards import read_manifest
+    from fetch_tidy.envs.tidy_drawer import EnvDrawer
+    from fetch_tidy.imagine.evaluate import evaluate
+    from fetch_tidy.imagine.imaginer import METHODS, GoalImaginer
+    from fetch_tidy.imagine.rule_based import RuleImaginer
+
+    methods = [m for m in args.methods.split(",") if m]
+    unknown = [m for m in methods if m not in (*METHODS, "rule")]
+    if unknown or not methods:
+        raise ConfigError(f"--methods {args.methods!r}; allowed: {', '.join((*METHODS, 'rule'))}")
+    manifest = read_manifest(args.data[0])
+    env = dict(manifest["env"])
+    size = tuple(manifest["generation"]["size"])
+    imaginers: dict[str, Any] = {}
+    drawer = None
+    for m in methods:
+        if m == "rule":
+            keys = ("object_set", "ycb_dir", "min_objects", "max_objects", "control", "arm_start")
+            kwargs = {k: env[k] for k in keys if k in env}
+            if args.ycb_dir is not None:
+                kwargs["ycb_dir"] = str(args.ycb_dir)
+            drawer = EnvDrawer(kwargs, view=args.view, size=(int(size[0]), int(size[1])))
+            imaginers[m] = RuleImaginer(drawer, weights=args.weights, max_objects=int(env.get("max_objects", 8)))
+        else:
+            imaginers[m] = GoalImaginer(m, weights=args.weights)
+    command = "fetch-tidy " + " ".join(sys.argv[1:])
+    areas = next(iter(imaginers.values())).object_area
+    try:
+        results = evaluate(
+            args.data,
+            args.out,
+            imaginers,
+            areas=areas,
+            view=args.view,
+            limit=args.limit,
+            latency_images=args.latency_images,
+            command=command,
+        )
+    finally:
+        if drawer is not None:
+            drawer.close()
+    print((args.out / "results.md").read_text())
+    n = next(iter(results["summary"].values()))["scenes"]
+    print(f"{n} test scenes; wrote {args.out.resolve()}/results.json, results.md, fig18_rgb.png, fig19_masks.png")
     return 0
 
 
@@ -358,19 +418,44 @@ def build_parser() -> argparse.ArgumentParser:
     sh.add_argument("--view", default=None, help="camera (default: the dataset's first view)")
     sh.set_defaults(func=_cmd_data_show)
 
-    p = sub.add_parser("train", help="train a goal-imagination stage (resumes from DIR's checkpoint)")
+    p = sub.add_parser("train", help="train a goal-imagination stage or baseline (resumes from --out's checkpoint)")
     tsub = p.add_subparsers(dest="stage", required=True)
-    t = tsub.add_parser("arrange", help="messy mask -> tidy mask (pix2pixHD + structural loss)")
-    t.add_argument("--data", type=Path, required=True, help="dataset folder (fetch-tidy data generate)")
-    t.add_argument("--out", type=Path, required=True, help="run folder: checkpoint, loss log and curves")
-    t.add_argument("--steps", type=_positive, default=20000, help="training steps (default 20000)")
-    t.add_argument("--batch", type=_positive, default=8, help="batch size (default 8)")
-    t.add_argument("--view", default="head", help="camera of the training images (default head)")
-    t.add_argument("--lambda-latent", type=float, default=1.0, help="weight of the structural loss (default 1)")
-    t.add_argument("--no-latent", action="store_true", help="ablation: train without the structural loss")
-    t.add_argument("--seed", type=int, default=0, help="seed (default 0)")
-    t.add_argument("--checkpoint-every", type=_positive, default=500, help="steps between checkpoints")
-    t.set_defaults(func=_cmd_train)
+    from fetch_tidy.imagine.stages import STAGE_HELP
+
+    for stage, text in STAGE_HELP.items():
+        t = tsub.add_parser(stage, help=text)
+        t.add_argument("--data", type=Path, nargs="+", required=True, help="dataset folder(s), one per tidy style")
+        t.add_argument("--out", type=Path, required=True, help="run folder: checkpoint, loss log and curves")
+        t.add_argument("--steps", type=_positive, default=None, help="training steps (default: the stage's)")
+        t.add_argument("--batch", type=_positive, default=None, help="batch size (default 8)")
+        t.add_argument("--lr", type=float, default=None, help="learning rate (default: the stage's)")
+        t.add_argument("--view", default=None, help="camera of the training images (default top)")
+        t.add_argument("--seed", type=int, default=None, help="seed (default 0)")
+        t.add_argument("--checkpoint-every", type=_positive, default=None, help="steps between checkpoints")
+        t.add_argument(
+            "--no-latent", action="store_true", help="arrange only: the ablation without the structural loss"
+        )
+        t.set_defaults(func=_cmd_train)
+
+    p = sub.add_parser("export", help="write a training run's inference network as a weights file")
+    p.add_argument("run", type=Path, help="training run folder (fetch-tidy train ... --out RUN)")
+    p.add_argument("--out", type=Path, required=True, help="weights file to write, e.g. weights/arrange.pt")
+    p.set_defaults(func=_cmd_export)
+
+    p = sub.add_parser("evaluate", help="measure goal imagination on a dataset's test split")
+    esub = p.add_subparsers(dest="what", required=True)
+    e = esub.add_parser("imagine", help="every method side by side: masks, counts, centroids, PSNR/SSIM, latency")
+    e.add_argument("--data", type=Path, nargs="+", required=True, help="dataset folder(s), one per tidy style")
+    e.add_argument("--out", type=Path, required=True, help="folder for results.json, results.md and figures")
+    e.add_argument("--weights", type=Path, default=None, help="folder of weights files (default: the shipped ones)")
+    e.add_argument("--methods", default="ours,no_latent,pix2pix,cyclegan,rule", help="comma-separated (default: all)")
+    e.add_argument("--view", default="top", help="camera (default top, what the models learned)")
+    e.add_argument("--limit", type=_positive, default=None, help="test pairs per dataset (default: all)")
+    e.add_argument("--latency-images", type=int, default=20, help="images timed one by one per method (default 20)")
+    e.add_argument(
+        "--ycb-dir", type=Path, default=None, help="YCB folder for the rule-based drawer (default: the dataset's)"
+    )
+    e.set_defaults(func=_cmd_evaluate_imagine)
 
     p = sub.add_parser("info", help="describe the env: object set, cameras, spaces")
     _env_args(p)

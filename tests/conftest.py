@@ -63,3 +63,28 @@ def write_official_fixture(
     img[32:] = (230, 230, 230)
     cv2.imwrite(str(base / "texture_map.png"), img)
     return root
+
+
+TINY_SETTINGS = {"object_set": "proxy", "min_objects": 2, "max_objects": 4, "control": "joint", "arm_start": "tucked"}
+
+
+def _tiny_dataset(out: Path, style: str, seed: int) -> Path:
+    import functools
+
+    from fetch_tidy.data.generate import GenerateConfig, generate
+    from fetch_tidy.envs import FetchTidyEnv
+    from fetch_tidy.scene.tidy import TidyStyle
+
+    cfg = GenerateConfig(pairs=10, views=("top",), size=(48, 32), seed=seed, shard_size=5)
+    kwargs = {**TINY_SETTINGS, "tidy_style": TidyStyle(arrangement=style)}
+    generate(
+        out, cfg, functools.partial(FetchTidyEnv, **kwargs), {**TINY_SETTINGS, "tidy_style": style}, progress=False
+    )
+    return out
+
+
+@pytest.fixture(scope="session")
+def tiny_pairs(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    """Two tiny paired datasets (proxy objects, top view, 48x32): tidy styles ``rows`` and ``columns``."""
+    root = tmp_path_factory.mktemp("pairs")
+    return _tiny_dataset(root / "rows", "rows", 1), _tiny_dataset(root / "columns", "columns", 2)

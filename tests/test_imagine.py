@@ -80,3 +80,47 @@ def test_a_short_training_run_lowers_the_loss():
         opt.step()
         losses.append(loss.item())
     assert losses[-1] < 0.7 * losses[0]
+
+
+def test_every_inference_network_runs_forward_and_backward():
+    from fetch_tidy.imagine.models import Arranger, Segmenter, TextureRestorer, Translator
+    from fetch_tidy.imagine.swapping import CooccurrenceDiscriminator, random_patches
+
+    torch.manual_seed(0)
+    rgb = torch.rand(2, 3, 32, 48)
+    mask = _masks(7, h=32, w=48).argmax(1)
+    style = torch.tensor([0, 1])
+    seg = Segmenter(ngf=4)
+    arr = Arranger(ngf=4)
+    texture = TextureRestorer(ch=16)
+    nets = [
+        (seg, seg(rgb), (2, C, 32, 48)),
+        (arr, arr(mask, style), (2, C, 32, 48)),
+        (texture, texture(mask, rgb), (2, 3, 32, 48)),
+    ]
+    for arch in ("unet", "resnet"):
+        tr = Translator(arch=arch, ngf=4)
+        nets.append((tr, tr(rgb, style), (2, 3, 32, 48)))
+    for net, y, shape in nets:
+        assert y.shape == shape
+        y.mean().backward()
+        assert all(p.grad is not None for p in net.parameters()), type(net).__name__
+    rgb_out = nets[2][1]
+    assert rgb_out.min() >= 0 and rgb_out.max() <= 1
+    co = CooccurrenceDiscriminator(ch=4, feat=8)
+    refs = random_patches(rgb, 3, 8)
+    assert refs.shape == (2, 3, 3, 8, 8)
+    logit = co(refs[:, 0], refs)
+    assert logit.shape == (2,)
+    logit.sum().backward()
+    assert all(p.grad is not None for p in co.parameters())
+
+
+def test_the_arrangement_input_carries_the_style():
+    from fetch_tidy.imagine.models import Arranger
+
+    torch.manual_seed(0)
+    arr = Arranger(ngf=4)
+    mask = _masks(8, b=1, h=32, w=48).argmax(1)
+    a, b = arr(mask, torch.tensor([0])), arr(mask, torch.tensor([1]))
+    assert not torch.allclose(a, b)

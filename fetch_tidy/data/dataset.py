@@ -56,6 +56,22 @@ class PairDataset(Dataset):
         pairs = [i for i in range(int(gen["pairs"])) if split == "all" or split_of(i) == split]
         self.items = [(i, v) for i in pairs for v in self.views]
         self._cache: tuple[int, dict[str, np.ndarray]] | None = None
+        self._memory: dict[str, np.ndarray] | None = None
+        self._row: dict[int, int] = {}
+
+    def preload(self, keys: tuple[str, ...] = ("rgb", "semantic", "instance", "depth")) -> PairDataset:
+        """Read the split's arrays of ``keys`` into memory once (training draws random pairs, and
+        decompressing a shard per item would dominate a step). Returns ``self``."""
+        pairs = sorted({i for i, _ in self.items})
+        chunks: dict[str, list[np.ndarray]] = {k: [] for k in keys}
+        for shard in sorted({i // self.shard_size for i in pairs}):
+            data = read_shard(self.root, shard)
+            rows = [i % self.shard_size for i in pairs if i // self.shard_size == shard]
+            for k in keys:
+                chunks[k].append(data[k][rows])
+        self._memory = {k: np.concatenate(v) for k, v in chunks.items()}
+        self._row = {i: r for r, i in enumerate(pairs)}
+        return self
 
     def __len__(self) -> int:
         return len(self.items)
@@ -73,11 +89,17 @@ class PairDataset(Dataset):
 
     def __getitem__(self, k: int) -> dict[str, Any]:
         index, view = self.items[k]
-        p = self.pair(index)
+        if self._memory is not None:
+            p = {key: arr[self._row[index]] for key, arr in self._memory.items()}
+        else:
+            p = self.pair(index)
         out: dict[str, Any] = {"view": view, "pair_index": index}
         for s, scene in enumerate(("messy", "tidy")):
-            out[f"{scene}_rgb"] = torch.from_numpy(p["rgb"][s, view]).permute(2, 0, 1).float() / 255.0
-            out[f"{scene}_semantic"] = torch.from_numpy(p["semantic"][s, view].astype(np.int64))
-            out[f"{scene}_instance"] = torch.from_numpy(p["instance"][s, view].astype(np.int64))
-            out[f"{scene}_depth"] = torch.from_numpy(p["depth"][s, view].astype(np.float32))[None]
+            if "rgb" in p:
+                out[f"{scene}_rgb"] = torch.from_numpy(p["rgb"][s, view]).permute(2, 0, 1).float() / 255.0
+            for key in ("semantic", "instance"):
+                if key in p:
+                    out[f"{scene}_{key}"] = torch.from_numpy(p[key][s, view].astype(np.int64))
+            if "depth" in p:
+                out[f"{scene}_depth"] = torch.from_numpy(p["depth"][s, view].astype(np.float32))[None]
         return out

@@ -6,32 +6,55 @@ few million parameters instead of pix2pixHD's 180 million at 2048x1024.
 
 from __future__ import annotations
 
+from typing import Any
+
 import torch
 from torch import nn
 from torch.nn import functional as F
 
+#: Normalisations a generator can use: pix2pixHD's instance norm, or batch norm / none, which keep
+#: how much of each class an image holds (instance norm normalises that away per image).
+NORMS = ("instance", "batch", "none")
 
-def _norm(ch: int) -> nn.Module:
-    return nn.InstanceNorm2d(ch, affine=False)
+
+def _norm(ch: int, kind: str = "instance") -> nn.Module:
+    if kind == "instance":
+        return nn.InstanceNorm2d(ch, affine=False)
+    if kind == "batch":
+        return nn.BatchNorm2d(ch)
+    if kind == "none":
+        return nn.Identity()
+    raise ValueError(f"norm={kind!r}; allowed: {', '.join(NORMS)}")
 
 
 class ResBlock(nn.Module):
     """Two 3x3 convolutions with instance norm and a skip connection (reflection padding)."""
 
-    def __init__(self, ch: int) -> None:
+    def __init__(self, ch: int, norm: str = "instance") -> None:
         super().__init__()
         self.body = nn.Sequential(
             nn.ReflectionPad2d(1),
             nn.Conv2d(ch, ch, 3),
-            _norm(ch),
+            _norm(ch, norm),
             nn.ReLU(True),
             nn.ReflectionPad2d(1),
             nn.Conv2d(ch, ch, 3),
-            _norm(ch),
+            _norm(ch, norm),
         )
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return x + self.body(x)
+
+
+class GlobalContext(nn.Module):
+    """Adds an MLP of the feature map's spatial mean to every cell (an image-wide summary)."""
+
+    def __init__(self, ch: int) -> None:
+        super().__init__()
+        self.mlp = nn.Sequential(nn.Linear(ch, ch), nn.ReLU(True), nn.Linear(ch, ch))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return x + self.mlp(x.mean(dim=(2, 3)))[:, :, None, None]
 
 
 class GlobalGenerator(nn.Module):
@@ -42,21 +65,38 @@ class GlobalGenerator(nn.Module):
         ngf: channels of the stem (doubling at each downsampling).
         n_down: downsamplings (input sides must divide by ``2 ** n_down``).
         n_blocks: residual blocks at the bottleneck.
+        global_context: add the bottleneck's mean (through a small MLP) back to every bottleneck cell,
+            so every output pixel sees the whole input (how many objects of each class there are).
+        norm: one of :data:`NORMS`.
     """
 
-    def __init__(self, in_ch: int, out_ch: int, ngf: int = 16, n_down: int = 3, n_blocks: int = 4) -> None:
+    def __init__(
+        self,
+        in_ch: int,
+        out_ch: int,
+        ngf: int = 16,
+        n_down: int = 3,
+        n_blocks: int = 4,
+        global_context: bool = False,
+        norm: str = "instance",
+    ) -> None:
         super().__init__()
         self.n_down = n_down
-        layers: list[nn.Module] = [nn.ReflectionPad2d(3), nn.Conv2d(in_ch, ngf, 7), _norm(ngf), nn.ReLU(True)]
+        layers: list[nn.Module] = [nn.ReflectionPad2d(3), nn.Conv2d(in_ch, ngf, 7), _norm(ngf, norm), nn.ReLU(True)]
         ch = ngf
         for _ in range(n_down):
-            layers += [nn.Conv2d(ch, ch * 2, 3, stride=2, padding=1), _norm(ch * 2), nn.ReLU(True)]
+            layers += [nn.Conv2d(ch, ch * 2, 3, stride=2, padding=1), _norm(ch * 2, norm), nn.ReLU(True)]
             ch *= 2
-        layers += [ResBlock(ch) for _ in range(n_blocks)]
+        if global_context:
+            half = n_blocks // 2
+            layers += [ResBlock(ch, norm) for _ in range(half)] + [GlobalContext(ch)]
+            layers += [ResBlock(ch, norm) for _ in range(n_blocks - half)]
+        else:
+            layers += [ResBlock(ch, norm) for _ in range(n_blocks)]
         for _ in range(n_down):
             layers += [
                 nn.ConvTranspose2d(ch, ch // 2, 3, stride=2, padding=1, output_padding=1),
-                _norm(ch // 2),
+                _norm(ch // 2, norm),
                 nn.ReLU(True),
             ]
             ch //= 2
@@ -82,7 +122,7 @@ class LocalEnhancer(nn.Module):
         global_kwargs: passed to :class:`GlobalGenerator` (``ngf`` is set to ``2 * ngf``).
     """
 
-    def __init__(self, in_ch: int, out_ch: int, ngf: int = 8, n_blocks_local: int = 2, **global_kwargs: int) -> None:
+    def __init__(self, in_ch: int, out_ch: int, ngf: int = 8, n_blocks_local: int = 2, **global_kwargs: Any) -> None:
         super().__init__()
         self.global_net = GlobalGenerator(in_ch, out_ch, ngf=2 * ngf, **global_kwargs)
         self.global_net.head = nn.Identity()  # as in pix2pixHD: G1's last layer is dropped, its features feed G2

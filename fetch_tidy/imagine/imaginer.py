@@ -1,0 +1,137 @@
+"""Goal imagination at inference: camera image -> semantic mask -> tidy mask -> tidy RGB.
+
+``GoalImaginer(method).imagine(rgb)`` runs the shipped (or given) weights on CPU by default, a
+GPU when one is present. Methods:
+
+* ``ours``: segmentation -> arrangement (pix2pixHD + structural loss) -> texture (swapping AE);
+* ``no_latent``: the same with the arrangement model trained without the structural loss;
+* ``pix2pix`` / ``cyclegan``: the baselines, messy RGB -> tidy RGB directly; their tidy mask is
+  the segmentation of the image they imagine.
+
+The models see the ``top`` camera at the training size (128x96); other sizes of the same aspect
+ratio are resized to it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+import torch
+
+from fetch_tidy.errors import ConfigError
+from fetch_tidy.imagine.trainer import style_index
+from fetch_tidy.imagine.weights import SHIPPED, load_weights
+
+#: Learned methods and the weights files each needs (beside ``segment.pt``).
+METHODS: dict[str, tuple[str, ...]] = {
+    "ours": ("arrange.pt", "texture.pt"),
+    "no_latent": ("arrange_no_latent.pt", "texture.pt"),
+    "pix2pix": ("pix2pix.pt",),
+    "cyclegan": ("cyclegan.pt",),
+}
+
+
+@dataclass
+class ImaginedGoal:
+    """What a goal imaginer returns, with the input's leading batch dimension (or none).
+
+    Attributes:
+        semantic_mask: segmentation of the input image (..., H, W) uint8 class ids.
+        tidy_mask: the imagined tidy scene's semantic mask (..., H, W) uint8.
+        tidy_rgb: the imagined tidy scene (..., H, W, 3) uint8.
+    """
+
+    semantic_mask: npt.NDArray[np.uint8]
+    tidy_mask: npt.NDArray[np.uint8]
+    tidy_rgb: npt.NDArray[np.uint8]
+
+
+def default_device() -> torch.device:
+    """A GPU when torch sees one, else the CPU."""
+    return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+
+
+def as_batch(rgb: npt.ArrayLike, size: tuple[int, int]) -> tuple[npt.NDArray[np.uint8], bool]:
+    """(B, H, W, 3) uint8 images at ``size`` (width, height) from one image or a batch; and whether
+    the input was a single image. Raises :class:`ConfigError` on anything else."""
+    arr = np.asarray(rgb)
+    single = arr.ndim == 3
+    if single:
+        arr = arr[None]
+    if arr.ndim != 4 or arr.shape[-1] != 3 or arr.dtype != np.uint8:
+        raise ConfigError(f"rgb must be uint8 (H, W, 3) or (B, H, W, 3); got {arr.dtype} {arr.shape}")
+    w, h = size
+    if arr.shape[1:3] != (h, w):
+        if abs(arr.shape[2] / arr.shape[1] - w / h) > 1e-3:
+            raise ConfigError(
+                f"images are {arr.shape[2]}x{arr.shape[1]}; the models take {w}x{h} "
+                "or a larger image of that aspect ratio"
+            )
+        arr = np.stack([cv2.resize(a, (w, h), interpolation=cv2.INTER_AREA) for a in arr])
+    return arr, single
+
+
+class GoalImaginer:
+    """Imagines the tidy table from a camera image with a learned method.
+
+    Args:
+        method: one of :data:`METHODS`.
+        weights: folder of weights files (default: the shipped ones).
+        style: default tidy style (``rows``, ``columns`` or ``size``; the shipped models learned
+            ``rows`` and ``columns``).
+        device: torch device (default: a GPU when present, else the CPU).
+    """
+
+    def __init__(
+        self,
+        method: str = "ours",
+        weights: str | Path | None = None,
+        style: str = "rows",
+        device: str | torch.device | None = None,
+    ) -> None:
+        if method not in METHODS:
+            raise ConfigError(f"method {method!r}; allowed: {', '.join(METHODS)} (the rule-based one is RuleImaginer)")
+        self.method = method
+        self.style = style
+        style_index(style)
+        self.device = torch.device(device) if device is not None else default_device()
+        root = Path(weights) if weights is not None else SHIPPED
+        self.segmenter, meta = load_weights(root / "segment.pt", "segmenter", self.device)
+        self.size = tuple(meta.get("size", (128, 96)))
+        self.object_area: dict[int, float] = dict(meta.get("object_area_px") or {})
+        files = METHODS[method]
+        if method in ("ours", "no_latent"):
+            self.arranger, _ = load_weights(root / files[0], "arranger", self.device)
+            self.texture, _ = load_weights(root / files[1], "texture", self.device)
+        else:
+            self.translator, _ = load_weights(root / files[0], "translator", self.device)
+
+    def segment(self, rgb: torch.Tensor) -> torch.Tensor:
+        """(B, 3, H, W) [0, 1] images -> (B, H, W) class ids."""
+        return self.segmenter(rgb).argmax(1)
+
+    @torch.no_grad()
+    def imagine(self, rgb: npt.ArrayLike, style: str | None = None) -> ImaginedGoal:
+        """Imagine the tidy goal of one image (H, W, 3) or a batch (B, H, W, 3), uint8 RGB."""
+        batch, single = as_batch(rgb, self.size)
+        sty = torch.full((len(batch),), style_index(style or self.style), dtype=torch.long, device=self.device)
+        x = torch.from_numpy(batch).to(self.device).permute(0, 3, 1, 2).float() / 255
+        seg = self.segment(x)
+        if self.method in ("ours", "no_latent"):
+            tidy_mask = self.arranger(seg, sty).argmax(1)
+            tidy_rgb = self.texture(tidy_mask, x)
+        else:
+            tidy_rgb = self.translator(x, sty)
+            tidy_mask = self.segment(tidy_rgb)
+        out = ImaginedGoal(
+            seg.to(torch.uint8).cpu().numpy(),
+            tidy_mask.to(torch.uint8).cpu().numpy(),
+            (tidy_rgb * 255).round().to(torch.uint8).permute(0, 2, 3, 1).cpu().numpy(),
+        )
+        if single:
+            out = ImaginedGoal(out.semantic_mask[0], out.tidy_mask[0], out.tidy_rgb[0])
+        return out

@@ -1,0 +1,89 @@
+"""The rule-based imaginer: segment, count objects per class, apply the tidy rule, draw the result.
+
+It shows what learning adds and where it loses: with a correct count it gives the tidy rule's
+scene exactly, and it cannot imagine any arrangement but the rule's. Counting is the
+segmentation's connected components per class (:func:`~fetch_tidy.imagine.metrics.count_objects`):
+two touching objects of one class count as one. Drawing is done by a ``draw`` callable, e.g. a
+renderer of the scene with those objects at their tidy spots (the command line uses the env's).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+import torch
+
+from fetch_tidy.imagine.imaginer import ImaginedGoal, as_batch, default_device
+from fetch_tidy.imagine.metrics import count_objects
+from fetch_tidy.imagine.trainer import style_index
+from fetch_tidy.imagine.weights import SHIPPED, load_weights
+from fetch_tidy.scene.builder import SEG_FIRST_OBJECT
+from fetch_tidy.scene.catalog import OBJECT_NAMES
+
+#: draw(object names, tidy style) -> (semantic mask (H, W) uint8, RGB (H, W, 3) uint8) of the tidy scene.
+Drawer = Callable[[list[str], str], tuple[npt.NDArray[np.uint8], npt.NDArray[np.uint8]]]
+
+
+def names_of(counts: dict[int, int], max_objects: int) -> list[str]:
+    """Object names from per-class counts (class ids of the segmentation), at most ``max_objects``."""
+    names = [OBJECT_NAMES[c - SEG_FIRST_OBJECT] for c in sorted(counts) for _ in range(counts[c])]
+    return names[:max_objects]
+
+
+class RuleImaginer:
+    """Segment with the learned segmenter, count, and draw the tidy rule's scene.
+
+    Args:
+        draw: renders a tidy scene of given objects (see :data:`Drawer`).
+        weights: folder holding ``segment.pt`` (default: the shipped weights).
+        style: default tidy style.
+        max_objects: most objects a scene can hold (extra counted objects are dropped).
+    """
+
+    method = "rule"
+
+    def __init__(
+        self,
+        draw: Drawer,
+        weights: str | Path | None = None,
+        style: str = "rows",
+        max_objects: int = 8,
+        device: str | torch.device | None = None,
+    ) -> None:
+        self.draw = draw
+        self.style = style
+        style_index(style)
+        self.max_objects = max_objects
+        self.device = torch.device(device) if device is not None else default_device()
+        root = Path(weights) if weights is not None else SHIPPED
+        self.segmenter, meta = load_weights(root / "segment.pt", "segmenter", self.device)
+        self.size = tuple(meta.get("size", (128, 96)))
+        self.object_area: dict[int, float] = dict(meta.get("object_area_px") or {})
+
+    def segment(self, rgb: torch.Tensor) -> torch.Tensor:
+        """(B, 3, H, W) [0, 1] images -> (B, H, W) class ids."""
+        return self.segmenter(rgb).argmax(1)
+
+    @torch.no_grad()
+    def imagine(self, rgb: npt.ArrayLike, style: str | None = None) -> ImaginedGoal:
+        """Imagine the tidy goal of one image or a batch (see :meth:`GoalImaginer.imagine`)."""
+        batch, single = as_batch(rgb, self.size)
+        x = torch.from_numpy(batch).to(self.device).permute(0, 3, 1, 2).float() / 255
+        seg = self.segment(x).to(torch.uint8).cpu().numpy()
+        masks: list[npt.NDArray[np.uint8]] = []
+        rgbs: list[npt.NDArray[np.uint8]] = []
+        for s in seg:
+            names = names_of(count_objects(s, self.object_area), self.max_objects)
+            if names:
+                m, im = self.draw(names, style or self.style)
+            else:  # nothing recognised: the table stays as it is
+                m, im = s, batch[len(masks)]
+            masks.append(m)
+            rgbs.append(im)
+        out = ImaginedGoal(seg, np.stack(masks).astype(np.uint8), np.stack(rgbs).astype(np.uint8))
+        if single:
+            out = ImaginedGoal(out.semantic_mask[0], out.tidy_mask[0], out.tidy_rgb[0])
+        return out

@@ -1,0 +1,40 @@
+"""Every trainable goal-imagination stage and baseline, by the name ``fetch-tidy train`` takes."""
+
+from __future__ import annotations
+
+import importlib
+
+from fetch_tidy.errors import ConfigError
+from fetch_tidy.imagine.trainer import StageTrainer
+
+#: Where each stage's trainer lives (imported only when used).
+_TRAINERS = {
+    "segment": "fetch_tidy.imagine.train_segment:SegmentTrainer",
+    "arrange": "fetch_tidy.imagine.train_arrange:ArrangeTrainer",
+    "texture": "fetch_tidy.imagine.train_texture:TextureTrainer",
+    "pix2pix": "fetch_tidy.imagine.train_baselines:Pix2PixTrainer",
+    "cyclegan": "fetch_tidy.imagine.train_baselines:CycleGANTrainer",
+}
+
+
+#: Stage names, in pipeline order, then the baselines.
+STAGES = ("segment", "arrange", "texture", "pix2pix", "cyclegan")
+
+#: One line per stage, for the command line's help.
+STAGE_HELP = {
+    "segment": "messy RGB -> semantic mask (U-Net, cross-entropy)",
+    "arrange": "messy mask -> tidy mask (pix2pixHD + structural loss; --no-latent is the ablation)",
+    "texture": "tidy mask + messy RGB -> tidy RGB (swapping autoencoder + co-occurrence D)",
+    "pix2pix": "baseline: messy RGB -> tidy RGB directly (U-Net + PatchGAN)",
+    "cyclegan": "baseline: messy <-> tidy RGB, unpaired (CycleGAN)",
+}
+
+
+def trainer_class(stage: str) -> type[StageTrainer]:
+    """The trainer of ``stage``; raise listing the stages if unknown."""
+    if stage not in _TRAINERS:
+        raise ConfigError(f"unknown stage {stage!r}; allowed: {', '.join(STAGES)}")
+    module, name = _TRAINERS[stage].split(":")
+    cls = getattr(importlib.import_module(module), name)
+    assert issubclass(cls, StageTrainer)
+    return cls

@@ -1,0 +1,284 @@
+"""What every goal-imagination training stage shares: data from one or more dataset folders, batches
+drawn from ``(seed, step)``, atomic checkpoints with exact resume, a tqdm bar and loss curves (PNG).
+
+A stage subclasses :class:`StageTrainer`: it names its networks and optimisers, builds them in
+:meth:`StageTrainer.build` and does one optimisation step in :meth:`StageTrainer.train_step`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+import torch
+from torch import nn
+from torch.nn import functional as F
+from tqdm import tqdm
+
+from fetch_tidy.data.dataset import PairDataset
+from fetch_tidy.errors import ConfigError
+from fetch_tidy.scene.builder import NUM_SEG_CLASSES
+from fetch_tidy.scene.tidy import ARRANGEMENTS
+
+CHECKPOINT = "checkpoint.pt"
+#: The camera the goal-imagination models see by default: the fixed camera above the robot,
+#: looking down over the table (every object in view, few occlusions).
+DEFAULT_VIEW = "top"
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Settings every stage has (recorded in the checkpoint; a resume must match them, except
+    ``steps`` and ``checkpoint_every``, so a run can be extended)."""
+
+    steps: int = 3000
+    batch: int = 8
+    lr: float = 2e-4
+    view: str = DEFAULT_VIEW
+    seed: int = 0
+    checkpoint_every: int = 250
+
+    def __post_init__(self) -> None:
+        if self.steps < 1 or self.batch < 1 or self.checkpoint_every < 1 or self.lr <= 0:
+            raise ConfigError("steps, batch and checkpoint_every must be >= 1 and lr > 0")
+
+
+def one_hot(mask: torch.Tensor) -> torch.Tensor:
+    """(B, H, W) class ids -> (B, C, H, W) float one-hot."""
+    return F.one_hot(mask.clamp(0, NUM_SEG_CLASSES - 1), NUM_SEG_CLASSES).permute(0, 3, 1, 2).float()
+
+
+def style_planes(style: torch.Tensor, h: int, w: int) -> torch.Tensor:
+    """(B,) tidy-style indices (into :data:`ARRANGEMENTS`) -> (B, n_styles, H, W) constant one-hot planes."""
+    return F.one_hot(style, len(ARRANGEMENTS)).float()[:, :, None, None].expand(-1, -1, h, w)
+
+
+def style_index(style: str) -> int:
+    """Index of a tidy style name; raise listing the allowed ones if unknown."""
+    if style not in ARRANGEMENTS:
+        raise ConfigError(f"tidy style {style!r}; allowed: {', '.join(ARRANGEMENTS)}")
+    return ARRANGEMENTS.index(style)
+
+
+def to_signed(rgb: torch.Tensor) -> torch.Tensor:
+    """[0, 1] images -> [-1, 1] (what the networks take and give)."""
+    return rgb * 2 - 1
+
+
+def to_unit(x: torch.Tensor) -> torch.Tensor:
+    """[-1, 1] network output -> [0, 1] images."""
+    return ((x + 1) / 2).clamp(0, 1)
+
+
+class StyledPairs:
+    """The pairs of one split of several dataset folders, each with its tidy style (from its manifest).
+
+    Item ``k`` is the :class:`PairDataset` item plus ``style`` (int index into :data:`ARRANGEMENTS`).
+    """
+
+    def __init__(self, roots: Sequence[str | Path], split: str, view: str) -> None:
+        if not roots:
+            raise ConfigError("no dataset folder given (--data DIR [DIR ...])")
+        self.parts = [PairDataset(r, split, views=(view,)) for r in roots]
+        for p in self.parts:
+            p.preload(("rgb", "semantic"))
+        self.styles = [style_index(str(p.manifest["env"].get("tidy_style", "rows"))) for p in self.parts]
+        self.offsets = np.cumsum([0] + [len(p) for p in self.parts])
+        if self.offsets[-1] == 0:
+            raise ConfigError(f"the {split} split of {list(map(str, roots))} is empty")
+
+    def __len__(self) -> int:
+        return int(self.offsets[-1])
+
+    def __getitem__(self, k: int) -> dict[str, Any]:
+        part = int(np.searchsorted(self.offsets, k, side="right") - 1)
+        item = self.parts[part][k - int(self.offsets[part])]
+        item["style"] = self.styles[part]
+        return item
+
+
+def collate(items: Sequence[dict[str, Any]]) -> dict[str, torch.Tensor]:
+    """Stack dataset items into a batch (ints become tensors)."""
+    return {
+        k: torch.stack([it[k] for it in items])
+        if torch.is_tensor(items[0][k])
+        else torch.tensor([it[k] for it in items])
+        for k in items[0]
+    }
+
+
+class StageTrainer:
+    """Trains one stage in ``out`` (resuming from its checkpoint when one exists).
+
+    Subclasses set :attr:`stage`, :attr:`nets` (attribute names of the networks),
+    :attr:`opts` (of the optimisers) and :attr:`curves` (loss keys to plot), and implement
+    :meth:`build` and :meth:`train_step`.
+    """
+
+    stage: ClassVar[str] = ""
+    config_class: ClassVar[type[TrainConfig]] = TrainConfig
+    nets: ClassVar[tuple[str, ...]] = ()
+    opts: ClassVar[tuple[str, ...]] = ()
+    curves: ClassVar[tuple[str, ...]] = ()
+    #: The network that inference uses (exported as the stage's weights) and its kind (see
+    #: :data:`fetch_tidy.imagine.models.MODEL_CLASSES`).
+    inference_net: ClassVar[str] = ""
+    model_kind: ClassVar[str] = ""
+
+    def __init__(self, data: str | Path | Sequence[str | Path], out: str | Path, cfg: TrainConfig) -> None:
+        if not isinstance(cfg, self.config_class):
+            raise ConfigError(f"stage {self.stage} takes a {self.config_class.__name__}, not {type(cfg).__name__}")
+        self.cfg = cfg
+        self.out = Path(out)
+        roots = [data] if isinstance(data, str | Path) else list(data)
+        self.data = StyledPairs(roots, "train", cfg.view)
+        self.data_roots = [str(r) for r in roots]
+        torch.manual_seed(cfg.seed)
+        self.build()
+        self.step = 0
+        self.seconds = 0.0  # training wall time so far, over every resume
+        self.log: list[dict[str, float]] = []
+        if (self.out / CHECKPOINT).exists():
+            self._load()
+
+    # ----------------------------------------------------------- to override
+    def build(self) -> None:
+        """Create the networks and optimisers named in :attr:`nets` and :attr:`opts`."""
+        raise NotImplementedError
+
+    def train_step(self) -> dict[str, float]:
+        """One optimisation step of every network on :meth:`batch`; returns the step's losses."""
+        raise NotImplementedError
+
+    def model_kwargs(self) -> dict[str, Any]:
+        """Settings that rebuild the inference network."""
+        raise NotImplementedError
+
+    # --------------------------------------------------------------- helpers
+    @staticmethod
+    def adam(params: Any, lr: float) -> torch.optim.Adam:
+        """Adam with the GAN betas of pix2pix / pix2pixHD."""
+        return torch.optim.Adam(params, lr=lr, betas=(0.5, 0.999))
+
+    def batch(self, step: int, stream: int = 0) -> dict[str, torch.Tensor]:
+        """The batch of ``step`` (stream ``k`` gives an independent draw, e.g. unpaired samples)."""
+        rng = np.random.default_rng([self.cfg.seed, step, stream])
+        idx = rng.integers(0, len(self.data), self.cfg.batch)
+        return collate([self.data[int(i)] for i in idx])
+
+    def _seed_step(self) -> None:
+        torch.manual_seed(self.cfg.seed * 1_000_003 + self.step)
+
+    def record(self, losses: dict[str, torch.Tensor]) -> dict[str, float]:
+        """Advance the step counter and log the step's losses."""
+        self.step += 1
+        row = {"step": float(self.step), **{k: float(v.detach()) for k, v in losses.items()}}
+        self.log.append(row)
+        return row
+
+    # ------------------------------------------------------------ checkpoints
+    def _state(self) -> dict[str, Any]:
+        return {
+            "stage": self.stage,
+            "config": dataclasses.asdict(self.cfg),
+            "data": self.data_roots,
+            "step": self.step,
+            "seconds": self.seconds,
+            "nets": {k: getattr(self, k).state_dict() for k in self.nets},
+            "opts": {k: getattr(self, k).state_dict() for k in self.opts},
+            "log": self.log,
+        }
+
+    def save(self) -> Path:
+        """Write the checkpoint atomically (temporary file, then rename), the loss log and its plot."""
+        self.out.mkdir(parents=True, exist_ok=True)
+        path = self.out / CHECKPOINT
+        tmp = path.with_suffix(".tmp")
+        torch.save(self._state(), tmp)
+        os.replace(tmp, path)
+        (self.out / "losses.json").write_text(json.dumps(self.log))
+        plot_losses(self.log, self.curves, self.out / "losses.png", self.stage)
+        return path
+
+    def _load(self) -> None:
+        path = self.out / CHECKPOINT
+        state = read_checkpoint(path)
+        if state.get("stage", self.stage) != self.stage:
+            raise ConfigError(f"checkpoint {path} is of stage {state.get('stage')!r}, not {self.stage!r}")
+        if _fixed(state.get("config") or {}) != _fixed(dataclasses.asdict(self.cfg)):
+            raise ConfigError(f"checkpoint {path} was made with other settings: {state.get('config')}")
+        for k, sd in state["nets"].items():
+            getattr(self, k).load_state_dict(sd)
+        for k, sd in state["opts"].items():
+            getattr(self, k).load_state_dict(sd)
+        self.step = int(state["step"])
+        self.seconds = float(state.get("seconds") or 0.0)
+        self.log = list(state["log"])
+
+    def train(self, progress: bool = True) -> None:
+        """Train to ``cfg.steps``, checkpointing every ``cfg.checkpoint_every`` steps and at the end."""
+        bar = tqdm(total=self.cfg.steps, initial=self.step, desc=self.stage, disable=not progress)
+        while self.step < self.cfg.steps:
+            t0 = time.perf_counter()
+            row = self.train_step()
+            self.seconds += time.perf_counter() - t0
+            bar.update(1)
+            main = self.curves[0] if self.curves else next(iter(row))
+            bar.set_postfix({main: f"{row[main]:.3f}"})
+            if self.step % self.cfg.checkpoint_every == 0:
+                self.save()
+        bar.close()
+        self.save()
+
+    def inference_module(self) -> nn.Module:
+        """The trained network inference uses."""
+        return getattr(self, self.inference_net)
+
+
+def _fixed(cfg: dict[str, Any]) -> dict[str, Any]:
+    """The settings a resumed run must share (the step budget and checkpoint interval may change)."""
+    return {k: v for k, v in cfg.items() if k not in ("steps", "checkpoint_every")}
+
+
+def read_checkpoint(path: Path) -> dict[str, Any]:
+    """Load a checkpoint or weights file; a damaged one gives a clear error."""
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as exc:  # torch raises many kinds on a damaged file
+        raise ConfigError(f"{path} cannot be read ({type(exc).__name__}); delete it or fetch it again") from None
+    if not isinstance(state, dict):
+        raise ConfigError(f"{path} is not a fetch-tidy checkpoint")
+    return state
+
+
+def plot_losses(log: list[dict[str, float]], keys: Sequence[str], path: Path, title: str) -> None:
+    """Loss curves of a run (PNG), smoothed over a window of 1 % of the steps."""
+    if not log:
+        return
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    steps = np.array([r["step"] for r in log])
+    fig, ax = plt.subplots(figsize=(7, 4))
+    k = max(1, len(log) // 100)
+    for key in keys or [k for k in log[0] if k != "step"]:
+        v = np.array([r[key] for r in log])
+        smooth = np.convolve(v, np.ones(k) / k, mode="valid")
+        ax.plot(steps[k - 1 :], np.maximum(smooth, 1e-6), label=key)
+    ax.set_yscale("log")
+    ax.set_xlabel("step")
+    ax.set_ylabel("loss")
+    ax.set_title(f"{title} training")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)

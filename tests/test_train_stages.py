@@ -1,0 +1,102 @@
+"""Training every goal-imagination stage and baseline: it learns, resumes exactly, refuses bad checkpoints."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from fetch_tidy.errors import ConfigError
+from fetch_tidy.imagine.stages import STAGES, trainer_class
+from fetch_tidy.imagine.trainer import CHECKPOINT
+from fetch_tidy.imagine.weights import export_weights, load_weights
+
+#: Tiny widths per stage, so a run takes seconds.
+TINY = {
+    "segment": {"ngf": 4},
+    "arrange": {"ngf": 4, "ndf": 4},
+    "texture": {"ch": 16, "patch": 8, "n_refs": 2},
+    "pix2pix": {"ngf": 4},
+    "cyclegan": {"ngf": 4},
+}
+
+
+def _trainer(stage, data, out, **kw):
+    cls = trainer_class(stage)
+    base = {"steps": 4, "batch": 2, "view": "top", "checkpoint_every": 2, "lr": 2e-3, **TINY[stage]}
+    return cls(data, out, cls.config_class(**{**base, **kw}))
+
+
+@pytest.mark.parametrize("stage", STAGES)
+def test_a_short_run_lowers_the_stage_loss(stage, tiny_pairs, tmp_path):
+    t = _trainer(stage, tiny_pairs, tmp_path / "run", steps=30)
+    t.train(progress=False)
+    main = [r[t.curves[0]] for r in t.log]
+    assert sum(main[-5:]) / 5 < sum(main[:5]) / 5, main
+    assert (tmp_path / "run" / "losses.png").stat().st_size > 1000
+    assert t.seconds > 0
+
+
+@pytest.mark.parametrize("stage", ["arrange", "texture"])
+def test_a_resumed_run_ends_exactly_where_an_uninterrupted_one_does(stage, tiny_pairs, tmp_path):
+    whole = _trainer(stage, tiny_pairs, tmp_path / "whole")
+    whole.train(progress=False)
+    half = _trainer(stage, tiny_pairs, tmp_path / "half", steps=2)
+    half.train(progress=False)
+    resumed = _trainer(stage, tiny_pairs, tmp_path / "half", steps=4)  # a larger budget extends the run
+    assert resumed.step == 2
+    resumed.train(progress=False)
+    for a, b in zip(whole.G.state_dict().values(), resumed.G.state_dict().values(), strict=True):
+        torch.testing.assert_close(a, b)
+
+
+def test_bad_checkpoints_are_refused(tiny_pairs, tmp_path):
+    run = tmp_path / "run"
+    _trainer("arrange", tiny_pairs, run, steps=2).train(progress=False)
+    with pytest.raises(ConfigError, match="other settings"):
+        _trainer("arrange", tiny_pairs, run, steps=2, lambda_latent=0.0)
+    with pytest.raises(ConfigError, match="stage 'arrange', not 'segment'"):
+        _trainer("segment", tiny_pairs, run, steps=2)
+    (run / CHECKPOINT).write_bytes(b"not a checkpoint")
+    with pytest.raises(ConfigError, match="cannot be read"):
+        _trainer("arrange", tiny_pairs, run, steps=2)
+
+
+def test_exported_weights_rebuild_the_trained_network(tiny_pairs, tmp_path):
+    t = _trainer("segment", tiny_pairs, tmp_path / "run", steps=2)
+    t.train(progress=False)
+    path = export_weights(tmp_path / "run", tmp_path / "segment.pt")
+    net, meta = load_weights(path, "segmenter")
+    assert meta["size"] == [48, 32] and meta["styles"] == ["rows", "columns"] and meta["steps"] == 2
+    assert meta["object_area_px"] and all(a > 0 for a in meta["object_area_px"].values())
+    x = torch.rand(1, 3, 32, 48)
+    with torch.no_grad():
+        torch.testing.assert_close(net(x), t.net.eval()(x), atol=0.05, rtol=0.05)  # float16 storage
+    with pytest.raises(ConfigError, match="holds a segmenter"):
+        load_weights(path, "arranger")
+    with pytest.raises(ConfigError, match="does not exist"):
+        load_weights(tmp_path / "missing.pt")
+    (tmp_path / "bad.pt").write_bytes(b"\x00" * 10)
+    with pytest.raises(ConfigError, match="cannot be read"):
+        load_weights(tmp_path / "bad.pt")
+    with pytest.raises(ConfigError, match="no training checkpoint"):
+        export_weights(tmp_path / "nowhere", tmp_path / "x.pt")
+
+
+def test_unknown_stages_and_settings_are_refused():
+    with pytest.raises(ConfigError, match="allowed: segment, arrange"):
+        trainer_class("gan")
+    with pytest.raises(ConfigError, match="steps, batch"):
+        trainer_class("segment").config_class(steps=0)
+
+
+def test_the_structural_loss_changes_the_arrangement_generators_update(tiny_pairs, tmp_path):
+    with_latent = _trainer("arrange", tiny_pairs, tmp_path / "a", steps=1)
+    without = _trainer("arrange", tiny_pairs, tmp_path / "b", steps=1, lambda_latent=0.0)
+    with_latent.train_step()
+    without.train_step()
+    assert with_latent.log[0]["g_latent"] > 0 and without.log[0]["g_latent"] == 0
+    # Same seed, same batch, same discriminator steps: only the generator's objective differs.
+    for a, b in zip(with_latent.E.state_dict().values(), without.E.state_dict().values(), strict=True):
+        torch.testing.assert_close(a, b)
+    differ = [not torch.allclose(a, b) for a, b in zip(with_latent.G.parameters(), without.G.parameters(), strict=True)]
+    assert any(differ)
