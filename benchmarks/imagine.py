@@ -85,6 +85,8 @@ def write_card(path: Path, results: dict[str, Any], command: str) -> Path:
     methods, lead = CARD_METHODS[path.name]
     cfg = meta["config"]
     minutes = f"{meta['seconds'] / 60:.0f} min" if meta.get("seconds") else "not recorded"
+    if meta.get("seconds_note"):
+        minutes += f" ({meta['seconds_note']})"
     data = " ".join(meta["data"])
     train = f"fetch-tidy train {meta['stage']} --data {data} --out runs/{path.stem} --steps {meta['steps']}"
     if cfg.get("lambda_latent") == 0:
@@ -173,6 +175,8 @@ def main() -> None:
     replace_section(Path(__file__).resolve().parent / "RESULTS.md", "imagine", body)
     print(body)
     if args.cards:
+        # Machine-readable card numbers: the shipped-weights test checks fresh scenes against them.
+        write_json(args.weights / "metrics.json", {"command": command, **results["summary"]})
         for name in CARD_METHODS:
             if (args.weights / name).exists():
                 print("wrote", write_card(args.weights / name, results, command))

@@ -285,6 +285,58 @@ def _cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_imagine(args: argparse.Namespace) -> int:
+    from collections import Counter
+
+    import cv2
+    import numpy as np
+
+    from fetch_tidy.data.sheet import colorize
+    from fetch_tidy.envs import FetchTidyEnv
+    from fetch_tidy.envs.tidy_drawer import EnvDrawer
+    from fetch_tidy.imagine.imaginer import GoalImaginer
+    from fetch_tidy.imagine.metrics import count_objects
+    from fetch_tidy.imagine.rule_based import RuleImaginer, names_of
+    from fetch_tidy.scene.tidy import TidyStyle
+
+    kwargs: dict[str, Any] = {
+        "object_set": args.object_set,
+        "ycb_dir": None if args.ycb_dir is None else str(args.ycb_dir),
+    }
+    kwargs.update(control="joint", arm_start="tucked")
+    env = FetchTidyEnv(**kwargs, tidy_style=TidyStyle(arrangement=args.style))
+    drawer = None
+    try:
+        options = {"n_objects": args.n_objects} if args.n_objects else None
+        env.reset(seed=args.seed, options=options)
+        if args.method == "rule":
+            drawer = EnvDrawer(kwargs)
+            imaginer: Any = RuleImaginer(drawer, weights=args.weights, style=args.style)
+        else:
+            imaginer = GoalImaginer(args.method, weights=args.weights, style=args.style)
+        w, h = imaginer.size
+        rgb = env.render_images("top", w, h, ("rgb",))["rgb"]
+        t0 = time.perf_counter()
+        goal = imaginer.imagine(rgb)
+        ms = (time.perf_counter() - t0) * 1000
+        truth = Counter(env.object_names)
+    finally:
+        env.close()
+        if drawer is not None:
+            drawer.close()
+    strip = np.concatenate([rgb, colorize(goal.semantic_mask), colorize(goal.tidy_mask), goal.tidy_rgb], axis=1)
+    strip = cv2.resize(strip, (strip.shape[1] * 3, strip.shape[0] * 3), interpolation=cv2.INTER_NEAREST)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    cv2.imwrite(str(args.out), cv2.cvtColor(strip, cv2.COLOR_RGB2BGR))
+    imagined = Counter(names_of(count_objects(goal.tidy_mask, imaginer.object_area), 99))
+    print(f"on the table: {', '.join(f'{n} x{k}' for n, k in sorted(truth.items()))}")
+    listed = ", ".join(f"{n} x{k}" for n, k in sorted(imagined.items()))
+    print(f"imagined ({args.method}, {args.style}, {ms:.0f} ms): {listed}")
+    print("the imagined tidy table holds exactly these objects" if imagined == truth else "object counts DIFFER")
+    print(f"wrote {args.out.resolve()} (input | segmentation | imagined tidy mask | imagined tidy RGB)")
+    return 0 if imagined == truth else 1
+
+
 def _cmd_export(args: argparse.Namespace) -> int:
     from fetch_tidy.imagine.weights import export_weights
 
@@ -436,6 +488,14 @@ def build_parser() -> argparse.ArgumentParser:
             "--no-latent", action="store_true", help="arrange only: the ablation without the structural loss"
         )
         t.set_defaults(func=_cmd_train)
+
+    p = sub.add_parser("imagine", help="imagine the tidy goal of a fresh messy scene (top camera) and write a PNG")
+    _env_args(p)
+    p.add_argument("--method", default="ours", choices=("ours", "no_latent", "pix2pix", "cyclegan", "rule"))
+    p.add_argument("--style", default="rows", help="tidy style (default rows)")
+    p.add_argument("--weights", type=Path, default=None, help="folder of weights files (default: the shipped ones)")
+    p.add_argument("--out", type=Path, default=Path("out/imagine.png"), help="PNG (default out/imagine.png)")
+    p.set_defaults(func=_cmd_imagine)
 
     p = sub.add_parser("export", help="write a training run's inference network as a weights file")
     p.add_argument("run", type=Path, help="training run folder (fetch-tidy train ... --out RUN)")

@@ -102,6 +102,7 @@ def evaluate(
     imaginers: Mapping[str, Imaginer],
     areas: Mapping[int, float] | None = None,
     view: str = "top",
+    split: str = "test",
     limit: int | None = None,
     latency_images: int = 20,
     figure_rows: int = 4,
@@ -115,7 +116,8 @@ def evaluate(
         roots: dataset folders (each with its tidy style in its manifest).
         imaginers: method name -> imaginer.
         areas: typical object area per class id (px), for counting (the segmenter's weights carry one).
-        limit: test pairs per dataset (default: all).
+        split: the split to measure on (``test``; ``all`` for a dataset of fresh scenes).
+        limit: pairs per dataset (default: all of the split).
         latency_images: images timed one by one per method.
         figure_rows: scenes per style in the figures.
     """
@@ -129,7 +131,7 @@ def evaluate(
     figures: list[dict[str, Any]] = []
     first_rgb: npt.NDArray[np.uint8] | None = None
     for root in roots:
-        ds = PairDataset(root, "test")
+        ds = PairDataset(root, split)
         views = list(ds.manifest["generation"]["views"])
         if view not in views:
             raise ConfigError(f"view {view!r} is not in {root}; it has {', '.join(views)}")
@@ -157,7 +159,7 @@ def evaluate(
                     first_rgb = b["messy_rgb"]
         by_style[style] = {m: tallies[m].summary(m not in NO_SEGMENTATION) for m in methods}
     if first_rgb is None:
-        raise ConfigError("the test splits are empty")
+        raise ConfigError(f"the {split} splits are empty")
     latency = {m: _latency(im, first_rgb, latency_images) for m, im in imaginers.items()}
     summary = {m: {**totals[m].summary(m not in NO_SEGMENTATION), "latency_ms": latency.get(m)} for m in methods}
     results = {
@@ -166,6 +168,7 @@ def evaluate(
         "settings": {
             "data": [str(r) for r in roots],
             "view": view,
+            "split": split,
             "object_area_px": dict(areas or {}),
             "limit": limit,
             "latency_images": latency_images,
@@ -255,6 +258,7 @@ def _figures(figures: list[dict[str, Any]], outdir: Path) -> None:
         ("fig19_masks.png", mask_rows, ["input mask", *mask_methods, "ground truth"]),
     ):
         grid = _grid(rows, cols)
-        big = cv2.resize(grid, (grid.shape[1] * 2, grid.shape[0] * 2), interpolation=cv2.INTER_NEAREST)
+        scale = 2 if grid.shape[1] < 800 else 1  # small images (tests): enlarge so they can be looked at
+        big = cv2.resize(grid, (grid.shape[1] * scale, grid.shape[0] * scale), interpolation=cv2.INTER_NEAREST)
         cv2.imwrite(str(outdir / name), cv2.cvtColor(big, cv2.COLOR_RGB2BGR))
     (outdir / "figures.txt").write_text(f"rows: {figures[0]['k']} test scenes per style ({styles}), in that order\n")

@@ -223,7 +223,12 @@ class StageTrainer:
         self.log = list(state["log"])
 
     def train(self, progress: bool = True) -> None:
-        """Train to ``cfg.steps``, checkpointing every ``cfg.checkpoint_every`` steps and at the end."""
+        """Train to ``cfg.steps``, checkpointing every ``cfg.checkpoint_every`` steps and at the end.
+
+        Denormal floats are flushed to zero: as GAN weights shrink, denormal arithmetic made CPU
+        steps up to 1.6x slower.
+        """
+        torch.set_flush_denormal(True)
         bar = tqdm(total=self.cfg.steps, initial=self.step, desc=self.stage, disable=not progress)
         while self.step < self.cfg.steps:
             t0 = time.perf_counter()

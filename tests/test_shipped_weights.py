@@ -1,0 +1,72 @@
+"""The shipped goal-imagination weights load and reach their model cards' numbers on fresh scenes.
+
+The scenes are generated here (new seeds, the real YCB meshes, the settings the weights were
+trained with); the reference numbers are those ``benchmarks/imagine.py --cards`` measured on
+the full test split and wrote to ``weights/metrics.json``.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+
+import pytest
+
+from fetch_tidy.data.generate import GenerateConfig, generate
+from fetch_tidy.envs import FetchTidyEnv
+from fetch_tidy.imagine.evaluate import evaluate
+from fetch_tidy.imagine.imaginer import GoalImaginer
+from fetch_tidy.imagine.weights import SHIPPED, load_weights
+from fetch_tidy.scene.tidy import TidyStyle
+
+#: How far a 20-scene measurement may fall below the card's full-test-split number.
+TOLERANCE = {"seg_miou": 0.03, "tidy_miou": 0.08, "count_consistency": 0.25}
+
+
+@pytest.fixture(scope="module")
+def fresh_scenes(ycb_dir, tmp_path_factory):
+    _, meta = load_weights(SHIPPED / "segment.pt")
+    roots = []
+    for k, style in enumerate(meta["styles"]):
+        root = tmp_path_factory.mktemp("fresh") / style
+        settings = {
+            "ycb_dir": str(ycb_dir),
+            "min_objects": 4,
+            "max_objects": 8,
+            "control": "joint",
+            "arm_start": "tucked",
+        }
+        factory = functools.partial(FetchTidyEnv, **settings, tidy_style=TidyStyle(arrangement=style))
+        cfg = GenerateConfig(pairs=10, views=("top",), size=tuple(meta["size"]), seed=900_000 + k, shard_size=10)
+        generate(root, cfg, factory, {**settings, "tidy_style": style}, progress=False)
+        roots.append(root)
+    return roots
+
+
+def test_every_shipped_weights_file_loads_and_has_a_card():
+    for name in ("segment", "arrange", "arrange_no_latent", "texture", "pix2pix", "cyclegan"):
+        net, meta = load_weights(SHIPPED / f"{name}.pt")
+        assert meta["steps"] > 0 and meta["size"] == [128, 96]
+        card = (SHIPPED / f"{name}.md").read_text()
+        assert "## Reproduce" in card and f"fetch-tidy train {meta['stage']}" in card
+
+
+def test_shipped_weights_reach_their_cards_numbers(fresh_scenes, tmp_path):
+    cards = json.loads((SHIPPED / "metrics.json").read_text())
+    im = GoalImaginer("ours", device="cpu")
+    res = evaluate(
+        fresh_scenes, tmp_path, {"ours": im}, areas=im.object_area, split="all", latency_images=0, progress=False
+    )
+    got = res["summary"]["ours"]
+    assert got["scenes"] == 20
+    for key, tol in TOLERANCE.items():
+        assert got[key] >= cards["ours"][key] - tol, (key, got[key], cards["ours"][key])
+
+
+def test_imagine_command_writes_the_strip(ycb_dir, tmp_path):
+    from fetch_tidy.cli import main
+
+    out = tmp_path / "imagine.png"
+    code = main(["imagine", "--ycb-dir", str(ycb_dir), "--seed", "5", "--out", str(out)])
+    assert code in (0, 1)  # 1: the imagined counts differ from the table's (reported, not an error)
+    assert out.stat().st_size > 2000
