@@ -101,6 +101,7 @@ def write_card(path: Path, results: dict[str, Any], command: str) -> Path:
         f"- **Training:** {meta['steps']} steps, batch {cfg['batch']}, lr {cfg['lr']}, seed {cfg['seed']}; "
         f"wall time {minutes} on 2 CPU cores (1 torch thread; two runs shared the machine).",
         f"- **Settings:** `{settings}`",
+        *([f"- **Note:** {meta['note']}."] if meta.get("note") else []),
         f"- **Size:** {path.stat().st_size / 1e6:.2f} MB (float16); network `{meta['kind']}` "
         f"`{json.dumps(meta['kwargs'])}`.",
         "",
