@@ -33,7 +33,6 @@ from fetch_tidy.scene.builder import SEG_FIRST_OBJECT
 
 #: Methods whose ``semantic_mask`` is not part of how they imagine (the image-to-image baselines).
 NO_SEGMENTATION = ("pix2pix", "cyclegan")
-KEYS = ("seg_miou", "tidy_miou", "count_consistency", "centroid_error_px", "psnr", "ssim", "latency_ms")
 
 
 class Imaginer(Protocol):

@@ -75,7 +75,46 @@ def as_batch(rgb: npt.ArrayLike, size: tuple[int, int]) -> tuple[npt.NDArray[np.
     return arr, single
 
 
-class GoalImaginer:
+class SegmentingImaginer:
+    """What every imaginer here shares: the segmenter of a weights folder (with the image size it
+    learned and the typical object areas counting uses), a default style, a device, and turning
+    the user's images into a batch tensor and the result back.
+
+    Args:
+        weights: folder of weights files (default: the shipped ones).
+        style: default tidy style.
+        device: torch device (default: a GPU when present, else the CPU).
+    """
+
+    def __init__(
+        self, weights: str | Path | None = None, style: str = "rows", device: str | torch.device | None = None
+    ) -> None:
+        style_index(style)
+        self.style = style
+        self.device = torch.device(device) if device is not None else default_device()
+        self.root = Path(weights) if weights is not None else SHIPPED
+        self.segmenter, meta = load_weights(self.root / "segment.pt", "segmenter", self.device)
+        self.size: tuple[int, int] = tuple(meta.get("size", (128, 96)))
+        self.object_area: dict[int, float] = dict(meta.get("object_area_px") or {})
+
+    def segment(self, rgb: torch.Tensor) -> torch.Tensor:
+        """(B, 3, H, W) [0, 1] images -> (B, H, W) class ids."""
+        return self.segmenter(rgb).argmax(1)
+
+    def _inputs(self, rgb: npt.ArrayLike) -> tuple[npt.NDArray[np.uint8], torch.Tensor, bool]:
+        """(uint8 batch, float batch tensor in [0, 1] on the device, whether one image was given)."""
+        batch, single = as_batch(rgb, self.size)
+        x = torch.from_numpy(batch).to(self.device).permute(0, 3, 1, 2).float() / 255
+        return batch, x, single
+
+    @staticmethod
+    def _result(goal: ImaginedGoal, single: bool) -> ImaginedGoal:
+        if single:
+            return ImaginedGoal(goal.semantic_mask[0], goal.tidy_mask[0], goal.tidy_rgb[0])
+        return goal
+
+
+class GoalImaginer(SegmentingImaginer):
     """Imagines the tidy table from a camera image with a learned method.
 
     Args:
@@ -95,14 +134,9 @@ class GoalImaginer:
     ) -> None:
         if method not in METHODS:
             raise ConfigError(f"method {method!r}; allowed: {', '.join(METHODS)} (the rule-based one is RuleImaginer)")
+        super().__init__(weights, style, device)
         self.method = method
-        self.style = style
-        style_index(style)
-        self.device = torch.device(device) if device is not None else default_device()
-        root = Path(weights) if weights is not None else SHIPPED
-        self.segmenter, meta = load_weights(root / "segment.pt", "segmenter", self.device)
-        self.size = tuple(meta.get("size", (128, 96)))
-        self.object_area: dict[int, float] = dict(meta.get("object_area_px") or {})
+        root = self.root
         files = METHODS[method]
         if method in ("ours", "no_latent"):
             self.arranger, _ = load_weights(root / files[0], "arranger", self.device)
@@ -110,16 +144,11 @@ class GoalImaginer:
         else:
             self.translator, _ = load_weights(root / files[0], "translator", self.device)
 
-    def segment(self, rgb: torch.Tensor) -> torch.Tensor:
-        """(B, 3, H, W) [0, 1] images -> (B, H, W) class ids."""
-        return self.segmenter(rgb).argmax(1)
-
     @torch.no_grad()
     def imagine(self, rgb: npt.ArrayLike, style: str | None = None) -> ImaginedGoal:
         """Imagine the tidy goal of one image (H, W, 3) or a batch (B, H, W, 3), uint8 RGB."""
-        batch, single = as_batch(rgb, self.size)
+        batch, x, single = self._inputs(rgb)
         sty = torch.full((len(batch),), style_index(style or self.style), dtype=torch.long, device=self.device)
-        x = torch.from_numpy(batch).to(self.device).permute(0, 3, 1, 2).float() / 255
         seg = self.segment(x)
         if self.method in ("ours", "no_latent"):
             tidy_mask = self.arranger(seg, sty).argmax(1)
@@ -132,6 +161,4 @@ class GoalImaginer:
             tidy_mask.to(torch.uint8).cpu().numpy(),
             (tidy_rgb * 255).round().to(torch.uint8).permute(0, 2, 3, 1).cpu().numpy(),
         )
-        if single:
-            out = ImaginedGoal(out.semantic_mask[0], out.tidy_mask[0], out.tidy_rgb[0])
-        return out
+        return self._result(out, single)

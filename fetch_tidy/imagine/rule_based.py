@@ -16,10 +16,8 @@ import numpy as np
 import numpy.typing as npt
 import torch
 
-from fetch_tidy.imagine.imaginer import ImaginedGoal, as_batch, default_device
+from fetch_tidy.imagine.imaginer import ImaginedGoal, SegmentingImaginer
 from fetch_tidy.imagine.metrics import count_objects
-from fetch_tidy.imagine.trainer import style_index
-from fetch_tidy.imagine.weights import SHIPPED, load_weights
 from fetch_tidy.scene.builder import SEG_FIRST_OBJECT
 from fetch_tidy.scene.catalog import OBJECT_NAMES
 
@@ -33,7 +31,7 @@ def names_of(counts: dict[int, int], max_objects: int) -> list[str]:
     return names[:max_objects]
 
 
-class RuleImaginer:
+class RuleImaginer(SegmentingImaginer):
     """Segment with the learned segmenter, count, and draw the tidy rule's scene.
 
     Args:
@@ -53,25 +51,14 @@ class RuleImaginer:
         max_objects: int = 8,
         device: str | torch.device | None = None,
     ) -> None:
+        super().__init__(weights, style, device)
         self.draw = draw
-        self.style = style
-        style_index(style)
         self.max_objects = max_objects
-        self.device = torch.device(device) if device is not None else default_device()
-        root = Path(weights) if weights is not None else SHIPPED
-        self.segmenter, meta = load_weights(root / "segment.pt", "segmenter", self.device)
-        self.size = tuple(meta.get("size", (128, 96)))
-        self.object_area: dict[int, float] = dict(meta.get("object_area_px") or {})
-
-    def segment(self, rgb: torch.Tensor) -> torch.Tensor:
-        """(B, 3, H, W) [0, 1] images -> (B, H, W) class ids."""
-        return self.segmenter(rgb).argmax(1)
 
     @torch.no_grad()
     def imagine(self, rgb: npt.ArrayLike, style: str | None = None) -> ImaginedGoal:
         """Imagine the tidy goal of one image or a batch (see :meth:`GoalImaginer.imagine`)."""
-        batch, single = as_batch(rgb, self.size)
-        x = torch.from_numpy(batch).to(self.device).permute(0, 3, 1, 2).float() / 255
+        batch, x, single = self._inputs(rgb)
         seg = self.segment(x).to(torch.uint8).cpu().numpy()
         masks: list[npt.NDArray[np.uint8]] = []
         rgbs: list[npt.NDArray[np.uint8]] = []
@@ -83,7 +70,6 @@ class RuleImaginer:
                 m, im = s, batch[len(masks)]
             masks.append(m)
             rgbs.append(im)
-        out = ImaginedGoal(seg, np.stack(masks).astype(np.uint8), np.stack(rgbs).astype(np.uint8))
-        if single:
-            out = ImaginedGoal(out.semantic_mask[0], out.tidy_mask[0], out.tidy_rgb[0])
-        return out
+        return self._result(
+            ImaginedGoal(seg, np.stack(masks).astype(np.uint8), np.stack(rgbs).astype(np.uint8)), single
+        )

@@ -78,9 +78,8 @@ class ArrangeTrainer(StageTrainer):
     inference_net = "G"
     model_kind = "arranger"
 
-    def model_kwargs(self) -> dict[str, Any]:
-        assert isinstance(self.cfg, ArrangeTrainConfig)
-        cfg = self.cfg
+    @staticmethod
+    def model_kwargs(cfg: Any) -> dict[str, Any]:
         return {
             "ngf": cfg.ngf,
             "global_context": cfg.global_context,
@@ -92,7 +91,7 @@ class ArrangeTrainer(StageTrainer):
         cfg = self.cfg
         assert isinstance(cfg, ArrangeTrainConfig)
         c = NUM_SEG_CLASSES
-        self.G = Arranger(**self.model_kwargs())
+        self.G = Arranger(**self.model_kwargs(cfg))
         self.D = MultiscaleDiscriminator(self.G.in_channels + c, ndf=cfg.ndf, n_scales=3)
         self.E = StructureTextureEncoder(c, ch=16, s_ch=8, t_ch=32)
         self.Dec = _MaskDecoder(8, 32)

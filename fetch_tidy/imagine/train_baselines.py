@@ -37,12 +37,12 @@ class Pix2PixTrainer(StageTrainer):
     inference_net = "G"
     model_kind = "translator"
 
-    def model_kwargs(self) -> dict[str, Any]:
-        assert isinstance(self.cfg, Pix2PixConfig)
-        return {"arch": "unet", "ngf": self.cfg.ngf, "styled": True}
+    @staticmethod
+    def model_kwargs(cfg: Any) -> dict[str, Any]:
+        return {"arch": "unet", "ngf": cfg.ngf, "styled": True}
 
     def build(self) -> None:
-        self.G = Translator(**self.model_kwargs())
+        self.G = Translator(**self.model_kwargs(self.cfg))
         self.D = PatchDiscriminator(6 + N_STYLES, ndf=32, n_layers=3)
         self.opt_g = self.adam(self.G.parameters(), self.cfg.lr)
         self.opt_d = self.adam(self.D.parameters(), self.cfg.lr)
@@ -93,13 +93,13 @@ class CycleGANTrainer(StageTrainer):
     inference_net = "G"
     model_kind = "translator"
 
-    def model_kwargs(self) -> dict[str, Any]:
-        assert isinstance(self.cfg, CycleGANConfig)
-        return {"arch": "resnet", "ngf": self.cfg.ngf, "styled": True}
+    @staticmethod
+    def model_kwargs(cfg: Any) -> dict[str, Any]:
+        return {"arch": "resnet", "ngf": cfg.ngf, "styled": True}
 
     def build(self) -> None:
         assert isinstance(self.cfg, CycleGANConfig)
-        self.G = Translator(**self.model_kwargs())
+        self.G = Translator(**self.model_kwargs(self.cfg))
         self.F = Translator(arch="resnet", ngf=self.cfg.ngf, styled=False)
         self.D_tidy = PatchDiscriminator(3 + N_STYLES, ndf=32, n_layers=3)  # told the style it should see
         self.D_messy = PatchDiscriminator(3, ndf=32, n_layers=3)

@@ -35,12 +35,12 @@ class SegmentTrainer(StageTrainer):
     inference_net = "net"
     model_kind = "segmenter"
 
-    def model_kwargs(self) -> dict[str, Any]:
-        assert isinstance(self.cfg, SegmentConfig)
-        return {"ngf": self.cfg.ngf, "depth": self.cfg.depth}
+    @staticmethod
+    def model_kwargs(cfg: Any) -> dict[str, Any]:
+        return {"ngf": cfg.ngf, "depth": cfg.depth}
 
     def build(self) -> None:
-        self.net = Segmenter(**self.model_kwargs())
+        self.net = Segmenter(**self.model_kwargs(self.cfg))
         self.opt = torch.optim.Adam(self.net.parameters(), lr=self.cfg.lr)
 
     def train_step(self) -> dict[str, float]:

@@ -50,12 +50,12 @@ class TextureTrainer(StageTrainer):
     inference_net = "G"
     model_kind = "texture"
 
-    def model_kwargs(self) -> dict[str, Any]:
-        assert isinstance(self.cfg, TextureConfig)
-        return {"ch": self.cfg.ch}
+    @staticmethod
+    def model_kwargs(cfg: Any) -> dict[str, Any]:
+        return {"ch": cfg.ch}
 
     def build(self) -> None:
-        self.G = TextureRestorer(**self.model_kwargs())
+        self.G = TextureRestorer(**self.model_kwargs(self.cfg))
         self.D = PatchDiscriminator(3, ndf=32, n_layers=3)
         self.Dco = CooccurrenceDiscriminator()
         self.opt_g = self.adam(self.G.parameters(), self.cfg.lr)

@@ -157,8 +157,9 @@ class StageTrainer:
         """One optimisation step of every network on :meth:`batch`; returns the step's losses."""
         raise NotImplementedError
 
-    def model_kwargs(self) -> dict[str, Any]:
-        """Settings that rebuild the inference network."""
+    @staticmethod
+    def model_kwargs(cfg: Any) -> dict[str, Any]:
+        """Settings (from the training config) that rebuild the inference network."""
         raise NotImplementedError
 
     # --------------------------------------------------------------- helpers

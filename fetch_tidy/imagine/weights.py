@@ -34,7 +34,7 @@ def export_weights(run: str | Path, out: str | Path, **meta: Any) -> Path:
     cls = trainer_class(str(state.get("stage", "arrange")))
     cfg = cls.config_class(**state["config"])
     net_state = state["nets"][cls.inference_net]
-    kwargs = model_kwargs_of(cls, cfg)
+    kwargs = cls.model_kwargs(cfg)
     data = _data_facts(state.get("data") or [], cfg.view, with_areas=cls.stage == "segment")
     payload = {
         "format": FORMAT,
@@ -82,14 +82,6 @@ def _data_facts(roots: list[str], view: str, with_areas: bool) -> dict[str, Any]
                     classes.append(pair["classes"])
         facts["object_area_px"] = object_areas(masks, classes)
     return facts
-
-
-def model_kwargs_of(cls: Any, cfg: Any) -> dict[str, Any]:
-    """The inference network's settings of a trainer class and config, without building the trainer."""
-    trainer = cls.__new__(cls)
-    trainer.cfg = cfg
-    kwargs: dict[str, Any] = trainer.model_kwargs()
-    return kwargs
 
 
 def load_weights(
