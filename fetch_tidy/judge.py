@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
+from scipy.optimize import linear_sum_assignment
 
 from fetch_tidy.geometry import quat_tilt, quat_yaw
 from fetch_tidy.scene.catalog import object_info
@@ -63,6 +64,7 @@ def judge_arrangement(
     table: Table,
     position_tol: float = POSITION_TOL,
     yaw_tol_deg: float = YAW_TOL_DEG,
+    interchangeable: bool = True,
 ) -> Verdict:
     """Judge a final scene.
 
@@ -71,11 +73,16 @@ def judge_arrangement(
         poses: final poses (n, 7): footprint-centre position (metres) and quaternion (w, x, y, z).
         goals: goal (x, y, yaw) per object, (n, 3).
         table: the table (its top height and extent).
+        interchangeable: objects of one class are alike, so any of them may stand on any goal of
+            their class: goals are first assigned within each class to minimise the summed
+            position errors. False holds each object to its own goal.
     """
     P = np.asarray(poses, dtype=np.float64).reshape(-1, 7)
     G = np.asarray(goals, dtype=np.float64).reshape(-1, 3)
     if not (len(names) == len(P) == len(G)):
         raise ValueError(f"{len(names)} names, {len(P)} poses and {len(G)} goals; need one each per object")
+    if interchangeable:
+        G = G[class_assignment(names, P[:, :2], G[:, :2])]
     verdicts = []
     flat = []
     for name, p, g in zip(names, P, G, strict=True):
@@ -94,3 +101,17 @@ def judge_arrangement(
         if footprints_overlap(names[i], flat[i], names[j], flat[j], -OVERLAP_SLACK)
     ]
     return Verdict(all(v.placed for v in verdicts) and not overlaps and bool(verdicts), verdicts, overlaps)
+
+
+def class_assignment(names: Sequence[str], points: npt.ArrayLike, targets: npt.ArrayLike) -> npt.NDArray[np.int64]:
+    """For each object, the index of the target of its own class it is assigned to: within each class
+    the assignment that minimises the summed distances (Hungarian), targets listed per object."""
+    pts = np.asarray(points, dtype=np.float64)
+    tgt = np.asarray(targets, dtype=np.float64)
+    order = np.arange(len(names))
+    for name in set(names):
+        idx = np.array([i for i, n in enumerate(names) if n == name])
+        cost = np.linalg.norm(pts[idx, None, :] - tgt[None, idx, :], axis=-1)
+        rows, cols = linear_sum_assignment(cost)
+        order[idx[rows]] = idx[cols]
+    return order

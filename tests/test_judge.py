@@ -76,3 +76,13 @@ def test_overlapping_objects_fail_even_when_each_is_within_tolerance():
 def test_mismatched_inputs_are_an_error():
     with pytest.raises(ValueError, match="one each"):
         judge_arrangement(NAMES[:2], _poses(), GOALS, TABLE)
+
+
+def test_objects_of_one_class_may_swap_goals():
+    names = ["005_tomato_soup_can", "005_tomato_soup_can", "009_gelatin_box"]
+    goals = tidy_layout(names, TABLE)
+    swapped = _poses(goals[[1, 0, 2]])
+    assert judge_arrangement(names, swapped, goals, TABLE).success
+    assert not judge_arrangement(names, swapped, goals, TABLE, interchangeable=False).success
+    wrong_class = _poses(goals[[2, 1, 0]])  # a can on the box's spot and back: not alike
+    assert not judge_arrangement(names, wrong_class, goals, TABLE).success

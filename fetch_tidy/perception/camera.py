@@ -1,0 +1,47 @@
+"""A calibrated pinhole camera: projection of world points and back-projection onto a plane."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from fetch_tidy.errors import ConfigError
+from fetch_tidy.rendering import camera_extrinsics, camera_intrinsics
+
+Array = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Camera:
+    """A pinhole camera: intrinsics ``K`` (3, 3) and world-to-camera ``T`` (4, 4, OpenCV axes), image (w, h)."""
+
+    K: Array
+    T: Array
+    size: tuple[int, int]
+
+    @classmethod
+    def of(cls, model: Any, data: Any, camera_id: int, width: int, height: int) -> Camera:
+        """The calibration of a MuJoCo camera rendered at ``width`` x ``height``."""
+        return cls(
+            camera_intrinsics(model, camera_id, width, height), camera_extrinsics(data, camera_id), (width, height)
+        )
+
+    def project(self, points: npt.ArrayLike) -> Array:
+        """(N, 3) world points -> (N, 2) pixel coordinates."""
+        cam = np.asarray(points, dtype=np.float64) @ self.T[:3, :3].T + self.T[:3, 3]
+        uv = cam @ self.K.T
+        return uv[:, :2] / uv[:, 2:3]
+
+    def ray_to_plane(self, uv: npt.ArrayLike, z: float) -> Array:
+        """World point (3,) where the ray through pixel ``uv`` meets the horizontal plane at height ``z``."""
+        u = np.asarray(uv, dtype=np.float64)
+        d_cam = np.linalg.solve(self.K, np.array([u[0], u[1], 1.0]))
+        r = self.T[:3, :3].T
+        origin = -r @ self.T[:3, 3]
+        d = r @ d_cam
+        if abs(d[2]) < 1e-9:
+            raise ConfigError("the camera ray is parallel to the plane; the camera must look down at the table")
+        return origin + (z - origin[2]) / d[2] * d

@@ -1,0 +1,80 @@
+"""The geometric pose estimator recovers known object poses from ground-truth masks."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import linear_sum_assignment
+
+from fetch_tidy.envs import FetchTidyEnv
+from fetch_tidy.geometry import quat_yaw
+from fetch_tidy.perception.camera import Camera
+from fetch_tidy.perception.geometric import Blob, estimate_poses, with_counts
+from fetch_tidy.scene.catalog import object_info
+
+
+@pytest.fixture(scope="module")
+def env():
+    e = FetchTidyEnv(object_set="proxy", control="joint", arm_start="tucked")
+    yield e
+    e.close()
+
+
+def _errors(env, seed, tidy):
+    env.reset(seed=seed)
+    if tidy:
+        env.arrange(env.goal_poses)
+    w, h = 128, 96
+    cam_id = env.scene.camera_ids["top"]
+    cam = Camera.of(env.model, env.data, cam_id, w, h)
+    mask = env.render_images("top", w, h, ("segmentation",))["segmentation"][0]
+    found = estimate_poses(mask, cam, env.config.table.height)
+    truth = env.object_poses()
+    pos, yaw = [], []
+    for name in set(env.object_names):
+        idx = [i for i, n in enumerate(env.object_names) if n == name]
+        est = [e for e in found if e.name == name]
+        assert len(est) == len(idx), name
+        cost = np.array([[np.linalg.norm(e.pose[:2] - truth[i, :2]) for i in idx] for e in est])
+        rows, cols = linear_sum_assignment(cost)
+        pos += cost[rows, cols].tolist()
+        if not object_info(name).symmetric:
+            yaw += [
+                abs(math.remainder(est[r].pose[2] - quat_yaw(truth[idx[c], 3:]), math.pi))
+                for r, c in zip(rows, cols, strict=True)
+            ]
+    return pos, yaw
+
+
+@pytest.mark.parametrize("tidy", [False, True], ids=["messy", "tidy"])
+def test_geometric_estimator_recovers_poses_from_true_masks(env, tidy):
+    pos, yaw = [], []
+    for seed in range(4):
+        p, y = _errors(env, seed, tidy)
+        pos += p
+        yaw += y
+    assert np.median(pos) < 0.01 and max(pos) < 0.03
+    assert np.degrees(np.median(yaw)) < 8
+
+
+def test_known_counts_split_and_drop_blobs():
+    a = np.zeros((10, 20), bool)
+    a[2:8, 1:9] = True  # 48 px
+    b = np.zeros((10, 20), bool)
+    b[2:5, 12:15] = True  # 9 px
+    blobs = [Blob("005_tomato_soup_can", a, 1, 1), Blob("005_tomato_soup_can", b, 1, 1)]
+    more = with_counts(blobs, {"005_tomato_soup_can": 3})
+    assert [x.objects for x in more] == [2, 1]  # the big blob is split
+    fewer = with_counts(blobs, {"005_tomato_soup_can": 1})
+    assert len(fewer) == 1 and fewer[0].pixels is a  # the smaller one is dropped
+    assert with_counts(blobs, {}) == blobs
+    missing = with_counts(blobs, {"003_cracker_box": 2})
+    assert all(x.name != "003_cracker_box" for x in missing)  # nothing to split: none invented here
+
+
+def test_mask_of_the_wrong_size_is_refused(env):
+    cam = Camera.of(env.model, env.data, env.scene.camera_ids["top"], 128, 96)
+    with pytest.raises(ValueError, match="need"):
+        estimate_poses(np.zeros((48, 64), np.uint8), cam, env.config.table.height)
