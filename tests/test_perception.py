@@ -64,9 +64,11 @@ def test_known_counts_split_and_drop_blobs():
     a[2:8, 1:9] = True  # 48 px
     b = np.zeros((10, 20), bool)
     b[2:5, 12:15] = True  # 9 px
-    blobs = [Blob("005_tomato_soup_can", a, 1, 1), Blob("005_tomato_soup_can", b, 1, 1)]
+    blobs = [Blob("005_tomato_soup_can", a, 1, 1, 30.0), Blob("005_tomato_soup_can", b, 1, 1, 30.0)]
     more = with_counts(blobs, {"005_tomato_soup_can": 3})
-    assert [x.objects for x in more] == [2, 1]  # the big blob is split
+    assert [x.objects for x in more] == [2, 1]  # the big blob (1.6 objects' area) is split
+    most = with_counts(blobs, {"005_tomato_soup_can": 4})
+    assert sum(x.objects for x in most) == 3  # no blob is big enough for a 4th: the class stays short
     fewer = with_counts(blobs, {"005_tomato_soup_can": 1})
     assert len(fewer) == 1 and fewer[0].pixels is a  # the smaller one is dropped
     assert with_counts(blobs, {}) == blobs

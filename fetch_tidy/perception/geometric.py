@@ -134,12 +134,14 @@ class Blob:
         pixels: the component (boolean image).
         by_area: objects its area says it holds (``round(area / typical area)``, at least 1).
         objects: objects it is taken to hold (``by_area`` unless known counts changed it).
+        typical: the area of one object of its class there, pixels.
     """
 
     name: str
     pixels: npt.NDArray[np.bool_]
     by_area: int
     objects: int
+    typical: float
 
 
 def find_blobs(
@@ -172,14 +174,23 @@ def find_blobs(
                 xy = cam.ray_to_plane(cents[i], table_height + object_info(name).height / 2)[:2]
                 typical = expected_area(cam, name, xy, table_height)
             k = max(1, round(area / typical))
-            out.append(Blob(name, labels == i, k, k))
+            out.append(Blob(name, labels == i, k, k, float(typical)))
     return out
 
 
+#: A blob takes one more object only while each of its objects would still cover this share of
+#: a typical object's area: a blob too small for that is one object, and the class is short.
+SPLIT_SHARE = 0.6
+
+
 def with_counts(blobs: list[Blob], counts: dict[str, int]) -> list[Blob]:
-    """``blobs`` re-counted so that each class in ``counts`` holds exactly that many objects: the blob
-    with the most pixels per object gains one, or the one with the fewest loses one (a blob at 0 is
-    dropped), until the count is met. Classes not in ``counts`` keep their area counts."""
+    """``blobs`` re-counted toward the known ``counts`` (objects per class).
+
+    Too few: the blob with the most pixels per object takes one more, while its objects would each
+    still cover :data:`SPLIT_SHARE` of a typical object (merged neighbours are split; a class may
+    stay short when no blob is big enough, which the caller must resolve). Too many: the blob with
+    the fewest pixels per object gives one up (a blob at 0 is dropped). Classes not in ``counts``
+    keep their area counts."""
     out: list[Blob] = []
     for name in sorted({b.name for b in blobs} | set(counts)):
         mine = [b for b in blobs if b.name == name]
@@ -190,11 +201,13 @@ def with_counts(blobs: list[Blob], counts: dict[str, int]) -> list[Blob]:
         size = [int(b.pixels.sum()) for b in mine]
         while mine and sum(k) < counts[name]:
             j = max(range(len(k)), key=lambda i: size[i] / (k[i] + 1))
+            if size[j] / (k[j] + 1) < SPLIT_SHARE * mine[j].typical:
+                break
             k[j] += 1
         while sum(k) > counts[name]:
             j = min((i for i in range(len(k)) if k[i] > 0), key=lambda i: size[i] / k[i])
             k[j] -= 1
-        out += [Blob(b.name, b.pixels, b.by_area, n) for b, n in zip(mine, k, strict=True) if n > 0]
+        out += [Blob(b.name, b.pixels, b.by_area, n, b.typical) for b, n in zip(mine, k, strict=True) if n > 0]
     return out
 
 

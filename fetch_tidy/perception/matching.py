@@ -1,0 +1,152 @@
+"""From an imagined goal image to one target pose per current object, every repair recorded.
+
+An imagined goal need not hold exactly the objects on the table (the learned arrangers add and
+drop objects). :func:`goal_targets` reads the targets of the goal's semantic mask with the objects
+known to be there (counted in the current scene):
+
+* a blob that holds more objects than its area says is **split** (merged neighbours);
+* targets of a class the table lacks, or beyond its count, are **dropped**;
+* a class still short gets its missing objects **added** in a free spot beside its group (or
+  beside the arrangement, when the goal holds none of that class).
+
+:func:`assign_targets` then gives each current object a target of its class: the assignment with
+the least summed distance (Hungarian, per class).
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+from scipy.optimize import linear_sum_assignment
+
+from fetch_tidy.perception.camera import Camera
+from fetch_tidy.perception.geometric import fit_blobs, find_blobs, with_counts
+from fetch_tidy.scene.footprint import footprints_overlap
+from fetch_tidy.scene.table import Table
+from fetch_tidy.scene.tidy import TidyStyle, oriented_extents
+
+
+@dataclass
+class GoalTargets:
+    """Targets read from a goal image.
+
+    Attributes:
+        names / poses: one target (x, y, yaw) per object, (k, 3), as many per class as the table holds.
+        found: objects per class the goal image itself held (by blob area).
+        fixes: what was done to make the targets match the table, in words.
+    """
+
+    names: list[str]
+    poses: npt.NDArray[np.float64]
+    found: dict[str, int]
+    fixes: list[str] = field(default_factory=list)
+
+    @property
+    def count_consistent(self) -> bool:
+        """The goal image held exactly the table's objects (no repair was needed)."""
+        return not self.fixes
+
+
+def goal_targets(
+    mask: npt.NDArray[np.integer],
+    cam: Camera,
+    table: Table,
+    counts: dict[str, int],
+    areas: dict[int, float] | None = None,
+    style: TidyStyle = TidyStyle(),
+) -> GoalTargets:
+    """Targets for the objects ``counts`` (class -> number on the table) from the goal mask ``mask``."""
+    blobs = find_blobs(mask, cam, table.height, areas)
+    found: Counter[str] = Counter()
+    for b in blobs:
+        found[b.name] += b.by_area
+    known = {name: counts.get(name, 0) for name in set(counts) | set(found)}
+    fixed = with_counts(blobs, known)
+    fixes = []
+    for name in sorted(known):
+        mine = [b for b in blobs if b.name == name]
+        kept = [b for b in fixed if b.name == name]
+        split = sum(max(0, b.objects - b.by_area) for b in kept)
+        if split:
+            fixes.append(f"split blobs of {name} into {split} more object(s)")
+        dropped = sum(b.by_area for b in mine) + split - sum(b.objects for b in kept)
+        if dropped:
+            fixes.append(f"dropped {dropped} extra {name} target(s)")
+    estimates = fit_blobs(fixed, cam, table.height)
+    names = [e.name for e in estimates]
+    poses = [np.asarray(e.pose, dtype=np.float64) for e in estimates]
+    for name in sorted(known):
+        for _ in range(known[name] - names.count(name)):
+            spot = free_spot(name, names, poses, table, style)
+            if spot is None:
+                fixes.append(f"no free spot for a missing {name}; it stays where it is")
+                continue
+            fixes.append(f"added a missing {name} at ({spot[0]:.2f}, {spot[1]:.2f}) beside its group")
+            names.append(name)
+            poses.append(spot)
+    return GoalTargets(names, np.array(poses).reshape(-1, 3), dict(found), fixes)
+
+
+def free_spot(
+    name: str,
+    names: Sequence[str],
+    poses: Sequence[npt.NDArray[np.float64]],
+    table: Table,
+    style: TidyStyle = TidyStyle(),
+) -> npt.NDArray[np.float64] | None:
+    """A free (x, y, yaw) for one more ``name`` beside the targets of its class (beside all the
+    targets when it has none): next to a member along each table axis, on the reachable table, not
+    within ``style.gap`` of any target; the one nearest its group's centre. None if there is none."""
+    yaw, ext_x, ext_y = oriented_extents(name)
+    group = [p for n, p in zip(names, poses, strict=True) if n == name]
+    anchors = group or list(poses)
+    gap = style.gap if group else style.group_gap
+    if not anchors:
+        c = table.center
+        return np.array([c[0], c[1], yaw])
+    heading = float(group[0][2]) if group else yaw
+    candidates = []
+    for a, a_name in ((p, n) for n, p in zip(names, poses, strict=True) if (n == name) or not group):
+        _, ax, ay = oriented_extents(a_name)
+        for dx, dy in ((0, 1), (0, -1), (1, 0), (-1, 0)):
+            step = (ax + ext_x) / 2 + gap if dx else (ay + ext_y) / 2 + gap
+            candidates.append(np.array([a[0] + dx * step, a[1] + dy * step, heading]))
+    centre = np.mean([p[:2] for p in anchors], axis=0)
+    ok = [
+        c
+        for c in candidates
+        if table.reachable(c[0], c[1])
+        and table.covers(c[0], c[1])
+        and not any(
+            footprints_overlap(name, tuple(c), n, tuple(p), style.gap - 0.005)
+            for n, p in zip(names, poses, strict=True)
+        )
+    ]
+    if not ok:
+        return None
+    return min(ok, key=lambda c: float(np.linalg.norm(c[:2] - centre)))
+
+
+def assign_targets(
+    names: Sequence[str], positions: npt.ArrayLike, targets: GoalTargets
+) -> npt.NDArray[np.float64]:
+    """Target (x, y, yaw) per current object (n, 3): within each class the assignment of least summed
+    distance. Objects left without a target (none could be placed) keep NaN."""
+    pos = np.asarray(positions, dtype=np.float64).reshape(-1, 2)
+    out = np.full((len(names), 3), np.nan)
+    for name in set(names):
+        mine = [i for i, n in enumerate(names) if n == name]
+        theirs = [j for j, n in enumerate(targets.names) if n == name]
+        k = min(len(mine), len(theirs))
+        if not k:
+            continue
+        cost = np.linalg.norm(pos[mine][:, None, :] - targets.poses[theirs][None, :, :2], axis=-1)
+        rows, cols = linear_sum_assignment(cost)
+        for r, c in zip(rows, cols, strict=True):
+            out[mine[r]] = targets.poses[theirs[c]]
+    return out
+

@@ -1,0 +1,81 @@
+"""Matching current objects to imagined targets: merged, extra and missing instances are resolved and recorded."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+
+from fetch_tidy.envs import FetchTidyEnv
+from fetch_tidy.perception.camera import Camera
+from fetch_tidy.perception.matching import assign_targets, free_spot, goal_targets
+from fetch_tidy.scene.builder import SEG_FIRST_OBJECT
+from fetch_tidy.scene.catalog import OBJECT_NAMES
+from fetch_tidy.scene.footprint import footprints_overlap
+
+CANS = ["005_tomato_soup_can"] * 3
+NAMES = [*CANS, "003_cracker_box", "009_gelatin_box"]
+
+
+@pytest.fixture(scope="module")
+def tidy_view():
+    env = FetchTidyEnv(object_set="proxy", control="joint", arm_start="tucked")
+    env.reset(seed=0, options={"objects": NAMES})
+    env.arrange(env.goal_poses)
+    w, h = 128, 96
+    cam = Camera.of(env.model, env.data, env.scene.camera_ids["top"], w, h)
+    mask = env.render_images("top", w, h, ("segmentation",))["segmentation"][0]
+    yield env, cam, mask
+    env.close()
+
+
+def _counts(names):
+    return {n: names.count(n) for n in set(names)}
+
+
+def _cls(name):
+    return SEG_FIRST_OBJECT + OBJECT_NAMES.index(name)
+
+
+def test_a_goal_holding_the_tables_objects_needs_no_fix(tidy_view):
+    env, cam, mask = tidy_view
+    t = goal_targets(mask, cam, env.config.table, _counts(NAMES))
+    assert t.count_consistent and sorted(t.names) == sorted(NAMES)
+    targets = assign_targets(NAMES, env.goal_poses[:, :2] + 0.002, t)
+    assert np.abs(targets[:, :2] - env.goal_poses[:, :2]).max() < 0.02
+
+
+def test_merged_cans_are_split_with_the_known_count(tidy_view):
+    env, cam, mask = tidy_view
+    merged = mask.copy()
+    uv = cam.project([[x, y, env.config.table.height + 0.05] for x, y, _ in env.goal_poses[:3]])
+    for a, b in zip(uv, uv[1:], strict=False):  # a thin bridge across each gap: one blob of three cans
+        cv2.line(merged, tuple(int(v) for v in a), tuple(int(v) for v in b), int(_cls(CANS[0])), 1)
+    assert cv2.connectedComponents((merged == _cls(CANS[0])).astype(np.uint8))[0] == 2
+    t = goal_targets(merged, cam, env.config.table, _counts(NAMES))
+    assert t.names.count(CANS[0]) == 3
+    assert not any("added" in f or "dropped" in f for f in t.fixes)
+    got = np.sort(t.poses[[i for i, n in enumerate(t.names) if n == CANS[0]], 1])
+    assert np.abs(got - np.sort(env.goal_poses[:3, 1])).max() < 0.03
+
+
+def test_an_extra_class_is_dropped_and_a_missing_object_added_beside_its_group(tidy_view):
+    env, cam, mask = tidy_view
+    fewer = [n for n in NAMES if n != "009_gelatin_box"] + [CANS[0]]  # the table: 4 cans, no gelatin box
+    t = goal_targets(mask, cam, env.config.table, _counts(fewer))
+    assert sorted(t.names) == sorted(fewer)
+    assert any("dropped 1 extra 009_gelatin_box" in f for f in t.fixes)
+    assert any("added a missing 005_tomato_soup_can" in f for f in t.fixes)
+    cans = t.poses[[i for i, n in enumerate(t.names) if n == CANS[0]]]
+    new = cans[-1]
+    # beside its group: within one can and a gap of another can
+    assert min(np.linalg.norm(c[:2] - new[:2]) for c in cans[:-1]) < 0.12
+    for n, p in zip(t.names[:-1], t.poses[:-1], strict=True):
+        assert not footprints_overlap(CANS[0], tuple(new), n, tuple(p))
+
+
+def test_free_spot_is_none_when_nothing_fits(tidy_view):
+    env, *_ = tidy_view
+    assert free_spot(CANS[0], [], [], env.config.table) is not None
+    crowded = [np.array([x, y, 0.0]) for x in np.arange(0.3, 1.1, 0.05) for y in np.arange(-0.7, 0.7, 0.05)]
+    assert free_spot(CANS[0], [CANS[0]] * len(crowded), crowded, env.config.table) is None
