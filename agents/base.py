@@ -21,6 +21,7 @@ class EpisodeReport:
         other_plans: planning queries outside the moves (e.g. the final retract).
         truncated: the env truncated the episode (time limit or unstable physics).
         gave_up: why the agent stopped before every object was at its goal ("" otherwise).
+        extra: what an agent reports beyond the moves (e.g. what it perceived and imagined), JSON-able.
     """
 
     moves: list[MoveReport] = field(default_factory=list)
@@ -30,6 +31,7 @@ class EpisodeReport:
     other_plans: list[PlanResult] = field(default_factory=list)
     truncated: bool = False
     gave_up: str = ""
+    extra: dict[str, Any] = field(default_factory=dict)
 
     @property
     def plans(self) -> list[PlanResult]:

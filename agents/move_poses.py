@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -49,7 +49,7 @@ class MovePoses:
     """Solves and checks the poses of a move against the world the collision checker holds.
 
     Args:
-        core: the env (object names, table).
+        core: the env (its table).
         ik: the arm's IK solver.
         checker: collision checker, synced by the caller to the believed world.
         config: the pick-and-place settings (lift, approach, place drop).
@@ -63,8 +63,11 @@ class MovePoses:
         checker: CollisionChecker,
         config: PickPlaceConfig,
         joints: Callable[[], npt.NDArray[np.float64]],
+        names: Sequence[str] | None = None,
     ) -> None:
         self.core = core
+        #: Believed class of each slot (default: the env's episode objects).
+        self.names = list(core.object_names if names is None else names)
         self.ik = ik
         self.checker = checker
         self.config = config
@@ -90,7 +93,7 @@ class MovePoses:
     # ------------------------------------------------------------- planning
     def lift_height(self, slot: int) -> float:
         """How far to lift the object in ``slot``: its bottom clears the tallest other object by 3 cm."""
-        others = [object_info(n).height for i, n in enumerate(self.core.object_names) if i != slot]
+        others = [object_info(n).height for i, n in enumerate(self.names) if i != slot]
         return max([self.config.lift, *(h + 0.03 for h in others)])
 
     def candidate(

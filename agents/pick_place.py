@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -12,6 +12,7 @@ from fetch_tidy import constants as C
 from fetch_tidy.agents.executor import ArmExecutor
 from fetch_tidy.agents.move_poses import MovePoses
 from fetch_tidy.errors import ConfigError
+from fetch_tidy.geometry import compose_pose, relative_pose
 from fetch_tidy.motion.collision import CollisionChecker
 from fetch_tidy.motion.grasps import (
     FINGERTIP_BELOW_GRIP,
@@ -21,6 +22,7 @@ from fetch_tidy.motion.grasps import (
 from fetch_tidy.motion.ik import ArmIK
 from fetch_tidy.motion.planner import MotionPlanner, PlannerConfig, PlanResult
 from fetch_tidy.motion.trajectory import time_parameterize
+from fetch_tidy.scene.builder import Scene
 from fetch_tidy.scene.catalog import object_info
 from fetch_tidy.scene.fetch_robot import ACCELERATION_LIMITS, VELOCITY_LIMITS
 
@@ -106,10 +108,17 @@ class PickPlace:
 
     Args:
         executor: drives the env.
-        perceive: returns the believed poses (n, 7) (x, y, z, qw, qx, qy, qz) of this episode's objects.
+        perceive: returns the believed poses (n, 7) (x, y, z, qw, qx, qy, qz) of the believed objects.
         config: skill settings.
         seed: seed of the motion planner.
         ik: an IK solver to share (building one compiles the robot model).
+        names / scene: the believed objects (class per slot) and the scene model the collision
+            checks run in. Default: the env's episode objects and scene (an oracle's belief). An
+            agent that perceives passes its own: a copy of the scene with its believed classes
+            assigned (:func:`believed_scene`). Attach grasping needs the env's own slots.
+        track_held: while an object is held, its believed pose follows the hand from where it was
+            at the grasp (:meth:`held_pose`), whatever ``perceive`` says; for a perceiver that
+            cannot see the object in the hand.
     """
 
     def __init__(
@@ -119,12 +128,20 @@ class PickPlace:
         config: PickPlaceConfig | None = None,
         seed: int = 0,
         ik: ArmIK | None = None,
+        names: Sequence[str] | None = None,
+        scene: Scene | None = None,
+        track_held: bool = False,
     ) -> None:
         self.executor = executor
-        self.perceive = perceive
+        self._perceive = perceive
         self.config = config or PickPlaceConfig()
         self.core = executor.core
-        self.scene = self.core.scene
+        if scene is not None and self.config.grasp == "attach":
+            raise ConfigError("grasp='attach' welds the env's own object slots; it needs the env's scene (scene=None)")
+        self.scene = self.core.scene if scene is None else scene
+        self.names = list(self.core.object_names if names is None else names)
+        self.track_held = track_held
+        self._held: tuple[int, npt.NDArray[np.float64], npt.NDArray[np.float64]] | None = None
         self.ik = ik or ArmIK()
         self.checker = CollisionChecker(self.scene, self.config.clearance)
         self.checker.held_clearance = self.config.carry_clearance
@@ -136,7 +153,30 @@ class PickPlace:
         self._vmax = np.array([VELOCITY_LIMITS[n] for n in C.PLANNING_JOINTS])
         self._amax = np.array([ACCELERATION_LIMITS[n] for n in C.PLANNING_JOINTS])
         #: Grasp, place and lift poses of a move, solved and checked against the believed world.
-        self.poses = MovePoses(self.core, self.ik, self.checker, self.config, lambda: self.executor.q)
+        self.poses = MovePoses(self.core, self.ik, self.checker, self.config, lambda: self.executor.q, self.names)
+
+    @property
+    def holding(self) -> int | None:
+        """Slot of the object held (tracked from the grasp on), else None."""
+        return None if self._held is None else self._held[0]
+
+    def held_pose(self) -> npt.NDArray[np.float64] | None:
+        """Pose (7,) of the held object where the hand carries it, as it sat at the grasp (None if
+        nothing is held)."""
+        if self._held is None:
+            return None
+        _, rel_pos, rel_quat = self._held
+        hand_pos, hand_quat = self.ik.grip_pose(self.executor.q)
+        pos, quat = compose_pose(hand_pos, hand_quat, rel_pos, rel_quat)
+        return np.concatenate([pos, quat])
+
+    def perceive(self) -> npt.NDArray[np.float64]:
+        """The believed poses; with :attr:`track_held`, the held object where the hand carries it."""
+        poses = np.array(self._perceive(), dtype=np.float64)
+        held = self.held_pose()
+        if self.track_held and held is not None:
+            poses[self.holding] = held
+        return poses
 
     # ----------------------------------------------------------------- world
     def _world(self, poses: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
@@ -200,7 +240,7 @@ class PickPlace:
 
     def move(self, slot: int, target: tuple[float, float, float]) -> MoveReport:
         """Take the object in ``slot`` to ``target`` (x, y, yaw on the table)."""
-        name = self.core.object_names[slot]
+        name = self.names[slot]
         poses = self.perceive()
         report = MoveReport(slot, name, tuple(float(v) for v in target))  # type: ignore[arg-type]
         for _ in range(self.config.max_attempts):
@@ -253,6 +293,8 @@ class PickPlace:
             return "retry"
         if cfg.grasp == "attach":
             self.core.attach(slot)
+        grip_pos, grip_quat = self.ik.grip_pose(ex.q)
+        self._held = (slot, *relative_pose(grip_pos, grip_quat, poses[slot, :3], poses[slot, 3:]))
         # The held object travels with the hand in the collision checks, as it sits at the grasp.
         self._check_holding(slot, g, poses)
         lift = self.poses.lift_height(slot)
@@ -285,6 +327,7 @@ class PickPlace:
             return self._drop(report, "fatal")
         self.core.attach(None)
         ex.set_fingers(g.opening, steps=10)
+        self._held = None
         self.checker.hold(None)
         self.checker.max_hand_tilt = None
         rise = object_info(name).height + cfg.approach + FINGERTIP_BELOW_GRIP - g.grip_height
@@ -313,6 +356,7 @@ class PickPlace:
         """Let go of whatever is held (the object falls where it is)."""
         self.core.attach(None)
         self.executor.set_fingers(C.FINGER_OPEN / 2, steps=8)
+        self._held = None
         self.checker.hold(None)
         self.checker.max_hand_tilt = None
         return outcome

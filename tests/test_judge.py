@@ -45,8 +45,10 @@ def test_yaw_counts_for_boxes_and_not_for_cans():
     assert [o.placed for o in v.objects] == [False, True, True]
     assert v.objects[0].yaw_error_deg == pytest.approx(20.0) and v.objects[1].yaw_error_deg is None
     half = goals.copy()
-    half[2, 2] += math.pi  # a box turned half round shows its other face: not tidy
-    assert not judge_arrangement(NAMES, _poses(half), goals, TABLE).objects[2].placed
+    half[2, 2] += math.pi  # a box turned half round stands on the same footprint: a mask cannot tell
+    assert judge_arrangement(NAMES, _poses(half), goals, TABLE).objects[2].placed
+    half[2, 2] += math.radians(20)
+    assert judge_arrangement(NAMES, _poses(half), goals, TABLE).objects[2].yaw_error_deg == pytest.approx(20.0)
 
 
 def test_a_toppled_object_fails():

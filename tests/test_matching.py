@@ -8,6 +8,7 @@ import pytest
 
 from fetch_tidy.envs import FetchTidyEnv
 from fetch_tidy.perception.camera import Camera
+from fetch_tidy.perception.geometric import GeometricEstimator
 from fetch_tidy.perception.matching import assign_targets, free_spot, goal_targets
 from fetch_tidy.scene.builder import SEG_FIRST_OBJECT
 from fetch_tidy.scene.catalog import OBJECT_NAMES
@@ -25,7 +26,7 @@ def tidy_view():
     w, h = 128, 96
     cam = Camera.of(env.model, env.data, env.scene.camera_ids["top"], w, h)
     mask = env.render_images("top", w, h, ("segmentation",))["segmentation"][0]
-    yield env, cam, mask
+    yield env, GeometricEstimator(cam, env.config.table.height), mask
     env.close()
 
 
@@ -48,7 +49,7 @@ def test_a_goal_holding_the_tables_objects_needs_no_fix(tidy_view):
 def test_merged_cans_are_split_with_the_known_count(tidy_view):
     env, cam, mask = tidy_view
     merged = mask.copy()
-    uv = cam.project([[x, y, env.config.table.height + 0.05] for x, y, _ in env.goal_poses[:3]])
+    uv = cam.cam.project([[x, y, env.config.table.height + 0.05] for x, y, _ in env.goal_poses[:3]])
     for a, b in zip(uv, uv[1:], strict=False):  # a thin bridge across each gap: one blob of three cans
         cv2.line(merged, tuple(int(v) for v in a), tuple(int(v) for v in b), int(_cls(CANS[0])), 1)
     assert cv2.connectedComponents((merged == _cls(CANS[0])).astype(np.uint8))[0] == 2

@@ -11,7 +11,7 @@ from scipy.optimize import linear_sum_assignment
 from fetch_tidy.envs import FetchTidyEnv
 from fetch_tidy.geometry import quat_yaw
 from fetch_tidy.perception.camera import Camera
-from fetch_tidy.perception.geometric import Blob, estimate_poses, with_counts
+from fetch_tidy.perception.geometric import Blob, GeometricEstimator, model_shapes, with_counts
 from fetch_tidy.scene.catalog import object_info
 
 
@@ -30,7 +30,7 @@ def _errors(env, seed, tidy):
     cam_id = env.scene.camera_ids["top"]
     cam = Camera.of(env.model, env.data, cam_id, w, h)
     mask = env.render_images("top", w, h, ("segmentation",))["segmentation"][0]
-    found = estimate_poses(mask, cam, env.config.table.height)
+    found = GeometricEstimator(cam, env.config.table.height, shapes=model_shapes(env.scene)).estimate(mask)
     truth = env.object_poses()
     pos, yaw = [], []
     for name in set(env.object_names):
@@ -79,4 +79,4 @@ def test_known_counts_split_and_drop_blobs():
 def test_mask_of_the_wrong_size_is_refused(env):
     cam = Camera.of(env.model, env.data, env.scene.camera_ids["top"], 128, 96)
     with pytest.raises(ValueError, match="need"):
-        estimate_poses(np.zeros((48, 64), np.uint8), cam, env.config.table.height)
+        GeometricEstimator(cam, env.config.table.height).estimate(np.zeros((48, 64), np.uint8))

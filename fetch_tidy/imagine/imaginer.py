@@ -101,6 +101,13 @@ class SegmentingImaginer:
         """(B, 3, H, W) [0, 1] images -> (B, H, W) class ids."""
         return self.segmenter(rgb).argmax(1)
 
+    @torch.no_grad()
+    def segment_rgb(self, rgb: npt.ArrayLike) -> npt.NDArray[np.uint8]:
+        """Semantic mask (H, W) uint8 (or a batch) of uint8 RGB image(s), at the model's size."""
+        _, x, single = self._inputs(rgb)
+        seg = self.segment(x).to(torch.uint8).cpu().numpy()
+        return seg[0] if single else seg
+
     def _inputs(self, rgb: npt.ArrayLike) -> tuple[npt.NDArray[np.uint8], torch.Tensor, bool]:
         """(uint8 batch, float batch tensor in [0, 1] on the device, whether one image was given)."""
         batch, single = as_batch(rgb, self.size)

@@ -34,9 +34,8 @@ def at_goal(name: str, pose: Pose2, goal: Pose2, pos_tol: float = 0.02, yaw_tol:
     """True when ``pose`` is within ``pos_tol`` metres and ``yaw_tol`` (ignored for symmetric objects) of ``goal``."""
     if math.hypot(pose[0] - goal[0], pose[1] - goal[1]) > pos_tol:
         return False
-    if object_info(name).symmetric:
-        return True
-    return abs(math.remainder(pose[2] - goal[2], 2 * math.pi)) <= yaw_tol
+    err = object_info(name).yaw_error(pose[2], goal[2])
+    return err is None or err <= yaw_tol
 
 
 def _blocked(i: int, names: Sequence[str], poses: Sequence[Pose2], goals: Sequence[Pose2], clearance: float) -> bool:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -12,6 +12,24 @@ from fetch_tidy.errors import ConfigError
 from fetch_tidy.rendering import camera_extrinsics, camera_intrinsics
 
 Array = npt.NDArray[np.float64]
+
+
+class View(Protocol):
+    """What the geometric estimator needs of a view of the table: projection, back-projection onto a
+    horizontal plane, and the image size (a :class:`Camera`, or a top-down grid of the table)."""
+
+    @property
+    def size(self) -> tuple[int, int]:
+        """(width, height) of the image, pixels."""
+        ...
+
+    def project(self, points: npt.ArrayLike) -> Array:
+        """(N, 3) world points -> (N, 2) pixel coordinates."""
+        ...
+
+    def ray_to_plane(self, uv: npt.ArrayLike, z: float) -> Array:
+        """World point (3,) seen at pixel ``uv`` on the horizontal plane at height ``z``."""
+        ...
 
 
 @dataclass(frozen=True)

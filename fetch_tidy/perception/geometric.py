@@ -1,128 +1,52 @@
-"""Geometric pose estimation: a semantic mask + the camera model + the known table plane -> the
-position and yaw of each object on the table.
+"""Geometric pose estimation: a semantic mask + the camera model + the known table plane + the
+object models -> the position and yaw of each object on the table.
 
 Every object stands upright on the table, so its pose is (x, y, yaw). For each connected
-component of an object class (split into as many objects as its area says, see
-:func:`fetch_tidy.imagine.metrics.count_objects`), the estimator fits the object's silhouette:
-the projection of its bounding prism (a box, or a 16-sided prism for cylinders) rendered at a
-candidate pose is compared with the mask by IoU, over a yaw grid and then a local search in
-(x, y, yaw). It needs no depth, so it works on imagined goal images as well as on camera images.
+component (blob) of an object class, split into as many objects as its area says (or as a known
+count says, :func:`with_counts`), the estimator fits the object's silhouette: the projected convex
+hull of the object's model (its mesh vertices when the scene gives them, else its bounding prism: a
+box, or a 16-sided prism for cylinders) at a candidate pose is compared with the blob by soft IoU,
+over a yaw grid and then a local search in (x, y, yaw). It needs no depth, so it works on imagined
+goal images as well as on camera images. Yaw is searched over a full turn; for a box it is only
+meaningful modulo half a turn (a mask cannot tell a box from itself turned round).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
 import numpy.typing as npt
 from scipy.optimize import minimize
+from scipy.spatial import ConvexHull
 
-from fetch_tidy.perception.camera import Camera
-from fetch_tidy.scene.builder import SEG_FIRST_OBJECT
+from fetch_tidy.perception.camera import View
+from fetch_tidy.scene.builder import SEG_FIRST_OBJECT, Scene
 from fetch_tidy.scene.catalog import OBJECT_NAMES, object_info
 
 Array = npt.NDArray[np.float64]
 
+#: Supersampling of silhouettes: coverage is computed on a grid this much finer than the image,
+#: so the fit's objective changes smoothly with the pose instead of in whole-pixel steps.
+SUPERSAMPLE = 4
+#: A blob takes one more object only while each of its objects would still cover this share of
+#: a typical object's area: a blob too small for that is one object, and the class is short.
+SPLIT_SHARE = 0.6
+
 
 @dataclass(frozen=True)
 class ObjectEstimate:
-    """One object found in a mask: class name, (x, y, yaw) on the table, and the silhouette IoU."""
+    """One object found in a mask: class name, (x, y, yaw) on the table, the silhouette IoU (over
+    the pixels not hidden), its blob's size, and the share of its silhouette that was hidden."""
 
     name: str
     pose: Array
     iou: float
     pixels: int
-
-
-def prism(name: str, yaw: float = 0.0, xy: tuple[float, float] = (0.0, 0.0), z0: float = 0.0) -> Array:
-    """Corners of the object's bounding prism at (x, y, yaw) standing on height ``z0``: (N, 3)."""
-    info = object_info(name)
-    hx, hy = info.half_extents
-    if info.shape == "cylinder":
-        a = np.linspace(0, 2 * math.pi, 16, endpoint=False)
-        base = np.stack([hx * np.cos(a), hx * np.sin(a)], 1)
-    else:
-        base = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]])
-    c, s = math.cos(yaw), math.sin(yaw)
-    rot = base @ np.array([[c, s], [-s, c]]) + np.asarray(xy)
-    lo = np.column_stack([rot, np.full(len(rot), z0)])
-    hi = np.column_stack([rot, np.full(len(rot), z0 + info.height)])
-    return np.vstack([lo, hi])
-
-
-#: Supersampling of silhouettes: coverage is computed on a grid this much finer than the image,
-#: so the fit's objective changes smoothly with the pose instead of in whole-pixel steps.
-SUPERSAMPLE = 4
-
-
-def silhouette(cam: Camera, name: str, pose: Array, z0: float, box: tuple[int, int, int, int]) -> Array:
-    """Fraction of each pixel of the box (x0, y0, x1, y1) that the object covers at ``pose``."""
-    x0, y0, x1, y1 = box
-    s = SUPERSAMPLE
-    uv = cam.project(prism(name, float(pose[2]), (float(pose[0]), float(pose[1])), z0)) - (x0 - 0.5, y0 - 0.5)
-    hull = cv2.convexHull(np.round(uv * s * 8).astype(np.int32))  # 3 more bits of sub-pixel precision
-    fine = np.zeros(((y1 - y0) * s, (x1 - x0) * s), np.float32)
-    cv2.fillConvexPoly(fine, hull, 1.0, lineType=cv2.LINE_8, shift=3)
-    return cv2.resize(fine, (x1 - x0, y1 - y0), interpolation=cv2.INTER_AREA).astype(np.float64)
-
-
-def fit_object(
-    cam: Camera, name: str, component: npt.NDArray[np.bool_], z0: float, init_xy: Array | None = None
-) -> ObjectEstimate:
-    """Fit one object's pose to its mask component (a boolean image)."""
-    ys, xs = np.nonzero(component)
-    pad = 12
-    h, w = component.shape
-    box = (max(0, xs.min() - pad), max(0, ys.min() - pad), min(w, xs.max() + pad + 1), min(h, ys.max() + pad + 1))
-    target = component[box[1] : box[3], box[0] : box[2]].astype(np.float64)
-    info = object_info(name)
-    if init_xy is None:
-        init_xy = cam.ray_to_plane(np.array([xs.mean(), ys.mean()]), z0 + info.height / 2)[:2]
-
-    def loss(p: Array) -> float:
-        sil = silhouette(cam, name, p, z0, box)  # soft IoU of the coverage and the mask
-        inter = float(np.minimum(sil, target).sum())
-        union = float(np.maximum(sil, target).sum())
-        return 1.0 - inter / max(union, 1e-9)
-
-    yaws = [0.0] if info.symmetric else list(np.linspace(0, math.pi, 12, endpoint=False))
-    starts = sorted((loss(np.array([*init_xy, y])), y) for y in yaws)[:3]
-    best: tuple[float, Array] | None = None
-    for _, yaw in starts:
-        res = minimize(
-            loss,
-            np.array([*init_xy, yaw]),
-            method="Nelder-Mead",
-            options={
-                "initial_simplex": _simplex(np.array([*init_xy, yaw])),
-                "xatol": 1e-4,
-                "fatol": 1e-4,
-                "maxiter": 200,
-            },
-        )
-        if best is None or res.fun < best[0]:
-            best = (float(res.fun), res.x)
-    assert best is not None
-    pose = best[1].copy()
-    pose[2] = math.remainder(pose[2], math.pi) if not info.symmetric else 0.0
-    return ObjectEstimate(name, pose, 1.0 - best[0], int(component.sum()))
-
-
-def _simplex(x: Array) -> Array:
-    steps = np.diag([0.01, 0.01, 0.15])
-    return np.vstack([x, x + steps])
-
-
-def expected_area(cam: Camera, name: str, xy: Array, z0: float) -> float:
-    """Pixels one unoccluded object of class ``name`` covers standing at ``xy`` (mean over yaws)."""
-    yaws = [0.0] if object_info(name).symmetric else [0.0, math.pi / 4, math.pi / 2, 3 * math.pi / 4]
-    areas = []
-    for yaw in yaws:
-        uv = cam.project(prism(name, yaw, (float(xy[0]), float(xy[1])), z0)).astype(np.float32)
-        areas.append(float(cv2.contourArea(cv2.convexHull(uv))))
-    return float(np.mean(areas))
+    hidden: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -144,46 +68,164 @@ class Blob:
     typical: float
 
 
-def find_blobs(
-    mask: npt.NDArray[np.integer],
-    cam: Camera,
-    table_height: float,
-    areas: dict[int, float] | None = None,
-    min_area: int = 6,
-) -> list[Blob]:
-    """Every object component of a semantic mask, with its object count from its area.
+def prism(name: str) -> Array:
+    """Corners (N, 3) of the object's bounding prism in its body frame (footprint centre, on the table)."""
+    info = object_info(name)
+    hx, hy = info.half_extents
+    if info.shape == "cylinder":
+        a = np.linspace(0, 2 * math.pi, 16, endpoint=False)
+        base = np.stack([hx * np.cos(a), hx * np.sin(a)], 1)
+    else:
+        base = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]])
+    return np.vstack(
+        [np.column_stack([base, np.zeros(len(base))]), np.column_stack([base, np.full(len(base), info.height)])]
+    )
 
-    The typical area of a class is ``areas[class id]`` when given (e.g. the segmenter's table of
-    visible areas), else the area of its silhouette at the component's place (:func:`expected_area`).
-    """
-    mask = np.asarray(mask)
-    if mask.ndim != 2 or mask.shape[::-1] != tuple(cam.size):
-        raise ValueError(f"mask of shape {mask.shape}; need (H, W) = {cam.size[::-1]}, the camera's image size")
-    out: list[Blob] = []
-    for cls in np.unique(mask):
-        if cls < SEG_FIRST_OBJECT or cls >= SEG_FIRST_OBJECT + len(OBJECT_NAMES):
-            continue
-        name = OBJECT_NAMES[int(cls) - SEG_FIRST_OBJECT]
-        n, labels, stats, cents = cv2.connectedComponentsWithStats((mask == cls).astype(np.uint8), connectivity=8)
-        for i in range(1, n):
-            area = int(stats[i, cv2.CC_STAT_AREA])
-            if area < min_area:
-                continue
-            typical = (areas or {}).get(int(cls))
-            if typical is None:
-                xy = cam.ray_to_plane(cents[i], table_height + object_info(name).height / 2)[:2]
-                typical = expected_area(cam, name, xy, table_height)
-            k = max(1, round(area / typical))
-            out.append(Blob(name, labels == i, k, k, float(typical)))
+
+def model_shapes(scene: Scene) -> dict[str, Array]:
+    """The convex-hull vertices (N, 3) of every object class of a scene, in its body frame."""
+    out = {}
+    for name in scene.classes:
+        pts = scene.class_points(name)
+        out[name] = pts[ConvexHull(pts).vertices]
     return out
 
 
-#: A blob takes one more object only while each of its objects would still cover this share of
-#: a typical object's area: a blob too small for that is one object, and the class is short.
-SPLIT_SHARE = 0.6
+@dataclass(frozen=True)
+class GeometricEstimator:
+    """Reads object poses from semantic masks seen (or imagined) by one camera.
+
+    Attributes:
+        cam: the view (a :class:`~fetch_tidy.perception.camera.Camera`, or a top-down grid).
+        table_height: height of the table top, metres.
+        areas: typical visible area per class id, pixels (e.g. the segmenter's table); classes
+            missing from it use the area of their silhouette where the blob is.
+        shapes: object model points per class (:func:`model_shapes`); classes missing from it
+            use their bounding prism.
+        min_area: smaller blobs are noise, pixels.
+    """
+
+    cam: View
+    table_height: float
+    areas: Mapping[int, float] = field(default_factory=dict)
+    shapes: Mapping[str, Array] = field(default_factory=dict)
+    min_area: int = 6
+
+    def points(self, name: str, pose: npt.ArrayLike) -> Array:
+        """World points (N, 3) of the object ``name`` standing at ``pose`` (x, y, yaw) on the table."""
+        x, y, yaw = np.asarray(pose, dtype=np.float64)[:3]
+        local = self.shapes.get(name)
+        if local is None:
+            local = prism(name)
+        c, s = math.cos(yaw), math.sin(yaw)
+        rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        return local @ rot.T + (x, y, self.table_height)
+
+    def silhouette(self, name: str, pose: npt.ArrayLike, box: tuple[int, int, int, int]) -> Array:
+        """Fraction of each pixel of the box (x0, y0, x1, y1) that the object covers at ``pose``."""
+        x0, y0, x1, y1 = box
+        s = SUPERSAMPLE
+        uv = self.cam.project(self.points(name, pose)) - (x0 - 0.5, y0 - 0.5)
+        hull = cv2.convexHull(np.round(uv * s * 8).astype(np.int32))  # 3 more bits of sub-pixel precision
+        fine = np.zeros(((y1 - y0) * s, (x1 - x0) * s), np.float32)
+        cv2.fillConvexPoly(fine, hull, 1.0, lineType=cv2.LINE_8, shift=3)
+        return cv2.resize(fine, (x1 - x0, y1 - y0), interpolation=cv2.INTER_AREA).astype(np.float64)
+
+    def expected_area(self, name: str, xy: npt.ArrayLike) -> float:
+        """Pixels one unoccluded ``name`` covers standing at ``xy`` (mean over yaws)."""
+        yaws = [0.0] if object_info(name).symmetric else [0.0, math.pi / 4, math.pi / 2, 3 * math.pi / 4]
+        out = []
+        for yaw in yaws:
+            uv = self.cam.project(self.points(name, (*np.asarray(xy)[:2], yaw))).astype(np.float32)
+            out.append(float(cv2.contourArea(cv2.convexHull(uv))))
+        return float(np.mean(out))
+
+    def find_blobs(self, mask: npt.NDArray[np.integer]) -> list[Blob]:
+        """Every object blob of a semantic mask (H, W), with its object count from its area."""
+        mask = np.asarray(mask)
+        if mask.ndim != 2 or mask.shape[::-1] != tuple(self.cam.size):
+            raise ValueError(f"mask of shape {mask.shape}; need (H, W) = {self.cam.size[::-1]}, the camera's size")
+        out: list[Blob] = []
+        for cls in np.unique(mask):
+            if cls < SEG_FIRST_OBJECT or cls >= SEG_FIRST_OBJECT + len(OBJECT_NAMES):
+                continue
+            name = OBJECT_NAMES[int(cls) - SEG_FIRST_OBJECT]
+            n, labels, stats, cents = cv2.connectedComponentsWithStats((mask == cls).astype(np.uint8), connectivity=8)
+            for i in range(1, n):
+                area = int(stats[i, cv2.CC_STAT_AREA])
+                if area < self.min_area:
+                    continue
+                typical = self.areas.get(int(cls))
+                if typical is None:
+                    xy = self.cam.ray_to_plane(cents[i], self.table_height + object_info(name).height / 2)
+                    typical = self.expected_area(name, xy)
+                k = max(1, round(area / typical))
+                out.append(Blob(name, labels == i, k, k, float(typical)))
+        return out
+
+    def iou(self, name: str, pose: npt.ArrayLike, component: npt.NDArray[np.bool_]) -> float:
+        """Soft IoU of the silhouette of ``name`` at ``pose`` with a blob (a boolean image)."""
+        box = _box(component)
+        return _soft_iou(self.silhouette(name, pose, box), component[box[1] : box[3], box[0] : box[2]])
+
+    def fit(
+        self, name: str, component: npt.NDArray[np.bool_], hidden: npt.NDArray[np.bool_] | None = None
+    ) -> ObjectEstimate:
+        """Fit one object's pose to its blob (a boolean image); ``hidden`` pixels (something in front
+        of whatever is there) count neither for nor against a silhouette."""
+        ys, xs = np.nonzero(component)
+        box = _box(component)
+        target = component[box[1] : box[3], box[0] : box[2]]
+        seen = None if hidden is None else ~hidden[box[1] : box[3], box[0] : box[2]]
+        info = object_info(name)
+        init_xy = self.cam.ray_to_plane(np.array([xs.mean(), ys.mean()]), self.table_height + info.height / 2)[:2]
+
+        def loss(p: Array) -> float:
+            return 1.0 - _soft_iou(self.silhouette(name, p, box), target, seen)
+
+        # A full turn: a model need not look the same turned half round (a bottle's spout).
+        yaws = [0.0] if info.symmetric else list(np.linspace(0, 2 * math.pi, 24, endpoint=False))
+        starts = sorted((loss(np.array([*init_xy, y])), y) for y in yaws)[:3]
+        best: tuple[float, Array] | None = None
+        for _, yaw in starts:
+            x0 = np.array([*init_xy, yaw])
+            res = minimize(
+                loss,
+                x0,
+                method="Nelder-Mead",
+                options={"initial_simplex": _simplex(x0), "xatol": 1e-4, "fatol": 1e-4, "maxiter": 200},
+            )
+            if best is None or res.fun < best[0]:
+                best = (float(res.fun), res.x)
+        assert best is not None
+        pose = best[1].copy()
+        pose[2] = math.remainder(pose[2], 2 * math.pi) if not info.symmetric else 0.0
+        share = 0.0
+        if seen is not None:
+            sil = self.silhouette(name, pose, box)
+            share = float(sil[~seen].sum()) / max(float(sil.sum()), 1e-9)
+        return ObjectEstimate(name, pose, 1.0 - best[0], int(component.sum()), share)
+
+    def fit_blobs(self, blobs: list[Blob], hidden: npt.NDArray[np.bool_] | None = None) -> list[ObjectEstimate]:
+        """One pose per object of each blob (a blob of ``k`` objects is split into ``k`` clusters)."""
+        return [self.fit(b.name, part, hidden) for b in blobs for part in split_blob(b.pixels, b.objects)]
+
+    def estimate(
+        self,
+        mask: npt.NDArray[np.integer],
+        counts: Mapping[str, int] | None = None,
+        hidden: npt.NDArray[np.bool_] | None = None,
+    ) -> list[ObjectEstimate]:
+        """Every object in a semantic mask with its fitted (x, y, yaw); with ``counts`` (objects per
+        class known to be there) blobs are re-counted toward them first (:func:`with_counts`);
+        ``hidden`` pixels are left out of the fits."""
+        blobs = self.find_blobs(mask)
+        if counts is not None:
+            blobs = with_counts(blobs, counts)
+        return self.fit_blobs(blobs, hidden)
 
 
-def with_counts(blobs: list[Blob], counts: dict[str, int]) -> list[Blob]:
+def with_counts(blobs: list[Blob], counts: Mapping[str, int]) -> list[Blob]:
     """``blobs`` re-counted toward the known ``counts`` (objects per class).
 
     Too few: the blob with the most pixels per object takes one more, while its objects would each
@@ -211,35 +253,28 @@ def with_counts(blobs: list[Blob], counts: dict[str, int]) -> list[Blob]:
     return out
 
 
-def fit_blobs(blobs: list[Blob], cam: Camera, table_height: float) -> list[ObjectEstimate]:
-    """Fit one pose per object of each blob (a blob of ``k`` objects is split into ``k`` clusters)."""
-    return [fit_object(cam, b.name, part, table_height) for b in blobs for part in _split(b.pixels, b.objects)]
+def _box(component: npt.NDArray[np.bool_], pad: int = 12) -> tuple[int, int, int, int]:
+    """(x0, y0, x1, y1) around a blob with ``pad`` pixels to spare, inside the image."""
+    ys, xs = np.nonzero(component)
+    h, w = component.shape
+    return (max(0, xs.min() - pad), max(0, ys.min() - pad), min(w, xs.max() + pad + 1), min(h, ys.max() + pad + 1))
 
 
-def estimate_poses(
-    mask: npt.NDArray[np.integer],
-    cam: Camera,
-    table_height: float,
-    areas: dict[int, float] | None = None,
-    counts: dict[str, int] | None = None,
-) -> list[ObjectEstimate]:
-    """Every object in a semantic mask, with its fitted (x, y, yaw) on the table.
-
-    Args:
-        mask: semantic mask (H, W) of class ids, at the camera's image size.
-        cam: the camera that saw (or imagined) it.
-        table_height: height of the table top, metres.
-        areas: typical visible area per class id (see :func:`find_blobs`).
-        counts: objects per class known to be there (e.g. seen in the messy scene): blobs are
-            split or merged to hold exactly that many (:func:`with_counts`).
-    """
-    blobs = find_blobs(mask, cam, table_height, areas)
-    if counts is not None:
-        blobs = with_counts(blobs, counts)
-    return fit_blobs(blobs, cam, table_height)
+def _soft_iou(coverage: Array, target: npt.NDArray[np.bool_], seen: npt.NDArray[np.bool_] | None = None) -> float:
+    t = target.astype(np.float64)
+    inter, union = np.minimum(coverage, t), np.maximum(coverage, t)
+    if seen is not None:
+        inter, union = inter[seen], union[seen]
+    return float(inter.sum()) / max(float(union.sum()), 1e-9)
 
 
-def _split(comp: npt.NDArray[np.bool_], k: int) -> list[npt.NDArray[np.bool_]]:
+def _simplex(x: Array) -> Array:
+    steps = np.diag([0.01, 0.01, 0.15])
+    return np.vstack([x, x + steps])
+
+
+def split_blob(comp: npt.NDArray[np.bool_], k: int) -> list[npt.NDArray[np.bool_]]:
+    """A blob's pixels in ``k`` clusters (k-means on pixel positions, seeded: always the same split)."""
     ys, xs = np.nonzero(comp)
     if k == 1 or len(xs) < 2 * k:
         return [comp]

@@ -23,8 +23,8 @@ import numpy as np
 import numpy.typing as npt
 from scipy.optimize import linear_sum_assignment
 
-from fetch_tidy.perception.camera import Camera
-from fetch_tidy.perception.geometric import fit_blobs, find_blobs, with_counts
+from fetch_tidy.perception.geometric import Blob, GeometricEstimator, split_blob, with_counts
+from fetch_tidy.scene.catalog import object_info
 from fetch_tidy.scene.footprint import footprints_overlap
 from fetch_tidy.scene.table import Table
 from fetch_tidy.scene.tidy import TidyStyle, oriented_extents
@@ -53,14 +53,18 @@ class GoalTargets:
 
 def goal_targets(
     mask: npt.NDArray[np.integer],
-    cam: Camera,
+    estimator: GeometricEstimator,
     table: Table,
     counts: dict[str, int],
-    areas: dict[int, float] | None = None,
     style: TidyStyle = TidyStyle(),
+    square: bool = True,
 ) -> GoalTargets:
-    """Targets for the objects ``counts`` (class -> number on the table) from the goal mask ``mask``."""
-    blobs = find_blobs(mask, cam, table.height, areas)
+    """Targets for the objects ``counts`` (class -> number on the table) from the goal mask ``mask``.
+
+    With ``square``, each target's heading is turned to the table axis (0 or 90 degrees) whose
+    silhouette fits its blob better: a tidy table is squared to its edges, and a heading read from
+    a blob of a few pixels is only good to some 10 degrees."""
+    blobs = estimator.find_blobs(mask)
     found: Counter[str] = Counter()
     for b in blobs:
         found[b.name] += b.by_area
@@ -76,9 +80,11 @@ def goal_targets(
         dropped = sum(b.by_area for b in mine) + split - sum(b.objects for b in kept)
         if dropped:
             fixes.append(f"dropped {dropped} extra {name} target(s)")
-    estimates = fit_blobs(fixed, cam, table.height)
+    estimates = estimator.fit_blobs(fixed)
     names = [e.name for e in estimates]
     poses = [np.asarray(e.pose, dtype=np.float64) for e in estimates]
+    if square:
+        poses = [_squared(estimator, n, p, b) for n, p, b in zip(names, poses, _parts(fixed), strict=True)]
     for name in sorted(known):
         for _ in range(known[name] - names.count(name)):
             spot = free_spot(name, names, poses, table, style)
@@ -89,6 +95,21 @@ def goal_targets(
             names.append(name)
             poses.append(spot)
     return GoalTargets(names, np.array(poses).reshape(-1, 3), dict(found), fixes)
+
+
+def _parts(blobs: list[Blob]) -> list[npt.NDArray[np.bool_]]:
+    """The pixels each fitted object was fitted to, in :meth:`GeometricEstimator.fit_blobs` order."""
+    return [part for b in blobs for part in split_blob(b.pixels, b.objects)]
+
+
+def _squared(
+    estimator: GeometricEstimator, name: str, pose: npt.NDArray[np.float64], pixels: npt.NDArray[np.bool_]
+) -> npt.NDArray[np.float64]:
+    """``pose`` turned to the table axis (0 or pi/2) whose silhouette fits ``pixels`` better."""
+    if object_info(name).symmetric:
+        return pose
+    options = [np.array([pose[0], pose[1], yaw]) for yaw in (0.0, np.pi / 2)]
+    return max(options, key=lambda p: estimator.iou(name, p, pixels))
 
 
 def free_spot(
@@ -131,9 +152,7 @@ def free_spot(
     return min(ok, key=lambda c: float(np.linalg.norm(c[:2] - centre)))
 
 
-def assign_targets(
-    names: Sequence[str], positions: npt.ArrayLike, targets: GoalTargets
-) -> npt.NDArray[np.float64]:
+def assign_targets(names: Sequence[str], positions: npt.ArrayLike, targets: GoalTargets) -> npt.NDArray[np.float64]:
     """Target (x, y, yaw) per current object (n, 3): within each class the assignment of least summed
     distance. Objects left without a target (none could be placed) keep NaN."""
     pos = np.asarray(positions, dtype=np.float64).reshape(-1, 2)
@@ -149,4 +168,3 @@ def assign_targets(
         for r, c in zip(rows, cols, strict=True):
             out[mine[r]] = targets.poses[theirs[c]]
     return out
-

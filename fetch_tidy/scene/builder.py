@@ -13,6 +13,9 @@ are 0 background, 1 table, 2 robot, then ``3 + slot index``.
 
 from __future__ import annotations
 
+import copy
+import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import mujoco
@@ -157,6 +160,30 @@ class Scene:
             m.body_inertia[b] = inertia
         self.slot_class[slot] = name
 
+    def class_points(self, name: str) -> npt.NDArray[np.float64]:
+        """Points (N, 3) in the body frame (footprint centre, on the table) whose convex hull holds
+        every drawn geom of class ``name``: mesh vertices, primitive corners."""
+        if name not in self.classes:
+            raise ConfigError(f"unknown class {name!r}; this scene holds {', '.join(self.classes)}")
+        m = self.model
+        pts = []
+        for g in self._shown[0][name]:
+            local = _geom_points(m, int(g))
+            rot = np.zeros(9)
+            mujoco.mju_quat2Mat(rot, m.geom_quat[g])
+            pts.append(local @ rot.reshape(3, 3).T + m.geom_pos[g])
+        return np.vstack(pts)
+
+    def believed(self, names: Sequence[str]) -> Scene:
+        """A copy of this scene, with its own model, holding ``names`` in the first slots and the
+        rest parked: the world as an agent believes it, for its collision checks."""
+        if len(names) > self.max_objects:
+            raise ConfigError(f"{len(names)} objects; this scene has {self.max_objects} slots")
+        out = dataclasses.replace(self, model=copy.deepcopy(self.model), slot_class=list(self.slot_class))
+        for slot in range(self.max_objects):
+            out.assign(slot, names[slot] if slot < len(names) else None)
+        return out
+
 
 def _box_inertial(model: ObjectModel) -> tuple[float, np.ndarray, np.ndarray]:
     hx, hy = model.info.half_extents
@@ -261,6 +288,29 @@ def _edit_robot_cameras(spec: mujoco.MjSpec) -> None:
             cam.name = C.GRIPPER_CAMERA
         else:
             spec.delete(cam)
+
+
+def _geom_points(m: mujoco.MjModel, g: int) -> npt.NDArray[np.float64]:
+    """Points in a geom's own frame whose hull holds it (vertices of a mesh, corners of a primitive)."""
+    t, size = m.geom_type[g], m.geom_size[g]
+    if t == mujoco.mjtGeom.mjGEOM_MESH:
+        mid = m.geom_dataid[g]
+        a, n = m.mesh_vertadr[mid], m.mesh_vertnum[mid]
+        return np.asarray(m.mesh_vert[a : a + n], dtype=np.float64)
+    if t == mujoco.mjtGeom.mjGEOM_BOX:
+        return np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * size
+    ang = np.linspace(0, 2 * np.pi, 16, endpoint=False)
+    ring = np.stack([np.cos(ang), np.sin(ang)], 1)
+    if t == mujoco.mjtGeom.mjGEOM_CYLINDER:
+        r, h = size[0], size[1]
+        return np.vstack([np.column_stack([r * ring, np.full(16, z)]) for z in (-h, h)])
+    if t == mujoco.mjtGeom.mjGEOM_CAPSULE:
+        r, h = size[0], size[1]
+        return np.vstack([np.column_stack([r * ring, np.full(16, z)]) for z in (-h - r, -h, h, h + r)])
+    r = size[:3] if t == mujoco.mjtGeom.mjGEOM_ELLIPSOID else np.full(3, size[0])
+    return np.vstack(
+        [np.column_stack([r[0] * ring[:, 0], r[1] * ring[:, 1], np.zeros(16)]), [[0, 0, -r[2]], [0, 0, r[2]]]]
+    )
 
 
 def build_scene(

@@ -9,6 +9,7 @@ each object's texture, used by the procedural stand-ins.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from fetch_tidy.errors import UnknownNameError
@@ -44,6 +45,14 @@ class ObjectInfo:
     def label(self) -> str:
         """Human name without the YCB number, e.g. ``"tomato soup can"``."""
         return self.name.split("_", 1)[1].replace("_", " ")
+
+    def yaw_error(self, yaw: float, goal: float) -> float | None:
+        """Heading error (radians, >= 0) of the object at ``yaw`` against ``goal``; None for
+        symmetric objects. A box-like footprint is the same after half a turn, so errors are
+        measured modulo pi: a mask (real or imagined) cannot tell the two apart."""
+        if self.symmetric:
+            return None
+        return abs(math.remainder(yaw - goal, math.pi))
 
     @property
     def footprint_radius(self) -> float:

@@ -107,3 +107,24 @@ def mesh_bounds(path: Path, cache_dir: Path) -> tuple[npt.NDArray[np.float64], n
     lo, hi = verts.min(0), verts.max(0)
     atomic_write_bytes(out, json.dumps({"min": lo.tolist(), "max": hi.tolist()}).encode())
     return lo, hi
+
+
+def footprint_turn(path: Path, cache_dir: Path, long_along_x: bool) -> tuple[float, npt.NDArray[np.float64]]:
+    """Yaw (radians) that squares a mesh's footprint to its frame, and the footprint's centre (2,)
+    in the file's frame: turned by the yaw about z, the mesh's smallest enclosing rectangle in the
+    xy plane has its long side along x (``long_along_x``) or y. Cached per file."""
+    out = cache_dir / "footprint" / f"{path.stem}-{cache_key(path)}-{int(long_along_x)}.json"
+    if out.exists():
+        d = json.loads(out.read_text())
+        return float(d["turn"]), np.asarray(d["centre"])
+    import cv2
+
+    verts = load_mesh_arrays(path)[0]
+    (cx, cy), (w, h), angle = cv2.minAreaRect(np.asarray(verts[:, :2], dtype=np.float32))
+    long_axis = np.radians(angle if w >= h else angle + 90.0)
+    turn = -long_axis if long_along_x else np.pi / 2 - long_axis
+    turn = float(
+        np.remainder(turn + np.pi / 2, np.pi) - np.pi / 2
+    )  # the smallest turn: a half turn is the same rectangle
+    atomic_write_bytes(out, json.dumps({"turn": turn, "centre": [float(cx), float(cy)]}).encode())
+    return turn, np.array([cx, cy], dtype=np.float64)

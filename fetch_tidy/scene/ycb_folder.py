@@ -25,7 +25,7 @@ import numpy as np
 from fetch_tidy.errors import ObjectSetError
 from fetch_tidy.scene.asset_cache import downscaled_texture
 from fetch_tidy.scene.catalog import CATALOG, OBJECT_NAMES
-from fetch_tidy.scene.meshes import decimated_mesh, mesh_bounds
+from fetch_tidy.scene.meshes import decimated_mesh, footprint_turn, mesh_bounds
 from fetch_tidy.scene.object_model import MeshAsset, ObjectModel, Part
 
 YCB_ENV = "FETCH_TIDY_YCB_DIR"
@@ -107,6 +107,21 @@ def _read_index(folder: Path) -> dict[str, Any]:
     return objs
 
 
+def _squared(
+    mesh: Path, cache_dir: Path, name: str, vpos: np.ndarray, lo: np.ndarray, hi: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(quat, pos, footprint centre) placing a mesh turned about z so that its footprint is square
+    to the body frame, long side as the catalogue has it. A mesh with no axes of its own (the YCB
+    mustard bottle's stands turned some 20 degrees) then has the catalogue's sides as its sides,
+    and grasps close across them."""
+    hx, hy = CATALOG[name].half_extents
+    turn, rect_centre = footprint_turn(mesh, cache_dir, hx >= hy)
+    quat = np.array([np.cos(turn / 2), 0.0, 0.0, np.sin(turn / 2)])
+    pos = _rotate(quat, vpos)
+    centre = _rotate(quat, np.array([rect_centre[0], rect_centre[1], (lo[2] + hi[2]) / 2])) + pos
+    return quat, pos, centre
+
+
 def _euler_quat(euler: list[float]) -> np.ndarray:
     q = np.zeros(4)
     mujoco.mju_euler2Quat(q, np.asarray(euler, dtype=np.float64), "xyz")
@@ -144,8 +159,11 @@ def _mujoco_layout_model(
             raise ObjectSetError(f"{where} names {f}, which does not exist")
     if ctype not in ("box", "cylinder", "mesh"):
         raise ObjectSetError(f"{where}: collision type {ctype!r}; allowed: box, cylinder, mesh")
+    info = CATALOG[name]
     lo, hi = mesh_bounds(mesh, cache_dir)
     centre = _rotate(vquat, (lo + hi) / 2) + vpos
+    if ctype == "mesh" and not any(vquat[1:]):
+        vquat, vpos, centre = _squared(mesh, cache_dir, name, vpos, lo, hi)
     shift = np.array([-centre[0], -centre[1], 0.0])
     visual = Part("mesh", pos=_tuple3(vpos + shift), quat=tuple(vquat), mesh=name)
     if ctype == "mesh":
@@ -154,7 +172,7 @@ def _mujoco_layout_model(
         collision = Part(ctype, csize, _tuple3(cpos + shift))
     tex = downscaled_texture(texture, texture_size, cache_dir)
     return ObjectModel(
-        info=CATALOG[name],
+        info=info,
         source="ycb",
         mass=mass,
         visual=(visual,),
@@ -174,12 +192,15 @@ def _official_layout_model(folder: Path, name: str, cache_dir: Path, texture_siz
     pos = (-float(c[0]), -float(c[1]), -float(lo[2]))
     visual = Part("mesh", pos=pos, mesh=name)
     info = CATALOG[name]
+    if info.shape not in ("cylinder", "box"):
+        quat, vpos, centre = _squared(mesh, cache_dir, name, np.array([0.0, 0.0, -float(lo[2])]), lo, hi)
+        visual = Part("mesh", pos=_tuple3(vpos - [centre[0], centre[1], 0.0]), quat=tuple(quat), mesh=name)
     if info.shape == "cylinder":
         collision = Part("cylinder", (float(max(half[0], half[1])), float(half[2])), (0.0, 0.0, float(half[2])))
     elif info.shape == "box":
         collision = Part("box", (float(half[0]), float(half[1]), float(half[2])), (0.0, 0.0, float(half[2])))
     else:
-        collision = Part("mesh", pos=pos, mesh=name)
+        collision = Part("mesh", pos=visual.pos, quat=visual.quat, mesh=name)
     tex = downscaled_texture(texture, texture_size, cache_dir)
     return ObjectModel(
         info=info,

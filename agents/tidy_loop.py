@@ -1,0 +1,147 @@
+"""The move loop every tidying agent shares: order the moves, pick and place, clear blocked grasps.
+
+The agents differ only in what they believe: the oracle passes the simulator's object poses and
+goals, the imagined-goal agent its camera estimates and the targets it read from its imagined goal.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from fetch_tidy.agents.base import EpisodeReport
+from fetch_tidy.agents.executor import EpisodeTruncated
+from fetch_tidy.agents.pick_place import MoveReport, PickPlace, PickPlaceConfig
+from fetch_tidy.errors import ConfigError, SceneError
+from fetch_tidy.geometry import quat_yaw
+from fetch_tidy.motion.ordering import Move, at_goal, buffer_spot, next_move
+from fetch_tidy.scene.table import Table
+
+log = logging.getLogger(__name__)
+
+Pose2 = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class LoopConfig:
+    """Settings of the move loop.
+
+    Attributes:
+        skill: pick-and-place settings (``skill.grasp`` picks physical or attach grasping).
+        max_moves_per_object: moves allowed per object (buffer moves and re-placements included).
+        clearance: free space the task ordering keeps around footprints, metres.
+        retract: finish with the arm back in its tuck, out of the cameras' view.
+    """
+
+    skill: PickPlaceConfig = field(default_factory=PickPlaceConfig)
+    max_moves_per_object: int = 4
+    clearance: float = 0.015
+    retract: bool = True
+
+    def __post_init__(self) -> None:
+        if self.max_moves_per_object < 1:
+            raise ConfigError(f"max_moves_per_object={self.max_moves_per_object}; must be >= 1")
+
+
+def run_moves(
+    skill: PickPlace,
+    names: Sequence[str],
+    observe: Callable[[], npt.NDArray[np.float64]],
+    goals: Sequence[Pose2],
+    table: Table,
+    config: LoopConfig,
+    home_q: npt.NDArray[np.float64],
+    report: EpisodeReport,
+    after_move: Callable[[MoveReport], None] | None = None,
+) -> None:
+    """Move every object to its goal (as ``observe`` and ``goals`` say), filling ``report``.
+
+    ``observe()`` returns the believed object poses (n, 7); ``after_move`` is told each move's result.
+    """
+    names = list(names)
+    moves = np.zeros(len(names), int)
+    given_up = np.zeros(len(names), bool)
+    # Objects the skill could not even start on (no free grasp or place pose now, e.g. a
+    # neighbour in the fingers' way): set aside until some other object has moved.
+    waiting = np.zeros(len(names), bool)
+    blocked: set[int] = set()  # objects in the way of the waiting ones
+    retry: list[int] = []  # waiting objects to try again right after a blocker was moved away
+    try:
+        while True:
+            flat = [_on_table(p) for p in observe()]
+            move: Move | None = None
+            while retry and move is None:
+                k = retry.pop(0)
+                if not at_goal(names[k], flat[k], goals[k]):
+                    move = Move(k, goals[k], False)
+            stuck = ""
+            if move is None:
+                done = (given_up | waiting).tolist()
+                try:
+                    move = next_move(names, flat, list(goals), table, config.clearance, done)
+                except SceneError as exc:
+                    stuck = str(exc)
+            if move is None and waiting.any():
+                # Stuck: a grasp is blocked by objects that will not move by themselves (e.g. already
+                # at their goal). Take one of them to a buffer spot, then retry the blocked ones.
+                move = _clear_way(names, flat, list(goals), table, blocked, given_up, config.clearance)
+                if move is not None:
+                    blocked.discard(move.index)
+                    retry = [int(k) for k in np.flatnonzero(waiting)]
+            if move is None:
+                if waiting.any():
+                    report.gave_up = f"no grasp or place pose free for {int(waiting.sum())} object(s)"
+                report.gave_up = stuck or report.gave_up
+                break
+            result = skill.move(move.index, move.target)
+            report.moves.append(result)
+            if after_move is not None:
+                after_move(result)
+            if not result.placed:
+                log.info("move of %s failed: %s", result.name, result.reason)
+            if not result.placed and not result.executed:
+                waiting[move.index] = True
+                blocked.update(result.blocked_by)
+                continue
+            if not move.to_buffer or not retry:
+                waiting[:] = False
+                blocked.clear()
+            moves[move.index] += 1
+            if moves[move.index] >= config.max_moves_per_object:
+                k = move.index
+                given_up[k] = not at_goal(names[k], _on_table(observe()[k]), goals[k])
+        if config.retract:
+            report.other_plans.append(skill.retract(home_q))
+    except EpisodeTruncated as exc:
+        report.truncated = True
+        report.gave_up = f"episode truncated: {exc}"
+    if given_up.any() and not report.gave_up:
+        report.gave_up = f"gave up on {int(given_up.sum())} object(s) after {config.max_moves_per_object} moves"
+
+
+def _clear_way(
+    names: list[str],
+    flat: list[Pose2],
+    goals: list[Pose2],
+    table: Table,
+    blocked: set[int],
+    given_up: npt.NDArray[np.bool_],
+    clearance: float,
+) -> Move | None:
+    """A move of one object in the way of a blocked grasp to a buffer spot (None if none can go)."""
+    for j in sorted(blocked):
+        if given_up[j]:
+            continue
+        spot = buffer_spot(j, names, flat, goals, table, clearance)
+        if spot is not None:
+            return Move(j, spot, True)
+    return None
+
+
+def _on_table(pose: npt.NDArray[np.float64]) -> Pose2:
+    """(x, y, yaw) of an upright object from its pose (x, y, z, qw, qx, qy, qz)."""
+    return float(pose[0]), float(pose[1]), quat_yaw(pose[3:])
