@@ -14,6 +14,7 @@ import json
 import logging
 import multiprocessing as mp
 import time
+from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,7 +29,7 @@ from fetch_tidy.scene.catalog import validate_names
 log = logging.getLogger(__name__)
 
 #: Agents the benchmark can run, by name.
-AGENT_NAMES = ("oracle",)
+AGENT_NAMES = ("oracle", "imagined")
 
 
 @dataclass(frozen=True)
@@ -48,6 +49,9 @@ class BenchmarkConfig:
         video_episodes: further episode indices to film.
         planner: OMPL planner name.
         object_names: object classes to draw from (None: the env's default set).
+        style: the env's tidy style (its canonical goal), and the one the imagined agent is asked for.
+        imaginer / estimator / initial_poses / depth: the imagined agent's variant
+            (see :class:`~fetch_tidy.agents.imagined.ImaginedConfig`); ignored by the oracle.
     """
 
     agent: str = "oracle"
@@ -62,10 +66,17 @@ class BenchmarkConfig:
     video_episodes: tuple[int, ...] = ()
     planner: str = "RRTConnect"
     object_names: tuple[str, ...] | None = None
+    style: str = "rows"
+    imaginer: str = "rule"
+    estimator: str = "geometric"
+    initial_poses: str = "perceived"
+    depth: bool = True
 
     def __post_init__(self) -> None:
         if self.agent not in AGENT_NAMES:
             raise ConfigError(f"agent={self.agent!r}; allowed: {', '.join(AGENT_NAMES)}")
+        if self.agent == "imagined":
+            self.agent_config()  # bad variants fail here, with their message
         if self.episodes < 1 or self.workers < 1 or self.videos < 0:
             raise ConfigError("episodes and workers must be >= 1, videos >= 0")
         bad = [i for i in self.video_episodes if not 0 <= i < self.episodes]
@@ -76,6 +87,33 @@ class BenchmarkConfig:
         lo, hi = self.objects
         if not 1 <= lo <= hi <= 10:
             raise ConfigError(f"objects={lo}-{hi}; need 1 <= MIN <= MAX <= 10")
+
+    def agent_config(self) -> Any:
+        """The agent's settings (an ``OracleConfig`` or an ``ImaginedConfig``)."""
+        from fetch_tidy.agents.pick_place import PickPlaceConfig
+        from fetch_tidy.agents.tidy_loop import LoopConfig
+        from fetch_tidy.motion.planner import PlannerConfig
+
+        loop = LoopConfig(skill=PickPlaceConfig(grasp=self.grasp, planner=PlannerConfig(planner=self.planner)))
+        if self.agent == "oracle":
+            return loop
+        from fetch_tidy.agents.imagined import ImaginedConfig
+
+        return ImaginedConfig(
+            imaginer=self.imaginer,
+            estimator=self.estimator,
+            initial_poses=self.initial_poses,
+            style=self.style,
+            depth=self.depth,
+            loop=loop,
+        )
+
+    def label(self) -> str:
+        """A short name of the agent variant, e.g. ``imagined (rule, geometric, depth)``."""
+        if self.agent == "oracle":
+            return "oracle"
+        extra = ", simulator initial poses" if self.initial_poses == "simulator" else ""
+        return f"imagined ({self.imaginer}, {self.estimator}, {'depth' if self.depth else 'RGB only'}{extra})"
 
     def episode_seed(self, index: int) -> int:
         """Seed of episode ``index``."""
@@ -104,6 +142,10 @@ def _make_env(cfg: BenchmarkConfig, render: bool) -> Any:
     }
     if cfg.object_names is not None:
         kwargs["objects"] = cfg.object_names
+    if cfg.style != "rows":
+        from fetch_tidy.scene.tidy import TidyStyle
+
+        kwargs["tidy_style"] = TidyStyle(arrangement=cfg.style)
     if render:
         kwargs.update(render_mode="rgb_array", render_size=(512, 384))
     # The benchmark bounds episodes by the agent's own move budget: 90 s of simulated time per object.
@@ -112,21 +154,25 @@ def _make_env(cfg: BenchmarkConfig, render: bool) -> Any:
 
 
 def _make_agent(cfg: BenchmarkConfig, seed: int) -> Any:
-    from fetch_tidy.agents.oracle import OracleConfig, OracleGoalAgent
-    from fetch_tidy.agents.pick_place import PickPlaceConfig
-    from fetch_tidy.motion.planner import PlannerConfig
+    if cfg.agent == "oracle":
+        from fetch_tidy.agents.oracle import OracleGoalAgent
 
-    skill = PickPlaceConfig(grasp=cfg.grasp, planner=PlannerConfig(planner=cfg.planner))
-    return OracleGoalAgent(OracleConfig(skill=skill), seed=seed)
+        return OracleGoalAgent(cfg.agent_config(), seed=seed)
+    from fetch_tidy.agents.imagined import ImaginedGoalAgent
+
+    return ImaginedGoalAgent(cfg.agent_config(), seed=seed)
 
 
 def run_one(cfg: BenchmarkConfig, index: int, video_path: str | None) -> dict[str, Any]:
     """Run and judge episode ``index``; the per-episode record written to results.json."""
+    from fetch_tidy.agents.stages import failure_cause, stage_record
     from fetch_tidy.judge import judge_arrangement
+    from fetch_tidy.tidiness import judge_tidiness
     from fetch_tidy.video import write_mp4
 
     seed = cfg.episode_seed(index)
     env = _make_env(cfg, render=video_path is not None)
+    agent = None
     try:
         frames: list[np.ndarray] = []
         on_step: Callable[[dict[str, Any], dict[str, Any]], None] | None = None
@@ -140,6 +186,7 @@ def run_one(cfg: BenchmarkConfig, index: int, video_path: str | None) -> dict[st
 
         obs, info = env.reset(seed=seed)
         core = env.unwrapped
+        initial = core.object_poses()  # for the report only: the agent never gets it
         if video_path is not None:
             frames.append(env.render())
         agent = _make_agent(cfg, seed)
@@ -147,19 +194,26 @@ def run_one(cfg: BenchmarkConfig, index: int, video_path: str | None) -> dict[st
         report = agent.run_episode(env, obs, on_step)
         wall = time.perf_counter() - t0
         names = list(core.object_names)
-        verdict = judge_arrangement(names, core.object_poses(), core.goal_poses, core.config.table)
+        final = core.object_poses()
+        verdict = judge_arrangement(names, final, core.goal_poses, core.config.table)
+        tidy = judge_tidiness(names, final, core.config.table)
+        stages = stage_record(names, report.extra, initial, core.goal_poses) if report.extra else {}
         if video_path is not None:
             frames.append(env.render())
             write_mp4(frames, video_path, fps=16)  # twice real time
     finally:
         env.close()
+        if agent is not None and hasattr(agent, "close"):
+            agent.close()
     plans = report.plans
-    return {
+    record = {
         "index": index,
         "seed": seed,
         "n_objects": len(names),
         "objects": names,
         "success": verdict.success,
+        "tidy": tidy.tidy,
+        "untidy_reasons": list(tidy.reasons),
         "placement_rate": verdict.placement_rate,
         "placed": [o.placed for o in verdict.objects],
         "position_error_m": [round(o.position_error, 5) for o in verdict.objects],
@@ -183,7 +237,10 @@ def run_one(cfg: BenchmarkConfig, index: int, video_path: str | None) -> dict[st
         "truncated": report.truncated,
         "gave_up": report.gave_up,
         "video": video_path,
+        **stages,
     }
+    record["failure_cause"] = failure_cause(record)
+    return record
 
 
 def _worker(job: tuple[BenchmarkConfig, int, str | None, str]) -> dict[str, Any]:
@@ -280,4 +337,24 @@ def summarize(episodes: list[dict[str, Any]]) -> dict[str, Any]:
         "truncated_episodes": sum(e["truncated"] for e in episodes),
         "by_object_count": by_count,
         "placement_rate_by_class": by_class,
+        "tidy_rate": float(np.mean([e.get("tidy", False) for e in episodes])),
+        "failure_causes": dict(Counter(e["failure_cause"].split(":")[0] for e in episodes if e.get("failure_cause"))),
+        **_stage_summary(episodes),
+    }
+
+
+def _stage_summary(episodes: list[dict[str, Any]]) -> dict[str, Any]:
+    """Totals of the imagined agent's stages (empty for the oracle)."""
+    staged = [e for e in episodes if "perceived_counts_correct" in e]
+    if not staged:
+        return {}
+    init = [x for e in staged for x in e["initial_position_error_m"]] or [np.nan]
+    tgt = [x for e in staged for x in e["target_position_error_m"]] or [np.nan]
+    return {
+        "perception_count_rate": float(np.mean([e["perceived_counts_correct"] for e in staged])),
+        "initial_position_error_median_m": float(np.nanmedian(init)),
+        "goal_count_consistency": float(np.mean([e["goal_count_consistent"] for e in staged])),
+        "target_position_error_median_m": float(np.nanmedian(tgt)),
+        "target_position_error_p90_m": float(np.nanpercentile(tgt, 90)),
+        "imagination_time_median_s": float(np.median([e["imagination_s"] for e in staged])),
     }

@@ -40,6 +40,7 @@ from fetch_tidy.perception.camera import Camera
 from fetch_tidy.perception.geometric import ObjectEstimate, model_shapes
 from fetch_tidy.perception.matching import GoalTargets, assign_targets, goal_targets
 from fetch_tidy.perception.reader import TableReader
+from fetch_tidy.scene.catalog import object_info
 from fetch_tidy.scene.tidy import ARRANGEMENTS, TidyStyle
 
 #: Goal imaginers the agent can use.
@@ -50,6 +51,8 @@ ESTIMATORS = ("geometric",)
 INITIAL_POSES = ("perceived", "simulator")
 #: A resting object's estimate updates the belief only when at most this share of its silhouette is hidden.
 MAX_HIDDEN = 0.05
+#: The held object's estimate corrects its heading only within this distance of the tracked pose, metres.
+HELD_GATE = 0.02
 
 
 @dataclass(frozen=True)
@@ -269,7 +272,7 @@ class ImaginedGoalAgent:
             out = belief.copy()
             out[held] = tracked
             if cfg.depth:
-                _see_held(out, held, names[held], seen, cfg.track_gate, cfg.min_iou)
+                _see_held(out, held, names[held], seen, HELD_GATE, cfg.min_iou)
             return out
 
         def after_move(result: MoveReport) -> None:
@@ -327,8 +330,11 @@ def _update(
 def _see_held(
     poses: npt.NDArray[np.float64], held: int, name: str, seen: list[ObjectEstimate], gate: float, min_iou: float
 ) -> None:
-    """Correct the tracked pose of the held object with the estimate of its class nearest to it
-    (within ``gate``, a good fit): its position and heading (the half turn nearest the tracked one)."""
+    """Correct the heading of the held object with the estimate of its class nearest to it (within
+    ``gate``, a good fit), the half turn nearest the tracked heading. Only the heading: seen from
+    above, the hand hides much of what it holds, and the position is better known from the grasp."""
+    if object_info(name).symmetric:
+        return
     near = [e for e in seen if e.name == name and e.iou >= min_iou]
     if not near:
         return
@@ -337,5 +343,4 @@ def _see_held(
         return
     yaw0 = quat_yaw(poses[held, 3:])
     yaw = float(e.pose[2]) + np.pi * round((yaw0 - float(e.pose[2])) / np.pi)
-    poses[held, :2] = e.pose[:2]
     poses[held, 3:] = yaw_quat(yaw)

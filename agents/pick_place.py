@@ -170,6 +170,14 @@ class PickPlace:
         pos, quat = compose_pose(hand_pos, hand_quat, rel_pos, rel_quat)
         return np.concatenate([pos, quat])
 
+    def _grasped_at(self, pose: npt.NDArray[np.float64], g: Grasp) -> tuple[npt.NDArray[np.float64], ...]:
+        """Where an object believed at ``pose`` sits in the hand once the fingers have closed on it:
+        centred between the fingers (closing pushes it there), as it was along them."""
+        grip_pos, grip_quat = self.ik.grip_pose(self.executor.q)
+        close = np.array([-np.sin(g.hand_yaw), np.cos(g.hand_yaw), 0.0])
+        pos = pose[:3] - float(np.dot(pose[:3] - grip_pos, close)) * close
+        return relative_pose(grip_pos, grip_quat, pos, pose[3:])
+
     def perceive(self) -> npt.NDArray[np.float64]:
         """The believed poses; with :attr:`track_held`, the held object where the hand carries it."""
         poses = np.array(self._perceive(), dtype=np.float64)
@@ -293,8 +301,7 @@ class PickPlace:
             return "retry"
         if cfg.grasp == "attach":
             self.core.attach(slot)
-        grip_pos, grip_quat = self.ik.grip_pose(ex.q)
-        self._held = (slot, *relative_pose(grip_pos, grip_quat, poses[slot, :3], poses[slot, 3:]))
+        self._held = (slot, *self._grasped_at(poses[slot], g))
         # The held object travels with the hand in the collision checks, as it sits at the grasp.
         self._check_holding(slot, g, poses)
         lift = self.poses.lift_height(slot)

@@ -13,7 +13,7 @@ def markdown_table(results: dict[str, Any]) -> str:
     s = results["summary"]
     cfg = results["settings"]
     lines = [
-        f"Agent `{cfg['agent']}`, object set `{cfg['object_set']}`, grasp `{cfg['grasp']}`, planner "
+        f"Agent `{cfg['agent']}`{_variant(cfg)}, object set `{cfg['object_set']}`, grasp `{cfg['grasp']}`, planner "
         f"`{cfg['planner']}`, {s['episodes']} episodes (seed {cfg['seed']}), "
         f"{cfg['objects'][0]}-{cfg['objects'][1]} objects.",
         "",
@@ -40,10 +40,37 @@ def markdown_table(results: dict[str, Any]) -> str:
         f"- median errors: position {s['position_error_median_m'] * 100:.2f} cm, yaw {yaw}",
         f"- median simulated time per episode {s['sim_time_median_s']:.0f} s; "
         f"truncated episodes {s['truncated_episodes']}",
+        f"- rule-free tidiness judge (grouped, squared, in lines, upright, not overlapping): "
+        f"{s.get('tidy_rate', float('nan')):.0%} of episodes tidy",
+        "- failure causes: " + (", ".join(f"{k} {v}" for k, v in s.get("failure_causes", {}).items()) or "none"),
+        *_stage_lines(s),
         "- placement rate by object: "
         + ", ".join(f"{k.split('_', 1)[1]} {v:.0%}" for k, v in s["placement_rate_by_class"].items()),
     ]
     return "\n".join(lines) + "\n"
+
+
+def _variant(cfg: dict[str, Any]) -> str:
+    if cfg["agent"] != "imagined":
+        return ""
+    depth = "depth" if cfg.get("depth", True) else "RGB only"
+    return (
+        f" (imaginer `{cfg.get('imaginer')}`, estimator `{cfg.get('estimator')}` with {depth}, "
+        f"initial poses {cfg.get('initial_poses')})"
+    )
+
+
+def _stage_lines(s: dict[str, Any]) -> list[str]:
+    if "perception_count_rate" not in s:
+        return []
+    return [
+        f"- perception of the messy table: counts right in {s['perception_count_rate']:.0%} of episodes, "
+        f"median initial position error {s['initial_position_error_median_m'] * 100:.2f} cm",
+        f"- imagined goal count-consistent in {s['goal_count_consistency']:.0%} of episodes; target poses vs the "
+        f"canonical goal: median {s['target_position_error_median_m'] * 100:.2f} cm, "
+        f"p90 {s['target_position_error_p90_m'] * 100:.2f} cm; "
+        f"imagination median {s['imagination_time_median_s']:.2f} s",
+    ]
 
 
 def plot(results: dict[str, Any], out: Path) -> list[Path]:

@@ -35,12 +35,15 @@ class LoopConfig:
         max_moves_per_object: moves allowed per object (buffer moves and re-placements included).
         clearance: free space the task ordering keeps around footprints, metres.
         retract: finish with the arm back in its tuck, out of the cameras' view.
+        final_looks: after the retract, look again this many times: objects found off their goals
+            (pushed while the arm hid them) are moved again.
     """
 
     skill: PickPlaceConfig = field(default_factory=PickPlaceConfig)
     max_moves_per_object: int = 4
     clearance: float = 0.015
     retract: bool = True
+    final_looks: int = 1
 
     def __post_init__(self) -> None:
         if self.max_moves_per_object < 1:
@@ -69,58 +72,86 @@ def run_moves(
     # neighbour in the fingers' way): set aside until some other object has moved.
     waiting = np.zeros(len(names), bool)
     blocked: set[int] = set()  # objects in the way of the waiting ones
-    retry: list[int] = []  # waiting objects to try again right after a blocker was moved away
     try:
-        while True:
-            flat = [_on_table(p) for p in observe()]
-            move: Move | None = None
-            while retry and move is None:
-                k = retry.pop(0)
-                if not at_goal(names[k], flat[k], goals[k]):
-                    move = Move(k, goals[k], False)
-            stuck = ""
-            if move is None:
-                done = (given_up | waiting).tolist()
-                try:
-                    move = next_move(names, flat, list(goals), table, config.clearance, done)
-                except SceneError as exc:
-                    stuck = str(exc)
-            if move is None and waiting.any():
-                # Stuck: a grasp is blocked by objects that will not move by themselves (e.g. already
-                # at their goal). Take one of them to a buffer spot, then retry the blocked ones.
-                move = _clear_way(names, flat, list(goals), table, blocked, given_up, config.clearance)
-                if move is not None:
-                    blocked.discard(move.index)
-                    retry = [int(k) for k in np.flatnonzero(waiting)]
-            if move is None:
-                if waiting.any():
-                    report.gave_up = f"no grasp or place pose free for {int(waiting.sum())} object(s)"
-                report.gave_up = stuck or report.gave_up
-                break
-            result = skill.move(move.index, move.target)
-            report.moves.append(result)
-            if after_move is not None:
-                after_move(result)
-            if not result.placed:
-                log.info("move of %s failed: %s", result.name, result.reason)
-            if not result.placed and not result.executed:
-                waiting[move.index] = True
-                blocked.update(result.blocked_by)
-                continue
-            if not move.to_buffer or not retry:
+        for look in range(1 + (config.final_looks if config.retract else 0)):
+            if look:
+                # Back in the tuck, the cameras see the whole table: move what is off its goal again.
+                flat = [_on_table(p) for p in observe()]
+                if all(given_up[k] or at_goal(names[k], flat[k], goals[k]) for k in range(len(names))):
+                    break
                 waiting[:] = False
                 blocked.clear()
-            moves[move.index] += 1
-            if moves[move.index] >= config.max_moves_per_object:
-                k = move.index
-                given_up[k] = not at_goal(names[k], _on_table(observe()[k]), goals[k])
-        if config.retract:
-            report.other_plans.append(skill.retract(home_q))
+                report.gave_up = ""
+            state = (moves, given_up, waiting, blocked)
+            _loop(skill, names, observe, goals, table, config, report, after_move, *state)
+            if config.retract:
+                report.other_plans.append(skill.retract(home_q))
     except EpisodeTruncated as exc:
         report.truncated = True
         report.gave_up = f"episode truncated: {exc}"
     if given_up.any() and not report.gave_up:
         report.gave_up = f"gave up on {int(given_up.sum())} object(s) after {config.max_moves_per_object} moves"
+
+
+def _loop(
+    skill: PickPlace,
+    names: list[str],
+    observe: Callable[[], npt.NDArray[np.float64]],
+    goals: Sequence[Pose2],
+    table: Table,
+    config: LoopConfig,
+    report: EpisodeReport,
+    after_move: Callable[[MoveReport], None] | None,
+    moves: npt.NDArray[np.int64],
+    given_up: npt.NDArray[np.bool_],
+    waiting: npt.NDArray[np.bool_],
+    blocked: set[int],
+) -> None:
+    """Moves until every object is at its goal, given up on, or waiting with no way to clear it."""
+    retry: list[int] = []  # waiting objects to try again right after a blocker was moved away
+    while True:
+        flat = [_on_table(p) for p in observe()]
+        move: Move | None = None
+        while retry and move is None:
+            k = retry.pop(0)
+            if not at_goal(names[k], flat[k], goals[k]):
+                move = Move(k, goals[k], False)
+        stuck = ""
+        if move is None:
+            done = (given_up | waiting).tolist()
+            try:
+                move = next_move(names, flat, list(goals), table, config.clearance, done)
+            except SceneError as exc:
+                stuck = str(exc)
+        if move is None and waiting.any():
+            # Stuck: a grasp is blocked by objects that will not move by themselves (e.g. already
+            # at their goal). Take one of them to a buffer spot, then retry the blocked ones.
+            move = _clear_way(names, flat, list(goals), table, blocked, given_up, config.clearance)
+            if move is not None:
+                blocked.discard(move.index)
+                retry = [int(k) for k in np.flatnonzero(waiting)]
+        if move is None:
+            if waiting.any():
+                report.gave_up = f"no grasp or place pose free for {int(waiting.sum())} object(s)"
+            report.gave_up = stuck or report.gave_up
+            break
+        result = skill.move(move.index, move.target)
+        report.moves.append(result)
+        if after_move is not None:
+            after_move(result)
+        if not result.placed:
+            log.info("move of %s failed: %s", result.name, result.reason)
+        if not result.placed and not result.executed:
+            waiting[move.index] = True
+            blocked.update(result.blocked_by)
+            continue
+        if not move.to_buffer or not retry:
+            waiting[:] = False
+            blocked.clear()
+        moves[move.index] += 1
+        if moves[move.index] >= config.max_moves_per_object:
+            k = move.index
+            given_up[k] = not at_goal(names[k], _on_table(observe()[k]), goals[k])
 
 
 def _clear_way(

@@ -1,0 +1,98 @@
+"""Where an episode of the imagined-goal agent lost its success: one record per pipeline stage,
+computed by the benchmark from the simulator's truth (the agent never sees it), and one cause
+per failed episode."""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+from scipy.optimize import linear_sum_assignment
+
+from fetch_tidy.judge import POSITION_TOL
+
+
+def matched_errors(
+    names: Sequence[str], points: npt.ArrayLike, true_names: Sequence[str], truth: npt.ArrayLike
+) -> tuple[list[float], int]:
+    """Distances (metres) between ``points`` and ``truth`` matched within each class (least summed
+    distance), and how many true objects got no match."""
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    t = np.asarray(truth, dtype=np.float64).reshape(-1, 2)
+    out: list[float] = []
+    unmatched = 0
+    for name in set(true_names):
+        mine = [i for i, n in enumerate(names) if n == name]
+        theirs = [j for j, n in enumerate(true_names) if n == name]
+        if not mine:
+            unmatched += len(theirs)
+            continue
+        cost = np.linalg.norm(p[mine][:, None] - t[theirs][None], axis=-1)
+        rows, cols = linear_sum_assignment(cost)
+        out += cost[rows, cols].tolist()
+        unmatched += len(theirs) - len(rows)
+    return out, unmatched
+
+
+def stage_record(
+    names: Sequence[str], extra: dict[str, Any], initial: npt.ArrayLike, goals: npt.ArrayLike
+) -> dict[str, Any]:
+    """Per-stage facts of one episode: did perception count the table right and how far off were its
+    initial poses; did the imagined goal hold the table's objects; how far were the targets the
+    agent chose from the env's canonical goals."""
+    perceived = list(extra["perceived_objects"])
+    est = np.asarray(extra["initial_poses"], dtype=np.float64).reshape(-1, 3)
+    targets = np.asarray(extra["targets"], dtype=np.float64).reshape(-1, 3)
+    init = np.asarray(initial, dtype=np.float64).reshape(-1, 7)
+    goal = np.asarray(goals, dtype=np.float64).reshape(-1, 3)
+    init_err, missed = matched_errors(perceived, est[:, :2], names, init[:, :2])
+    tgt_err, _ = matched_errors(perceived, targets[:, :2], names, goal[:, :2])
+    return {
+        "perceived_objects": perceived,
+        "perceived_counts_correct": Counter(perceived) == Counter(names),
+        "objects_missed": missed,
+        "initial_position_error_m": [round(e, 5) for e in init_err],
+        "goal_count_consistent": bool(extra["goal_count_consistent"]),
+        "goal_fixes": list(extra["goal_fixes"]),
+        "target_position_error_m": [round(e, 5) for e in tgt_err],
+        "imagination_s": extra["imagination_s"],
+        "perception_s": extra["perception_s"],
+    }
+
+
+def failure_cause(record: dict[str, Any]) -> str:
+    """The first stage that went wrong in a failed episode ("" for a success)."""
+    if record["success"]:
+        return ""
+    if "perceived_counts_correct" in record:
+        if not record["perceived_counts_correct"]:
+            seen = Counter(record["perceived_objects"])
+            truth = Counter(record["objects"])
+            diff = ", ".join(
+                f"{n.split('_', 1)[1]} {seen.get(n, 0)} for {truth.get(n, 0)}"
+                for n in sorted(set(seen) | set(truth))
+                if seen.get(n, 0) != truth.get(n, 0)
+            )
+            return f"perception: counted {diff}"
+        far = [e for e in record["target_position_error_m"] if e > POSITION_TOL]
+        if far:
+            stage = "targets" if record["goal_count_consistent"] else "goal"
+            return f"{stage}: {len(far)} target(s) more than {POSITION_TOL * 100:.0f} cm from the canonical goal"
+    if record["truncated"]:
+        return f"time: {record['gave_up']}"
+    failures = record["move_failures"]
+    if any("planning failed" in f for f in failures):
+        return "planning: " + next(f for f in failures if "planning failed" in f)
+    if failures:
+        return "grasp/place: " + failures[-1]
+    off = [
+        f"{n.split('_', 1)[1]} {e * 100:.1f} cm"
+        for n, e, p in zip(record["objects"], record["position_error_m"], record["placed"], strict=True)
+        if not p
+    ]
+    if off:
+        return "placement: off its goal: " + ", ".join(off)
+    return "placement: footprints overlap"
