@@ -170,7 +170,9 @@ class PickPlace:
         pos, quat = compose_pose(hand_pos, hand_quat, rel_pos, rel_quat)
         return np.concatenate([pos, quat])
 
-    def _grasped_at(self, pose: npt.NDArray[np.float64], g: Grasp) -> tuple[npt.NDArray[np.float64], ...]:
+    def _grasped_at(
+        self, pose: npt.NDArray[np.float64], g: Grasp
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         """Where an object believed at ``pose`` sits in the hand once the fingers have closed on it:
         centred between the fingers (closing pushes it there), as it was along them."""
         grip_pos, grip_quat = self.ik.grip_pose(self.executor.q)
