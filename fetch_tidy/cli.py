@@ -45,6 +45,14 @@ def _object_args(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _imagined_args(p: argparse.ArgumentParser) -> None:
+    from fetch_tidy.agents.imagined import IMAGINERS
+    from fetch_tidy.scene.tidy import ARRANGEMENTS
+
+    p.add_argument("--imaginer", default="rule", choices=IMAGINERS, help="goal imaginer (default rule)")
+    p.add_argument("--style", default="rows", choices=ARRANGEMENTS, help="tidy style asked for (default rows)")
+
+
 def _env_args(p: argparse.ArgumentParser) -> None:
     _object_args(p)
     p.add_argument("--seed", type=int, default=0, help="episode seed")
@@ -162,6 +170,11 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
         video_episodes=args.videos[1],
         planner=args.planner,
         object_names=tuple(args.object_names.split(",")) if args.object_names else None,
+        style=args.style,
+        imaginer=args.imaginer,
+        estimator=args.estimator,
+        initial_poses=args.initial_poses,
+        depth=not args.no_depth,
     )
     t0 = time.perf_counter()
     results = run_benchmark(cfg, args.out)
@@ -171,8 +184,41 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
         f"over {s['episodes']} episodes; planning median {s['planning_time_median_s'] * 1e3:.1f} ms, "
         f"p95 {s['planning_time_p95_s'] * 1e3:.1f} ms; episode wall time median {s['episode_wall_time_median_s']:.1f} s"
     )
+    print(f"tidy (rule-free judge) {s['tidy_rate']:.0%}; failure causes: {s['failure_causes'] or 'none'}")
+    if "goal_count_consistency" in s:
+        print(
+            f"goal count-consistent {s['goal_count_consistency']:.0%}; target error median "
+            f"{s['target_position_error_median_m'] * 100:.2f} cm"
+        )
     print(f"wrote {args.out.resolve()}/results.json, results.md and plots ({time.perf_counter() - t0:.0f} s)")
     return 0
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from fetch_tidy.agents.demo import run_demo
+    from fetch_tidy.agents.imagined import ImaginedConfig
+
+    config = ImaginedConfig(imaginer=args.imaginer, style=args.style)
+    env_kwargs: dict[str, Any] = {
+        "object_set": args.object_set,
+        "ycb_dir": None if args.ycb_dir is None else str(args.ycb_dir),
+    }
+    if args.style != "rows":
+        from fetch_tidy.scene.tidy import TidyStyle
+
+        env_kwargs["tidy_style"] = TidyStyle(arrangement=args.style)
+    r = run_demo(args.seed, args.n_objects, config, env_kwargs, None if args.no_video else args.out)
+    print(f"objects: {', '.join(r.objects)}")
+    repairs = "; ".join(r.goal_fixes) if r.goal_fixes else "none needed"
+    held = "holds" if r.goal_count_consistent else "did NOT hold"
+    print(f"imagined goal ({args.imaginer}): {held} the table's objects; repairs: {repairs}")
+    print(
+        f"{'tidy' if r.success else 'NOT tidy'} (the env's goal): {r.placed} of {len(r.objects)} placed; "
+        f"rule-free judge: {'tidy' if r.tidy else 'not tidy'}; {r.sim_s:.0f} s simulated, {r.wall_s:.1f} s wall"
+    )
+    if r.video is not None:
+        print(f"wrote {r.video.resolve()} (what the robot saw | imagined goal, then the execution)")
+    return 0 if r.success else 1
 
 
 def _cmd_tidy(args: argparse.Namespace) -> int:
@@ -417,6 +463,7 @@ def build_parser() -> argparse.ArgumentParser:
     y.set_defaults(func=_cmd_assets)
 
     from fetch_tidy.agents.benchmark import AGENT_NAMES
+    from fetch_tidy.agents.imagined import ESTIMATORS, INITIAL_POSES
     from fetch_tidy.agents.pick_place import GRASP_MODES
     from fetch_tidy.motion.planner import PLANNERS
 
@@ -444,8 +491,29 @@ def build_parser() -> argparse.ArgumentParser:
         default=(0, ()),
         help="film the first K episodes as MP4 (K), or the listed episodes (I,J or one as I,); default none",
     )
+    _imagined_args(p)
+    p.add_argument("--estimator", default="geometric", choices=ESTIMATORS, help="pose estimator (imagined agent)")
+    p.add_argument(
+        "--initial-poses",
+        default="perceived",
+        choices=INITIAL_POSES,
+        help="imagined agent: initial object poses from the camera (default) or the simulator (privileged)",
+    )
+    p.add_argument("--no-depth", action="store_true", help="imagined agent: poses from the RGB masks only")
     p.add_argument("--out", type=Path, default=Path("out/benchmark"), help="output folder (default out/benchmark)")
     p.set_defaults(func=_cmd_benchmark)
+
+    p = sub.add_parser("demo", help="the imagined-goal agent tidies one fresh table: MP4 and the result")
+    p.add_argument("--object-set", default="ycb", choices=("ycb",), help="object models (the models learned YCB)")
+    p.add_argument(
+        "--ycb-dir", type=Path, default=None, help="YCB folder (default $FETCH_TIDY_YCB_DIR or the download cache)"
+    )
+    p.add_argument("--seed", type=int, default=0, help="episode seed")
+    p.add_argument("--n-objects", type=_positive, default=None, help="objects on the table (default: drawn from 4-8)")
+    _imagined_args(p)
+    p.add_argument("--out", type=Path, default=Path("out/demo.mp4"), help="MP4 to write (default out/demo.mp4)")
+    p.add_argument("--no-video", action="store_true", help="do not film (faster)")
+    p.set_defaults(func=_cmd_demo)
 
     from fetch_tidy.scene.tidy import ARRANGEMENTS
 

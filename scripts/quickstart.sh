@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Set up fetch-tidy from nothing and run one job.
 #
-#   scripts/quickstart.sh demo [fetch-tidy tidy options]     # the robot tidies a table; film to an MP4
+#   scripts/quickstart.sh demo [fetch-tidy demo options]     # the robot imagines a tidy table and makes it; MP4
 #   scripts/quickstart.sh test [pytest options]              # the test suite
 #
 # Installs what is missing: Debian's Mesa EGL and venv packages (apt-get, as root or
@@ -52,6 +52,16 @@ fi
 
 export MUJOCO_GL=${MUJOCO_GL:-egl}
 if [ "$job" = demo ]; then
-  exec "$venv/bin/fetch-tidy" tidy "$@"
+  # The goal models learned the real YCB objects: fetch them once unless a YCB folder is given.
+  if ! "$venv/bin/python" -c "
+import os, sys
+from fetch_tidy.scene.asset_cache import default_cache_dir
+from fetch_tidy.scene.object_sets import find_ycb_dir
+d = find_ycb_dir(None, dict(os.environ), default_cache_dir())
+sys.exit(0 if d is not None and d.is_dir() else 1)"; then
+    echo "no YCB folder found (FETCH_TIDY_YCB_DIR); downloading the YCB objects once"
+    "$venv/bin/fetch-tidy" assets ycb
+  fi
+  exec "$venv/bin/fetch-tidy" demo "$@"
 fi
 exec "$venv/bin/python" -m pytest "$@"

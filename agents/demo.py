@@ -1,0 +1,139 @@
+"""The demo: the imagined-goal agent tidies one fresh table, filmed.
+
+The MP4 opens on what the robot saw and what it imagined (camera image | imagined tidy table |
+imagined tidy mask), then shows the execution from the render camera with the imagined goal
+beside it, and ends on the result.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from fetch_tidy.agents.imagined import Imagination, ImaginedConfig, ImaginedGoalAgent
+from fetch_tidy.judge import judge_arrangement
+from fetch_tidy.scene.builder import NUM_SEG_CLASSES
+from fetch_tidy.tidiness import judge_tidiness
+from fetch_tidy.video import write_mp4
+
+#: Size of the execution view; the goal panel beside it is half as wide.
+VIEW = (512, 384)
+FPS = 16
+
+
+@dataclass
+class DemoResult:
+    """What the demo did: the objects, the verdicts, the times and the video."""
+
+    objects: list[str]
+    success: bool
+    tidy: bool
+    placed: int
+    wall_s: float
+    sim_s: float
+    goal_count_consistent: bool
+    goal_fixes: list[str]
+    video: Path | None
+
+
+def palette() -> npt.NDArray[np.uint8]:
+    """A fixed colour per semantic class (background black, table grey)."""
+    rng = np.random.default_rng(7)
+    colors = rng.integers(60, 255, (NUM_SEG_CLASSES, 3)).astype(np.uint8)
+    colors[0], colors[1], colors[2] = (0, 0, 0), (90, 90, 90), (40, 40, 160)
+    return colors
+
+
+def _fit(img: npt.NDArray[np.uint8], size: tuple[int, int]) -> npt.NDArray[np.uint8]:
+    return cv2.resize(img, size, interpolation=cv2.INTER_NEAREST)
+
+
+def _label(img: npt.NDArray[np.uint8], text: str) -> npt.NDArray[np.uint8]:
+    out = img.copy()
+    cv2.rectangle(out, (0, 0), (out.shape[1], 22), (0, 0, 0), -1)
+    cv2.putText(out, text, (6, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 255), 1, cv2.LINE_AA)
+    return out
+
+
+def goal_panel(im: Imagination) -> npt.NDArray[np.uint8]:
+    """The imagined goal: tidy RGB over tidy mask, (VIEW height, VIEW width / 2, 3)."""
+    w, h = VIEW[0] // 2, VIEW[1] // 2
+    top = _label(_fit(im.tidy_rgb, (w, h)), "imagined goal")
+    bottom = _label(_fit(palette()[im.tidy_mask], (w, h)), "imagined mask")
+    return np.vstack([top, bottom])
+
+
+def intro_frame(im: Imagination) -> npt.NDArray[np.uint8]:
+    """What the robot saw beside what it imagined."""
+    seen = _label(_fit(im.rgb, VIEW), "what the robot sees (top camera)")
+    return np.hstack([seen, goal_panel(im)])
+
+
+def run_demo(
+    seed: int = 0,
+    n_objects: int | None = None,
+    config: ImaginedConfig | None = None,
+    env_kwargs: dict[str, Any] | None = None,
+    out: str | Path | None = "out/demo.mp4",
+) -> DemoResult:
+    """Tidy one table with the imagined-goal agent; film it to ``out`` (None: no video)."""
+    import gymnasium as gym
+
+    import fetch_tidy  # noqa: F401  (registers the env)
+
+    kwargs = {"control": "joint", "max_episode_steps": int(90.0 / 0.04) * 8, **(env_kwargs or {})}
+    if out is not None:
+        kwargs.update(render_mode="rgb_array", render_size=VIEW)
+    env = gym.make("FetchTidy-v0", **kwargs)
+    agent = ImaginedGoalAgent(config, seed=seed)
+    frames: list[npt.NDArray[np.uint8]] = []
+    try:
+        options = {"n_objects": n_objects} if n_objects else None
+        obs, _ = env.reset(seed=seed, options=options)
+        core = env.unwrapped
+        count = [0]
+
+        def on_step(obs: dict[str, Any], info: dict[str, Any]) -> None:
+            count[0] += 1
+            if out is not None and count[0] % 3 == 0 and agent.last is not None:
+                frames.append(np.hstack([env.render(), goal_panel(agent.last)]))
+
+        t0 = time.perf_counter()
+        report = agent.run_episode(env, obs, on_step)
+        wall = time.perf_counter() - t0
+        names = list(core.object_names)
+        final = core.object_poses()
+        verdict = judge_arrangement(names, final, core.goal_poses, core.config.table)
+        tidy = judge_tidiness(names, final, core.config.table)
+        im = agent.last
+        video = None
+        if out is not None and im is not None:
+            ending = np.hstack([env.render(), goal_panel(im)])
+            text = (
+                f"{'TIDY' if verdict.success else 'NOT TIDY'}: {sum(o.placed for o in verdict.objects)} of "
+                f"{len(names)} placed, {report.sim_time:.0f} s simulated"
+            )
+            ending = _label(ending, text)
+            frames = [intro_frame(im)] * (2 * FPS) + frames + [ending] * (2 * FPS)
+            video = Path(out)
+            write_mp4(frames, video, fps=FPS)
+        return DemoResult(
+            objects=names,
+            success=verdict.success,
+            tidy=tidy.tidy,
+            placed=sum(o.placed for o in verdict.objects),
+            wall_s=wall,
+            sim_s=report.sim_time,
+            goal_count_consistent=bool(report.extra.get("goal_count_consistent")),
+            goal_fixes=list(report.extra.get("goal_fixes", [])),
+            video=video,
+        )
+    finally:
+        agent.close()
+        env.close()

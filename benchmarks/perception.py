@@ -1,0 +1,200 @@
+"""Pose estimation measured: the geometric estimator on camera images and on goal images.
+
+Usage: ``python benchmarks/perception.py --ycb-dir ../shared/ycb [--scenes 60]``.
+
+On fresh scenes (seeds from 20000, YCB, 4-8 objects, the ``top`` camera):
+
+* **messy scene** (the agent's initial poses), against the true poses: from the depth image's
+  top-down map or from the RGB mask alone, with the learned segmentation or the true one;
+* **tidy goal images**, against the env's canonical goal: the true tidy scene (its true mask, or
+  its segmented RGB) and the goals imagined by each imaginer, read with the table's true counts
+  (the repairs of :mod:`fetch_tidy.perception.matching`).
+
+Metrics per object: detection (matched within 3 cm), position error (cm), yaw error (degrees,
+modulo a half turn; cans have none) and ADD (cm; mean distance of the model's hull points, ADD-S
+for cans). Writes ``benchmarks/results/perception/results.json`` and the table in RESULTS.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+from tqdm import tqdm
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import machine, replace_section  # noqa: E402
+
+from fetch_tidy.geometry import quat_yaw  # noqa: E402
+from fetch_tidy.scene.catalog import object_info  # noqa: E402
+
+DETECTED_M = 0.03
+
+
+def add_error(points: np.ndarray, est: np.ndarray, true: np.ndarray, symmetric: bool) -> float:
+    """ADD (ADD-S when ``symmetric``) between two (x, y, yaw) poses of model ``points`` (N, 3), metres,
+    in the table plane (both poses stand on it)."""
+
+    def place(p: np.ndarray) -> np.ndarray:
+        c, s = math.cos(p[2]), math.sin(p[2])
+        return points[:, :2] @ np.array([[c, s], [-s, c]]) + p[:2]
+
+    b = place(true)
+    if symmetric:
+        return float(np.linalg.norm(place(est)[:, None] - b[None], axis=-1).min(1).mean())
+    # A half turn gives the same footprint (yaw is only known modulo it): the nearer of the two.
+    turned = np.array([est[0], est[1], est[2] + math.pi])
+    return min(float(np.linalg.norm(place(e) - b, axis=-1).mean()) for e in (est, turned))
+
+
+def score(names: list[str], est: list[tuple[str, np.ndarray]], truth: np.ndarray, shapes: dict) -> list[dict]:
+    """Per true object: matched estimate's errors (None when not detected)."""
+    out = []
+    for name in sorted(set(names)):
+        idx = [i for i, n in enumerate(names) if n == name]
+        mine = [p for n, p in est if n == name]
+        matched: dict[int, np.ndarray] = {}
+        if mine:
+            cost = np.array([[np.linalg.norm(p[:2] - truth[i, :2]) for i in idx] for p in mine])
+            for r, c in zip(*linear_sum_assignment(cost), strict=True):
+                if cost[r, c] <= DETECTED_M:
+                    matched[idx[c]] = mine[r]
+        info = object_info(name)
+        for i in idx:
+            p = matched.get(i)
+            if p is None:
+                out.append({"name": name, "detected": False})
+                continue
+            yaw = info.yaw_error(float(p[2]), float(truth[i, 2]))
+            out.append(
+                {
+                    "name": name,
+                    "detected": True,
+                    "position_cm": float(np.linalg.norm(p[:2] - truth[i, :2]) * 100),
+                    "yaw_deg": None if yaw is None else math.degrees(yaw),
+                    "add_cm": add_error(shapes[name], p, truth[i], info.symmetric) * 100,
+                }
+            )
+    return out
+
+
+def summary(rows: list[dict]) -> dict[str, float]:
+    det = [r for r in rows if r["detected"]]
+    yaw = [r["yaw_deg"] for r in det if r["yaw_deg"] is not None]
+    add = [r["add_cm"] for r in det]
+    return {
+        "objects": len(rows),
+        "detection_rate": len(det) / max(1, len(rows)),
+        "position_cm_median": float(np.median([r["position_cm"] for r in det])) if det else float("nan"),
+        "yaw_deg_median": float(np.median(yaw)) if yaw else float("nan"),
+        "add_cm_median": float(np.median(add)) if add else float("nan"),
+        "add_under_2cm": float(np.mean([a < 2 for a in add])) if add else 0.0,
+    }
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--ycb-dir", default=None)
+    p.add_argument("--scenes", type=int, default=60)
+    p.add_argument("--imaginers", default="rule,ours,no_latent,pix2pix,cyclegan")
+    p.add_argument("--out", type=Path, default=Path("benchmarks/results/perception"))
+    args = p.parse_args()
+
+    from fetch_tidy.envs import FetchTidyEnv
+    from fetch_tidy.envs.tidy_drawer import EnvDrawer
+    from fetch_tidy.imagine.imaginer import GoalImaginer
+    from fetch_tidy.imagine.rule_based import RuleImaginer
+    from fetch_tidy.perception.camera import Camera
+    from fetch_tidy.perception.geometric import model_shapes
+    from fetch_tidy.perception.matching import goal_targets
+    from fetch_tidy.perception.reader import TableReader
+
+    env_kwargs = {"object_set": "ycb", "ycb_dir": args.ycb_dir, "control": "joint", "arm_start": "tucked"}
+    env = FetchTidyEnv(**env_kwargs)
+    drawer = EnvDrawer(env_kwargs)
+    imaginers: dict[str, Any] = {}
+    for name in args.imaginers.split(","):
+        imaginers[name] = RuleImaginer(drawer) if name == "rule" else GoalImaginer(name)
+    seg_model = imaginers.get("ours") or GoalImaginer("pix2pix")
+    shapes = model_shapes(env.scene)
+    table = env.config.table
+    w, h = seg_model.size
+    cid = env.scene.camera_ids["top"]
+    rows: dict[str, list[dict]] = {}
+    times: dict[str, list[float]] = {}
+    for k in tqdm(range(args.scenes), desc="perception"):
+        env.reset(seed=20000 + k)
+        names = list(env.object_names)
+        truth = np.array([(q[0], q[1], quat_yaw(q[3:])) for q in env.object_poses()])
+        cam = Camera.of(env.model, env.data, cid, w, h)
+        dcam = Camera.of(env.model, env.data, cid, 512, 384)
+        img = env.render_images("top", w, h, ("rgb", "segmentation"))
+        depth = env.render_images("top", 512, 384, ("depth",))["depth"]
+        true_seg = img["segmentation"][0].astype(np.uint8)
+        for seg_name, segment in (("learned", seg_model.segment_rgb), ("true", lambda _r, s=true_seg: s)):
+            for use_depth in (True, False):
+                reader = TableReader(segment, cam, table, seg_model.object_area, shapes, dcam if use_depth else None)
+                t0 = time.perf_counter()
+                _, est = reader.read(img["rgb"], depth if use_depth else None)
+                key = f"messy, {seg_name} segmentation, {'depth' if use_depth else 'RGB mask'}"
+                times.setdefault(key, []).append(time.perf_counter() - t0)
+                rows.setdefault(key, []).extend(score(names, [(e.name, e.pose) for e in est], truth, shapes))
+        counts = dict(Counter(names))
+        goals = np.asarray(env.goal_poses)
+        rgb_messy = img["rgb"]
+        env.arrange(env.goal_poses)
+        tidy = env.render_images("top", w, h, ("rgb", "segmentation"))
+        estimator = TableReader(seg_model.segment_rgb, cam, table, seg_model.object_area, shapes).image
+        for key, mask in (
+            ("tidy, true mask", tidy["segmentation"][0].astype(np.uint8)),
+            ("tidy, segmented RGB", seg_model.segment_rgb(tidy["rgb"])),
+            *((f"imagined by {n}", im.imagine(rgb_messy).tidy_mask) for n, im in imaginers.items()),
+        ):
+            t = goal_targets(mask, estimator, table, counts)
+            rows.setdefault(key, []).extend(score(names, list(zip(t.names, t.poses, strict=True)), goals, shapes))
+            rows.setdefault(key + ", count-consistent goals only", [])
+            if t.count_consistent:
+                rows[key + ", count-consistent goals only"].extend(
+                    score(names, list(zip(t.names, t.poses, strict=True)), goals, shapes)
+                )
+    drawer.close()
+    env.close()
+    table_rows = {k: summary(v) for k, v in rows.items() if v}
+    for k, v in times.items():
+        table_rows[k]["seconds_per_image"] = float(np.median(v))
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "results.json").write_text(json.dumps({"scenes": args.scenes, "summary": table_rows}, indent=1))
+    info = machine()
+    lines = [
+        "## Pose estimation (geometric estimator, top camera)",
+        "",
+        f"Command: `python {' '.join(sys.argv)}`  ",
+        f"Machine: {info['cpu']}, {info['cores']} cores. {args.scenes} fresh YCB scenes (seeds 20000+), 4-8 objects. "
+        "Messy rows are against the true poses, tidy and imagined rows against the env's canonical goal "
+        "(imagined goals read with the table's true counts; the matching repairs what they add or drop). "
+        "Detected: matched within 3 cm. Yaw modulo a half turn (cans have none). ADD over the model's hull "
+        "points (ADD-S for cans; for the others the nearer of the pose and its half turn). Per-object records: `benchmarks/results/perception/results.json`.",
+        "",
+        "| image | objects | detected | position error, median | yaw error, median | ADD, median | ADD < 2 cm |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for k, s in table_rows.items():
+        lines.append(
+            f"| {k} | {s['objects']} | {s['detection_rate']:.1%} | {s['position_cm_median']:.2f} cm "
+            f"| {s['yaw_deg_median']:.1f} deg | {s['add_cm_median']:.2f} cm | {s['add_under_2cm']:.0%} |"
+        )
+    body = "\n".join(lines) + "\n"
+    replace_section(Path(__file__).resolve().parent / "RESULTS.md", "perception", body)
+    print(body)
+
+
+if __name__ == "__main__":
+    main()

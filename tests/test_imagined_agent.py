@@ -1,0 +1,126 @@
+"""The imagined-goal agent tidies a real-mesh table end to end, without reading the goal or the
+objects' state from the simulator."""
+
+from __future__ import annotations
+
+import sys
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from fetch_tidy.agents.imagined import ImaginedConfig, ImaginedGoalAgent
+from fetch_tidy.agents.pick_place import PickPlaceConfig
+from fetch_tidy.agents.tidy_loop import LoopConfig
+from fetch_tidy.errors import ConfigError
+from fetch_tidy.judge import judge_arrangement
+
+#: What the env knows that a robot does not: the episode's objects, their poses, and the goal.
+SECRETS = ("object_poses", "goal_poses", "object_names", "_desired", "_success", "_pose_idx", "_object_classes")
+
+
+class Blind(gym.Wrapper):
+    """Steps return no observation and no info: no goal, no object state, no success flags."""
+
+    def step(self, action: Any) -> tuple[dict[str, Any], float, bool, bool, dict[str, Any]]:
+        _, _, terminated, truncated, _ = self.env.step(action)
+        return {}, 0.0, terminated, truncated, {}
+
+
+def _seal(core: Any) -> None:
+    """Make every secret of ``core`` (and sim segmentation renders) raise when read from outside
+    the env's own module; the env itself keeps working."""
+
+    def inside() -> bool:
+        return sys._getframe(2).f_globals.get("__name__", "").startswith("fetch_tidy.envs")
+
+    def guarded(name: str) -> property:
+        def get(self: Any) -> Any:
+            if not inside():
+                raise AssertionError(f"the agent read the simulator's {name}")
+            value = self.__dict__.get("sealed:" + name)
+            return getattr(super(sealed, self), name) if value is None else value
+
+        def put(self: Any, value: Any) -> None:
+            self.__dict__["sealed:" + name] = value
+
+        return property(get, put)
+
+    base = type(core)
+    attrs: dict[str, Any] = {}
+    for name in SECRETS:
+        if name in core.__dict__:
+            core.__dict__["sealed:" + name] = core.__dict__.pop(name)
+        attrs[name] = guarded(name)
+
+    def render_images(self: Any, camera: str, width: int, height: int, modalities: tuple[str, ...] = ("rgb",)) -> Any:
+        if "segmentation" in modalities and not sys._getframe(1).f_globals.get("__name__", "").startswith(
+            "fetch_tidy.envs"
+        ):
+            raise AssertionError("the agent asked the simulator for a segmentation")
+        return base.render_images(self, camera, width, height, modalities)
+
+    attrs["render_images"] = render_images
+    sealed = type("Sealed" + base.__name__, (base,), attrs)
+    core.__class__ = sealed
+
+
+@pytest.fixture(scope="module")
+def episode(ycb_dir):
+    env = gym.make("FetchTidy-v0", object_set="ycb", ycb_dir=str(ycb_dir), control="joint", max_episode_steps=6000)
+    env.reset(seed=3, options={"objects": ["003_cracker_box", "005_tomato_soup_can", "009_gelatin_box"]})
+    core = env.unwrapped
+    names, goals = list(core.object_names), core.goal_poses.copy()
+    _seal(core)
+    agent = ImaginedGoalAgent(seed=3)
+    try:
+        report = agent.run_episode(Blind(env), {})
+    finally:
+        agent.close()
+    core.__class__ = type(core).__mro__[1]  # unsealed, for the judge
+    for name in SECRETS:
+        if "sealed:" + name in core.__dict__:
+            core.__dict__[name] = core.__dict__.pop("sealed:" + name)
+    yield core, names, goals, report, agent
+    env.close()
+
+
+def test_the_agent_tidies_a_real_table_without_the_goal_or_the_object_state(episode):
+    core, names, goals, report, _ = episode
+    verdict = judge_arrangement(names, core.object_poses(), goals, core.config.table)
+    assert verdict.success, [(m.name, m.reason) for m in report.moves if not m.placed]
+    assert sorted(report.extra["perceived_objects"]) == sorted(names)
+    assert report.extra["goal_count_consistent"]
+
+
+def test_its_targets_come_from_the_imagined_image_and_are_near_the_canonical_goal(episode):
+    _, names, goals, _, agent = episode
+    im = agent.last
+    assert im is not None and im.tidy_mask.shape == im.rgb.shape[:2]
+    for name, target in zip(im.names, im.goals, strict=True):
+        same = [g for n, g in zip(names, goals, strict=True) if n == name]
+        assert min(np.linalg.norm(np.asarray(g[:2]) - target[:2]) for g in same) < 0.02
+
+
+def test_the_seal_catches_a_peek(ycb_dir):
+    env = gym.make("FetchTidy-v0", object_set="proxy", control="joint")
+    env.reset(seed=0)
+    core = env.unwrapped
+    _seal(core)
+    env.step(env.action_space.sample())  # the env itself still reads its secrets
+    for name in ("object_poses", "goal_poses", "object_names"):
+        with pytest.raises(AssertionError, match="read the simulator"):
+            getattr(core, name)
+    with pytest.raises(AssertionError, match="segmentation"):
+        core.render_images("top", 32, 24, ("segmentation",))
+    env.close()
+
+
+def test_bad_settings_are_refused():
+    with pytest.raises(ConfigError, match="imaginer"):
+        ImaginedConfig(imaginer="dream")
+    with pytest.raises(ConfigError, match="attach"):
+        ImaginedConfig(loop=LoopConfig(skill=PickPlaceConfig(grasp="attach")))
+    with pytest.raises(ConfigError, match="initial_poses"):
+        ImaginedConfig(initial_poses="oracle")
