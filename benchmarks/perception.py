@@ -181,7 +181,8 @@ def main() -> None:
         "Messy rows are against the true poses, tidy and imagined rows against the env's canonical goal "
         "(imagined goals read with the table's true counts; the matching repairs what they add or drop). "
         "Detected: matched within 3 cm. Yaw modulo a half turn (cans have none). ADD over the model's hull "
-        "points (ADD-S for cans; for the others the nearer of the pose and its half turn). Per-object records: `benchmarks/results/perception/results.json`.",
+        "points (ADD-S for cans; for the others the nearer of the pose and its half turn). "
+        "Per-object records: `benchmarks/results/perception/results.json`.",
         "",
         "| image | objects | detected | position error, median | yaw error, median | ADD, median | ADD < 2 cm |",
         "|---|---|---|---|---|---|---|",
