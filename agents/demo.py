@@ -51,7 +51,7 @@ def palette() -> npt.NDArray[np.uint8]:
 
 
 def _fit(img: npt.NDArray[np.uint8], size: tuple[int, int]) -> npt.NDArray[np.uint8]:
-    return cv2.resize(img, size, interpolation=cv2.INTER_NEAREST)
+    return np.asarray(cv2.resize(img, size, interpolation=cv2.INTER_NEAREST), dtype=np.uint8)
 
 
 def _label(img: npt.NDArray[np.uint8], text: str) -> npt.NDArray[np.uint8]:
@@ -90,13 +90,13 @@ def run_demo(
     kwargs = {"control": "joint", "max_episode_steps": int(90.0 / 0.04) * 8, **(env_kwargs or {})}
     if out is not None:
         kwargs.update(render_mode="rgb_array", render_size=VIEW)
-    env = gym.make("FetchTidy-v0", **kwargs)
+    env: Any = gym.make("FetchTidy-v0", **kwargs)
     agent = ImaginedGoalAgent(config, seed=seed)
     frames: list[npt.NDArray[np.uint8]] = []
     try:
         options = {"n_objects": n_objects} if n_objects else None
         obs, _ = env.reset(seed=seed, options=options)
-        core = env.unwrapped
+        core: Any = env.unwrapped
         count = [0]
 
         def on_step(obs: dict[str, Any], info: dict[str, Any]) -> None:

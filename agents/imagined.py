@@ -23,10 +23,12 @@ import time
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+import torch
 from scipy.optimize import linear_sum_assignment
 
 from fetch_tidy.agents.base import EpisodeReport
@@ -38,15 +40,16 @@ from fetch_tidy.geometry import quat_yaw, yaw_quat
 from fetch_tidy.motion.ik import ArmIK
 from fetch_tidy.perception.camera import Camera
 from fetch_tidy.perception.geometric import ObjectEstimate, model_shapes
-from fetch_tidy.perception.matching import GoalTargets, assign_targets, goal_targets
+from fetch_tidy.perception.matching import GoalTargets, assign_targets, goal_targets, targets_from_estimates
 from fetch_tidy.perception.reader import TableReader
 from fetch_tidy.scene.catalog import object_info
 from fetch_tidy.scene.tidy import ARRANGEMENTS, TidyStyle
 
 #: Goal imaginers the agent can use.
 IMAGINERS = ("rule", "ours", "no_latent", "pix2pix", "cyclegan")
-#: Pose estimators the agent can use.
-ESTIMATORS = ("geometric",)
+#: How target poses are read from the imagined goal: silhouettes of its mask, or the DOPE-style
+#: network on its RGB (belief maps + EPnP).
+ESTIMATORS = ("geometric", "dope")
 #: Where the initial object poses come from.
 INITIAL_POSES = ("perceived", "simulator")
 #: A resting object's estimate updates the belief only when at most this share of its silhouette is hidden.
@@ -62,7 +65,9 @@ class ImaginedConfig:
     Attributes:
         imaginer: goal imaginer, one of :data:`IMAGINERS` (``rule``: segment, count, draw the tidy
             rule; the learned ones as in :class:`~fetch_tidy.imagine.imaginer.GoalImaginer`).
-        estimator: pose estimator, one of :data:`ESTIMATORS`.
+        estimator: how target poses are read from the imagined goal, one of :data:`ESTIMATORS`
+            (``geometric``: the mask's silhouettes; ``dope``: the DOPE-style network on the imagined
+            RGB). The table itself is always read by the geometric estimator (``depth`` says how).
         initial_poses: ``perceived`` (camera, the default) or ``simulator`` (privileged variant).
         style: the tidy style asked for (``rows``, ``columns``; ``size`` only with ``rule``).
         weights: folder of model weights (None: the shipped ones).
@@ -136,6 +141,7 @@ class ImaginedGoalAgent:
         self._imaginer: Any = None
         self._drawer: Any = None
         self._shapes: dict[str, npt.NDArray[np.float64]] | None = None
+        self._keypoint_net: Any = None
         #: What the last episode saw and imagined.
         self.last: Imagination | None = None
 
@@ -170,6 +176,15 @@ class ImaginedGoalAgent:
                 raise ConfigError(f"style={cfg.style!r}: the learned imaginers know rows and columns")
             self._imaginer = GoalImaginer(cfg.imaginer, cfg.weights, cfg.style)
         return self._imaginer
+
+    def _keypoints(self, imaginer: Any, cam: Camera, table_height: float) -> Any:
+        from fetch_tidy.imagine.weights import SHIPPED, load_weights
+        from fetch_tidy.perception.keypoints import KeypointEstimator
+
+        if self._keypoint_net is None:
+            root = SHIPPED if self.config.weights is None else Path(self.config.weights)
+            self._keypoint_net, _ = load_weights(root / "keypoints.pt", "keypoints", torch.device("cpu"))
+        return KeypointEstimator(self._keypoint_net, imaginer.segment_rgb, cam, table_height)
 
     def close(self) -> None:
         """Free the rule imaginer's drawing env."""
@@ -231,7 +246,12 @@ class ImaginedGoalAgent:
         goal = imaginer.imagine(rgb)
         t_imagine = time.perf_counter() - t2
         counts = dict(Counter(names))
-        targets = goal_targets(goal.tidy_mask, est, table, counts, TidyStyle(arrangement=cfg.style))
+        style = TidyStyle(arrangement=cfg.style)
+        if cfg.estimator == "dope":
+            found_goal = self._keypoints(imaginer, cam, table.height).estimate(goal.tidy_rgb, goal.tidy_mask)
+            targets = targets_from_estimates(found_goal, table, counts, style)
+        else:
+            targets = goal_targets(goal.tidy_mask, est, table, counts, style)
         goals = assign_targets(names, initial[:, :2], targets)
         no_target = np.isnan(goals).any(axis=1)
         goals[no_target] = initial[no_target]  # nothing to aim for: it stays

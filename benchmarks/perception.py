@@ -106,15 +106,20 @@ def main() -> None:
     p.add_argument("--scenes", type=int, default=60)
     p.add_argument("--imaginers", default="rule,ours,no_latent,pix2pix,cyclegan")
     p.add_argument("--out", type=Path, default=Path("benchmarks/results/perception"))
+    p.add_argument("--keypoints", type=Path, default=None, help="DOPE-style weights (default: the shipped ones)")
     args = p.parse_args()
+
+    import torch
 
     from fetch_tidy.envs import FetchTidyEnv
     from fetch_tidy.envs.tidy_drawer import EnvDrawer
     from fetch_tidy.imagine.imaginer import GoalImaginer
     from fetch_tidy.imagine.rule_based import RuleImaginer
+    from fetch_tidy.imagine.weights import SHIPPED, load_weights
     from fetch_tidy.perception.camera import Camera
     from fetch_tidy.perception.geometric import model_shapes
-    from fetch_tidy.perception.matching import goal_targets
+    from fetch_tidy.perception.keypoints import KeypointEstimator
+    from fetch_tidy.perception.matching import goal_targets, targets_from_estimates
     from fetch_tidy.perception.reader import TableReader
 
     env_kwargs = {"object_set": "ycb", "ycb_dir": args.ycb_dir, "control": "joint", "arm_start": "tucked"}
@@ -130,6 +135,7 @@ def main() -> None:
     cid = env.scene.camera_ids["top"]
     rows: dict[str, list[dict]] = {}
     times: dict[str, list[float]] = {}
+    kp_net, _ = load_weights(args.keypoints or SHIPPED / "keypoints.pt", "keypoints", torch.device("cpu"))
     for k in tqdm(range(args.scenes), desc="perception"):
         env.reset(seed=20000 + k)
         names = list(env.object_names)
@@ -147,12 +153,28 @@ def main() -> None:
                 key = f"messy, {seg_name} segmentation, {'depth' if use_depth else 'RGB mask'}"
                 times.setdefault(key, []).append(time.perf_counter() - t0)
                 rows.setdefault(key, []).extend(score(names, [(e.name, e.pose) for e in est], truth, shapes))
+        dope = KeypointEstimator(kp_net, seg_model.segment_rgb, cam, table.height)
+        t0 = time.perf_counter()
+        est_d = dope.estimate(img["rgb"])
+        times.setdefault("messy, DOPE-style, RGB", []).append(time.perf_counter() - t0)
+        rows.setdefault("messy, DOPE-style, RGB", []).extend(
+            score(names, [(e.name, e.pose) for e in est_d], truth, shapes)
+        )
         counts = dict(Counter(names))
         goals = np.asarray(env.goal_poses)
         rgb_messy = img["rgb"]
         env.arrange(env.goal_poses)
         tidy = env.render_images("top", w, h, ("rgb", "segmentation"))
         estimator = TableReader(seg_model.segment_rgb, cam, table, seg_model.object_area, shapes).image
+        goals_rgb = {"tidy, true RGB": (tidy["rgb"], None)}
+        for n, im in imaginers.items():
+            g = im.imagine(rgb_messy)
+            goals_rgb[f"imagined by {n}"] = (g.tidy_rgb, g.tidy_mask)
+        for key, (rgb_goal, mask_goal) in goals_rgb.items():
+            t = targets_from_estimates(dope.estimate(rgb_goal, mask_goal), table, counts)
+            rows.setdefault(key + ", DOPE-style", []).extend(
+                score(names, list(zip(t.names, t.poses, strict=True)), goals, shapes)
+            )
         for key, mask in (
             ("tidy, true mask", tidy["segmentation"][0].astype(np.uint8)),
             ("tidy, segmented RGB", seg_model.segment_rgb(tidy["rgb"])),

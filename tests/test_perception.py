@@ -80,3 +80,25 @@ def test_mask_of_the_wrong_size_is_refused(env):
     cam = Camera.of(env.model, env.data, env.scene.camera_ids["top"], 128, 96)
     with pytest.raises(ValueError, match="need"):
         GeometricEstimator(cam, env.config.table.height).estimate(np.zeros((48, 64), np.uint8))
+
+
+def test_dope_decoding_recovers_poses_from_perfect_maps(env):
+    """Belief maps and fields rendered from the true key points, decoded and solved by EPnP."""
+    import torch
+
+    from fetch_tidy.perception.keypoints import KeypointEstimator, project_keypoints, render_targets
+
+    env.reset(seed=1)
+    w, h = 128, 96
+    cam = Camera.of(env.model, env.data, env.scene.camera_ids["top"], w, h)
+    truth = env.object_poses()
+    maps = render_targets([project_keypoints(n, p, cam.K, cam.T) for n, p in zip(env.object_names, truth)], (w, h))
+    mask = env.render_images("top", w, h, ("segmentation",))["segmentation"][0].astype(np.uint8)
+    est = KeypointEstimator(lambda x: torch.from_numpy(maps)[None], lambda rgb: mask, cam, env.config.table.height)
+    found = est.estimate(np.zeros((h, w, 3), np.uint8))
+    assert len(found) >= len(truth) - 1  # two centroids closer than a pixel or two may merge
+    errors = []
+    for e in found:
+        idx = [i for i, n in enumerate(env.object_names) if n == e.name]
+        errors.append(min(np.linalg.norm(e.pose[:2] - truth[i, :2]) for i in idx))
+    assert np.median(errors) < 0.01

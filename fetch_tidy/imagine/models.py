@@ -134,12 +134,27 @@ class Translator(nn.Module):
         return to_unit(torch.tanh(out))
 
 
+class KeypointNet(nn.Module):
+    """RGB (B, 3, H, W) in [0, 1] -> DOPE-style maps (B, 25, H, W): nine belief maps (cuboid corners,
+    centroid) and an (x, y) corner-to-centroid field per corner (see :mod:`fetch_tidy.perception.keypoints`)."""
+
+    def __init__(self, ngf: int = 16, depth: int = 4) -> None:
+        super().__init__()
+        self.net = UNet(3, 25, ngf=ngf, depth=depth)
+
+    def forward(self, rgb: torch.Tensor) -> torch.Tensor:
+        out = self.net(to_signed(rgb))
+        assert isinstance(out, torch.Tensor)
+        return out
+
+
 #: Inference network class of each kind of weights file.
 MODEL_CLASSES: dict[str, type[nn.Module]] = {
     "segmenter": Segmenter,
     "arranger": Arranger,
     "texture": TextureRestorer,
     "translator": Translator,
+    "keypoints": KeypointNet,
 }
 
 

@@ -14,11 +14,12 @@ _TRAINERS = {
     "texture": "fetch_tidy.imagine.train_texture:TextureTrainer",
     "pix2pix": "fetch_tidy.imagine.train_baselines:Pix2PixTrainer",
     "cyclegan": "fetch_tidy.imagine.train_baselines:CycleGANTrainer",
+    "keypoints": "fetch_tidy.imagine.train_keypoints:KeypointTrainer",
 }
 
 
-#: Stage names, in pipeline order, then the baselines.
-STAGES = ("segment", "arrange", "texture", "pix2pix", "cyclegan")
+#: Stage names, in pipeline order, then the baselines, then the DOPE-style pose network.
+STAGES = ("segment", "arrange", "texture", "pix2pix", "cyclegan", "keypoints")
 
 #: One line per stage, for the command line's help.
 STAGE_HELP = {
@@ -27,6 +28,7 @@ STAGE_HELP = {
     "texture": "tidy mask + messy RGB -> tidy RGB (swapping autoencoder + co-occurrence D)",
     "pix2pix": "baseline: messy RGB -> tidy RGB directly (U-Net + PatchGAN)",
     "cyclegan": "baseline: messy <-> tidy RGB, unpaired (CycleGAN)",
+    "keypoints": "pose estimation: RGB -> DOPE-style cuboid belief maps and corner fields",
 }
 
 

@@ -80,7 +80,8 @@ def to_unit(x: torch.Tensor) -> torch.Tensor:
 class StyledPairs:
     """The pairs of one split of several dataset folders, each with its tidy style (from its manifest).
 
-    Item ``k`` is the :class:`PairDataset` item plus ``style`` (int index into :data:`ARRANGEMENTS`).
+    Item ``k`` is the :class:`PairDataset` item plus ``style`` (int index into :data:`ARRANGEMENTS`)
+    and ``part`` (which folder it came from).
     """
 
     def __init__(self, roots: Sequence[str | Path], split: str, view: str) -> None:
@@ -101,6 +102,7 @@ class StyledPairs:
         part = int(np.searchsorted(self.offsets, k, side="right") - 1)
         item = self.parts[part][k - int(self.offsets[part])]
         item["style"] = self.styles[part]
+        item["part"] = part
         return item
 
 

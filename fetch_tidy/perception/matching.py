@@ -23,7 +23,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.optimize import linear_sum_assignment
 
-from fetch_tidy.perception.geometric import Blob, GeometricEstimator, split_blob, with_counts
+from fetch_tidy.perception.geometric import Blob, GeometricEstimator, ObjectEstimate, split_blob, with_counts
 from fetch_tidy.scene.catalog import object_info
 from fetch_tidy.scene.footprint import footprints_overlap
 from fetch_tidy.scene.table import Table
@@ -85,8 +85,50 @@ def goal_targets(
     poses = [np.asarray(e.pose, dtype=np.float64) for e in estimates]
     if square:
         poses = [_squared(estimator, n, p, b) for n, p, b in zip(names, poses, _parts(fixed), strict=True)]
-    for name in sorted(known):
-        for _ in range(known[name] - names.count(name)):
+    _add_missing(names, poses, known, table, style, fixes)
+    return GoalTargets(names, np.array(poses).reshape(-1, 3), dict(found), fixes)
+
+
+def targets_from_estimates(
+    estimates: Sequence[ObjectEstimate],
+    table: Table,
+    counts: dict[str, int],
+    style: TidyStyle = TidyStyle(),
+    square: bool = True,
+) -> GoalTargets:
+    """Targets for the objects ``counts`` from poses already estimated in a goal image (e.g. by the
+    DOPE-style estimator): per class the best-scored ones up to the count (extras **dropped**),
+    missing ones **added** beside their group; with ``square``, headings to the nearest table axis."""
+    found = Counter(e.name for e in estimates)
+    fixes: list[str] = []
+    names: list[str] = []
+    poses: list[npt.NDArray[np.float64]] = []
+    for name in sorted(set(found) | set(counts)):
+        mine = sorted((e for e in estimates if e.name == name), key=lambda e: -e.iou)
+        keep = mine[: counts.get(name, 0)]
+        if len(mine) > len(keep):
+            fixes.append(f"dropped {len(mine) - len(keep)} extra {name} target(s)")
+        for e in keep:
+            pose = np.asarray(e.pose, dtype=np.float64).copy()
+            if square and not object_info(name).symmetric:
+                pose[2] = round(pose[2] / (np.pi / 2)) * (np.pi / 2)
+            names.append(name)
+            poses.append(pose)
+    _add_missing(names, poses, counts, table, style, fixes)
+    return GoalTargets(names, np.array(poses).reshape(-1, 3), dict(found), fixes)
+
+
+def _add_missing(
+    names: list[str],
+    poses: list[npt.NDArray[np.float64]],
+    counts: dict[str, int],
+    table: Table,
+    style: TidyStyle,
+    fixes: list[str],
+) -> None:
+    """Add each object ``counts`` has and ``names`` lacks in a free spot beside its group (in place)."""
+    for name in sorted(counts):
+        for _ in range(counts[name] - names.count(name)):
             spot = free_spot(name, names, poses, table, style)
             if spot is None:
                 fixes.append(f"no free spot for a missing {name}; it stays where it is")
@@ -94,7 +136,6 @@ def goal_targets(
             fixes.append(f"added a missing {name} at ({spot[0]:.2f}, {spot[1]:.2f}) beside its group")
             names.append(name)
             poses.append(spot)
-    return GoalTargets(names, np.array(poses).reshape(-1, 3), dict(found), fixes)
 
 
 def _parts(blobs: list[Blob]) -> list[npt.NDArray[np.bool_]]:
