@@ -92,7 +92,9 @@ def test_dope_decoding_recovers_poses_from_perfect_maps(env):
     w, h = 128, 96
     cam = Camera.of(env.model, env.data, env.scene.camera_ids["top"], w, h)
     truth = env.object_poses()
-    maps = render_targets([project_keypoints(n, p, cam.K, cam.T) for n, p in zip(env.object_names, truth)], (w, h))
+    maps = render_targets(
+        [project_keypoints(n, p, cam.K, cam.T) for n, p in zip(env.object_names, truth, strict=True)], (w, h)
+    )
     mask = env.render_images("top", w, h, ("segmentation",))["segmentation"][0].astype(np.uint8)
     est = KeypointEstimator(lambda x: torch.from_numpy(maps)[None], lambda rgb: mask, cam, env.config.table.height)
     found = est.estimate(np.zeros((h, w, 3), np.uint8))
