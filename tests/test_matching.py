@@ -80,3 +80,25 @@ def test_free_spot_is_none_when_nothing_fits(tidy_view):
     assert free_spot(CANS[0], [], [], env.config.table) is not None
     crowded = [np.array([x, y, 0.0]) for x in np.arange(0.3, 1.1, 0.05) for y in np.arange(-0.7, 0.7, 0.05)]
     assert free_spot(CANS[0], [CANS[0]] * len(crowded), crowded, env.config.table) is None
+
+
+def test_estimated_targets_keep_the_best_up_to_the_count_and_add_the_missing(tidy_view):
+    from fetch_tidy.perception.geometric import ObjectEstimate
+    from fetch_tidy.perception.matching import targets_from_estimates
+
+    env, *_ = tidy_view
+    g = env.goal_poses
+    est = [
+        ObjectEstimate(CANS[0], g[0].copy(), 0.9, 0),
+        ObjectEstimate(CANS[0], g[1].copy(), 0.8, 0),
+        ObjectEstimate(CANS[0], g[2].copy(), 0.7, 0),
+        ObjectEstimate(CANS[0], g[1] + [0.2, 0.0, 0.0], 0.1, 0),  # a weak ghost: dropped
+        ObjectEstimate("003_cracker_box", g[3] + [0.0, 0.0, 0.1], 0.9, 0),  # turned 6 deg: squared
+    ]
+    t = targets_from_estimates(est, env.config.table, _counts(NAMES))
+    assert sorted(t.names) == sorted(NAMES)
+    assert any("dropped 1 extra 005_tomato_soup_can" in f for f in t.fixes)
+    assert sum("added a missing 009_gelatin_box" in f for f in t.fixes) == 1
+    box = t.poses[t.names.index("003_cracker_box")]
+    assert abs(box[2] - g[3, 2]) < 1e-9
+    assert not any(np.allclose(p[:2], g[1, :2] + [0.2, 0.0]) for p in t.poses)
