@@ -111,8 +111,11 @@ class KeypointEstimator:
         net: RGB (B, 3, H, W) in [0, 1] -> (B, N_CHANNELS, H, W) maps.
         segment: RGB image (H, W, 3) uint8 -> semantic mask (the object classes).
         cam: the camera at the network's image size.
-        table_height: height of the table top (reported poses stand on it).
+        table_height: height of the table top.
         threshold: smallest belief of a peak.
+        planar: refine EPnP's pose on the table plane: (x, y, yaw) of an upright object standing on
+            the table, least squares on the reprojection error from the EPnP pose (or, when that
+            is off the table, from the centroid's ray). False: EPnP's 6-DoF pose as it is.
     """
 
     net: Callable[[torch.Tensor], torch.Tensor]
@@ -120,6 +123,7 @@ class KeypointEstimator:
     cam: Camera
     table_height: float
     threshold: float = 0.3
+    planar: bool = True
 
     @torch.no_grad()
     def maps(self, rgb: npt.NDArray[np.uint8]) -> npt.NDArray[np.float32]:
@@ -165,7 +169,23 @@ class KeypointEstimator:
         r_world = R.T @ r_obj
         origin = R.T @ (tvec.ravel() - t)
         yaw = 0.0 if object_info(name).symmetric else math.atan2(r_world[1, 0], r_world[0, 0])
-        return np.array([origin[0], origin[1], yaw])
+        pose = np.array([origin[0], origin[1], yaw])
+        if self.planar:
+            if abs(origin[2] - self.table_height) > 0.05:  # EPnP lost the depth: start from the centroid's ray
+                pose[:2] = self.cam.ray_to_plane(img[0], self.table_height + object_info(name).height / 2)[:2]
+            pose = self._on_table(obj, img, pose)
+        return pose
+
+    def _on_table(self, obj: Array, img: Array, start: Array) -> Array:
+        """(x, y, yaw) minimising the reprojection error of an upright object standing on the table."""
+        from scipy.optimize import least_squares
+
+        def residual(p: Array) -> Array:
+            c, s = math.cos(p[2]), math.sin(p[2])
+            world = obj @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]).T + (p[0], p[1], self.table_height)
+            return (self.cam.project(world) - img).ravel()
+
+        return np.asarray(least_squares(residual, start, loss="soft_l1", f_scale=1.0).x)
 
 
 def _angle(p: Array, field: npt.NDArray[np.float32], c: Array) -> float:
