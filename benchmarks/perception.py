@@ -153,32 +153,31 @@ def main() -> None:
                 key = f"messy, {seg_name} segmentation, {'depth' if use_depth else 'RGB mask'}"
                 times.setdefault(key, []).append(time.perf_counter() - t0)
                 rows.setdefault(key, []).extend(score(names, [(e.name, e.pose) for e in est], truth, shapes))
-        dope = KeypointEstimator(kp_net, seg_model.segment_rgb, cam, table.height)
-        t0 = time.perf_counter()
-        est_d = dope.estimate(img["rgb"])
-        times.setdefault("messy, DOPE-style, RGB", []).append(time.perf_counter() - t0)
-        rows.setdefault("messy, DOPE-style, RGB", []).extend(
-            score(names, [(e.name, e.pose) for e in est_d], truth, shapes)
-        )
+        for planar in (False, True):
+            key = f"messy, DOPE-style, RGB, {'EPnP + table plane' if planar else 'EPnP 6-DoF'}"
+            dope = KeypointEstimator(kp_net, seg_model.segment_rgb, cam, table.height, planar=planar)
+            t0 = time.perf_counter()
+            est_d = dope.estimate(img["rgb"])
+            times.setdefault(key, []).append(time.perf_counter() - t0)
+            rows.setdefault(key, []).extend(score(names, [(e.name, e.pose) for e in est_d], truth, shapes))
         counts = dict(Counter(names))
         goals = np.asarray(env.goal_poses)
         rgb_messy = img["rgb"]
         env.arrange(env.goal_poses)
         tidy = env.render_images("top", w, h, ("rgb", "segmentation"))
         estimator = TableReader(seg_model.segment_rgb, cam, table, seg_model.object_area, shapes).image
+        imagined = {n: im.imagine(rgb_messy) for n, im in imaginers.items()}
         goals_rgb = {"tidy, true RGB": (tidy["rgb"], None)}
-        for n, im in imaginers.items():
-            g = im.imagine(rgb_messy)
-            goals_rgb[f"imagined by {n}"] = (g.tidy_rgb, g.tidy_mask)
+        goals_rgb.update({f"imagined by {n}": (g.tidy_rgb, g.tidy_mask) for n, g in imagined.items()})
         for key, (rgb_goal, mask_goal) in goals_rgb.items():
             t = targets_from_estimates(dope.estimate(rgb_goal, mask_goal), table, counts)
-            rows.setdefault(key + ", DOPE-style", []).extend(
+            rows.setdefault(key + ", DOPE-style (EPnP + table plane)", []).extend(
                 score(names, list(zip(t.names, t.poses, strict=True)), goals, shapes)
             )
         for key, mask in (
             ("tidy, true mask", tidy["segmentation"][0].astype(np.uint8)),
             ("tidy, segmented RGB", seg_model.segment_rgb(tidy["rgb"])),
-            *((f"imagined by {n}", im.imagine(rgb_messy).tidy_mask) for n, im in imaginers.items()),
+            *((f"imagined by {n}", g.tidy_mask) for n, g in imagined.items()),
         ):
             t = goal_targets(mask, estimator, table, counts)
             rows.setdefault(key, []).extend(score(names, list(zip(t.names, t.poses, strict=True)), goals, shapes))
