@@ -28,6 +28,8 @@ VARIANTS: dict[str, tuple[dict[str, Any], bool]] = {
     "oracle": ({"agent": "oracle"}, True),
     "rule": ({"agent": "imagined", "imaginer": "rule"}, True),
     "rule_rgb_only": ({"agent": "imagined", "imaginer": "rule", "depth": False}, False),
+    "rule_dope": ({"agent": "imagined", "imaginer": "rule", "estimator": "dope"}, False),
+    "rule_simulator_initial": ({"agent": "imagined", "imaginer": "rule", "initial_poses": "simulator"}, False),
     "ours": ({"agent": "imagined", "imaginer": "ours"}, False),
     "pix2pix": ({"agent": "imagined", "imaginer": "pix2pix"}, False),
     "cyclegan": ({"agent": "imagined", "imaginer": "cyclegan"}, False),
