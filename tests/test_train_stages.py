@@ -17,6 +17,7 @@ TINY = {
     "texture": {"ch": 16, "patch": 8, "n_refs": 2},
     "pix2pix": {"ngf": 4},
     "cyclegan": {"ngf": 4},
+    "keypoints": {"ngf": 4},
 }
 
 
