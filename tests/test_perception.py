@@ -104,3 +104,37 @@ def test_dope_decoding_recovers_poses_from_perfect_maps(env):
         idx = [i for i, n in enumerate(env.object_names) if n == e.name]
         errors.append(min(np.linalg.norm(e.pose[:2] - truth[i, :2]) for i in idx))
     assert np.median(errors) < 0.01
+
+
+def test_the_shipped_dope_style_network_recovers_tidy_poses(ycb_dir):
+    """On real-mesh tidy renders it finds at least 70 % of the objects within 3 cm (table-plane EPnP)."""
+    import torch
+
+    from fetch_tidy.imagine.imaginer import GoalImaginer
+    from fetch_tidy.imagine.weights import SHIPPED, load_weights
+    from fetch_tidy.perception.keypoints import KeypointEstimator
+
+    net, _ = load_weights(SHIPPED / "keypoints.pt", "keypoints", torch.device("cpu"))
+    seg = GoalImaginer("pix2pix")
+    env = FetchTidyEnv(object_set="ycb", ycb_dir=str(ycb_dir), control="joint", arm_start="tucked")
+    errors, total = [], 0
+    try:
+        for seed in range(40000, 40004):
+            env.reset(seed=seed)
+            env.arrange(env.goal_poses)
+            cam = Camera.of(env.model, env.data, env.scene.camera_ids["top"], 128, 96)
+            rgb = env.render_images("top", 128, 96, ("rgb",))["rgb"]
+            found = KeypointEstimator(net, seg.segment_rgb, cam, env.config.table.height).estimate(rgb)
+            truth = env.object_poses()
+            total += len(truth)
+            for name in set(env.object_names):
+                idx = [i for i, n in enumerate(env.object_names) if n == name]
+                est = [e for e in found if e.name == name]
+                if est:
+                    cost = np.array([[np.linalg.norm(e.pose[:2] - truth[i, :2]) for i in idx] for e in est])
+                    r, c = linear_sum_assignment(cost)
+                    errors += cost[r, c].tolist()
+    finally:
+        env.close()
+    near = [e for e in errors if e < 0.03]
+    assert len(near) >= 0.7 * total and np.median(near) < 0.015
