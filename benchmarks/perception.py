@@ -201,7 +201,8 @@ def main() -> None:
         f"Machine: {info['cpu']}, {info['cores']} cores. {args.scenes} fresh YCB scenes (seeds 20000+), 4-8 objects. "
         "Messy rows are against the true poses, tidy and imagined rows against the env's canonical goal "
         "(imagined goals read with the table's true counts; the matching repairs what they add or drop). "
-        "Detected: matched within 3 cm; the errors are over the detected objects. Yaw modulo a half turn (cans have none). ADD over the model's hull "
+        "Detected: matched within 3 cm; the errors are over the detected objects. "
+        "Yaw modulo a half turn (cans have none). ADD over the model's hull "
         "points (ADD-S for cans; for the others the nearer of the pose and its half turn). "
         "Per-object records: `benchmarks/results/perception/results.json`.",
         "",
