@@ -23,16 +23,17 @@ from fetch_tidy.agents.benchmark import BenchmarkConfig, run_benchmark  # noqa: 
 
 BARS = {"success": 0.80, "gap": 0.10, "target_m": 0.02, "wall_s": 90.0}
 
-#: name -> (agent settings, main run?)
-VARIANTS: dict[str, tuple[dict[str, Any], bool]] = {
-    "oracle": ({"agent": "oracle"}, True),
-    "rule": ({"agent": "imagined", "imaginer": "rule"}, True),
-    "rule_rgb_only": ({"agent": "imagined", "imaginer": "rule", "depth": False}, False),
-    "rule_dope": ({"agent": "imagined", "imaginer": "rule", "estimator": "dope"}, False),
-    "rule_simulator_initial": ({"agent": "imagined", "imaginer": "rule", "initial_poses": "simulator"}, False),
-    "ours": ({"agent": "imagined", "imaginer": "ours"}, False),
-    "pix2pix": ({"agent": "imagined", "imaginer": "pix2pix"}, False),
-    "cyclegan": ({"agent": "imagined", "imaginer": "cyclegan"}, False),
+#: name -> (agent settings, main run?, most episodes of a variant run (None: --variant-episodes))
+VARIANTS: dict[str, tuple[dict[str, Any], bool, int | None]] = {
+    "oracle": ({"agent": "oracle"}, True, None),
+    "rule": ({"agent": "imagined", "imaginer": "rule"}, True, None),
+    "rule_rgb_only": ({"agent": "imagined", "imaginer": "rule", "depth": False}, False, None),
+    "rule_dope": ({"agent": "imagined", "imaginer": "rule", "estimator": "dope"}, False, None),
+    "rule_simulator_initial": ({"agent": "imagined", "imaginer": "rule", "initial_poses": "simulator"}, False, None),
+    "ours": ({"agent": "imagined", "imaginer": "ours"}, False, None),
+    # Their imagined goals hold almost none of the table's objects (see the perception table): fewer seeds.
+    "pix2pix": ({"agent": "imagined", "imaginer": "pix2pix"}, False, 10),
+    "cyclegan": ({"agent": "imagined", "imaginer": "cyclegan"}, False, 10),
 }
 
 
@@ -55,9 +56,9 @@ def main() -> None:
     for name in args.variants.split(","):
         if name not in VARIANTS:
             raise SystemExit(f"unknown variant {name!r}; allowed: {', '.join(VARIANTS)}")
-        settings, main_run = VARIANTS[name]
+        settings, main_run, cap = VARIANTS[name]
         cfg = BenchmarkConfig(
-            episodes=args.episodes if main_run else min(args.episodes, args.variant_episodes),
+            episodes=args.episodes if main_run else min(args.episodes, cap or args.variant_episodes),
             seed=args.seed,
             objects=(4, 8),
             object_set="ycb",
