@@ -14,15 +14,11 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import machine, replace_section  # noqa: E402
+from common import machine, mark, replace_section  # noqa: E402
 
 from fetch_tidy.agents.benchmark import BenchmarkConfig, run_benchmark  # noqa: E402
 
 BARS = {"success": 0.90, "placement": 0.98, "plan_median_ms": 30.0, "plan_p95_ms": 300.0, "wall_6_s": 60.0}
-
-
-def _mark(ok: bool) -> str:
-    return "✓" if ok else "✗"
 
 
 def main() -> None:
@@ -73,19 +69,19 @@ def main() -> None:
     for object_set, grasp, s in rows:
         six = s["by_object_count"].get("6")
         wall6 = (
-            f"{six['episode_wall_time_median_s']:.1f} s {_mark(six['episode_wall_time_median_s'] <= BARS['wall_6_s'])}"
+            f"{six['episode_wall_time_median_s']:.1f} s {mark(six['episode_wall_time_median_s'] <= BARS['wall_6_s'])}"
             if six
             else "n/a"
         )
         bar = grasp == "physical"
-        ok_s = _mark(s["arrangement_success_rate"] >= BARS["success"]) if bar else ""
-        ok_p = _mark(s["object_placement_rate"] >= BARS["placement"]) if bar else ""
+        ok_s = mark(s["arrangement_success_rate"] >= BARS["success"]) if bar else ""
+        ok_p = mark(s["object_placement_rate"] >= BARS["placement"]) if bar else ""
         med, p95 = s["planning_time_median_s"] * 1e3, s["planning_time_p95_s"] * 1e3
         lines.append(
             f"| {object_set} | {grasp} | {s['episodes']} "
             f"| {s['arrangement_success_rate']:.0%} {ok_s} | {s['object_placement_rate']:.1%} {ok_p} "
             f"| {s['pick_success_rate']:.1%} "
-            f"| {med:.1f} ms {_mark(med <= BARS['plan_median_ms'])} | {p95:.0f} ms {_mark(p95 <= BARS['plan_p95_ms'])} "
+            f"| {med:.1f} ms {mark(med <= BARS['plan_median_ms'])} | {p95:.0f} ms {mark(p95 <= BARS['plan_p95_ms'])} "
             f"| {wall6} |"
         )
     lines.append("")

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import machine, replace_section  # noqa: E402
+from common import machine, mark, replace_section  # noqa: E402
 
 from fetch_tidy.agents.benchmark import BenchmarkConfig, run_benchmark  # noqa: E402
 
@@ -35,10 +35,6 @@ VARIANTS: dict[str, tuple[dict[str, Any], bool, int | None]] = {
     "pix2pix": ({"agent": "imagined", "imaginer": "pix2pix"}, False, 10),
     "cyclegan": ({"agent": "imagined", "imaginer": "cyclegan"}, False, 10),
 }
-
-
-def _mark(ok: bool) -> str:
-    return "✓" if ok else "✗"
 
 
 def main() -> None:
@@ -112,18 +108,18 @@ def _table(runs: dict[str, dict[str, Any]], command: str, workers: int) -> str:
         main_run = VARIANTS[name][1] and name != "oracle"
         oracle = _oracle_on(runs, eps)
         succ = s["arrangement_success_rate"]
-        ok = f" {_mark(succ >= BARS['success'])}" if main_run else ""
+        ok = f" {mark(succ >= BARS['success'])}" if main_run else ""
         gap = "" if oracle is None or name == "oracle" else f"{oracle:.0%}"
         if main_run and oracle is not None:
-            gap += f" {_mark(oracle - succ <= BARS['gap'])}"
+            gap += f" {mark(oracle - succ <= BARS['gap'])}"
         walls = [e["episode_wall_time_s"] for e in eps]
         wall = f"{s['episode_wall_time_median_s']:.0f} / {max(walls):.0f} s"
         if main_run:
-            wall += f" {_mark(max(walls) <= BARS['wall_s'])}"
+            wall += f" {mark(max(walls) <= BARS['wall_s'])}"
         if "perception_count_rate" in s:
             tgt = s["target_position_error_median_m"]
             staged = f"{s['perception_count_rate']:.0%} | {s['goal_count_consistency']:.0%} | {tgt * 100:.2f} cm" + (
-                f" {_mark(tgt <= BARS['target_m'])}" if main_run else ""
+                f" {mark(tgt <= BARS['target_m'])}" if main_run else ""
             )
         else:
             staged = "- | - | -"

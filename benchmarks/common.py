@@ -13,6 +13,11 @@ from typing import Any
 PACKAGES = ("fetch-tidy", "mujoco", "gymnasium", "mink", "numpy", "torch")
 
 
+def mark(ok: bool) -> str:
+    """A bar's mark in a results table: met or not."""
+    return "✓" if ok else "✗"
+
+
 def machine() -> dict[str, Any]:
     """CPU, core count, Python and package versions of this run."""
     cpu = platform.processor()
