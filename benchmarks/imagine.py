@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import machine, replace_section, write_json  # noqa: E402
+from common import machine, mark, replace_section, write_json  # noqa: E402
 
 from fetch_tidy.cli import main as cli  # noqa: E402
 from fetch_tidy.data.shards import read_manifest  # noqa: E402
@@ -36,18 +36,14 @@ CARD_METHODS = {
 }
 
 
-def _mark(ok: bool) -> str:
-    return "✓" if ok else "✗"
-
-
 def bars_table(summary: dict[str, Any]) -> list[str]:
     """The bars of the goal-imagination issue, measured."""
     ours = summary["ours"]
     rows = [
-        ("segmentation mIoU", f"{ours['seg_miou']:.3f} {_mark(ours['seg_miou'] >= BARS['seg_miou'])}", ">= 0.90"),
+        ("segmentation mIoU", f"{ours['seg_miou']:.3f} {mark(ours['seg_miou'] >= BARS['seg_miou'])}", ">= 0.90"),
         (
             "ours: count consistency",
-            f"{100 * ours['count_consistency']:.1f} % {_mark(ours['count_consistency'] >= BARS['count_consistency'])}",
+            f"{100 * ours['count_consistency']:.1f} % {mark(ours['count_consistency'] >= BARS['count_consistency'])}",
             ">= 95 %",
         ),
     ]
@@ -59,12 +55,12 @@ def bars_table(summary: dict[str, Any]) -> list[str]:
                 (
                     f"ours vs {other}: tidy mIoU, count consistency",
                     f"{ours['tidy_miou']:.3f} vs {o['tidy_miou']:.3f}, {100 * ours['count_consistency']:.1f} vs "
-                    f"{100 * o['count_consistency']:.1f} % {_mark(better)}",
+                    f"{100 * o['count_consistency']:.1f} % {mark(better)}",
                     "better on both",
                 )
             )
     lat = ours["latency_ms"]
-    rows.append(("ours: latency per image, CPU", f"{lat:.0f} ms {_mark(lat <= BARS['latency_ms'])}", "<= 100 ms"))
+    rows.append(("ours: latency per image, CPU", f"{lat:.0f} ms {mark(lat <= BARS['latency_ms'])}", "<= 100 ms"))
     return ["| measure | value | bar |", "|---|---|---|", *[f"| {a} | {b} | {c} |" for a, b, c in rows]]
 
 
