@@ -12,7 +12,7 @@ On fresh scenes (seeds from 20000, YCB, 4-8 objects, the ``top`` camera):
 
 Metrics per object: detection (matched within 3 cm), position error (cm), yaw error (degrees,
 modulo a half turn; cans have none) and ADD (cm; mean distance of the model's hull points, ADD-S
-for cans). Writes ``benchmarks/results/perception/results.json`` and the table in RESULTS.md.
+for cans). Writes the summary to ``benchmarks/results/perception/results.json`` and the table in RESULTS.md.
 """
 
 from __future__ import annotations
@@ -204,7 +204,7 @@ def main() -> None:
         "Detected: matched within 3 cm; the errors are over the detected objects. "
         "Yaw modulo a half turn (cans have none). ADD over the model's hull "
         "points (ADD-S for cans; for the others the nearer of the pose and its half turn). "
-        "Per-object records: `benchmarks/results/perception/results.json`.",
+        "Summary: `benchmarks/results/perception/results.json`.",
         "",
         "| image | objects | detected | position error, median | yaw error, median | ADD, median | ADD < 2 cm |",
         "|---|---|---|---|---|---|---|",
