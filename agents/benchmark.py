@@ -165,9 +165,7 @@ def _make_agent(cfg: BenchmarkConfig, seed: int) -> Any:
 
 def run_one(cfg: BenchmarkConfig, index: int, video_path: str | None) -> dict[str, Any]:
     """Run and judge episode ``index``; the per-episode record written to results.json."""
-    from fetch_tidy.agents.stages import failure_cause, stage_record
-    from fetch_tidy.judge import judge_arrangement
-    from fetch_tidy.tidiness import judge_tidiness
+    from fetch_tidy.agents.stages import failure_cause, judge_final, stage_record
     from fetch_tidy.video import write_mp4
 
     seed = cfg.episode_seed(index)
@@ -193,10 +191,7 @@ def run_one(cfg: BenchmarkConfig, index: int, video_path: str | None) -> dict[st
         t0 = time.perf_counter()
         report = agent.run_episode(env, obs, on_step)
         wall = time.perf_counter() - t0
-        names = list(core.object_names)
-        final = core.object_poses()
-        verdict = judge_arrangement(names, final, core.goal_poses, core.config.table)
-        tidy = judge_tidiness(names, final, core.config.table)
+        names, _, verdict, tidy = judge_final(core)
         stages = stage_record(names, report.extra, initial, core.goal_poses) if report.extra else {}
         if video_path is not None:
             frames.append(env.render())

@@ -17,9 +17,8 @@ import numpy as np
 import numpy.typing as npt
 
 from fetch_tidy.agents.imagined import Imagination, ImaginedConfig, ImaginedGoalAgent
-from fetch_tidy.judge import judge_arrangement
+from fetch_tidy.agents.stages import judge_final
 from fetch_tidy.scene.builder import NUM_SEG_CLASSES
-from fetch_tidy.tidiness import judge_tidiness
 from fetch_tidy.video import write_mp4
 
 #: Size of the execution view; the goal panel beside it is half as wide.
@@ -107,10 +106,7 @@ def run_demo(
         t0 = time.perf_counter()
         report = agent.run_episode(env, obs, on_step)
         wall = time.perf_counter() - t0
-        names = list(core.object_names)
-        final = core.object_poses()
-        verdict = judge_arrangement(names, final, core.goal_poses, core.config.table)
-        tidy = judge_tidiness(names, final, core.config.table)
+        names, _, verdict, tidy = judge_final(core)
         im = agent.last
         video = None
         if out is not None and im is not None:

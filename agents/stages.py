@@ -12,7 +12,16 @@ import numpy as np
 import numpy.typing as npt
 from scipy.optimize import linear_sum_assignment
 
-from fetch_tidy.judge import POSITION_TOL
+from fetch_tidy.judge import POSITION_TOL, Verdict, judge_arrangement
+from fetch_tidy.tidiness import TidyVerdict, judge_tidiness
+
+
+def judge_final(core: Any) -> tuple[list[str], npt.NDArray[np.float64], Verdict, TidyVerdict]:
+    """The episode's objects, their final poses, and both judges' verdicts, from the simulator."""
+    names = list(core.object_names)
+    final = np.asarray(core.object_poses())
+    table = core.config.table
+    return names, final, judge_arrangement(names, final, core.goal_poses, table), judge_tidiness(names, final, table)
 
 
 def matched_errors(
