@@ -281,17 +281,20 @@ class ImaginedGoalAgent:
 
         def perceive() -> npt.NDArray[np.float64]:
             held = None if skill is None else skill.holding
-            seen = reader.read(*look(), counts, resting=held is None)[1]
             if held is None:
+                seen = reader.read(*look(), counts)[1]
                 _update(belief, lost, names, seen, table.height, cfg.track_gate, cfg.min_iou)
                 return belief.copy()
-            # The object in the hand: where the grasp put it, turned and shifted as the camera
-            # sees it from above (the top-down map keeps its footprint while it is lifted).
-            tracked = None if skill is None else skill.held_pose()
-            assert tracked is not None and held is not None
+            # The object in the hand: where the grasp put it, turned as the camera sees it from
+            # above (the top-down map keeps its footprint while it is lifted). Without depth the
+            # skill tracks it from the grasp alone (track_held), so there is nothing to look at.
             out = belief.copy()
-            out[held] = tracked
             if cfg.depth:
+                assert skill is not None
+                tracked = skill.held_pose()
+                assert tracked is not None
+                out[held] = tracked
+                seen = reader.read(*look(), counts, resting=False)[1]
                 _see_held(out, held, names[held], seen, HELD_GATE, cfg.min_iou)
             return out
 
@@ -315,9 +318,6 @@ class ImaginedGoalAgent:
         home = core.scene.home_qpos[core.scene.qpos_planning]
         goal_list = [(float(g[0]), float(g[1]), float(g[2])) for g in goals]
         run_moves(skill, names, perceive, goal_list, table, cfg.loop, home, report, after_move)
-        report.steps = executor.steps
-        report.sim_time = executor.steps * executor.dt
-        report.step_wall_time = executor.step_time
         return report
 
 

@@ -50,7 +50,4 @@ class OracleGoalAgent:
         report = EpisodeReport()
         home = core.scene.home_qpos[core.scene.qpos_planning]
         run_moves(skill, core.object_names, core.object_poses, goals, core.config.table, self.config, home, report)
-        report.steps = executor.steps
-        report.sim_time = executor.steps * executor.dt
-        report.step_wall_time = executor.step_time
         return report

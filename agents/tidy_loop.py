@@ -64,6 +64,7 @@ def run_moves(
     """Move every object to its goal (as ``observe`` and ``goals`` say), filling ``report``.
 
     ``observe()`` returns the believed object poses (n, 7); ``after_move`` is told each move's result.
+    The report's steps and times are the skill's executor's at the end.
     """
     names = list(names)
     moves = np.zeros(len(names), int)
@@ -91,6 +92,8 @@ def run_moves(
         report.gave_up = f"episode truncated: {exc}"
     if given_up.any() and not report.gave_up:
         report.gave_up = f"gave up on {int(given_up.sum())} object(s) after {config.max_moves_per_object} moves"
+    ex = skill.executor
+    report.steps, report.sim_time, report.step_wall_time = ex.steps, ex.steps * ex.dt, ex.step_time
 
 
 def _loop(

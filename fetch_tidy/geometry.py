@@ -11,6 +11,13 @@ import numpy.typing as npt
 Array = npt.NDArray[np.float64]
 
 
+def quat_mat(q: npt.ArrayLike) -> Array:
+    """Rotation matrix (3, 3) of a quaternion (w, x, y, z)."""
+    mat = np.zeros(9)
+    mujoco.mju_quat2Mat(mat, np.asarray(q, dtype=np.float64))
+    return mat.reshape(3, 3)
+
+
 def yaw_quat(yaw: float) -> Array:
     """Quaternion (w, x, y, z) of a rotation by ``yaw`` radians about +z."""
     return np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])

@@ -20,6 +20,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 import numpy.typing as npt
 
@@ -112,8 +113,6 @@ def _group_reasons(name: str, names: Sequence[str], flat: list[tuple[float, floa
 def _crosses(name: str, pose: tuple[float, float, float], a: tuple[float, ...], b: tuple[float, ...]) -> bool:
     """Does the segment between the centres ``a`` and ``b`` pass through the footprint of ``name``?"""
     poly = footprint_corners(name, pose).astype(np.float32)
-    import cv2
-
     for t in np.linspace(0.0, 1.0, 21):
         x, y = a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])
         if cv2.pointPolygonTest(poly, (float(x), float(y)), False) > 0:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any, Protocol
 
 import numpy as np
@@ -46,6 +47,14 @@ class Camera:
         return cls(
             camera_intrinsics(model, camera_id, width, height), camera_extrinsics(data, camera_id), (width, height)
         )
+
+    @cached_property
+    def pixel_rays(self) -> Array:
+        """(H * W, 3) camera-frame direction of every pixel (row-major), scaled to unit depth."""
+        w, h = self.size
+        v, u = np.mgrid[0:h, 0:w]
+        K = self.K
+        return np.stack([(u - K[0, 2]) / K[0, 0], (v - K[1, 2]) / K[1, 1], np.ones((h, w))], -1).reshape(-1, 3)
 
     def project(self, points: npt.ArrayLike) -> Array:
         """(N, 3) world points -> (N, 2) pixel coordinates."""

@@ -85,13 +85,11 @@ def class_map(
     h, w = d.shape
     if (w, h) != tuple(cam.size):
         raise ValueError(f"depth of shape {d.shape}; the camera's image is {cam.size[0]}x{cam.size[1]}")
-    v, u = np.mgrid[0:h, 0:w]
-    K = cam.K
-    pc = np.stack([(u - K[0, 2]) / K[0, 0] * d, (v - K[1, 2]) / K[1, 1] * d, d], -1).reshape(-1, 3)
+    pc = cam.pixel_rays * d.reshape(-1, 1)
     R, t = cam.T[:3, :3], cam.T[:3, 3]
     pw = (pc - t) @ R  # camera -> world: R^T (p - t)
     mh, mw = mask.shape
-    labels = np.asarray(mask)[(v * mh // h).ravel(), (u * mw // w).ravel()]
+    labels = np.asarray(mask)[(np.arange(h) * mh // h)[:, None], (np.arange(w) * mw // w)[None, :]].ravel()
     height = pw[:, 2] - table_height
     keep = (height > min_height) & (height < max_height) & (labels >= SEG_FIRST_OBJECT)
     if class_heights is not None:

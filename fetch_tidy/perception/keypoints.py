@@ -22,6 +22,7 @@ import numpy.typing as npt
 import torch
 from torch.nn import functional as F
 
+from fetch_tidy.geometry import quat_mat
 from fetch_tidy.perception.camera import Camera
 from fetch_tidy.perception.geometric import ObjectEstimate
 from fetch_tidy.scene.builder import SEG_FIRST_OBJECT
@@ -47,22 +48,11 @@ def cuboid(name: str) -> Array:
     return np.array([*corners, (0.0, 0.0, h / 2)])
 
 
-def _rotation(quat: npt.ArrayLike) -> Array:
-    w, x, y, z = np.asarray(quat, dtype=np.float64)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
 def project_keypoints(name: str, pose: npt.ArrayLike, K: Array, T: Array) -> Array:
     """Pixel coordinates (9, 2) of the key points of ``name`` at ``pose`` (x, y, z, qw, qx, qy, qz),
     seen by a camera with intrinsics ``K`` and world-to-camera ``T`` (OpenCV axes)."""
     p = np.asarray(pose, dtype=np.float64)
-    world = cuboid(name) @ _rotation(p[3:]).T + p[:3]
+    world = cuboid(name) @ quat_mat(p[3:]).T + p[:3]
     cam = world @ T[:3, :3].T + T[:3, 3]
     uv = cam @ K.T
     return uv[:, :2] / uv[:, 2:3]

@@ -24,7 +24,7 @@ import numpy.typing as npt
 
 from fetch_tidy import constants as C
 from fetch_tidy.errors import ConfigError
-from fetch_tidy.geometry import look_at_quat
+from fetch_tidy.geometry import look_at_quat, quat_mat
 from fetch_tidy.scene.catalog import OBJECT_NAMES
 from fetch_tidy.scene.fetch_robot import fetch_spec
 from fetch_tidy.scene.object_model import ObjectModel, Part
@@ -168,10 +168,7 @@ class Scene:
         m = self.model
         pts = []
         for g in self._shown[0][name]:
-            local = _geom_points(m, int(g))
-            rot = np.zeros(9)
-            mujoco.mju_quat2Mat(rot, m.geom_quat[g])
-            pts.append(local @ rot.reshape(3, 3).T + m.geom_pos[g])
+            pts.append(_geom_points(m, int(g)) @ quat_mat(m.geom_quat[g]).T + m.geom_pos[g])
         return np.vstack(pts)
 
     def believed(self, names: Sequence[str]) -> Scene:
