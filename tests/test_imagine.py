@@ -90,12 +90,14 @@ def test_every_inference_network_runs_forward_and_backward():
     rgb = torch.rand(2, 3, 32, 48)
     mask = _masks(7, h=32, w=48).argmax(1)
     style = torch.tensor([0, 1])
+    from fetch_tidy.imagine.models import object_counts
+
     seg = Segmenter(ngf=4)
     arr = Arranger(ngf=4)
     texture = TextureRestorer(ch=16)
     nets = [
         (seg, seg(rgb), (2, C, 32, 48)),
-        (arr, arr(mask, style), (2, C, 32, 48)),
+        (arr, arr(mask, style, object_counts(mask, {})), (2, C, 32, 48)),
         (texture, texture(mask, rgb), (2, 3, 32, 48)),
     ]
     for arch in ("unet", "resnet"):
@@ -120,7 +122,61 @@ def test_the_arrangement_input_carries_the_style():
     from fetch_tidy.imagine.models import Arranger
 
     torch.manual_seed(0)
+    from fetch_tidy.imagine.models import object_counts
+
+    torch.manual_seed(0)
     arr = Arranger(ngf=4)
     mask = _masks(8, b=1, h=32, w=48).argmax(1)
-    a, b = arr(mask, torch.tensor([0])), arr(mask, torch.tensor([1]))
+    counts = object_counts(mask, {})
+    a, b = arr(mask, torch.tensor([0]), counts), arr(mask, torch.tensor([1]), counts)
     assert not torch.allclose(a, b)
+
+
+def test_objects_are_placed_one_peak_each_on_their_class_plane():
+    import numpy as np
+
+    from fetch_tidy.imagine.models import mask_places, object_tokens, placement_planes
+    from fetch_tidy.scene.builder import SEG_FIRST_OBJECT
+
+    inst = np.zeros((32, 48), np.uint8)
+    inst[4:8, 10:14] = SEG_FIRST_OBJECT + 0  # class 2, rank 0, centre (11.5, 5.5)
+    inst[20:24, 30:36] = SEG_FIRST_OBJECT + 2  # class 2, rank 1
+    inst[10:12, 40:42] = SEG_FIRST_OBJECT + 3  # class 5
+    cls, rank, xy = mask_places(inst, [2, -1, 2, 5])
+    assert cls == [2, 2, 5] and rank == [0, 1, 0]
+    px = (np.array(xy)[:, 0] + 1) * 47 / 2
+    assert np.allclose(px, [11.5, 32.5, 40.5])
+    planes = placement_planes(
+        torch.zeros(3, dtype=torch.long), torch.tensor(cls), torch.tensor(xy, dtype=torch.float32), 1, 32, 48
+    )
+    assert planes.shape == (1, C - SEG_FIRST_OBJECT, 32, 48)
+    assert planes[0, 2].max() > 0.8 and planes[0, 5].max() > 0.8 and planes[0, 3].max() == 0
+    peak = tuple(int(v) for v in (planes[0, 2] == planes[0, 2].max()).nonzero()[0])
+    assert peak in ((5, 11), (5, 12), (6, 11), (6, 12))
+    img, c, r = object_tokens(torch.tensor([[0, 0, 2, 0, 0, 1, 0, 0, 0, 0], [1] + [0] * 9]))
+    assert img.tolist() == [0, 0, 0, 1] and c.tolist() == [2, 2, 5, 0] and r.tolist() == [0, 1, 0, 0]
+
+
+def test_the_arranger_needs_the_counts_and_places_every_counted_object():
+    import pytest
+
+    from fetch_tidy.errors import ConfigError
+    from fetch_tidy.imagine.models import Arranger, object_counts, object_tokens
+
+    torch.manual_seed(0)
+    arr = Arranger(ngf=4)
+    mask = _masks(3, h=32, w=48).argmax(1)
+    style = torch.tensor([0, 1])
+    with pytest.raises(ConfigError, match="give it their counts"):
+        arr(mask, style)
+    counts = object_counts(mask, {})
+    assert counts.shape == (2, C - 3) and counts.sum() > 0
+    y = arr(mask, style, counts)
+    assert y.shape == (2, C, 32, 48)
+    y.mean().backward()
+    assert all(p.grad is not None for n, p in arr.named_parameters() if not n.startswith("placer")), "generator"
+    img, cls, rank = object_tokens(counts)
+    xy = arr.placer(img, cls, rank, counts, style)
+    assert xy.shape == (int(counts.sum()), 2)
+    xy.sum().backward()
+    assert all(p.grad is not None for p in arr.placer.parameters())

@@ -23,6 +23,7 @@ import numpy.typing as npt
 import torch
 
 from fetch_tidy.errors import ConfigError
+from fetch_tidy.imagine.models import object_counts
 from fetch_tidy.imagine.trainer import style_index
 from fetch_tidy.imagine.weights import SHIPPED, load_weights
 
@@ -158,7 +159,7 @@ class GoalImaginer(SegmentingImaginer):
         sty = torch.full((len(batch),), style_index(style or self.style), dtype=torch.long, device=self.device)
         seg = self.segment(x)
         if self.method in ("ours", "no_latent"):
-            tidy_mask = self.arranger(seg, sty).argmax(1)
+            tidy_mask = self.arranger(seg, sty, object_counts(seg, self.object_area)).argmax(1)
             tidy_rgb = self.texture(tidy_mask, x)
         else:
             tidy_rgb = self.translator(x, sty)

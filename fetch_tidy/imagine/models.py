@@ -5,12 +5,15 @@ its weights) so that a weights file alone rebuilds it.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import torch
 from torch import nn
+from torch.nn import functional as F
 
 from fetch_tidy.errors import ConfigError
+from fetch_tidy.imagine.metrics import count_objects
 from fetch_tidy.imagine.pix2pixhd import GlobalGenerator
 from fetch_tidy.imagine.swapping import StructureEncoder, SwapGenerator, TextureEncoder
 from fetch_tidy.imagine.trainer import one_hot, style_planes, to_signed, to_unit
@@ -21,11 +24,130 @@ from fetch_tidy.scene.tidy import ARRANGEMENTS
 N_STYLES = len(ARRANGEMENTS)
 
 
-def coord_planes(b: int, h: int, w: int) -> torch.Tensor:
+def coord_planes(b: int, h: int, w: int, device: torch.device | None = None) -> torch.Tensor:
     """(B, 2, H, W) pixel coordinates in [-1, 1] (x, then y): tidy goals sit at fixed image places."""
-    ys = torch.linspace(-1, 1, h)[:, None].expand(h, w)
-    xs = torch.linspace(-1, 1, w)[None, :].expand(h, w)
+    ys = torch.linspace(-1, 1, h, device=device)[:, None].expand(h, w)
+    xs = torch.linspace(-1, 1, w, device=device)[None, :].expand(h, w)
     return torch.stack([xs, ys])[None].expand(b, -1, -1, -1)
+
+
+#: Most objects of one class the count code tells apart (more count as this many).
+MAX_COUNT = 8
+
+
+def object_counts(masks: torch.Tensor, areas: Mapping[int, float]) -> torch.Tensor:
+    """(B, n object classes) objects per class in semantic masks (B, H, W), counted as the rule-based
+    imaginer and the evaluation count them (:func:`~fetch_tidy.imagine.metrics.count_objects`:
+    connected components, merged neighbours split by ``areas``), at most :data:`MAX_COUNT`."""
+    out = torch.zeros(len(masks), NUM_SEG_CLASSES - SEG_FIRST_OBJECT, dtype=torch.long)
+    for i, m in enumerate(masks.cpu().numpy()):
+        for cls, n in count_objects(m, areas).items():
+            out[i, cls - SEG_FIRST_OBJECT] = min(n, MAX_COUNT)
+    return out.to(masks.device)
+
+
+def object_tokens(counts: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """One token per counted object of (B, n classes) counts: (image index, class index, rank within
+    its class), each (T,), class by class in catalogue order."""
+    img, cls, rank = [], [], []
+    for i, row in enumerate(counts.tolist()):
+        for c, n in enumerate(row):
+            img += [i] * n
+            cls += [c] * n
+            rank += list(range(n))
+    dev = counts.device
+    return (
+        torch.tensor(img, dtype=torch.long, device=dev),
+        torch.tensor(cls, dtype=torch.long, device=dev),
+        torch.tensor(rank, dtype=torch.long, device=dev),
+    )
+
+
+def mask_places(instance: Any, classes: Any) -> tuple[list[int], list[int], list[tuple[float, float]]]:
+    """(class index, rank within class, place) of every object visible in an instance mask (H, W):
+    its pixels' centroid in the image coordinates of :func:`coord_planes`. ``classes[j]`` is the
+    class index of slot ``j`` (instance id ``SEG_FIRST_OBJECT + j``; -1 for an empty slot); a
+    class's objects are ranked in slot order, the order the tidy rule lines them up in."""
+    h, w = instance.shape
+    cls_out: list[int] = []
+    rank_out: list[int] = []
+    xy: list[tuple[float, float]] = []
+    seen: dict[int, int] = {}
+    for j, c in enumerate(int(v) for v in classes):
+        if c < 0:
+            continue
+        ys, xs = (instance == SEG_FIRST_OBJECT + j).nonzero()
+        rank = seen.get(c, 0)
+        seen[c] = rank + 1
+        if len(xs):
+            cls_out.append(c)
+            rank_out.append(rank)
+            xy.append((2 * float(xs.mean()) / (w - 1) - 1, 2 * float(ys.mean()) / (h - 1) - 1))
+    return cls_out, rank_out, xy
+
+
+def placement_planes(
+    img: torch.Tensor, cls: torch.Tensor, xy: torch.Tensor, b: int, h: int, w: int, sigma: float = 1.5
+) -> torch.Tensor:
+    """(B, n classes, H, W) placement map: a Gaussian peak (``sigma`` px) at each object's place
+    ``xy`` (T, 2), in the image coordinates of :func:`coord_planes`, on its class's plane."""
+    n_obj = NUM_SEG_CLASSES - SEG_FIRST_OBJECT
+    out = torch.zeros(b, n_obj, h, w, device=xy.device)
+    if len(xy) == 0:
+        return out
+    px = (xy[:, 0] + 1) * (w - 1) / 2
+    py = (xy[:, 1] + 1) * (h - 1) / 2
+    xs = torch.arange(w, device=xy.device, dtype=xy.dtype)
+    ys = torch.arange(h, device=xy.device, dtype=xy.dtype)
+    peak = torch.exp(
+        -((ys[None, :, None] - py[:, None, None]) ** 2 + (xs[None, None, :] - px[:, None, None]) ** 2) / (2 * sigma**2)
+    )
+    flat = out.view(b * n_obj, h, w)
+    idx = (img * n_obj + cls)[:, None, None].expand(-1, h, w)
+    flat.scatter_reduce_(0, idx, peak, reduce="amax")
+    return out
+
+
+class Placer(nn.Module):
+    """Object-level arrangement: where each object goes in the tidy image.
+
+    One token per object: its class, its rank within its class, the scene's object counts and the
+    tidy style; an MLP gives the object's place (x, y) in the image coordinates of
+    :func:`coord_planes`. Every object the input holds gets exactly one place.
+    """
+
+    def __init__(self, hidden: int = 256) -> None:
+        super().__init__()
+        n_obj = NUM_SEG_CLASSES - SEG_FIRST_OBJECT
+        self.mlp = nn.Sequential(
+            nn.Linear(n_obj + MAX_COUNT + n_obj * (MAX_COUNT + 2) + N_STYLES, hidden),
+            nn.ReLU(True),
+            nn.Linear(hidden, hidden),
+            nn.ReLU(True),
+            nn.Linear(hidden, hidden),
+            nn.ReLU(True),
+            nn.Linear(hidden, 2),
+        )
+
+    def forward(
+        self, img: torch.Tensor, cls: torch.Tensor, rank: torch.Tensor, counts: torch.Tensor, style: torch.Tensor
+    ) -> torch.Tensor:
+        """(T, 2) places of the tokens (:func:`object_tokens`) of scenes with ``counts`` and ``style``."""
+        n_obj = counts.shape[1]
+        scene = torch.cat(
+            [
+                F.one_hot(counts.clamp(0, MAX_COUNT), MAX_COUNT + 1).flatten(1).float(),
+                counts.float() / MAX_COUNT,
+                F.one_hot(style, N_STYLES).float(),
+            ],
+            1,
+        )
+        tokens = torch.cat(
+            [F.one_hot(cls, n_obj).float(), F.one_hot(rank.clamp(0, MAX_COUNT - 1), MAX_COUNT).float(), scene[img]], 1
+        )
+        out = self.mlp(tokens)
+        assert isinstance(out, torch.Tensor)
+        return out
 
 
 class Segmenter(nn.Module):
@@ -40,13 +162,18 @@ class Segmenter(nn.Module):
 
 
 class Arranger(nn.Module):
-    """pix2pixHD-style global generator: messy mask (B, H, W) + tidy style (B,) -> tidy-mask logits.
+    """Messy mask (B, H, W) + tidy style (B,) + object counts -> tidy-mask logits: an object-level
+    :class:`Placer` in front of a pix2pixHD-style global generator.
 
-    Its input is the one-hot mask, the style as constant planes, the pixel coordinates and (with
-    ``class_histogram``) each object class's share of the image as constant planes: the count of
-    each class, which the tidy layout depends on everywhere, is then in reach of every pixel. Batch
-    norm by default rather than pix2pixHD's instance norm: instance norm removes, per image, how
-    much of each class there is, which is what counting the objects needs.
+    The generator's input is the one-hot mask, the style as constant planes and the pixel
+    coordinates. How many objects of each class there are decides the tidy layout everywhere, and
+    a convolutional generator does not count reliably (it adds and drops objects, the thesis's
+    failure). So, as pix2pixHD gives its generator instance information beside the semantic labels,
+    the arranger counts the input's objects (:func:`object_counts`, given with the mask), the placer
+    puts each counted object somewhere in the tidy image, and the generator gets the places as one
+    plane per class (:func:`placement_planes`) and draws the tidy mask around them. Batch norm by
+    default rather than pix2pixHD's instance norm: instance norm removes, per image, how much of
+    each class there is.
     """
 
     def __init__(
@@ -56,30 +183,33 @@ class Arranger(nn.Module):
         n_blocks: int = 4,
         global_context: bool = True,
         norm: str = "batch",
-        class_histogram: bool = True,
     ) -> None:
         super().__init__()
         c = NUM_SEG_CLASSES
-        self.class_histogram = class_histogram
         #: Channels of the generator's input (the condition its discriminators see, too).
-        self.in_channels = c + N_STYLES + 2 + (c - SEG_FIRST_OBJECT if class_histogram else 0)
+        self.in_channels = c + N_STYLES + 2 + (c - SEG_FIRST_OBJECT)
         self.net = GlobalGenerator(
             self.in_channels, c, ngf=ngf, n_down=n_down, n_blocks=n_blocks, global_context=global_context, norm=norm
         )
+        self.placer = Placer()
 
-    def inputs(self, mask: torch.Tensor, style: torch.Tensor) -> torch.Tensor:
-        """The generator's input tensor (also the condition its discriminators see)."""
+    def inputs(self, mask: torch.Tensor, style: torch.Tensor, places: torch.Tensor) -> torch.Tensor:
+        """The generator's input tensor (also the condition its discriminators see); ``places`` is
+        a :func:`placement_planes` map."""
         b, h, w = mask.shape
-        x = one_hot(mask)
-        parts = [x, style_planes(style, h, w), coord_planes(b, h, w).to(mask.device)]
-        if self.class_histogram:
-            # Each object class's share of the image (x100: about 0.3 per object at 128x96), as planes.
-            share = x[:, SEG_FIRST_OBJECT:].mean(dim=(2, 3)) * 100
-            parts.append(share[:, :, None, None].expand(-1, -1, h, w))
+        parts = [one_hot(mask), style_planes(style, h, w), coord_planes(b, h, w, mask.device), places]
         return torch.cat(parts, 1)
 
-    def forward(self, mask: torch.Tensor, style: torch.Tensor) -> torch.Tensor:
-        out = self.net(self.inputs(mask, style))
+    def place(self, counts: torch.Tensor, style: torch.Tensor, h: int, w: int) -> torch.Tensor:
+        """The placement map of scenes with ``counts`` (B, n classes) objects, as the placer puts them."""
+        img, cls, rank = object_tokens(counts)
+        xy = self.placer(img, cls, rank, counts, style)
+        return placement_planes(img, cls, xy, len(counts), h, w)
+
+    def forward(self, mask: torch.Tensor, style: torch.Tensor, counts: torch.Tensor | None = None) -> torch.Tensor:
+        if counts is None:
+            raise ConfigError("the arranger places the input's objects: give it their counts (object_counts)")
+        out = self.net(self.inputs(mask, style, self.place(counts, style, *mask.shape[1:])))
         assert isinstance(out, torch.Tensor)
         return out
 

@@ -2,14 +2,20 @@
 
 Per step, on a batch of pairs (one view, one or more tidy styles):
 
+* the placer (:class:`~fetch_tidy.imagine.models.Placer`) learns where each object of a pair lies
+  in its tidy image (mean squared error of the places, on ``place_batch`` pairs drawn apart from
+  the batch, with its own optimiser at ``place_lr``: an MLP, so many pairs cost little); the generator's
+  placement input is the batch's true places, jittered by ``place_jitter_px``, so that it learns
+  to draw one object at each place (at inference it gets the placer's);
 * a mask autoencoder (:class:`StructureTextureEncoder` + a small decoder) learns to rebuild masks
   from their codes (cross-entropy); its encoder gives the structure codes of the latent loss;
 * the multi-scale discriminators learn real (input, tidy) from fake (input, G(input)) pairs (LSGAN),
-  where the input is the messy mask with the tidy style and pixel coordinates;
+  where the input is the messy mask with the tidy style, pixel coordinates and placement map;
 * the latent discriminator learns the tidy mask's structure code from the generated one's, both
   conditioned on the messy mask's code (thesis eq. 10);
 * the generator minimises ``L_GAN + lambda_fm L_FM + lambda_latent L_LATENT + lambda_ce CE`` (eq. 11
-  plus a supervised term, since the pairs are known). ``lambda_latent=0`` is the ablation.
+  plus a supervised term, since the pairs are known).
+  ``lambda_latent=0`` is the ablation.
 """
 
 from __future__ import annotations
@@ -17,13 +23,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
 import torch
 from torch import nn
 from torch.nn import functional as F
 
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.imagine.losses import feature_matching, latent_loss_d, latent_loss_g, multiscale_gan
-from fetch_tidy.imagine.models import Arranger
+from fetch_tidy.imagine.models import MAX_COUNT, Arranger, mask_places, placement_planes
 from fetch_tidy.imagine.pix2pixhd import NORMS, MultiscaleDiscriminator
 from fetch_tidy.imagine.structure import LatentDiscriminator, StructureTextureEncoder
 from fetch_tidy.imagine.trainer import StageTrainer, TrainConfig, one_hot
@@ -42,14 +49,18 @@ class ArrangeTrainConfig(TrainConfig):
     ndf: int = 16
     global_context: bool = True
     norm: str = "batch"
-    class_histogram: bool = True
+    place_lr: float = 1e-3
+    place_batch: int = 256
+    place_jitter_px: float = 0.5
     object_weight: float = 5.0
 
     def __post_init__(self) -> None:
         super().__post_init__()
         if self.norm not in NORMS:
             raise ConfigError(f"norm={self.norm!r}; allowed: {', '.join(NORMS)}")
-        if min(self.lambda_fm, self.lambda_latent, self.lambda_ce, self.object_weight) < 0:
+        if self.place_batch < 1 or self.place_lr <= 0:
+            raise ConfigError("place_batch must be >= 1 and place_lr > 0")
+        if min(self.lambda_fm, self.lambda_latent, self.lambda_ce, self.object_weight, self.place_jitter_px) < 0:
             raise ConfigError("loss weights must be >= 0 (lambda_latent=0 is the ablation without the structural loss)")
 
 
@@ -73,8 +84,8 @@ class ArrangeTrainer(StageTrainer):
     stage = "arrange"
     config_class = ArrangeTrainConfig
     nets = ("G", "D", "E", "Dec", "DL")
-    opts = ("opt_g", "opt_d", "opt_e")
-    curves = ("g_ce", "g_gan", "g_fm", "g_latent", "d", "d_latent", "autoencoder")
+    opts = ("opt_g", "opt_d", "opt_e", "opt_p")
+    curves = ("g_ce", "g_gan", "g_fm", "g_latent", "place", "d", "d_latent", "autoencoder")
     inference_net = "G"
     model_kind = "arranger"
 
@@ -84,7 +95,6 @@ class ArrangeTrainer(StageTrainer):
             "ngf": cfg.ngf,
             "global_context": cfg.global_context,
             "norm": cfg.norm,
-            "class_histogram": cfg.class_histogram,
         }
 
     def build(self) -> None:
@@ -96,12 +106,58 @@ class ArrangeTrainer(StageTrainer):
         self.E = StructureTextureEncoder(c, ch=16, s_ch=8, t_ch=32)
         self.Dec = _MaskDecoder(8, 32)
         self.DL = LatentDiscriminator(s_ch=8)
-        self.opt_g = self.adam(self.G.parameters(), cfg.lr)
+        self.opt_g = self.adam([p for n, p in self.G.named_parameters() if not n.startswith("placer.")], cfg.lr)
+        self.opt_p = torch.optim.Adam(self.G.placer.parameters(), lr=cfg.place_lr)
         self.opt_d = self.adam([*self.D.parameters(), *self.DL.parameters()], cfg.lr)
         self.opt_e = self.adam([*self.E.parameters(), *self.Dec.parameters()], cfg.lr)
         # Object pixels are a few percent of a mask: weigh them up in the supervised term.
         self.ce_weight = torch.ones(c)
         self.ce_weight[SEG_FIRST_OBJECT:] = cfg.object_weight
+        # Where each object lies in the tidy image (the placer's targets and the generator's
+        # placement input in training), per (dataset part, pair index).
+        self.places = self._tidy_places()
+
+    def _tidy_places(self) -> dict[tuple[int, int], tuple[list[int], list[int], list[tuple[float, float]]]]:
+        out = {}
+        for part, ds in enumerate(self.data.parts):
+            v = ds.views[0]
+            for i in sorted({i for i, _ in ds.items}):
+                pair = ds.pair(i)
+                out[(part, i)] = mask_places(pair["instance"][1, v], pair["classes"])
+        return out
+
+    def _tokens(
+        self, keys: list[tuple[int, int]]
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(image index, class, rank, true place, per-scene counts) of the objects of some pairs."""
+        n_obj = NUM_SEG_CLASSES - SEG_FIRST_OBJECT
+        img, cls, rank, xy = [], [], [], []
+        counts = torch.zeros(len(keys), n_obj, dtype=torch.long)
+        for k, key in enumerate(keys):
+            c, r, p = self.places[key]
+            img += [k] * len(c)
+            cls += c
+            rank += r
+            xy += p
+            for ci in c:
+                counts[k, ci] += 1
+        img_t, cls_t, rank_t = (torch.tensor(v, dtype=torch.long) for v in (img, cls, rank))
+        return img_t, cls_t, rank_t, torch.tensor(xy, dtype=torch.float32).reshape(-1, 2), counts.clamp(0, MAX_COUNT)
+
+    def _placement(self, b: dict[str, torch.Tensor], h: int, w: int) -> tuple[torch.Tensor, torch.Tensor]:
+        """(placer loss, placement map of the batch's true places, slightly jittered)."""
+        cfg = self.cfg
+        assert isinstance(cfg, ArrangeTrainConfig)
+        keys = sorted(self.places)
+        rng = np.random.default_rng([cfg.seed, self.step, 2])
+        drawn = [keys[int(i)] for i in rng.integers(0, len(keys), cfg.place_batch)]
+        img, cls, rank, xy, counts = self._tokens(drawn)
+        style = torch.tensor([self.data.styles[part] for part, _ in drawn])
+        loss = F.mse_loss(self.G.placer(img, cls, rank, counts, style), xy)
+        img, cls, rank, xy, counts = self._tokens(list(zip(b["part"].tolist(), b["pair_index"].tolist(), strict=True)))
+        scale = torch.tensor([2 / (w - 1), 2 / (h - 1)])
+        jittered = xy + torch.randn_like(xy) * cfg.place_jitter_px * scale
+        return loss, placement_planes(img, cls, jittered, len(counts), h, w)
 
     def train_step(self) -> dict[str, float]:
         cfg = self.cfg
@@ -119,7 +175,11 @@ class ArrangeTrainer(StageTrainer):
         rec.backward()
         self.opt_e.step()
         # Discriminators.
-        cond_in = self.G.inputs(messy_ids, b["style"])
+        place_loss, places = self._placement(b, *messy_ids.shape[1:])
+        self.opt_p.zero_grad()
+        place_loss.backward()
+        self.opt_p.step()
+        cond_in = self.G.inputs(messy_ids, b["style"], places)
         logits = self.G.net(cond_in)
         fake = torch.softmax(logits, 1)
         real_pair, fake_pair = torch.cat([cond_in, tidy], 1), torch.cat([cond_in, fake.detach()], 1)
@@ -141,6 +201,6 @@ class ArrangeTrainer(StageTrainer):
         self.opt_g.zero_grad()
         g_loss.backward()
         self.opt_g.step()
-        losses = {"g_gan": g_gan, "g_fm": g_fm, "g_latent": g_lat, "g_ce": g_ce}
+        losses = {"g_gan": g_gan, "g_fm": g_fm, "g_latent": g_lat, "g_ce": g_ce, "place": place_loss}
         losses.update(d=d_loss, d_latent=dl_loss, autoencoder=rec)
         return self.record(losses)
