@@ -1,0 +1,122 @@
+"""The learned arrangement taken apart: the placer and the generator, each measured alone.
+
+Usage: ``python benchmarks/arrange_stages.py --data data/rows data/columns [--split val]``.
+
+On the true messy masks of a split (the segmentation left out), for each shipped arranger:
+
+* **placer error**: distance (px) from each object's place, as the placer puts it given the
+  table's true counts, to its place in the true tidy image (the centroid of its pixels);
+* **count consistency with the true places**: share of scenes whose generated tidy mask holds
+  exactly the table's objects when the generator gets the true places (the generator alone);
+* **count consistency with the placer's places**: the same with the placer's places from the
+  true counts (placer and generator, counting left out);
+* **count consistency from the counted masks**: the arranger as the imaginer runs it, counting
+  the true messy mask itself.
+
+Writes ``benchmarks/results/arrange_stages/results.json`` and the table into RESULTS.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import machine, replace_section, write_json  # noqa: E402
+
+from fetch_tidy.data.dataset import PairDataset  # noqa: E402
+from fetch_tidy.imagine.metrics import count_objects  # noqa: E402
+from fetch_tidy.imagine.models import Arranger, mask_places, object_counts, placement_planes  # noqa: E402
+from fetch_tidy.imagine.trainer import style_index  # noqa: E402
+from fetch_tidy.imagine.weights import SHIPPED, load_weights  # noqa: E402
+from fetch_tidy.scene.builder import NUM_SEG_CLASSES, SEG_FIRST_OBJECT  # noqa: E402
+
+
+def measure(net: Arranger, roots: list[str], split: str, areas: dict[int, float]) -> dict[str, Any]:
+    errors: list[float] = []
+    flags: dict[str, list[bool]] = {"true_places": [], "placer": [], "counted": []}
+    for root in roots:
+        ds = PairDataset(root, split, views=("top",))
+        view = ds.views[0]
+        style = torch.tensor([style_index(str(ds.manifest["env"].get("tidy_style", "rows")))])
+        for i in tqdm(sorted({i for i, _ in ds.items}), desc=f"{Path(root).name}", leave=False):
+            pair = ds.pair(i)
+            classes = pair["classes"]
+            want = Counter((classes[classes >= 0] + SEG_FIRST_OBJECT).tolist())
+            cls, rank, xy = mask_places(pair["instance"][1, view], classes)
+            mask = torch.from_numpy(pair["semantic"][0, view].astype(np.int64))[None]
+            h, w = mask.shape[1:]
+            img = torch.zeros(len(cls), dtype=torch.long)
+            cls_t, rank_t = torch.tensor(cls, dtype=torch.long), torch.tensor(rank, dtype=torch.long)
+            true_xy = torch.tensor(xy, dtype=torch.float32).reshape(-1, 2)
+            counts = torch.bincount(cls_t, minlength=NUM_SEG_CLASSES - SEG_FIRST_OBJECT)[None]
+            with torch.no_grad():
+                placed = net.placer(img, cls_t, rank_t, counts, style)
+                for key, places in (("true_places", true_xy), ("placer", placed)):
+                    logits = net.net(net.inputs(mask, style, placement_planes(img, cls_t, places, 1, h, w)))
+                    flags[key].append(count_objects(logits.argmax(1)[0].numpy(), areas) == want)
+                out = net(mask, style, object_counts(mask, areas)).argmax(1)[0].numpy()
+            flags["counted"].append(count_objects(out, areas) == want)
+            scale = torch.tensor([(w - 1) / 2, (h - 1) / 2])
+            errors += ((placed - true_xy) * scale).norm(dim=1).tolist()
+    e = np.array(errors)
+    return {
+        "scenes": len(flags["counted"]),
+        "objects": len(e),
+        "placer_error_px_median": float(np.median(e)),
+        "placer_error_px_p90": float(np.percentile(e, 90)),
+        "placer_error_over_3px": float((e > 3).mean()),
+        **{f"count_consistency_{k}": float(np.mean(v)) for k, v in flags.items()},
+    }
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--data", nargs="+", required=True)
+    p.add_argument("--split", default="val")
+    p.add_argument("--weights", type=Path, default=SHIPPED)
+    p.add_argument("--out", type=Path, default=Path("benchmarks/results/arrange_stages"))
+    args = p.parse_args()
+    torch.set_grad_enabled(False)
+    _, seg_meta = load_weights(args.weights / "segment.pt", "segmenter")
+    areas = {int(k): float(v) for k, v in seg_meta["object_area_px"].items()}
+    results: dict[str, Any] = {}
+    for method, name in (("ours", "arrange.pt"), ("no_latent", "arrange_no_latent.pt")):
+        net, _ = load_weights(args.weights / name, "arranger")
+        assert isinstance(net, Arranger)
+        results[method] = measure(net, args.data, args.split, areas)
+    command = "python " + " ".join(sys.argv)
+    write_json(args.out / "results.json", {"command": command, "split": args.split, "summary": results})
+    info = machine()
+    lines = [
+        "## Learned arrangement, stage by stage (true messy masks)",
+        "",
+        f"Command: `{command}`  ",
+        f"Machine: {info['cpu']}, {info['cores']} cores. Split `{args.split}` of {', '.join(args.data)}; the "
+        "segmentation is left out (true messy masks). Count consistency: the tidy mask holds exactly the "
+        "table's objects by class and count.",
+        "",
+        "| arranger | scenes | placer error, median / 90th pct | objects placed > 3 px off | count consistency: "
+        "true places (generator alone) | placer's places, true counts | counted from the mask (as run) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for method, r in results.items():
+        lines.append(
+            f"| {method} | {r['scenes']} | {r['placer_error_px_median']:.2f} / {r['placer_error_px_p90']:.2f} px | "
+            f"{100 * r['placer_error_over_3px']:.1f} % | {100 * r['count_consistency_true_places']:.1f} % | "
+            f"{100 * r['count_consistency_placer']:.1f} % | {100 * r['count_consistency_counted']:.1f} % |"
+        )
+    body = "\n".join(lines) + "\n"
+    replace_section(Path(__file__).resolve().parent / "RESULTS.md", "arrange-stages", body)
+    print(body)
+
+
+if __name__ == "__main__":
+    main()
