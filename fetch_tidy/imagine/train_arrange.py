@@ -116,6 +116,7 @@ class ArrangeTrainer(StageTrainer):
         # Where each object lies in the tidy image (the placer's targets and the generator's
         # placement input in training), per (dataset part, pair index).
         self.places = self._tidy_places()
+        self.place_keys = sorted(self.places)
 
     def _tidy_places(self) -> dict[tuple[int, int], tuple[list[int], list[int], list[tuple[float, float]]]]:
         out = {}
@@ -148,7 +149,7 @@ class ArrangeTrainer(StageTrainer):
         """(placer loss, placement map of the batch's true places, slightly jittered)."""
         cfg = self.cfg
         assert isinstance(cfg, ArrangeTrainConfig)
-        keys = sorted(self.places)
+        keys = self.place_keys
         rng = np.random.default_rng([cfg.seed, self.step, 2])
         drawn = [keys[int(i)] for i in rng.integers(0, len(keys), cfg.place_batch)]
         img, cls, rank, xy, counts = self._tokens(drawn)
