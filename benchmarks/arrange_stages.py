@@ -1,6 +1,6 @@
 """The learned arrangement taken apart: the placer and the generator, each measured alone.
 
-Usage: ``python benchmarks/arrange_stages.py --data data/rows data/columns [--split val]``.
+Usage: ``python benchmarks/arrange_stages.py --data data/rows data/columns [--split val] [--train-data DIR ...]``.
 
 On the true messy masks of a split (the segmentation left out), for each shipped arranger:
 
@@ -11,7 +11,11 @@ On the true messy masks of a split (the segmentation left out), for each shipped
 * **count consistency with the placer's places**: the same with the placer's places from the
   true counts (placer and generator, counting left out);
 * **count consistency from the counted masks**: the arranger as the imaginer runs it, counting
-  the true messy mask itself.
+  the true messy mask itself;
+* the same two (placer error, counted count consistency) apart for scenes whose object set (tidy
+  style and classes with their counts) occurs in the training split of ``--train-data`` (default
+  ``--data``) and scenes whose set does not: the tidy layout is a function of the object set, so
+  this tells what the placer remembers from what it works out.
 
 Writes ``benchmarks/results/arrange_stages/results.json`` and the table into RESULTS.md.
 """
@@ -39,9 +43,29 @@ from fetch_tidy.imagine.weights import SHIPPED, load_weights  # noqa: E402
 from fetch_tidy.scene.builder import NUM_SEG_CLASSES, SEG_FIRST_OBJECT  # noqa: E402
 
 
-def measure(net: Arranger, roots: list[str], split: str, areas: dict[int, float]) -> dict[str, Any]:
+def object_set(style: int, classes: np.ndarray) -> tuple[int, tuple[int, ...]]:
+    """What decides a scene's tidy layout: its tidy style and its objects' classes with their counts."""
+    return style, tuple(sorted(int(c) for c in classes if c >= 0))
+
+
+def training_sets(roots: list[str]) -> set[tuple[int, tuple[int, ...]]]:
+    """Object sets of the training split of dataset folders."""
+    out = set()
+    for root in roots:
+        ds = PairDataset(root, "train", views=("top",))
+        style = style_index(str(ds.manifest["env"].get("tidy_style", "rows")))
+        for i in sorted({i for i, _ in ds.items}):
+            out.add(object_set(style, ds.pair(i)["classes"]))
+    return out
+
+
+def measure(
+    net: Arranger, roots: list[str], split: str, areas: dict[int, float], seen_sets: set[tuple[int, tuple[int, ...]]]
+) -> dict[str, Any]:
     errors: list[float] = []
     flags: dict[str, list[bool]] = {"true_places": [], "placer": [], "counted": []}
+    seen: list[bool] = []
+    seen_objects: list[bool] = []
     for root in roots:
         ds = PairDataset(root, split, views=("top",))
         view = ds.views[0]
@@ -49,6 +73,7 @@ def measure(net: Arranger, roots: list[str], split: str, areas: dict[int, float]
         for i in tqdm(sorted({i for i, _ in ds.items}), desc=f"{Path(root).name}", leave=False):
             pair = ds.pair(i)
             classes = pair["classes"]
+            seen.append(object_set(int(style), classes) in seen_sets)
             want = Counter((classes[classes >= 0] + SEG_FIRST_OBJECT).tolist())
             cls, rank, xy = mask_places(pair["instance"][1, view], classes)
             mask = torch.from_numpy(pair["semantic"][0, view].astype(np.int64))[None]
@@ -66,7 +91,9 @@ def measure(net: Arranger, roots: list[str], split: str, areas: dict[int, float]
             flags["counted"].append(count_objects(out, areas) == want)
             scale = torch.tensor([(w - 1) / 2, (h - 1) / 2])
             errors += ((placed - true_xy) * scale).norm(dim=1).tolist()
-    e = np.array(errors)
+            seen_objects += [seen[-1]] * len(cls)
+    e, e_seen = np.array(errors), np.array(seen_objects)
+    s, counted = np.array(seen), np.array(flags["counted"])
     return {
         "scenes": len(flags["counted"]),
         "objects": len(e),
@@ -74,6 +101,11 @@ def measure(net: Arranger, roots: list[str], split: str, areas: dict[int, float]
         "placer_error_px_p90": float(np.percentile(e, 90)),
         "placer_error_over_3px": float((e > 3).mean()),
         **{f"count_consistency_{k}": float(np.mean(v)) for k, v in flags.items()},
+        "scenes_with_a_seen_object_set": float(s.mean()),
+        "placer_error_px_median_seen": float(np.median(e[e_seen])) if e_seen.any() else float("nan"),
+        "placer_error_px_median_unseen": float(np.median(e[~e_seen])) if (~e_seen).any() else float("nan"),
+        "count_consistency_counted_seen": float(counted[s].mean()) if s.any() else float("nan"),
+        "count_consistency_counted_unseen": float(counted[~s].mean()) if (~s).any() else float("nan"),
     }
 
 
@@ -81,17 +113,19 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--data", nargs="+", required=True)
     p.add_argument("--split", default="val")
+    p.add_argument("--train-data", nargs="+", default=None, help="the arrangers' training data (default --data)")
     p.add_argument("--weights", type=Path, default=SHIPPED)
     p.add_argument("--out", type=Path, default=Path("benchmarks/results/arrange_stages"))
     args = p.parse_args()
     torch.set_grad_enabled(False)
     _, seg_meta = load_weights(args.weights / "segment.pt", "segmenter")
     areas = {int(k): float(v) for k, v in seg_meta["object_area_px"].items()}
+    seen_sets = training_sets(args.train_data or args.data)
     results: dict[str, Any] = {}
     for method, name in (("ours", "arrange.pt"), ("no_latent", "arrange_no_latent.pt")):
         net, _ = load_weights(args.weights / name, "arranger")
         assert isinstance(net, Arranger)
-        results[method] = measure(net, args.data, args.split, areas)
+        results[method] = measure(net, args.data, args.split, areas, seen_sets)
     command = "python " + " ".join(sys.argv)
     write_json(args.out / "results.json", {"command": command, "split": args.split, "summary": results})
     info = machine()
@@ -101,17 +135,22 @@ def main() -> None:
         f"Command: `{command}`  ",
         f"Machine: {info['cpu']}, {info['cores']} cores. Split `{args.split}` of {', '.join(args.data)}; the "
         "segmentation is left out (true messy masks). Count consistency: the tidy mask holds exactly the "
-        "table's objects by class and count.",
+        "table's objects by class and count. Seen / unseen: scenes whose object set (style, classes and "
+        f"counts) occurs / does not occur in the training split of {', '.join(args.train_data or args.data)}.",
         "",
         "| arranger | scenes | placer error, median / 90th pct | objects placed > 3 px off | count consistency: "
-        "true places (generator alone) | placer's places, true counts | counted from the mask (as run) |",
-        "|---|---|---|---|---|---|---|",
+        "true places (generator alone) | placer's places, true counts | counted from the mask (as run) | "
+        "scenes with a seen set | placer error, seen / unseen | counted, seen / unseen |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for method, r in results.items():
         lines.append(
             f"| {method} | {r['scenes']} | {r['placer_error_px_median']:.2f} / {r['placer_error_px_p90']:.2f} px | "
             f"{100 * r['placer_error_over_3px']:.1f} % | {100 * r['count_consistency_true_places']:.1f} % | "
-            f"{100 * r['count_consistency_placer']:.1f} % | {100 * r['count_consistency_counted']:.1f} % |"
+            f"{100 * r['count_consistency_placer']:.1f} % | {100 * r['count_consistency_counted']:.1f} % | "
+            f"{100 * r['scenes_with_a_seen_object_set']:.1f} % | {r['placer_error_px_median_seen']:.2f} / "
+            f"{r['placer_error_px_median_unseen']:.2f} px | {100 * r['count_consistency_counted_seen']:.1f} / "
+            f"{100 * r['count_consistency_counted_unseen']:.1f} % |"
         )
     body = "\n".join(lines) + "\n"
     replace_section(Path(__file__).resolve().parent / "RESULTS.md", "arrange-stages", body)
