@@ -180,3 +180,32 @@ def test_the_arranger_needs_the_counts_and_places_every_counted_object():
     assert xy.shape == (int(counts.sum()), 2)
     xy.sum().backward()
     assert all(p.grad is not None for p in arr.placer.parameters())
+
+
+def test_the_placer_sees_each_scene_as_a_set_of_its_own_objects():
+    from fetch_tidy.imagine.models import Placer, object_tokens
+
+    torch.manual_seed(0)
+    placer = Placer(width=32, layers=2)
+    counts = torch.tensor([[2, 0, 1, 0, 0, 0, 0, 0, 0, 1], [0, 3, 0, 0, 0, 0, 1, 0, 0, 0]])
+    style = torch.tensor([0, 1])
+    img, cls, rank = object_tokens(counts)
+    xy = placer(img, cls, rank, counts, style)
+    # Tokens in any order get the same places: a scene is a set of objects.
+    perm = torch.randperm(len(img))
+    torch.testing.assert_close(placer(img[perm], cls[perm], rank[perm], counts, style), xy[perm])
+    # A scene's places do not depend on the other scenes of the batch.
+    alone = placer(*(t[img == 1] for t in (img, cls, rank)), counts, style)
+    torch.testing.assert_close(alone, xy[img == 1])
+    solo = placer(
+        torch.zeros(int((img == 1).sum()), dtype=torch.long), cls[img == 1], rank[img == 1], counts[1:], style[1:]
+    )
+    torch.testing.assert_close(solo, xy[img == 1])
+    # But they do depend on the scene's other objects.
+    more = counts.clone()
+    more[1, 4] = 1
+    img2, cls2, rank2 = object_tokens(more)
+    assert not torch.allclose(placer(img2, cls2, rank2, more, style)[img2 == 1][:3], xy[img == 1][:3])
+    # No objects, no places.
+    none = torch.zeros(1, 10, dtype=torch.long)
+    assert placer(*object_tokens(none), none, style[:1]).shape == (0, 2)

@@ -111,29 +111,31 @@ def placement_planes(
 class Placer(nn.Module):
     """Object-level arrangement: where each object goes in the tidy image.
 
-    One token per object: its class, its rank within its class, the scene's object counts and the
-    tidy style; an MLP gives the object's place (x, y) in the image coordinates of
-    :func:`coord_planes`. Every object the input holds gets exactly one place.
+    One token per object: its class, its rank within its class, and the scene (its object counts
+    and the tidy style). Where an object goes in a tidy layout depends on which other objects
+    come before it in its line and how wide they are, so the tokens of one scene attend to each
+    other (a transformer encoder over the scene's objects, as a set model) before a head gives
+    each object's place (x, y) in the image coordinates of :func:`coord_planes`. Every object the
+    input holds gets exactly one place.
     """
 
-    def __init__(self, hidden: int = 256) -> None:
+    def __init__(self, width: int = 128, layers: int = 3, heads: int = 4) -> None:
         super().__init__()
         n_obj = NUM_SEG_CLASSES - SEG_FIRST_OBJECT
-        self.mlp = nn.Sequential(
-            nn.Linear(n_obj + MAX_COUNT + n_obj * (MAX_COUNT + 2) + N_STYLES, hidden),
-            nn.ReLU(True),
-            nn.Linear(hidden, hidden),
-            nn.ReLU(True),
-            nn.Linear(hidden, hidden),
-            nn.ReLU(True),
-            nn.Linear(hidden, 2),
-        )
+        self.cls = nn.Embedding(n_obj, width)
+        self.rank = nn.Embedding(MAX_COUNT, width)
+        self.scene = nn.Linear(n_obj * (MAX_COUNT + 2) + N_STYLES, width)
+        layer = nn.TransformerEncoderLayer(width, heads, 2 * width, dropout=0.0, batch_first=True)
+        self.encoder = nn.TransformerEncoder(layer, layers, enable_nested_tensor=False)
+        self.head = nn.Sequential(nn.Linear(width, width), nn.ReLU(True), nn.Linear(width, 2))
 
     def forward(
         self, img: torch.Tensor, cls: torch.Tensor, rank: torch.Tensor, counts: torch.Tensor, style: torch.Tensor
     ) -> torch.Tensor:
         """(T, 2) places of the tokens (:func:`object_tokens`) of scenes with ``counts`` and ``style``."""
-        n_obj = counts.shape[1]
+        b = counts.shape[0]
+        if len(img) == 0:
+            return torch.zeros(0, 2, device=counts.device)
         scene = torch.cat(
             [
                 F.one_hot(counts.clamp(0, MAX_COUNT), MAX_COUNT + 1).flatten(1).float(),
@@ -142,10 +144,14 @@ class Placer(nn.Module):
             ],
             1,
         )
-        tokens = torch.cat(
-            [F.one_hot(cls, n_obj).float(), F.one_hot(rank.clamp(0, MAX_COUNT - 1), MAX_COUNT).float(), scene[img]], 1
-        )
-        out = self.mlp(tokens)
+        # Each token's slot in its scene's sequence (tokens may come in any order).
+        of_img = F.one_hot(img, b)
+        slot = (of_img.cumsum(0) * of_img).sum(1) - 1
+        seq = torch.zeros(b, int(slot.max()) + 1, self.cls.embedding_dim, device=counts.device)
+        pad = torch.ones(seq.shape[:2], dtype=torch.bool, device=counts.device)
+        seq = seq.index_put((img, slot), self.cls(cls) + self.rank(rank.clamp(0, MAX_COUNT - 1)) + self.scene(scene)[img])
+        pad[img, slot] = False
+        out = self.head(self.encoder(seq, src_key_padding_mask=pad)[img, slot])
         assert isinstance(out, torch.Tensor)
         return out
 

@@ -3,10 +3,12 @@
 Per step, on a batch of pairs (one view, one or more tidy styles):
 
 * the placer (:class:`~fetch_tidy.imagine.models.Placer`) learns where each object of a pair lies
-  in its tidy image (mean squared error of the places, on ``place_batch`` pairs drawn apart from
-  the batch, with its own optimiser at ``place_lr``: an MLP, so many pairs cost little); the generator's
-  placement input is the batch's true places, jittered by ``place_jitter_px``, so that it learns
-  to draw one object at each place (at inference it gets the placer's);
+  in its tidy image (mean squared error of the places, ``place_updates`` times a step on
+  ``place_batch`` pairs drawn apart from the batch, with its own optimiser at ``place_lr``, decayed
+  on a cosine to 2 % of it over ``place_decay_steps`` steps, then held there: a small network over a few tokens a pair, so many pairs cost
+  little); the generator's placement input is the batch's true places, jittered by
+  ``place_jitter_px``, so that it learns to draw one object at each place and to bear the
+  placer's small errors (at inference it gets the placer's places);
 * a mask autoencoder (:class:`StructureTextureEncoder` + a small decoder) learns to rebuild masks
   from their codes (cross-entropy); its encoder gives the structure codes of the latent loss;
 * the multi-scale discriminators learn real (input, tidy) from fake (input, G(input)) pairs (LSGAN),
@@ -20,6 +22,7 @@ Per step, on a batch of pairs (one view, one or more tidy styles):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -51,15 +54,17 @@ class ArrangeTrainConfig(TrainConfig):
     norm: str = "batch"
     place_lr: float = 1e-3
     place_batch: int = 256
-    place_jitter_px: float = 0.5
+    place_updates: int = 4
+    place_decay_steps: int = 2000
+    place_jitter_px: float = 1.0
     object_weight: float = 5.0
 
     def __post_init__(self) -> None:
         super().__post_init__()
         if self.norm not in NORMS:
             raise ConfigError(f"norm={self.norm!r}; allowed: {', '.join(NORMS)}")
-        if self.place_batch < 1 or self.place_lr <= 0:
-            raise ConfigError("place_batch must be >= 1 and place_lr > 0")
+        if min(self.place_batch, self.place_updates, self.place_decay_steps) < 1 or self.place_lr <= 0:
+            raise ConfigError("place_batch, place_updates and place_decay_steps must be >= 1 and place_lr > 0")
         if min(self.lambda_fm, self.lambda_latent, self.lambda_ce, self.object_weight, self.place_jitter_px) < 0:
             raise ConfigError("loss weights must be >= 0 (lambda_latent=0 is the ablation without the structural loss)")
 
@@ -145,20 +150,37 @@ class ArrangeTrainer(StageTrainer):
         img_t, cls_t, rank_t = (torch.tensor(v, dtype=torch.long) for v in (img, cls, rank))
         return img_t, cls_t, rank_t, torch.tensor(xy, dtype=torch.float32).reshape(-1, 2), counts.clamp(0, MAX_COUNT)
 
-    def _placement(self, b: dict[str, torch.Tensor], h: int, w: int) -> tuple[torch.Tensor, torch.Tensor]:
-        """(placer loss, placement map of the batch's true places, slightly jittered)."""
+    def _train_placer(self) -> torch.Tensor:
+        """``place_updates`` placer updates, each on ``place_batch`` pairs drawn from ``(seed, step)``;
+        the last update's loss."""
         cfg = self.cfg
         assert isinstance(cfg, ArrangeTrainConfig)
         keys = self.place_keys
-        rng = np.random.default_rng([cfg.seed, self.step, 2])
-        drawn = [keys[int(i)] for i in rng.integers(0, len(keys), cfg.place_batch)]
-        img, cls, rank, xy, counts = self._tokens(drawn)
-        style = torch.tensor([self.data.styles[part] for part, _ in drawn])
-        loss = F.mse_loss(self.G.placer(img, cls, rank, counts, style), xy)
+        # The rate follows from the step alone (not from the run's length, which a resume may
+        # extend), so a resumed run continues it exactly.
+        decay = 0.5 * (1 + math.cos(math.pi * min(self.step / cfg.place_decay_steps, 1.0)))
+        for group in self.opt_p.param_groups:
+            group["lr"] = cfg.place_lr * (0.02 + 0.98 * decay)
+        loss = torch.zeros(())
+        for u in range(cfg.place_updates):
+            rng = np.random.default_rng([cfg.seed, self.step, 2, u])
+            drawn = [keys[int(i)] for i in rng.integers(0, len(keys), cfg.place_batch)]
+            img, cls, rank, xy, counts = self._tokens(drawn)
+            style = torch.tensor([self.data.styles[part] for part, _ in drawn])
+            loss = F.mse_loss(self.G.placer(img, cls, rank, counts, style), xy)
+            self.opt_p.zero_grad()
+            loss.backward()
+            self.opt_p.step()
+        return loss.detach()
+
+    def _placement(self, b: dict[str, torch.Tensor], h: int, w: int) -> torch.Tensor:
+        """Placement map of the batch's true places, slightly jittered (the generator's input)."""
+        cfg = self.cfg
+        assert isinstance(cfg, ArrangeTrainConfig)
         img, cls, rank, xy, counts = self._tokens(list(zip(b["part"].tolist(), b["pair_index"].tolist(), strict=True)))
         scale = torch.tensor([2 / (w - 1), 2 / (h - 1)])
         jittered = xy + torch.randn_like(xy) * cfg.place_jitter_px * scale
-        return loss, placement_planes(img, cls, jittered, len(counts), h, w)
+        return placement_planes(img, cls, jittered, len(counts), h, w)
 
     def train_step(self) -> dict[str, float]:
         cfg = self.cfg
@@ -175,11 +197,9 @@ class ArrangeTrainer(StageTrainer):
         self.opt_e.zero_grad()
         rec.backward()
         self.opt_e.step()
+        place_loss = self._train_placer()
         # Discriminators.
-        place_loss, places = self._placement(b, *messy_ids.shape[1:])
-        self.opt_p.zero_grad()
-        place_loss.backward()
-        self.opt_p.step()
+        places = self._placement(b, *messy_ids.shape[1:])
         cond_in = self.G.inputs(messy_ids, b["style"], places)
         logits = self.G.net(cond_in)
         fake = torch.softmax(logits, 1)
