@@ -149,7 +149,8 @@ class Placer(nn.Module):
         slot = (of_img.cumsum(0) * of_img).sum(1) - 1
         seq = torch.zeros(b, int(slot.max()) + 1, self.cls.embedding_dim, device=counts.device)
         pad = torch.ones(seq.shape[:2], dtype=torch.bool, device=counts.device)
-        seq = seq.index_put((img, slot), self.cls(cls) + self.rank(rank.clamp(0, MAX_COUNT - 1)) + self.scene(scene)[img])
+        token = self.cls(cls) + self.rank(rank.clamp(0, MAX_COUNT - 1)) + self.scene(scene)[img]
+        seq = seq.index_put((img, slot), token)
         pad[img, slot] = False
         out = self.head(self.encoder(seq, src_key_padding_mask=pad)[img, slot])
         assert isinstance(out, torch.Tensor)

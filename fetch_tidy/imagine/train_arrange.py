@@ -5,10 +5,10 @@ Per step, on a batch of pairs (one view, one or more tidy styles):
 * the placer (:class:`~fetch_tidy.imagine.models.Placer`) learns where each object of a pair lies
   in its tidy image (mean squared error of the places, ``place_updates`` times a step on
   ``place_batch`` pairs drawn apart from the batch, with its own optimiser at ``place_lr``, decayed
-  on a cosine to 2 % of it over ``place_decay_steps`` steps, then held there: a small network over a few tokens a pair, so many pairs cost
-  little); the generator's placement input is the batch's true places, jittered by
-  ``place_jitter_px``, so that it learns to draw one object at each place and to bear the
-  placer's small errors (at inference it gets the placer's places);
+  on a cosine to 2 % of it over ``place_decay_steps`` steps, then held there: a small network
+  over a few tokens a pair, so many pairs cost little); the generator's placement input is the
+  batch's true places, jittered by ``place_jitter_px``, so that it learns to draw one object at
+  each place and to bear the placer's small errors (at inference it gets the placer's places);
 * a mask autoencoder (:class:`StructureTextureEncoder` + a small decoder) learns to rebuild masks
   from their codes (cross-entropy); its encoder gives the structure codes of the latent loss;
 * the multi-scale discriminators learn real (input, tidy) from fake (input, G(input)) pairs (LSGAN),
