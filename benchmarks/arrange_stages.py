@@ -53,8 +53,8 @@ def training_sets(roots: list[str]) -> set[tuple[int, tuple[int, ...]]]:
     out = set()
     for root in roots:
         ds = PairDataset(root, "train", views=("top",))
-        style = style_index(str(ds.manifest["env"].get("tidy_style", "rows")))
-        for i in sorted({i for i, _ in ds.items}):
+        style = style_index(ds.tidy_style)
+        for i in ds.pairs:
             out.add(object_set(style, ds.pair(i)["classes"]))
     return out
 
@@ -69,8 +69,8 @@ def measure(
     for root in roots:
         ds = PairDataset(root, split, views=("top",))
         view = ds.views[0]
-        style = torch.tensor([style_index(str(ds.manifest["env"].get("tidy_style", "rows")))])
-        for i in tqdm(sorted({i for i, _ in ds.items}), desc=f"{Path(root).name}", leave=False):
+        style = torch.tensor([style_index(ds.tidy_style)])
+        for i in tqdm(ds.pairs, desc=f"{Path(root).name}", leave=False):
             pair = ds.pair(i)
             classes = pair["classes"]
             seen.append(object_set(int(style), classes) in seen_sets)

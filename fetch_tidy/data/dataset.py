@@ -53,16 +53,22 @@ class PairDataset(Dataset):
             raise ConfigError(f"views {unknown} are not in this dataset; it has {', '.join(all_views)}")
         self.views = [all_views.index(v) for v in chosen]
         self.shard_size = int(gen["shard_size"])
-        pairs = [i for i in range(int(gen["pairs"])) if split == "all" or split_of(i) == split]
-        self.items = [(i, v) for i in pairs for v in self.views]
+        #: Indices of the split's pairs, ascending.
+        self.pairs = [i for i in range(int(gen["pairs"])) if split == "all" or split_of(i) == split]
+        self.items = [(i, v) for i in self.pairs for v in self.views]
         self._cache: tuple[int, dict[str, np.ndarray]] | None = None
         self._memory: dict[str, np.ndarray] | None = None
         self._row: dict[int, int] = {}
 
+    @property
+    def tidy_style(self) -> str:
+        """The tidy style the dataset's tidy scenes follow (``rows`` for datasets that predate styles)."""
+        return str(self.manifest["env"].get("tidy_style", "rows"))
+
     def preload(self, keys: tuple[str, ...] = ("rgb", "semantic", "instance", "depth")) -> PairDataset:
         """Read the split's arrays of ``keys`` into memory once (training draws random pairs, and
         decompressing a shard per item would dominate a step). Returns ``self``."""
-        pairs = sorted({i for i, _ in self.items})
+        pairs = self.pairs
         chunks: dict[str, list[np.ndarray]] = {k: [] for k in keys}
         for shard in sorted({i // self.shard_size for i in pairs}):
             data = read_shard(self.root, shard)

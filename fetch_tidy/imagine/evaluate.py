@@ -79,7 +79,7 @@ def _ground_truth(gt: Mapping[str, Any]) -> ImaginedGoal:
 
 
 def _batches(ds: PairDataset, view: int, limit: int | None, size: int) -> list[dict[str, Any]]:
-    pairs = sorted({i for i, _ in ds.items})[:limit]
+    pairs = ds.pairs[:limit]
     out = []
     for lo in range(0, len(pairs), size):
         items = [ds.pair(i) for i in pairs[lo : lo + size]]
@@ -134,7 +134,7 @@ def evaluate(
         views = list(ds.manifest["generation"]["views"])
         if view not in views:
             raise ConfigError(f"view {view!r} is not in {root}; it has {', '.join(views)}")
-        style = str(ds.manifest["env"].get("tidy_style", "rows"))
+        style = ds.tidy_style
         tallies = {m: _Tally(areas or {}) for m in methods}
         batches = _batches(ds, views.index(view), limit, 32)
         bar = tqdm(batches, desc=f"evaluate {Path(root).name} ({style})", disable=not progress)

@@ -127,7 +127,7 @@ class ArrangeTrainer(StageTrainer):
         out = {}
         for part, ds in enumerate(self.data.parts):
             v = ds.views[0]
-            for i in sorted({i for i, _ in ds.items}):
+            for i in ds.pairs:
                 pair = ds.pair(i)
                 out[(part, i)] = mask_places(pair["instance"][1, v], pair["classes"])
         return out

@@ -90,7 +90,7 @@ class StyledPairs:
         self.parts = [PairDataset(r, split, views=(view,)) for r in roots]
         for p in self.parts:
             p.preload(("rgb", "semantic"))
-        self.styles = [style_index(str(p.manifest["env"].get("tidy_style", "rows"))) for p in self.parts]
+        self.styles = [style_index(p.tidy_style) for p in self.parts]
         self.offsets = np.cumsum([0] + [len(p) for p in self.parts])
         if self.offsets[-1] == 0:
             raise ConfigError(f"the {split} split of {list(map(str, roots))} is empty")

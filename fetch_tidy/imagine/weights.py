@@ -68,14 +68,14 @@ def _data_facts(roots: list[str], view: str, with_areas: bool) -> dict[str, Any]
     parts = [PairDataset(r, "train", views=(view,)) for r in roots]
     facts: dict[str, Any] = {
         "size": list(parts[0].manifest["generation"]["size"]),
-        "styles": [str(p.manifest["env"].get("tidy_style", "rows")) for p in parts],
+        "styles": [p.tidy_style for p in parts],
         "view": view,
     }
     if with_areas:
         masks, classes = [], []
         for p in parts:
             v = p.views[0]
-            for i in sorted({i for i, _ in p.items}):
+            for i in p.pairs:
                 pair = p.pair(i)
                 for s in (0, 1):
                     masks.append(pair["instance"][s, v])
