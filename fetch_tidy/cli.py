@@ -16,6 +16,9 @@ from typing import Any
 from fetch_tidy.errors import ConfigError, FetchTidyError
 
 
+YCB_DIR_HELP = "YCB folder (default $FETCH_TIDY_YCB_DIR, a download in the cache, else the shipped compact copy)"
+
+
 def _size(text: str) -> tuple[int, int]:
     try:
         w, h = (int(v) for v in text.lower().split("x"))
@@ -41,7 +44,7 @@ def _object_args(p: argparse.ArgumentParser) -> None:
 
     p.add_argument("--object-set", default="auto", choices=OBJECT_SETS, help="object models (default auto)")
     p.add_argument(
-        "--ycb-dir", type=Path, default=None, help="YCB folder (default $FETCH_TIDY_YCB_DIR or the download cache)"
+        "--ycb-dir", type=Path, default=None, help=YCB_DIR_HELP
     )
 
 
@@ -106,9 +109,20 @@ def _cmd_assets(args: argparse.Namespace) -> int:
     from fetch_tidy.scene.download import YCB_BASE_URL, download_ycb
 
     out = args.out or default_cache_dir() / "ycb"
-    names = args.objects.split(",") if args.objects else OBJECT_NAMES
+    names = [n for n in args.objects.split(",") if n.strip()] if args.objects is not None else OBJECT_NAMES
     done = download_ycb(out, names, base_url=args.base_url or YCB_BASE_URL, force=args.force)
     print(f"{len(done)} YCB objects in {out.resolve()}; use them with --ycb-dir {out} or FETCH_TIDY_YCB_DIR={out}")
+    return 0
+
+
+def _cmd_assets_compact(args: argparse.Namespace) -> int:
+    from fetch_tidy.scene.asset_cache import default_cache_dir
+    from fetch_tidy.scene.compact_set import COMPACT_TEXTURE_SIZE, compact_dir, make_compact_set
+
+    out = args.out or compact_dir()
+    make_compact_set(args.source, out, default_cache_dir(), texture_size=args.texture_size or COMPACT_TEXTURE_SIZE)
+    size = sum(f.stat().st_size for f in out.rglob("*") if f.is_file())
+    print(f"wrote the compact YCB set ({size / 1e6:.1f} MB) to {out.resolve()}")
     return 0
 
 
@@ -461,6 +475,11 @@ def build_parser() -> argparse.ArgumentParser:
     y.add_argument("--base-url", default=None, help="mirror of the YCB archives (http:// or file://)")
     y.add_argument("--force", action="store_true", help="download again even if present")
     y.set_defaults(func=_cmd_assets)
+    c = asub.add_parser("compact", help="make the compact copy of the ten YCB objects shipped in the package")
+    c.add_argument("--from", dest="source", type=Path, required=True, help="a full YCB folder (either layout)")
+    c.add_argument("--out", type=Path, default=None, help="folder to write (default: the package's assets/ycb)")
+    c.add_argument("--texture-size", type=_positive, default=None, help="longest texture side, px (default 512)")
+    c.set_defaults(func=_cmd_assets_compact)
 
     from fetch_tidy.agents.benchmark import AGENT_NAMES
     from fetch_tidy.agents.imagined import ESTIMATORS, INITIAL_POSES
@@ -506,7 +525,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("demo", help="the imagined-goal agent tidies one fresh table: MP4 and the result")
     p.add_argument("--object-set", default="ycb", choices=("ycb",), help="object models (the models learned YCB)")
     p.add_argument(
-        "--ycb-dir", type=Path, default=None, help="YCB folder (default $FETCH_TIDY_YCB_DIR or the download cache)"
+        "--ycb-dir", type=Path, default=None, help=YCB_DIR_HELP
     )
     p.add_argument("--seed", type=int, default=0, help="episode seed")
     p.add_argument("--n-objects", type=_positive, default=None, help="objects on the table (default: drawn from 4-8)")

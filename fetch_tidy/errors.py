@@ -32,3 +32,15 @@ class SceneError(FetchTidyError):
 
 class DownloadError(FetchTidyError):
     """Downloading or unpacking YCB files failed."""
+
+
+class StateFileError(FetchTidyError):
+    """A file a job wrote for later (manifest, settings, results, shard) is damaged; the message says what to do."""
+
+
+class WeightsError(FetchTidyError, ValueError):
+    """A weights or checkpoint file cannot be used (damaged, not fetch-tidy's, unsafe, or holding NaN or inf)."""
+
+
+class UnknownSettingError(ConfigError, TypeError):
+    """A keyword is not a setting; a ``TypeError`` too, as Python raises for an unexpected keyword argument."""

@@ -7,7 +7,8 @@
 # Installs what is missing: Debian's Mesa EGL and venv packages (apt-get, as root or
 # through sudo), a virtual environment in .venv, torch, then fetch-tidy with its extras.
 # Environment: FETCH_TIDY_VENV (default .venv), PYTHON (default python3),
-# FETCH_TIDY_TORCH (torch requirement to install when torch is missing; default torch==2.13.0).
+# FETCH_TIDY_TORCH (torch requirement to install when torch is missing; default torch==2.13.0),
+# FETCH_TIDY_CONSTRAINTS (pip constraints file; default constraints.txt, the tested versions; empty: none).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -43,25 +44,18 @@ if ! "$venv/bin/python" -c "import torch" 2>/dev/null; then
   "${pip[@]}" install ${FETCH_TIDY_TORCH:-torch==2.13.0}
 fi
 stamp="$venv/.fetch-tidy-installed"
-want=$(cat pyproject.toml | sha256sum | cut -c1-16)
+want=$(cat pyproject.toml setup.py constraints.txt | sha256sum | cut -c1-16)
 if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
   echo "installing fetch-tidy and its dependencies into $venv"
-  "${pip[@]}" install -e ".[dev]"
+  # constraints.txt pins the versions benchmarks/RESULTS.md was made with (FETCH_TIDY_CONSTRAINTS= to skip).
+  constraints=${FETCH_TIDY_CONSTRAINTS-constraints.txt}
+  "${pip[@]}" install ${constraints:+-c "$constraints"} -e ".[dev]"
   echo "$want" > "$stamp"
 fi
 
 export MUJOCO_GL=${MUJOCO_GL:-egl}
 if [ "$job" = demo ]; then
-  # The goal models learned the real YCB objects: fetch them once unless a YCB folder is given.
-  if ! "$venv/bin/python" -c "
-import os, sys
-from fetch_tidy.scene.asset_cache import default_cache_dir
-from fetch_tidy.scene.object_sets import find_ycb_dir
-d = find_ycb_dir(None, dict(os.environ), default_cache_dir())
-sys.exit(0 if d is not None and d.is_dir() else 1)"; then
-    echo "no YCB folder found (FETCH_TIDY_YCB_DIR); downloading the YCB objects once"
-    "$venv/bin/fetch-tidy" assets ycb
-  fi
+  # Runs offline: without a YCB folder the env uses the compact copy of the objects shipped in the package.
   exec "$venv/bin/fetch-tidy" demo "$@"
 fi
 exec "$venv/bin/python" -m pytest "$@"

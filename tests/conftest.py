@@ -19,11 +19,13 @@ def cache_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 @pytest.fixture(scope="session")
 def ycb_dir() -> Path:
-    """The YCB folder of ``$FETCH_TIDY_YCB_DIR``; tests that need real meshes skip without it."""
+    """The YCB folder of ``$FETCH_TIDY_YCB_DIR``, else the compact copy shipped in the package."""
+    from fetch_tidy.scene.compact_set import compact_dir
+
     path = os.environ.get("FETCH_TIDY_YCB_DIR")
-    if not path or not Path(path).is_dir():
-        pytest.skip("no YCB folder: set FETCH_TIDY_YCB_DIR to a YCB folder to run the real-mesh tests")
-    return Path(path)
+    if path and not Path(path).is_dir():
+        pytest.fail(f"FETCH_TIDY_YCB_DIR={path} is not a folder")
+    return Path(path) if path else compact_dir()
 
 
 @pytest.fixture

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import tarfile
 from pathlib import Path
@@ -11,9 +12,10 @@ import numpy as np
 import pytest
 
 from fetch_tidy.envs import FetchTidyEnv
-from fetch_tidy.errors import ConfigError, DownloadError, ObjectSetError
+from fetch_tidy.errors import ConfigError, DownloadError, ObjectSetError, UnknownNameError
 from fetch_tidy.geometry import quat_tilt
 from fetch_tidy.scene.catalog import OBJECT_NAMES, object_info
+from fetch_tidy.scene.compact_set import compact_dir, make_compact_set, verify_compact_set
 from fetch_tidy.scene.download import download_ycb
 from fetch_tidy.scene.object_sets import find_ycb_dir, load_library
 from fetch_tidy.scene.ycb_folder import YCB_ENV, detect_layout
@@ -93,12 +95,38 @@ def test_official_layout_reader(tmp_path, cache_dir, official_ycb):
     env.close()
 
 
-def test_auto_uses_ycb_when_a_folder_is_given_and_proxy_otherwise(tmp_path, cache_dir, official_ycb):
+def test_auto_uses_the_given_folder_else_the_shipped_compact_copy(tmp_path, cache_dir, official_ycb):
     root = official_ycb(tmp_path / "ycb")
     assert load_library("auto", ("005_tomato_soup_can",), root, cache_dir).kind == "ycb"
-    assert load_library("auto", ("005_tomato_soup_can",), None, cache_dir).kind == "proxy"
     assert find_ycb_dir(None, {YCB_ENV: str(root)}, cache_dir) == root
-    assert find_ycb_dir(None, {}, tmp_path / "empty-cache") is None
+    shipped = find_ycb_dir(None, {}, tmp_path / "empty-cache")
+    assert shipped == compact_dir()
+    lib = load_library("auto", ("005_tomato_soup_can",), shipped, cache_dir)
+    assert lib.kind == "ycb" and "compact copy" in lib.describe()
+    assert load_library("proxy", ("005_tomato_soup_can",), shipped, cache_dir).kind == "proxy"
+
+
+def test_a_failed_download_never_breaks_the_default_env(tmp_path, monkeypatch):
+    """An empty or partial download in the cache (a failed ``assets ycb``) is passed over for the shipped copy."""
+    monkeypatch.delenv(YCB_ENV, raising=False)
+    cache = tmp_path / "cache"
+    (cache / "ycb").mkdir(parents=True)
+    assert find_ycb_dir(None, {}, cache) == compact_dir()
+    env = FetchTidyEnv(min_objects=1, max_objects=2, cache_dir=cache)
+    env.reset(seed=0)
+    assert "compact copy" in env.scene.library.describe()
+    env.close()
+
+
+def test_the_shipped_compact_copy_is_intact_and_reproducible(tmp_path, ycb_dir):
+    assert verify_compact_set(compact_dir()) == []
+    index = json.loads((compact_dir() / "objects.json").read_text())
+    assert sorted(index["objects"]) == sorted(OBJECT_NAMES)
+    size = sum(f.stat().st_size for f in compact_dir().rglob("*") if f.is_file())
+    assert size < 5e6
+    if os.environ.get("FETCH_TIDY_YCB_DIR"):  # rebuilt from the full folder, it comes out byte for byte
+        remade = make_compact_set(ycb_dir, tmp_path / "ycb", tmp_path / "cache")
+        assert remade["objects"] == index["objects"]
 
 
 def test_missing_or_malformed_ycb_folder_errors(tmp_path, cache_dir, official_ycb):
@@ -146,6 +174,34 @@ def test_download_from_a_local_mirror(tmp_path, official_ycb):
     assert not (out / "003_cracker_box").exists()
 
 
+def test_damaged_or_incomplete_archives_leave_nothing(tmp_path, official_ycb):
+    mirror = _local_mirror(tmp_path, official_ycb)
+    good = mirror / "005_tomato_soup_can_google_16k.tgz"
+    data = good.read_bytes()
+    out = tmp_path / "out"
+    good.write_bytes(data[: len(data) // 2])  # truncated
+    with pytest.raises(DownloadError, match="not a complete"):
+        download_ycb(out, ["005_tomato_soup_can"], base_url=mirror.as_uri())
+    good.write_bytes(data)
+    with pytest.raises(DownloadError, match="expected 1 bytes"):
+        download_ycb(out, ["005_tomato_soup_can"], base_url=mirror.as_uri(), known={"005_tomato_soup_can": (1, "0")})
+    src = official_ycb(tmp_path / "notex")
+    (src / "005_tomato_soup_can" / "google_16k" / "texture_map.png").unlink()
+    with tarfile.open(good, "w:gz") as tar:
+        tar.add(src / "005_tomato_soup_can", arcname="005_tomato_soup_can")
+    with pytest.raises(DownloadError, match="texture_map.png"):
+        download_ycb(out, ["005_tomato_soup_can"], base_url=mirror.as_uri())
+    assert not out.exists()  # nothing that could read as a YCB folder
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".ycb-download")] == []
+    # a killed run's temporary folder is cleared by the next run
+    (tmp_path / ".ycb-download-out-killed").mkdir()
+    with pytest.raises(DownloadError):
+        download_ycb(out, ["005_tomato_soup_can"], base_url=mirror.as_uri())
+    assert not (tmp_path / ".ycb-download-out-killed").exists()
+    with pytest.raises(UnknownNameError, match="no objects given"):
+        download_ycb(out, [], base_url=mirror.as_uri())
+
+
 def test_cli_assets_ycb_from_a_local_mirror(tmp_path, official_ycb, capsys):
     from fetch_tidy.cli import main
 
@@ -156,3 +212,6 @@ def test_cli_assets_ycb_from_a_local_mirror(tmp_path, official_ycb, capsys):
     assert "1 YCB objects" in capsys.readouterr().out
     assert detect_layout(out) == "google_16k"
     assert main(["assets", "ycb", "--out", str(out), "--objects", "banana"]) == 2
+    assert main(["assets", "ycb", "--out", str(out), "--objects", ""]) == 2
+    record = json.loads((out / "downloads.json").read_text())
+    assert len(record["005_tomato_soup_can"]["sha256"]) == 64

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import cv2
 
+from fetch_tidy.atomic import write_bytes
 from fetch_tidy.errors import ObjectSetError
 
 CACHE_ENV = "FETCH_TIDY_CACHE"
@@ -27,13 +28,6 @@ def cache_key(path: Path, *extra: object) -> str:
     st = path.stat()
     text = f"{path.resolve()}|{st.st_size}|{st.st_mtime_ns}|" + "|".join(map(str, extra))
     return hashlib.sha1(text.encode()).hexdigest()[:16]
-
-
-def atomic_write_bytes(target: Path, data: bytes) -> None:
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = target.with_suffix(target.suffix + f".tmp{os.getpid()}")
-    tmp.write_bytes(data)
-    os.replace(tmp, target)
 
 
 def downscaled_texture(src: Path, max_size: int, cache_dir: Path) -> Path:
@@ -58,5 +52,5 @@ def downscaled_texture(src: Path, max_size: int, cache_dir: Path) -> Path:
     ok, buf = cv2.imencode(".png", small)
     if not ok:
         raise ObjectSetError(f"cannot encode downscaled texture of {src}")
-    atomic_write_bytes(out, buf.tobytes())
+    write_bytes(out, buf.tobytes())
     return out

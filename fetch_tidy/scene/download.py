@@ -1,64 +1,133 @@
-"""Download the official YCB google_16k meshes into a folder laid out as the official release."""
+"""Download the official YCB google_16k meshes into a folder laid out as the official release.
+
+Nothing half-done is ever left where it reads as a YCB object: each archive is
+fetched and unpacked in a temporary folder beside ``out`` (never inside it),
+checked (``textured.obj`` that MuJoCo reads, ``texture_map.png`` that decodes,
+and the archive's size and SHA-256 against :data:`KNOWN_ARCHIVES` where the
+package knows them), and only then renamed into place. Temporary folders of a
+killed run are removed by the next one. Each object's archive size and SHA-256
+are recorded in ``out/downloads.json``.
+"""
 
 from __future__ import annotations
 
+import hashlib
 import os
 import shutil
 import tarfile
 import tempfile
 import urllib.request
+import zlib
 from collections.abc import Sequence
 from pathlib import Path
 
+import cv2
 from tqdm import tqdm
 
-from fetch_tidy.errors import DownloadError
+from fetch_tidy.atomic import read_json, write_json
+from fetch_tidy.errors import DownloadError, ObjectSetError
 from fetch_tidy.scene.catalog import validate_names
+from fetch_tidy.scene.meshes import load_mesh_arrays
 
 #: Where the YCB project publishes its google_16k archives, ``{base}/{name}_google_16k.tgz``.
 YCB_BASE_URL = "http://ycb-benchmarks.s3-website-us-east-1.amazonaws.com/data/google"
+#: Archive (size in bytes, SHA-256) by object name, for archives whose published bytes the package
+#: knows; a downloaded archive that differs is refused. Archives not listed are checked by content.
+KNOWN_ARCHIVES: dict[str, tuple[int, str]] = {}
+RECORD = "downloads.json"
+_TMP_PREFIX = ".ycb-download-"
 
 
 def download_ycb(
-    out: Path, names: Sequence[str], base_url: str = YCB_BASE_URL, force: bool = False, timeout: float = 60.0
+    out: Path,
+    names: Sequence[str],
+    base_url: str = YCB_BASE_URL,
+    force: bool = False,
+    timeout: float = 60.0,
+    known: dict[str, tuple[int, str]] | None = None,
 ) -> list[Path]:
-    """Fetch and unpack ``{name}/google_16k/`` for each name into ``out``; objects already there are kept.
+    """Fetch, check and unpack ``{name}/google_16k/`` for each name into ``out``; objects already there are kept.
 
-    ``base_url`` may be a ``file://`` URL of a local mirror. Each archive is
-    unpacked into a temporary folder and moved into place whole, so an
-    interrupted download leaves no half object behind and a rerun resumes.
+    ``base_url`` may be a ``file://`` URL of a local mirror. An interrupted
+    download leaves no half object behind, and a rerun resumes.
+
+    Args:
+        known: archive (size, SHA-256) by name to check against; default :data:`KNOWN_ARCHIVES`.
 
     Returns:
         The object folders now present.
+
+    Raises:
+        DownloadError: an archive cannot be fetched, is damaged, differs from its known size or hash,
+            or lacks a file an object needs.
     """
     names = validate_names(tuple(names))
+    known = KNOWN_ARCHIVES if known is None else known
     out = Path(out).expanduser()
-    out.mkdir(parents=True, exist_ok=True)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    for stale in out.parent.glob(f"{_TMP_PREFIX}{out.name}-*"):
+        shutil.rmtree(stale, ignore_errors=True)  # left by a killed run
     done = []
     for name in tqdm(names, desc="YCB objects", unit="obj"):
         target = out / name / "google_16k"
-        if (target / "textured.obj").is_file() and not force:
+        if _complete(target) and not force:
             done.append(out / name)
             continue
         url = f"{base_url.rstrip('/')}/{name}_google_16k.tgz"
-        with tempfile.TemporaryDirectory(dir=out, prefix=".download-") as tmp:
+        with tempfile.TemporaryDirectory(dir=out.parent, prefix=f"{_TMP_PREFIX}{out.name}-") as tmp:
             archive = Path(tmp) / "a.tgz"
             try:
                 with urllib.request.urlopen(url, timeout=timeout) as resp, archive.open("wb") as fh:
                     shutil.copyfileobj(resp, fh)
+            except OSError as exc:
+                raise DownloadError(f"could not fetch {url}: {exc}") from None
+            size, digest = archive.stat().st_size, _sha256(archive)
+            if name in known and known[name] != (size, digest):
+                raise DownloadError(
+                    f"{url} is {size} bytes with SHA-256 {digest[:12]}..., expected {known[name][0]} bytes "
+                    f"and {known[name][1][:12]}...: damaged or changed; nothing was kept"
+                )
+            try:
                 with tarfile.open(archive) as tar:
                     _safe_extract(tar, Path(tmp) / "x")
-            except (OSError, tarfile.TarError) as exc:
-                raise DownloadError(f"could not fetch {url}: {exc}") from None
+            except (OSError, EOFError, zlib.error, tarfile.TarError) as exc:
+                raise DownloadError(f"{url} is not a complete .tgz archive ({exc}); nothing was kept") from None
             got = Path(tmp) / "x" / name / "google_16k"
-            if not (got / "textured.obj").is_file():
-                raise DownloadError(f"{url} does not hold {name}/google_16k/textured.obj")
+            _check_object(got, url, name)
             if target.exists():
                 shutil.rmtree(target)
             target.parent.mkdir(parents=True, exist_ok=True)
             os.replace(got, target)
+        record = read_json(out / RECORD, "delete it; it is rebuilt") if (out / RECORD).is_file() else {}
+        record[name] = {"url": url, "bytes": size, "sha256": digest}
+        write_json(out / RECORD, record)
         done.append(out / name)
     return done
+
+
+def _complete(folder: Path) -> bool:
+    return (folder / "textured.obj").is_file() and (folder / "texture_map.png").is_file()
+
+
+def _check_object(folder: Path, url: str, name: str) -> None:
+    """Refuse an unpacked object whose mesh MuJoCo cannot read or whose texture does not decode."""
+    for needed in ("textured.obj", "texture_map.png"):
+        if not (folder / needed).is_file():
+            raise DownloadError(f"{url} does not hold {name}/google_16k/{needed}; nothing was kept")
+    try:
+        load_mesh_arrays(folder / "textured.obj")
+    except ObjectSetError as exc:
+        raise DownloadError(f"{url}: {exc}; nothing was kept") from None
+    if cv2.imread(str(folder / "texture_map.png"), cv2.IMREAD_COLOR) is None:
+        raise DownloadError(f"{url}: texture_map.png is not a readable image; nothing was kept")
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with path.open("rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
 
 
 def _safe_extract(tar: tarfile.TarFile, dest: Path) -> None:

@@ -20,7 +20,8 @@ import numpy as np
 import numpy.typing as npt
 
 from fetch_tidy.errors import ObjectSetError
-from fetch_tidy.scene.asset_cache import atomic_write_bytes, cache_key
+from fetch_tidy.atomic import write_bytes
+from fetch_tidy.scene.asset_cache import cache_key
 
 MeshArrays = tuple[npt.NDArray[np.float64], npt.NDArray[np.float64] | None, npt.NDArray[np.int64]]
 
@@ -86,7 +87,7 @@ def write_msh(path: Path, verts: npt.ArrayLike, uv: npt.ArrayLike | None, faces:
     f = np.asarray(faces, np.int32)
     t = np.asarray(uv, np.float32) if uv is not None else np.zeros((0, 2), np.float32)
     header = np.array([len(v), 0, len(t), len(f)], np.int32)
-    atomic_write_bytes(path, header.tobytes() + v.tobytes() + t.tobytes() + f.tobytes())
+    write_bytes(path, header.tobytes() + v.tobytes() + t.tobytes() + f.tobytes())
 
 
 def decimated_mesh(src: Path, max_faces: int, cache_dir: Path) -> Path:
@@ -105,7 +106,7 @@ def mesh_bounds(path: Path, cache_dir: Path) -> tuple[npt.NDArray[np.float64], n
         return np.asarray(d["min"]), np.asarray(d["max"])
     verts = load_mesh_arrays(path)[0]
     lo, hi = verts.min(0), verts.max(0)
-    atomic_write_bytes(out, json.dumps({"min": lo.tolist(), "max": hi.tolist()}).encode())
+    write_bytes(out, json.dumps({"min": lo.tolist(), "max": hi.tolist()}).encode())
     return lo, hi
 
 
@@ -126,5 +127,5 @@ def footprint_turn(path: Path, cache_dir: Path, long_along_x: bool) -> tuple[flo
     turn = float(
         np.remainder(turn + np.pi / 2, np.pi) - np.pi / 2
     )  # the smallest turn: a half turn is the same rectangle
-    atomic_write_bytes(out, json.dumps({"turn": turn, "centre": [float(cx), float(cy)]}).encode())
+    write_bytes(out, json.dumps({"turn": turn, "centre": [float(cx), float(cy)]}).encode())
     return turn, np.array([cx, cy], dtype=np.float64)

@@ -6,11 +6,12 @@ import logging
 from dataclasses import dataclass
 from pathlib import Path
 
-from fetch_tidy.errors import ConfigError
-from fetch_tidy.scene.catalog import validate_names
+from fetch_tidy.errors import ConfigError, ObjectSetError
+from fetch_tidy.scene.catalog import OBJECT_NAMES, validate_names
+from fetch_tidy.scene.compact_set import compact_dir
 from fetch_tidy.scene.object_model import ObjectModel
 from fetch_tidy.scene.proxy import proxy_model
-from fetch_tidy.scene.ycb_folder import YCB_ENV, detect_layout, load_ycb_models
+from fetch_tidy.scene.ycb_folder import YCB_ENV, available_objects, detect_layout, load_ycb_models
 
 log = logging.getLogger(__name__)
 
@@ -37,11 +38,17 @@ class ObjectLibrary:
         """One line naming the set, e.g. ``"ycb (google_16k layout, /data/ycb)"``."""
         if self.kind == "proxy":
             return "proxy (procedural stand-ins)"
+        if self.folder is not None and self.folder.resolve() == compact_dir().resolve():
+            return f"ycb (the compact copy shipped in the package, {self.folder})"
         return f"ycb ({self.layout} layout, {self.folder})"
 
 
-def find_ycb_dir(ycb_dir: str | Path | None, env: dict[str, str], cache_dir: Path) -> Path | None:
-    """The YCB folder to use: the argument, else ``$FETCH_TIDY_YCB_DIR``, else a downloaded copy in the cache.
+def find_ycb_dir(ycb_dir: str | Path | None, env: dict[str, str], cache_dir: Path) -> Path:
+    """The YCB folder to use: the argument, else ``$FETCH_TIDY_YCB_DIR``, else a complete download in the
+    cache, else the compact copy shipped in the package.
+
+    A download in the cache counts only when it reads as a YCB folder with all ten objects: a failed or
+    partial download never shadows the shipped copy.
 
     Args:
         ycb_dir: folder given by the user, or None.
@@ -53,7 +60,14 @@ def find_ycb_dir(ycb_dir: str | Path | None, env: dict[str, str], cache_dir: Pat
     if env.get(YCB_ENV):
         return Path(env[YCB_ENV]).expanduser()
     downloaded = cache_dir / "ycb"
-    return downloaded if downloaded.is_dir() else None
+    if downloaded.is_dir():
+        try:
+            if len(available_objects(downloaded)) == len(OBJECT_NAMES):
+                return downloaded
+        except ObjectSetError:
+            pass
+        log.warning("ignoring the incomplete YCB download in %s (fetch-tidy assets ycb completes it)", downloaded)
+    return compact_dir()
 
 
 def load_library(
@@ -66,9 +80,10 @@ def load_library(
 ) -> ObjectLibrary:
     """Resolve ``object_set`` and load the models of ``names``.
 
-    ``"auto"`` uses the YCB folder when one is given (argument, environment
-    variable or download cache) and the stand-ins when none is; a folder that is
-    given but unusable is an error, never a silent switch to the stand-ins.
+    ``"auto"`` and ``"ycb"`` use the YCB folder :func:`find_ycb_dir` gives (the
+    argument, the environment variable, a complete download, else the compact
+    copy shipped in the package); ``"proxy"`` the stand-ins. A folder that is
+    given but unusable is an error, never a silent switch to another set.
 
     Raises:
         ConfigError: unknown ``object_set``, or ``"ycb"`` without a folder.

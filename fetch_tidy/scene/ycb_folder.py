@@ -146,7 +146,8 @@ def _mujoco_layout_model(
         mesh = folder / entry["mesh"]
         texture = folder / entry["texture"]
         vpos = np.asarray(entry["visual_offset"]["pos"], dtype=np.float64)
-        vquat = _euler_quat(entry["visual_offset"]["euler"])
+        offset = entry["visual_offset"]
+        vquat = np.asarray(offset["quat"], dtype=np.float64) if "quat" in offset else _euler_quat(offset["euler"])
         mass = float(entry["mass_kg"])
         col = entry["collision"]
         ctype = str(col["type"])

@@ -1,0 +1,71 @@
+"""Files meant to outlive a run: written to a temporary name beside the target, then renamed into place.
+
+A reader then sees either the whole old file or the whole new one, never a
+truncated one, whatever kills the writer. State files read back on a rerun
+(JSON) go through :func:`read_json`, which names the file and what to do when
+it is damaged instead of raising a bare ``JSONDecodeError``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+from fetch_tidy.errors import StateFileError
+
+_UMASK = os.umask(0o022)
+os.umask(_UMASK)
+#: Permissions of a file written here: what ``open()`` would give under the process's umask.
+FILE_MODE = 0o666 & ~_UMASK
+
+
+@contextlib.contextmanager
+def atomic_path(target: str | Path) -> Iterator[Path]:
+    """A temporary path beside ``target`` to write to; renamed onto ``target`` when the block ends without error.
+
+    The temporary name keeps ``target``'s suffix (writers that pick a format by
+    extension, such as ffmpeg or OpenCV, still see it). On an error the
+    temporary file is removed and ``target`` is left as it was.
+    """
+    target = Path(target)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, name = tempfile.mkstemp(dir=target.parent, prefix=f".{target.stem}.", suffix=f".part{target.suffix}")
+    os.close(fd)
+    tmp = Path(name)
+    os.chmod(tmp, FILE_MODE)
+    try:
+        yield tmp
+        os.replace(tmp, target)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def write_bytes(target: str | Path, data: bytes) -> None:
+    """Write ``data`` to ``target`` atomically."""
+    with atomic_path(target) as tmp:
+        tmp.write_bytes(data)
+
+
+def write_text(target: str | Path, text: str) -> None:
+    """Write ``text`` (UTF-8) to ``target`` atomically."""
+    write_bytes(target, text.encode())
+
+
+def write_json(target: str | Path, data: Any, indent: int | None = 1) -> None:
+    """Write ``data`` as JSON to ``target`` atomically."""
+    write_text(target, json.dumps(data, indent=indent) + ("\n" if indent is not None else ""))
+
+
+def read_json(path: str | Path, what_to_do: str = "delete it and rerun") -> Any:
+    """The JSON in ``path``; a damaged file is a :class:`StateFileError` naming it and ``what_to_do``."""
+    path = Path(path)
+    try:
+        return json.loads(path.read_text())
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise StateFileError(f"{path} is damaged ({exc.__class__.__name__}: {exc}); {what_to_do}") from None
