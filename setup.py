@@ -6,7 +6,12 @@ The folders ``envs/``, ``agents/`` and ``assets/`` install as ``fetch_tidy.envs`
 
 from setuptools import find_packages, setup
 
-ROOTS = {"fetch_tidy": "fetch_tidy", "fetch_tidy.envs": "envs", "fetch_tidy.agents": "agents", "fetch_tidy.assets": "assets"}
+ROOTS = {
+    "fetch_tidy": "fetch_tidy",
+    "fetch_tidy.envs": "envs",
+    "fetch_tidy.agents": "agents",
+    "fetch_tidy.assets": "assets",
+}
 
 packages = []
 for package, folder in ROOTS.items():

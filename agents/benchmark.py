@@ -23,8 +23,10 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from fetch_tidy.errors import ConfigError
+from fetch_tidy.atomic import read_json, write_json
+from fetch_tidy.errors import ConfigError, StateFileError
 from fetch_tidy.scene.catalog import validate_names
+from fetch_tidy.versions import versions
 
 log = logging.getLogger(__name__)
 
@@ -241,9 +243,7 @@ def run_one(cfg: BenchmarkConfig, index: int, video_path: str | None) -> dict[st
 def _worker(job: tuple[BenchmarkConfig, int, str | None, str]) -> dict[str, Any]:
     cfg, index, video, out_file = job
     record = run_one(cfg, index, video)
-    tmp = Path(out_file).with_suffix(".tmp")
-    tmp.write_text(json.dumps(record))
-    tmp.replace(out_file)  # atomic: a record is either complete or absent
+    write_json(out_file, record, indent=None)  # atomic: a record is either complete or absent
     return record
 
 
@@ -254,16 +254,23 @@ def run_benchmark(cfg: BenchmarkConfig, out: str | Path, progress: bool = True) 
     ep_dir.mkdir(parents=True, exist_ok=True)
     _make_env(cfg, render=False).close()  # bad settings (objects, YCB folder) fail here, with their message
     key_file = out / "settings.json"
-    if key_file.exists() and json.loads(key_file.read_text()) != cfg.key():
-        raise ConfigError(f"{out} holds a run with other settings ({key_file}); choose another --out or delete it")
-    key_file.write_text(json.dumps(cfg.key(), indent=1))
+    if key_file.exists():
+        what = (
+            f"delete {key_file} only if the episodes in {ep_dir} were made by this same command, else use another --out"
+        )
+        if read_json(key_file, what) != cfg.key():
+            raise ConfigError(f"{out} holds a run with other settings ({key_file}); choose another --out or delete it")
+    write_json(key_file, cfg.key())
     records: dict[int, dict[str, Any]] = {}
     jobs = []
     for i in range(cfg.episodes):
         f = ep_dir / f"ep{i:04d}.json"
         if f.exists():
-            records[i] = json.loads(f.read_text())
-            continue
+            try:
+                records[i] = read_json(f)
+                continue
+            except StateFileError as exc:
+                log.warning("%s; running that episode again", exc)
         filmed = i < cfg.videos or i in cfg.video_episodes
         video = str(out / "videos" / f"ep{i:04d}_seed{cfg.episode_seed(i)}.mp4") if filmed else None
         jobs.append((cfg, i, video, str(f)))
@@ -281,8 +288,13 @@ def run_benchmark(cfg: BenchmarkConfig, out: str | Path, progress: bool = True) 
                 bar.set_postfix(success=f"{np.mean([r['success'] for r in records.values()]):.0%}")
             bar.close()
     episodes = [records[i] for i in range(cfg.episodes)]
-    results = {"settings": dataclasses.asdict(cfg), "summary": summarize(episodes), "episodes": episodes}
-    (out / "results.json").write_text(json.dumps(results, indent=1))
+    results = {
+        "settings": dataclasses.asdict(cfg),
+        "versions": versions(),
+        "summary": summarize(episodes),
+        "episodes": episodes,
+    }
+    write_json(out / "results.json", results)
     from fetch_tidy.agents.report import write_report
 
     write_report(results, out)

@@ -7,6 +7,9 @@ from typing import Any
 
 import numpy as np
 
+from fetch_tidy.atomic import atomic_path, write_text
+from fetch_tidy.versions import describe
+
 
 def markdown_table(results: dict[str, Any]) -> str:
     """Per-object-count rows and a total row of the main metrics."""
@@ -16,6 +19,8 @@ def markdown_table(results: dict[str, Any]) -> str:
         f"Agent `{cfg['agent']}`{_variant(cfg)}, object set `{cfg['object_set']}`, grasp `{cfg['grasp']}`, planner "
         f"`{cfg['planner']}`, {s['episodes']} episodes (seed {cfg['seed']}), "
         f"{cfg['objects'][0]}-{cfg['objects'][1]} objects.",
+        "",
+        f"Versions: {describe(results['versions'])}." if "versions" in results else "Versions: not recorded.",
         "",
         "| objects | episodes | arrangement success | object placement | episode wall time (median) |",
         "|---|---|---|---|---|",
@@ -98,7 +103,8 @@ def plot(results: dict[str, Any], out: Path) -> list[Path]:
     ax.legend(loc="lower left")
     fig.tight_layout()
     paths.append(out / "success_vs_objects.png")
-    fig.savefig(paths[-1], dpi=110)
+    with atomic_path(paths[-1]) as tmp:
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(6, 4))
@@ -121,12 +127,13 @@ def plot(results: dict[str, Any], out: Path) -> list[Path]:
     ax.legend()
     fig.tight_layout()
     paths.append(out / "time_breakdown.png")
-    fig.savefig(paths[-1], dpi=110)
+    with atomic_path(paths[-1]) as tmp:
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
     return paths
 
 
 def write_report(results: dict[str, Any], out: Path) -> None:
     """Write ``results.md`` and the plots next to ``results.json``."""
-    (out / "results.md").write_text(markdown_table(results))
+    write_text(out / "results.md", markdown_table(results))
     plot(results, out)

@@ -2,15 +2,14 @@
 
 from __future__ import annotations
 
-import json
 import os
 import platform
 import sys
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-PACKAGES = ("fetch-tidy", "mujoco", "gymnasium", "mink", "numpy", "torch")
+from fetch_tidy import atomic
+from fetch_tidy.versions import versions
 
 
 def mark(ok: bool) -> str:
@@ -28,25 +27,18 @@ def machine() -> dict[str, Any]:
                 break
     except OSError:
         pass
-    versions = {}
-    for p in PACKAGES:
-        try:
-            versions[p] = metadata.version(p)
-        except metadata.PackageNotFoundError:
-            versions[p] = "not installed"
     return {
         "cpu": cpu,
         "cores": os.cpu_count(),
         "python": sys.version.split()[0],
         "mujoco_gl": os.environ.get("MUJOCO_GL", ""),
-        "packages": versions,
+        "packages": versions(),
     }
 
 
 def write_json(path: Path, data: dict[str, Any]) -> None:
-    """Write ``data`` as indented JSON, creating the folder."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(data, indent=2) + "\n")
+    """Write ``data`` as indented JSON, creating the folder, atomically."""
+    atomic.write_json(path, data, indent=2)
 
 
 def replace_section(results_md: Path, key: str, body: str) -> None:
@@ -60,7 +52,7 @@ def replace_section(results_md: Path, key: str, body: str) -> None:
         text = text[:a] + block + text[b:]
     else:
         text = text.rstrip() + "\n\n" + block + "\n"
-    results_md.write_text(text)
+    atomic.write_text(results_md, text)
 
 
 def measure_section(title: str, command: str, machine_line: str, rows: list[tuple[str, str, str]]) -> str:

@@ -7,9 +7,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from fetch_tidy import checks
 from fetch_tidy import constants as C
-from fetch_tidy.errors import ConfigError
-from fetch_tidy.scene.builder import TIMESTEP
+from fetch_tidy.errors import ConfigError, UnknownSettingError
+from fetch_tidy.scene.builder import MAX_RENDER_SIZE, TIMESTEP
 from fetch_tidy.scene.catalog import OBJECT_NAMES, validate_names
 from fetch_tidy.scene.object_sets import OBJECT_SETS
 from fetch_tidy.scene.table import Table
@@ -86,29 +87,43 @@ class FetchTidyConfig:
     tidy_style: TidyStyle = field(default_factory=TidyStyle)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "objects", validate_names(tuple(self.objects)))
-        object.__setattr__(self, "image_obs", tuple(self.image_obs))
-        if not (1 <= self.min_objects <= self.max_objects <= 10):
+        def put(name: str, value: Any) -> None:
+            object.__setattr__(self, name, value)
+
+        put("objects", validate_names(checks.sequence("objects", self.objects, "('003_cracker_box',)")))
+        put("image_obs", checks.sequence("image_obs", self.image_obs, "('rgb', 'depth')"))
+        for m in self.image_obs:
+            checks.choice("image_obs entry", m, IMAGE_MODALITIES)
+        put("min_objects", checks.integer("min_objects", self.min_objects, 1, 10))
+        put("max_objects", checks.integer("max_objects", self.max_objects, 1, 10))
+        if self.min_objects > self.max_objects:
             raise ConfigError(
                 f"min_objects={self.min_objects}, max_objects={self.max_objects}; need 1 <= min <= max <= 10"
             )
-        _choice("object_set", self.object_set, OBJECT_SETS)
-        _choice("control", self.control, CONTROL_MODES)
-        _choice("reward_type", self.reward_type, REWARD_TYPES)
-        _choice("arm_start", self.arm_start, ARM_STARTS)
-        for m in self.image_obs:
-            _choice("image_obs entry", m, IMAGE_MODALITIES)
-        for name in (self.obs_camera, self.render_camera):
-            _choice("camera", name, C.CAMERAS)
-        if self.n_substeps < 1:
-            raise ConfigError(f"n_substeps={self.n_substeps}; must be >= 1")
-        for label, size in (("obs_size", self.obs_size), ("render_size", self.render_size)):
-            if len(size) != 2 or min(size) < 1:
-                raise ConfigError(f"{label}={size}; must be (width, height) with both >= 1")
-        if self.texture_size < 1 or self.mesh_faces < 0:
-            raise ConfigError(f"texture_size={self.texture_size} must be >= 1, mesh_faces={self.mesh_faces} >= 0")
-        if self.distance_threshold <= 0 or self.ee_step <= 0:
-            raise ConfigError("distance_threshold and ee_step must be positive")
+        checks.choice("object_set", self.object_set, OBJECT_SETS)
+        checks.choice("control", self.control, CONTROL_MODES)
+        checks.choice("reward_type", self.reward_type, REWARD_TYPES)
+        checks.choice("arm_start", self.arm_start, ARM_STARTS)
+        checks.choice("obs_camera", self.obs_camera, C.CAMERAS)
+        checks.choice("render_camera", self.render_camera, C.CAMERAS)
+        for label in ("ycb_dir", "cache_dir"):
+            value = getattr(self, label)
+            if value is not None and not isinstance(value, (str, Path)):
+                raise ConfigError(f"{label}={value!r}; must be a folder path (str or pathlib.Path) or None")
+        put("n_substeps", checks.integer("n_substeps", self.n_substeps, 1))
+        put("obs_size", checks.size("obs_size", self.obs_size, MAX_RENDER_SIZE))
+        put("render_size", checks.size("render_size", self.render_size, MAX_RENDER_SIZE))
+        put("texture_size", checks.integer("texture_size", self.texture_size, 1))
+        put("mesh_faces", checks.integer("mesh_faces", self.mesh_faces, 0))
+        put("ee_step", checks.real("ee_step", self.ee_step, hi=0.5, positive=True))
+        put("distance_threshold", checks.real("distance_threshold", self.distance_threshold, hi=1.0, positive=True))
+        put("allow_toppled", checks.boolean("allow_toppled", self.allow_toppled))
+        put("settle_max_steps", checks.integer("settle_max_steps", self.settle_max_steps, 0))
+        put("settle_speed", checks.real("settle_speed", self.settle_speed, positive=True))
+        if not isinstance(self.table, Table):
+            raise ConfigError(f"table={self.table!r}; must be a fetch_tidy.scene.table.Table")
+        if not isinstance(self.tidy_style, TidyStyle):
+            raise ConfigError(f"tidy_style={self.tidy_style!r}; must be a fetch_tidy.scene.tidy.TidyStyle")
 
     @property
     def control_dt(self) -> float:
@@ -122,10 +137,9 @@ class FetchTidyConfig:
         known = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(kwargs) - known)
         if unknown:
-            raise ConfigError(f"unknown FetchTidy setting(s) {unknown}; settings: {', '.join(sorted(known))}")
+            # Python's own wording for an unexpected keyword, which wrappers such as TorchRL's GymEnv look for.
+            raise UnknownSettingError(
+                f"FetchTidyEnv got an unexpected keyword argument {unknown[0]!r}: unknown FetchTidy setting(s) "
+                f"{unknown}; settings: {', '.join(sorted(known))}"
+            )
         return dataclasses.replace(base, **kwargs)
-
-
-def _choice(label: str, value: object, allowed: tuple[str, ...]) -> None:
-    if value not in allowed:
-        raise ConfigError(f"{label}={value!r}; allowed: {', '.join(allowed)}")

@@ -13,10 +13,11 @@ import numpy as np
 import numpy.typing as npt
 from gymnasium import spaces
 
+from fetch_tidy import checks
 from fetch_tidy import constants as C
-from fetch_tidy.envs.config import FetchTidyConfig
+from fetch_tidy.envs.config import IMAGE_MODALITIES, FetchTidyConfig
 from fetch_tidy.envs.rewards import compute_reward, goal_distances, reward_from_distances
-from fetch_tidy.errors import InvalidActionError, SceneError
+from fetch_tidy.errors import ConfigError, InvalidActionError, SceneError
 from fetch_tidy.geometry import quat_tilt, relative_pose, yaw_quat
 from fetch_tidy.motion.ik import TOP_DOWN_QUAT, ArmIK
 from fetch_tidy.rendering import SceneRenderer
@@ -38,6 +39,8 @@ _UNSTABLE = (
 _UPRIGHT_TILT = 0.2  # radians; more than this counts as toppled
 #: Length of the robot part of ``observation``; object slots follow, 8 values each.
 OBS_ROBOT_DIM = 21
+#: Keys ``reset(options=...)`` takes.
+RESET_OPTIONS = ("objects", "n_objects")
 #: IK seed of the ``ready`` arm pose (torso + arm), elbow up.
 READY_SEED = np.array([0.2, 0.0, 0.6, 0.0, 1.5, 0.0, 1.0, 0.0])
 #: Where the grip-site position sits in ``observation``.
@@ -73,9 +76,15 @@ class FetchTidyEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
 
     def __init__(self, render_mode: str | None = None, config: FetchTidyConfig | None = None, **kwargs: Any) -> None:
-        self.config = cfg = FetchTidyConfig.from_kwargs(config, **kwargs)
+        if render_mode == "human":
+            raise ConfigError(
+                "render_mode='human': FetchTidy-v0 renders headless and opens no window; use "
+                "render_mode='rgb_array' and show the frames of env.render() yourself (or wrap that env in "
+                "gymnasium.wrappers.HumanRendering on a machine with a display)"
+            )
         if render_mode not in (None, "rgb_array"):
-            raise gym.error.Error(f"render_mode={render_mode!r}; allowed: None, 'rgb_array'")
+            raise ConfigError(f"render_mode={render_mode!r}; allowed: None, 'rgb_array'")
+        self.config = cfg = FetchTidyConfig.from_kwargs(config, **kwargs)
         self.render_mode = render_mode
         self.metadata = {"render_modes": ["rgb_array"], "render_fps": round(1.0 / cfg.control_dt)}
         cache = Path(cfg.cache_dir).expanduser() if cfg.cache_dir is not None else default_cache_dir()
@@ -151,7 +160,10 @@ class FetchTidyEnv(gym.Env):
         """
         super().reset(seed=seed)
         cfg = self.config
-        options = options or {}
+        options = dict(options or {})
+        unknown = sorted(set(options) - set(RESET_OPTIONS))
+        if unknown:
+            raise ConfigError(f"reset options {unknown} are unknown; allowed: {', '.join(RESET_OPTIONS)}")
         for _ in range(20):
             names = self._draw_names(options)
             if self._drop(names):
@@ -172,7 +184,7 @@ class FetchTidyEnv(gym.Env):
     def _draw_names(self, options: dict[str, Any]) -> list[str]:
         cfg = self.config
         if "objects" in options:
-            names = [str(n) for n in options["objects"]]
+            names = [str(n) for n in checks.sequence("options['objects']", options["objects"], "['004_sugar_box']")]
             unknown = [n for n in names if n not in self.scene.classes]
             if unknown or not 1 <= len(names) <= cfg.max_objects:
                 raise SceneError(
@@ -183,8 +195,8 @@ class FetchTidyEnv(gym.Env):
         n = options.get("n_objects")
         if n is None:
             n = int(self.np_random.integers(cfg.min_objects, cfg.max_objects + 1))
-        elif not cfg.min_objects <= int(n) <= cfg.max_objects:
-            raise SceneError(f"options['n_objects']={n}; allowed: {cfg.min_objects} to {cfg.max_objects}")
+        else:
+            n = checks.integer("options['n_objects']", n, cfg.min_objects, cfg.max_objects)
         return sample_classes(self.np_random, cfg.objects, int(n), cfg.table, cfg.tidy_style)
 
     def _drop(self, names: list[str]) -> bool:
@@ -407,6 +419,10 @@ class FetchTidyEnv(gym.Env):
     ) -> dict[str, Any]:
         """Render ``camera`` at ``width`` x ``height``: ``rgb`` (H, W, 3) uint8, ``depth`` (H, W) float32
         metres (from the same pass), ``segmentation`` a pair of (H, W) int32 (class ids, instance ids)."""
+        modalities = checks.sequence("modalities", modalities, "('rgb', 'depth')")
+        for m in modalities:
+            checks.choice("modality", m, IMAGE_MODALITIES)
+        checks.choice("camera", camera, C.CAMERAS)
         out: dict[str, Any] = {}
         if "rgb" in modalities or "depth" in modalities:
             rgb, depth = self.renderer.render(self.data, camera, width, height, depth="depth" in modalities)
@@ -426,9 +442,24 @@ class FetchTidyEnv(gym.Env):
         w, h = self.config.render_size
         return self.renderer.render(self.data, self.config.render_camera, w, h)[0]
 
+    def __getstate__(self) -> dict[str, Any]:
+        """Everything but the renderer, whose GL context cannot be copied; a copy makes its own on first use."""
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        return state
+
     def close(self) -> None:
         """Free the renderer's GL resources."""
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
         super().close()
+
+
+def make_fetch_tidy(render_mode: str | None = None, **kwargs: Any) -> FetchTidyEnv:
+    """The registered entry point of FetchTidy-v0: :class:`FetchTidyEnv` with these settings.
+
+    A function rather than the class, so that ``gymnasium.make(..., render_mode="human")``
+    reaches the env's own message instead of Gymnasium wrapping it in a window it cannot open.
+    """
+    return FetchTidyEnv(render_mode=render_mode, **kwargs)

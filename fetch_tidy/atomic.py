@@ -16,7 +16,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from fetch_tidy.errors import StateFileError
+from fetch_tidy.errors import ConfigError, StateFileError
 
 _UMASK = os.umask(0o022)
 os.umask(_UMASK)
@@ -69,3 +69,26 @@ def read_json(path: str | Path, what_to_do: str = "delete it and rerun") -> Any:
         return json.loads(path.read_text())
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise StateFileError(f"{path} is damaged ({exc.__class__.__name__}: {exc}); {what_to_do}") from None
+
+
+#: File types :func:`write_image` writes, by extension.
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg")
+
+
+def check_image_path(target: str | Path) -> Path:
+    """``target`` as a Path, or a :class:`ConfigError` when its extension is not an image type written here."""
+    path = Path(target)
+    if path.suffix.lower() not in IMAGE_SUFFIXES:
+        raise ConfigError(f"{path}: unknown image type {path.suffix!r}; allowed: {', '.join(IMAGE_SUFFIXES)}")
+    return path
+
+
+def write_image(target: str | Path, rgb: Any) -> Path:
+    """Write an (H, W, 3) uint8 RGB image to ``target`` (PNG or JPEG, by extension) atomically."""
+    import cv2
+
+    path = check_image_path(target)
+    with atomic_path(path) as tmp:
+        if not cv2.imwrite(str(tmp), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)):
+            raise ConfigError(f"could not encode an image for {path}")
+    return path

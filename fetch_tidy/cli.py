@@ -13,8 +13,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from fetch_tidy.atomic import write_image
 from fetch_tidy.errors import ConfigError, FetchTidyError
-
 
 YCB_DIR_HELP = "YCB folder (default $FETCH_TIDY_YCB_DIR, a download in the cache, else the shipped compact copy)"
 
@@ -43,9 +43,7 @@ def _object_args(p: argparse.ArgumentParser) -> None:
     from fetch_tidy.scene.object_sets import OBJECT_SETS
 
     p.add_argument("--object-set", default="auto", choices=OBJECT_SETS, help="object models (default auto)")
-    p.add_argument(
-        "--ycb-dir", type=Path, default=None, help=YCB_DIR_HELP
-    )
+    p.add_argument("--ycb-dir", type=Path, default=None, help=YCB_DIR_HELP)
 
 
 def _imagined_args(p: argparse.ArgumentParser) -> None:
@@ -386,8 +384,7 @@ def _cmd_imagine(args: argparse.Namespace) -> int:
             drawer.close()
     strip = np.concatenate([rgb, colorize(goal.semantic_mask), colorize(goal.tidy_mask), goal.tidy_rgb], axis=1)
     strip = cv2.resize(strip, (strip.shape[1] * 3, strip.shape[0] * 3), interpolation=cv2.INTER_NEAREST)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    cv2.imwrite(str(args.out), cv2.cvtColor(strip, cv2.COLOR_RGB2BGR))
+    write_image(args.out, strip)
     imagined = Counter(names_of(count_objects(goal.tidy_mask, imaginer.object_area), 99))
     print(f"on the table: {', '.join(f'{n} x{k}' for n, k in sorted(truth.items()))}")
     listed = ", ".join(f"{n} x{k}" for n, k in sorted(imagined.items()))
@@ -524,9 +521,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("demo", help="the imagined-goal agent tidies one fresh table: MP4 and the result")
     p.add_argument("--object-set", default="ycb", choices=("ycb",), help="object models (the models learned YCB)")
-    p.add_argument(
-        "--ycb-dir", type=Path, default=None, help=YCB_DIR_HELP
-    )
+    p.add_argument("--ycb-dir", type=Path, default=None, help=YCB_DIR_HELP)
     p.add_argument("--seed", type=int, default=0, help="episode seed")
     p.add_argument("--n-objects", type=_positive, default=None, help="objects on the table (default: drawn from 4-8)")
     _imagined_args(p)

@@ -38,7 +38,7 @@ class StateFileError(FetchTidyError):
     """A file a job wrote for later (manifest, settings, results, shard) is damaged; the message says what to do."""
 
 
-class WeightsError(FetchTidyError, ValueError):
+class WeightsError(ConfigError):
     """A weights or checkpoint file cannot be used (damaged, not fetch-tidy's, unsafe, or holding NaN or inf)."""
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import gymnasium
 
 ENVS: dict[str, dict[str, object]] = {
-    "FetchTidy-v0": {"entry_point": "fetch_tidy.envs.fetch_tidy_env:FetchTidyEnv", "max_episode_steps": 1000},
+    "FetchTidy-v0": {"entry_point": "fetch_tidy.envs.fetch_tidy_env:make_fetch_tidy", "max_episode_steps": 1000},
 }
 
 

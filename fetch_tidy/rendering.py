@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import importlib
 import os
+import sys
+import weakref
 from typing import Any
 
 import mujoco
@@ -18,6 +20,8 @@ import numpy.typing as npt
 from fetch_tidy.errors import ConfigError, UnknownNameError
 
 _BACKENDS = ("egl", "osmesa", "glfw")
+#: Renderers holding GL resources, released before the process forks (see :func:`_release_gl_before_fork`).
+_LIVE: weakref.WeakSet[SceneRenderer] = weakref.WeakSet()
 
 
 def gl_context_class(backend: str | None = None) -> Any:
@@ -52,10 +56,8 @@ class SceneRenderer:
         self._model = model
         self._max_w = int(model.vis.global_.offwidth)
         self._max_h = int(model.vis.global_.offheight)
-        self._gl = gl_context_class()(self._max_w, self._max_h)
-        self._gl.make_current()
-        self._ctx = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
-        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._ctx)
+        self._gl: Any = None
+        self._ctx: mujoco.MjrContext | None = None
         self._scn = mujoco.MjvScene(model, maxgeom=max_geom)
         self._opt = mujoco.MjvOption()
         self._pert = mujoco.MjvPerturb()
@@ -69,6 +71,25 @@ class SceneRenderer:
         self._near = model.vis.map.znear * extent
         self._far = model.vis.map.zfar * extent
         self._closed = False
+        self._ensure_gl()
+        _LIVE.add(self)
+
+    def _ensure_gl(self) -> None:
+        """Create the GL context and MuJoCo's render context if there are none (first use, after a fork)."""
+        if self._gl is None:
+            self._gl = gl_context_class()(self._max_w, self._max_h)
+            self._gl.make_current()
+            self._ctx = mujoco.MjrContext(self._model, mujoco.mjtFontScale.mjFONTSCALE_100)
+            mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._ctx)
+
+    def release_gl(self) -> None:
+        """Free the GL resources; the next render makes new ones."""
+        if self._gl is not None:
+            self._gl.make_current()
+            if self._ctx is not None:
+                self._ctx.free()
+            self._gl.free()
+            self._gl, self._ctx = None, None
 
     @property
     def cameras(self) -> tuple[str, ...]:
@@ -95,6 +116,7 @@ class SceneRenderer:
             raise RuntimeError("renderer is closed")
         self._cam.fixedcamid = self.camera_id(camera)
         rect = self._viewport(width, height)
+        self._ensure_gl()
         self._gl.make_current()
         mujoco.mjv_updateScene(
             self._model, data, self._opt, self._pert, self._cam, mujoco.mjtCatBit.mjCAT_ALL, self._scn
@@ -146,8 +168,8 @@ class SceneRenderer:
         """Free the GL context and its buffers; safe to call twice."""
         if not self._closed:
             self._closed = True
-            self._ctx.free()
-            self._gl.free()
+            self.release_gl()
+            _LIVE.discard(self)
 
     def __del__(self) -> None:
         try:
@@ -171,3 +193,26 @@ def camera_extrinsics(data: mujoco.MjData, camera_id: int) -> npt.NDArray[np.flo
     out[:3, :3] = rot.T
     out[:3, 3] = -rot.T @ t
     return out
+
+
+def _release_gl_before_fork() -> None:
+    """Make ``fork`` safe after rendering: free every renderer's GL resources and end the EGL display.
+
+    Mesa's software rasteriser keeps worker threads per display; a forked child has none of them and
+    hangs on its first draw (``gymnasium.make_vec(..., "async")`` forks by default on Linux). With the
+    display ended before the fork, parent and child each start a fresh one when they next render.
+    """
+    for renderer in list(_LIVE):
+        try:
+            renderer.release_gl()
+        except Exception:  # noqa: BLE001 - a fork must not fail because a context could not be freed
+            pass
+    egl = sys.modules.get("mujoco.egl")
+    if egl is not None and getattr(egl, "EGL_DISPLAY", None) is not None:
+        egl.EGL.eglTerminate(egl.EGL_DISPLAY)
+        egl.EGL_DISPLAY = None
+        egl.EGL.eglReleaseThread()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(before=_release_gl_before_fork)

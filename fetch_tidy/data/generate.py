@@ -8,6 +8,7 @@ order, by any worker, and a resumed run makes the same data as an uninterrupted 
 
 from __future__ import annotations
 
+import logging
 import multiprocessing as mp
 import time
 from collections.abc import Callable, Sequence
@@ -21,10 +22,13 @@ import numpy as np
 from tqdm import tqdm
 
 from fetch_tidy import constants as C
-from fetch_tidy.data.shards import FORMAT_VERSION, done_shards, read_manifest, write_manifest, write_shard
+from fetch_tidy.data.shards import FORMAT_VERSION, intact_shard, read_manifest, shard_path, write_manifest, write_shard
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.rendering import camera_extrinsics, camera_intrinsics
 from fetch_tidy.scene.catalog import object_info
+from fetch_tidy.versions import versions
+
+log = logging.getLogger(__name__)
 
 #: The views of a pair by default: what the robot sees, and the thesis's four fixed cameras.
 DEFAULT_VIEWS: tuple[str, ...] = (C.HEAD_CAMERA, *C.SCENE_CAMERAS)
@@ -136,7 +140,8 @@ def make_pair(env: Any, cfg: GenerateConfig, index: int) -> dict[str, np.ndarray
     return pair
 
 
-def _make_shard(job: tuple[Callable[[], Any], GenerateConfig, str, int]) -> int:
+def _make_shard(job: tuple[Callable[[], Any], GenerateConfig, str, int]) -> tuple[int, int, str]:
+    """Make and write one shard; (index, pairs, SHA-256)."""
     make_env, cfg, out, shard = job
     env = make_env()
     try:
@@ -146,8 +151,7 @@ def _make_shard(job: tuple[Callable[[], Any], GenerateConfig, str, int]) -> int:
         env.close()
     arrays = {k: np.stack([p[k] for p in pairs]) for k in pairs[0] if k != "intrinsics"}
     arrays["intrinsics"] = pairs[0]["intrinsics"]
-    write_shard(Path(out), shard, arrays)
-    return hi - lo
+    return shard, hi - lo, write_shard(Path(out), shard, arrays)
 
 
 def generate(
@@ -179,31 +183,56 @@ def generate(
         "generation": {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(cfg).items() if k != "workers"},
         "env": env_settings,
     }
+    recorded: dict[str, str] = {}
     if (root / "manifest.json").exists():
         old = read_manifest(root)
         if {k: old.get(k) for k in params} != params:
             raise ConfigError(f"{root} holds a dataset made with other settings; choose another --out or delete it")
-    for stale in root.glob("shard-*.npz.tmp-*"):  # left by a run that was killed while writing
+        recorded = dict(old.get("shard_sha256") or {})
+    for stale in root.glob(".shard-*.part.npz"):  # left by a run that was killed while writing
         stale.unlink()
-    manifest = {**params, "package_version": _version(), "complete": False, "shards_done": 0}
+    hashes: dict[str, str] = {}
+    damaged = []
+    for i in range(cfg.n_shards):
+        digest = intact_shard(root, i, recorded.get(str(i)))
+        if digest is not None:
+            hashes[str(i)] = digest
+        elif shard_path(root, i).exists():
+            damaged.append(shard_path(root, i).name)
+    if damaged:
+        log.warning("%s: %d damaged shard(s) made again: %s", root, len(damaged), ", ".join(damaged))
+    manifest = {
+        **params,
+        "package_version": _version(),
+        "versions": versions(),
+        "complete": False,
+        "shard_sha256": hashes,
+    }
     write_manifest(root, manifest)
-    todo = [i for i in range(cfg.n_shards) if i not in set(done_shards(root, cfg.n_shards))]
+    todo = [i for i in range(cfg.n_shards) if str(i) not in hashes]
     done_pairs = cfg.pairs - sum(min(cfg.pairs, (i + 1) * cfg.shard_size) - i * cfg.shard_size for i in todo)
     t0 = time.perf_counter()
     bar = tqdm(total=cfg.pairs, initial=done_pairs, unit="pair", desc="pairs", disable=not progress)
     jobs = [(make_env, cfg, str(root), i) for i in todo]
+
+    def finished(result: tuple[int, int, str]) -> None:
+        shard, n, digest = result
+        hashes[str(shard)] = digest
+        manifest["shard_sha256"] = dict(sorted(hashes.items(), key=lambda kv: int(kv[0])))
+        write_manifest(root, manifest)
+        bar.update(n)
+
     if cfg.workers == 1 or len(jobs) <= 1:
         for job in jobs:
-            bar.update(_make_shard(job))
+            finished(_make_shard(job))
     else:
         with mp.get_context("spawn").Pool(min(cfg.workers, len(jobs))) as pool:
-            for n in pool.imap_unordered(_make_shard, jobs):
-                bar.update(n)
+            for result in pool.imap_unordered(_make_shard, jobs):
+                finished(result)
     bar.close()
     made = cfg.pairs - done_pairs
     manifest.update(
         complete=True,
-        shards_done=cfg.n_shards,
         last_run={"pairs_made": made, "seconds": round(time.perf_counter() - t0, 2)},
     )
     write_manifest(root, manifest)

@@ -9,7 +9,8 @@ Layout of a dataset folder::
 Why ``.npz``: NumPy's own container, readable without this package, compressed (masks and
 depth compress well), one file per shard so a reader streams shard by shard. A shard is
 written to a temporary name and renamed into place, so a killed run leaves either a whole
-shard or none; a rerun with the same parameters skips the shards that exist.
+shard or none. The manifest records each shard's SHA-256; a rerun with the same parameters
+keeps the shards that match it (or, without a record, that read completely) and makes the rest.
 
 Arrays of a shard (K pairs, V views, H x W images, N = max objects; ``scene`` is 0 messy, 1 tidy):
 ``rgb`` (K, 2, V, H, W, 3) uint8; ``semantic`` / ``instance`` (K, 2, V, H, W) uint8 (ids as in
@@ -21,14 +22,17 @@ Arrays of a shard (K pairs, V views, H x W images, N = max objects; ``scene`` is
 
 from __future__ import annotations
 
-import json
+import hashlib
 import os
+import zipfile
+import zlib
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from fetch_tidy.errors import ConfigError
+from fetch_tidy.atomic import atomic_path, read_json, write_json
+from fetch_tidy.errors import ConfigError, StateFileError
 
 MANIFEST = "manifest.json"
 FORMAT_VERSION = 1
@@ -39,40 +43,73 @@ def shard_path(root: Path, index: int) -> Path:
     return root / f"shard-{index:05d}.npz"
 
 
-def write_shard(root: Path, index: int, arrays: dict[str, np.ndarray]) -> Path:
-    """Write one shard atomically (temporary file, then rename)."""
+def write_shard(root: Path, index: int, arrays: dict[str, np.ndarray]) -> str:
+    """Write one shard atomically (temporary file, then rename); return its SHA-256 for the manifest."""
     final = shard_path(root, index)
-    tmp = final.with_name(final.name + f".tmp-{os.getpid()}")
-    with open(tmp, "wb") as f:
-        np.savez_compressed(f, **arrays)  # type: ignore[arg-type]  # numpy stubs type the kwargs badly
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, final)
-    return final
+    with atomic_path(final) as tmp:
+        with open(tmp, "wb") as f:
+            np.savez_compressed(f, **arrays)  # type: ignore[arg-type]  # numpy stubs type the kwargs badly
+            f.flush()
+            os.fsync(f.fileno())
+        digest = file_sha256(tmp)
+    return digest
 
 
 def read_shard(root: Path, index: int) -> dict[str, np.ndarray]:
-    """All arrays of shard ``index``."""
-    with np.load(shard_path(root, index)) as z:
-        return {k: z[k] for k in z.files}
+    """All arrays of shard ``index``; a damaged shard is a :class:`StateFileError` naming it."""
+    path = shard_path(root, index)
+    try:
+        with np.load(path) as z:
+            return {k: z[k] for k in z.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
+        raise StateFileError(
+            f"shard {path} is damaged ({exc.__class__.__name__}: {exc}); rerun `fetch-tidy data generate` "
+            "with the same settings to make it again"
+        ) from None
 
 
 def write_manifest(root: Path, manifest: dict[str, Any]) -> None:
     """Write ``manifest.json`` atomically."""
-    tmp = root / (MANIFEST + ".tmp")
-    tmp.write_text(json.dumps(manifest, indent=1))
-    os.replace(tmp, root / MANIFEST)
+    write_json(root / MANIFEST, manifest)
 
 
 def read_manifest(root: str | Path) -> dict[str, Any]:
-    """The manifest of the dataset in ``root``; a clear error when there is none."""
+    """The manifest of the dataset in ``root``; a clear error when there is none or it is damaged."""
     path = Path(root) / MANIFEST
     if not path.is_file():
         raise ConfigError(f"{root} holds no dataset ({MANIFEST} missing); make one with `fetch-tidy data generate`")
-    manifest: dict[str, Any] = json.loads(path.read_text())
+    manifest = read_json(
+        path, f"delete {path} and rerun `fetch-tidy data generate` with the same settings (intact shards are kept)"
+    )
+    if not isinstance(manifest, dict) or "generation" not in manifest:
+        raise StateFileError(f"{path} is not a fetch-tidy dataset manifest; delete it and rerun data generate")
     return manifest
 
 
-def done_shards(root: Path, n_shards: int) -> list[int]:
-    """Indices of the shards already written completely."""
-    return [i for i in range(n_shards) if shard_path(root, i).is_file()]
+def file_sha256(path: Path) -> str:
+    """SHA-256 of a file, hex."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def intact_shard(root: Path, index: int, recorded: str | None) -> str | None:
+    """The SHA-256 of shard ``index`` when it is whole, else None (missing or damaged).
+
+    With a ``recorded`` hash (the manifest's) the file must match it. Without one
+    (a shard finished after the manifest was last written) the shard must read
+    completely: every array decompresses, so every CRC checks.
+    """
+    path = shard_path(root, index)
+    if not path.is_file():
+        return None
+    digest = file_sha256(path)
+    if recorded is not None:
+        return digest if digest == recorded else None
+    try:
+        read_shard(root, index)
+    except StateFileError:
+        return None
+    return digest

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import cv2
 import numpy as np
 
+from fetch_tidy.atomic import check_image_path, write_image
 from fetch_tidy.data.dataset import PairDataset
 from fetch_tidy.errors import ConfigError
 
@@ -21,11 +21,12 @@ def colorize(mask: np.ndarray) -> np.ndarray:
 
 def contact_sheet(root: str | Path, out: str | Path, pairs: int = 6, view: str | None = None) -> Path:
     """Write a PNG of the first ``pairs`` pairs of ``root`` seen from ``view`` (default: the first view)."""
+    check_image_path(out)
     ds = PairDataset(root, "all")
     views = list(ds.manifest["generation"]["views"])
-    v = views.index(view) if view is not None else 0
     if view is not None and view not in views:
         raise ConfigError(f"view {view!r} is not in this dataset; it has {', '.join(views)}")
+    v = views.index(view) if view is not None else 0
     rows = []
     for i in range(min(pairs, int(ds.manifest["generation"]["pairs"]))):
         p = ds.pair(i)
@@ -35,7 +36,4 @@ def contact_sheet(root: str | Path, out: str | Path, pairs: int = 6, view: str |
             )
         )
     sheet = np.concatenate(rows, axis=0)
-    path = Path(out)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    cv2.imwrite(str(path), cv2.cvtColor(sheet, cv2.COLOR_RGB2BGR))
-    return path
+    return write_image(out, sheet)

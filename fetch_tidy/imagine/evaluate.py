@@ -11,7 +11,6 @@ measures to the ground-truth tidy images: the ceiling the counting can reach.
 
 from __future__ import annotations
 
-import json
 import time
 from collections import Counter
 from collections.abc import Mapping, Sequence
@@ -24,12 +23,14 @@ import numpy.typing as npt
 import torch
 from tqdm import tqdm
 
+from fetch_tidy.atomic import write_image, write_json, write_text
 from fetch_tidy.data.dataset import PairDataset
 from fetch_tidy.data.sheet import colorize
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.imagine.imaginer import ImaginedGoal
 from fetch_tidy.imagine.metrics import centroid_errors, confusion, count_objects, miou, psnr, ssim
 from fetch_tidy.scene.builder import SEG_FIRST_OBJECT
+from fetch_tidy.versions import versions
 
 #: Methods whose ``semantic_mask`` is not part of how they imagine (the image-to-image baselines).
 NO_SEGMENTATION = ("pix2pix", "cyclegan")
@@ -174,9 +175,10 @@ def evaluate(
         },
         "command": command,
         "torch_threads": torch.get_num_threads(),
+        "versions": versions(),
     }
-    (outdir / "results.json").write_text(json.dumps(results, indent=1))
-    (outdir / "results.md").write_text(results_table(results))
+    write_json(outdir / "results.json", results)
+    write_text(outdir / "results.md", results_table(results))
     _figures(figures, outdir)
     return results
 
@@ -259,5 +261,5 @@ def _figures(figures: list[dict[str, Any]], outdir: Path) -> None:
         grid = _grid(rows, cols)
         scale = 2 if grid.shape[1] < 800 else 1  # small images (tests): enlarge so they can be looked at
         big = cv2.resize(grid, (grid.shape[1] * scale, grid.shape[0] * scale), interpolation=cv2.INTER_NEAREST)
-        cv2.imwrite(str(outdir / name), cv2.cvtColor(big, cv2.COLOR_RGB2BGR))
-    (outdir / "figures.txt").write_text(f"rows: {figures[0]['k']} test scenes per style ({styles}), in that order\n")
+        write_image(outdir / name, big)
+    write_text(outdir / "figures.txt", f"rows: {figures[0]['k']} test scenes per style ({styles}), in that order\n")

@@ -8,8 +8,7 @@ A stage subclasses :class:`StageTrainer`: it names its networks and optimisers, 
 from __future__ import annotations
 
 import dataclasses
-import json
-import os
+import pickle
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -22,8 +21,9 @@ from torch import nn
 from torch.nn import functional as F
 from tqdm import tqdm
 
+from fetch_tidy.atomic import atomic_path, write_json
 from fetch_tidy.data.dataset import PairDataset
-from fetch_tidy.errors import ConfigError
+from fetch_tidy.errors import ConfigError, WeightsError
 from fetch_tidy.scene.builder import NUM_SEG_CLASSES
 from fetch_tidy.scene.tidy import ARRANGEMENTS
 
@@ -203,10 +203,9 @@ class StageTrainer:
         """Write the checkpoint atomically (temporary file, then rename), the loss log and its plot."""
         self.out.mkdir(parents=True, exist_ok=True)
         path = self.out / CHECKPOINT
-        tmp = path.with_suffix(".tmp")
-        torch.save(self._state(), tmp)
-        os.replace(tmp, path)
-        (self.out / "losses.json").write_text(json.dumps(self.log))
+        with atomic_path(path) as tmp:
+            torch.save(self._state(), tmp)
+        write_json(self.out / "losses.json", self.log, indent=None)
         plot_losses(self.log, self.curves, self.out / "losses.png", self.stage)
         return path
 
@@ -256,14 +255,41 @@ def _fixed(cfg: dict[str, Any]) -> dict[str, Any]:
 
 
 def read_checkpoint(path: Path) -> dict[str, Any]:
-    """Load a checkpoint or weights file; a damaged one gives a clear error."""
+    """Load a checkpoint or weights file as data only: tensors, numbers, strings and containers.
+
+    A file that holds anything else (a pickled object runs code when unpickled) is refused
+    without running it, as are damaged files and tensors holding NaN or infinity.
+
+    Raises:
+        WeightsError: the file is damaged, unsafe, not a fetch-tidy file, or holds NaN or inf.
+    """
     try:
-        state = torch.load(path, map_location="cpu", weights_only=False)
+        state = torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as exc:
+        first = str(exc).strip().splitlines()[-1][:200] if str(exc).strip() else ""
+        raise WeightsError(
+            f"{path} holds Python objects other than tensors and plain data, which fetch-tidy never loads "
+            f"(they could run code); use a file written by fetch-tidy train or export. ({first})"
+        ) from None
     except Exception as exc:  # torch raises many kinds on a damaged file
-        raise ConfigError(f"{path} cannot be read ({type(exc).__name__}); delete it or fetch it again") from None
+        raise WeightsError(f"{path} cannot be read ({type(exc).__name__}); delete it or fetch it again") from None
     if not isinstance(state, dict):
-        raise ConfigError(f"{path} is not a fetch-tidy checkpoint")
+        raise WeightsError(f"{path} is not a fetch-tidy checkpoint")
+    bad = _non_finite(state)
+    if bad:
+        raise WeightsError(f"{path} holds NaN or infinite values in {', '.join(bad[:5])}; it cannot be used")
     return state
+
+
+def _non_finite(tree: Any, prefix: str = "") -> list[str]:
+    """Keys (dotted) of the floating-point tensors in ``tree`` that hold NaN or infinity."""
+    if isinstance(tree, torch.Tensor):
+        return [prefix or "<tensor>"] if tree.is_floating_point() and not bool(torch.isfinite(tree).all()) else []
+    if isinstance(tree, dict):
+        return [k for key, v in tree.items() for k in _non_finite(v, f"{prefix}.{key}" if prefix else str(key))]
+    if isinstance(tree, (list, tuple)):
+        return [k for i, v in enumerate(tree) for k in _non_finite(v, f"{prefix}[{i}]")]
+    return []
 
 
 def plot_losses(log: list[dict[str, float]], keys: Sequence[str], path: Path, title: str) -> None:
@@ -288,5 +314,6 @@ def plot_losses(log: list[dict[str, float]], keys: Sequence[str], path: Path, ti
     ax.set_title(f"{title} training")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=100)
     plt.close(fig)

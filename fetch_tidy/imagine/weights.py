@@ -7,13 +7,13 @@ where it came from (stage, training settings, data, steps, wall time). The shipp
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import Any
 
 import torch
 from torch import nn
 
+from fetch_tidy.atomic import atomic_path
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.imagine.models import build_model
 from fetch_tidy.imagine.trainer import CHECKPOINT, read_checkpoint
@@ -51,9 +51,8 @@ def export_weights(run: str | Path, out: str | Path, **meta: Any) -> Path:
     }
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_suffix(".tmp")
-    torch.save(payload, tmp)
-    os.replace(tmp, out)
+    with atomic_path(out) as tmp:
+        torch.save(payload, tmp)
     return out
 
 

@@ -37,6 +37,8 @@ NUM_SEG_CLASSES = SEG_FIRST_OBJECT + len(OBJECT_NAMES)
 
 GROUP_SHOWN, GROUP_COLLISION, GROUP_HIDDEN = 1, 3, 5
 TIMESTEP = 0.002
+#: Largest (width, height) any camera of a scene renders at (the off-screen buffer).
+MAX_RENDER_SIZE = (1920, 1440)
 
 #: Tucked arm (Fetch's own tuck pose) and head looking down at the table.
 HOME_QPOS: dict[str, float] = {
@@ -311,7 +313,7 @@ def _geom_points(m: mujoco.MjModel, g: int) -> npt.NDArray[np.float64]:
 
 
 def build_scene(
-    library: ObjectLibrary, table: Table, max_objects: int, max_render_size: tuple[int, int] = (1920, 1440)
+    library: ObjectLibrary, table: Table, max_objects: int, max_render_size: tuple[int, int] = MAX_RENDER_SIZE
 ) -> Scene:
     """Build and compile the scene.
 

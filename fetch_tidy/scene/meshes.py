@@ -19,8 +19,8 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 
-from fetch_tidy.errors import ObjectSetError
 from fetch_tidy.atomic import write_bytes
+from fetch_tidy.errors import ObjectSetError
 from fetch_tidy.scene.asset_cache import cache_key
 
 MeshArrays = tuple[npt.NDArray[np.float64], npt.NDArray[np.float64] | None, npt.NDArray[np.int64]]
