@@ -7,7 +7,10 @@ The command line is the top of the stack: unlike the library modules of
 from __future__ import annotations
 
 import argparse
+import errno
 import logging
+import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -27,6 +30,64 @@ def _size(text: str) -> tuple[int, int]:
     if w < 1 or h < 1:
         raise argparse.ArgumentTypeError(f"size {text!r}; both sides must be >= 1")
     return w, h
+
+
+def _seed(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        v = -1
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"seed {text!r}; expected a whole number >= 0")
+    return v
+
+
+def _positive_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        v = math.nan
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"{text!r}; expected a finite number > 0")
+    return v
+
+
+def _writable(path: Path) -> Path:
+    """``path`` if it can be written: its nearest existing folder is a folder we may write into."""
+    probe = path.expanduser().absolute()
+    while not probe.exists():
+        probe = probe.parent
+    if probe != path.expanduser().absolute() and not probe.is_dir():
+        raise argparse.ArgumentTypeError(f"{path}: {probe} is a file, not a folder")
+    folder = probe if probe.is_dir() else probe.parent
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise argparse.ArgumentTypeError(f"{path}: cannot write into {folder} (permission denied); choose another path")
+    return path
+
+
+def _out_dir(text: str) -> Path:
+    path = _writable(Path(text))
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text}: exists and is not a folder")
+    return path
+
+
+def _out_file(*suffixes: str) -> Any:
+    def parse(text: str) -> Path:
+        path = Path(text)
+        if path.suffix.lower() not in suffixes:
+            raise argparse.ArgumentTypeError(
+                f"{text}: unknown file type {path.suffix!r}; allowed: {', '.join(suffixes)}"
+            )
+        if path.is_dir():
+            raise argparse.ArgumentTypeError(f"{text} is a folder; give a file name ending in {suffixes[0]}")
+        return _writable(path)
+
+    return parse
+
+
+_MP4 = _out_file(".mp4")
+_IMAGE = _out_file(".png", ".jpg", ".jpeg")
 
 
 def _positive(text: str) -> int:
@@ -56,7 +117,7 @@ def _imagined_args(p: argparse.ArgumentParser) -> None:
 
 def _env_args(p: argparse.ArgumentParser) -> None:
     _object_args(p)
-    p.add_argument("--seed", type=int, default=0, help="episode seed")
+    p.add_argument("--seed", type=_seed, default=0, help="episode seed")
     p.add_argument("--n-objects", type=_positive, default=None, help="objects on the table (default: drawn from 4-8)")
 
 
@@ -458,7 +519,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("render", help="run an episode headless and write it to an MP4")
     _env_args(p)
-    p.add_argument("--out", type=Path, default=Path("out/episode.mp4"), help="MP4 to write (default out/episode.mp4)")
+    p.add_argument("--out", type=_MP4, default="out/episode.mp4", help="MP4 to write (default out/episode.mp4)")
     p.add_argument("--steps", type=_positive, default=150, help="env steps (default 150)")
     p.add_argument("--camera", default="render", help="camera to film (default render)")
     p.add_argument("--size", type=_size, default=(640, 480), help="frame size WxH (default 640x480)")
@@ -487,14 +548,14 @@ def build_parser() -> argparse.ArgumentParser:
     _env_args(p)
     p.add_argument("--agent", default="oracle", choices=AGENT_NAMES, help="agent (default oracle)")
     p.add_argument("--grasp", default="physical", choices=GRASP_MODES, help="grasping (default physical friction)")
-    p.add_argument("--out", type=Path, default=Path("out/tidy.mp4"), help="MP4 to write (default out/tidy.mp4)")
+    p.add_argument("--out", type=_MP4, default="out/tidy.mp4", help="MP4 to write (default out/tidy.mp4)")
     p.add_argument("--no-video", action="store_true", help="do not render (faster)")
     p.set_defaults(func=_cmd_tidy)
 
     p = sub.add_parser("benchmark", help="run an agent on seeded episodes and report arrangement success")
     p.add_argument("--agent", default="oracle", choices=AGENT_NAMES, help="agent to run (default oracle)")
     p.add_argument("--episodes", type=_positive, default=10, help="episodes (default 10)")
-    p.add_argument("--seed", type=int, default=0, help="base seed; episode i runs on seed*1000+i (default 0)")
+    p.add_argument("--seed", type=_seed, default=0, help="base seed; episode i runs on seed*1000+i (default 0)")
     p.add_argument("--objects", type=_range, default=(4, 8), help="objects per episode, MIN-MAX (default 4-8)")
     _object_args(p)
     p.add_argument("--object-names", default=None, help="comma-separated classes to draw from (default: env default)")
@@ -516,16 +577,16 @@ def build_parser() -> argparse.ArgumentParser:
         help="imagined agent: initial object poses from the camera (default) or the simulator (privileged)",
     )
     p.add_argument("--no-depth", action="store_true", help="imagined agent: poses from the RGB masks only")
-    p.add_argument("--out", type=Path, default=Path("out/benchmark"), help="output folder (default out/benchmark)")
+    p.add_argument("--out", type=_out_dir, default="out/benchmark", help="output folder (default out/benchmark)")
     p.set_defaults(func=_cmd_benchmark)
 
     p = sub.add_parser("demo", help="the imagined-goal agent tidies one fresh table: MP4 and the result")
     p.add_argument("--object-set", default="ycb", choices=("ycb",), help="object models (the models learned YCB)")
     p.add_argument("--ycb-dir", type=Path, default=None, help=YCB_DIR_HELP)
-    p.add_argument("--seed", type=int, default=0, help="episode seed")
+    p.add_argument("--seed", type=_seed, default=0, help="episode seed")
     p.add_argument("--n-objects", type=_positive, default=None, help="objects on the table (default: drawn from 4-8)")
     _imagined_args(p)
-    p.add_argument("--out", type=Path, default=Path("out/demo.mp4"), help="MP4 to write (default out/demo.mp4)")
+    p.add_argument("--out", type=_MP4, default="out/demo.mp4", help="MP4 to write (default out/demo.mp4)")
     p.add_argument("--no-video", action="store_true", help="do not film (faster)")
     p.set_defaults(func=_cmd_demo)
 
@@ -534,11 +595,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("data", help="the paired messy/tidy scene dataset")
     dsub = p.add_subparsers(dest="data_command", required=True)
     g = dsub.add_parser("generate", help="render messy scenes and their tidy twins into a sharded dataset")
-    g.add_argument("--out", type=Path, required=True, help="dataset folder (a rerun resumes it)")
+    g.add_argument("--out", type=_out_dir, required=True, help="dataset folder (a rerun resumes it)")
     g.add_argument("--pairs", type=int, required=True, help="messy/tidy pairs")
     g.add_argument("--views", default="head,front,left,top,right", help="cameras, comma-separated")
     g.add_argument("--size", type=_size, default=(128, 96), help="image size WxH (default 128x96, the training size)")
-    g.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    g.add_argument("--seed", type=_seed, default=0, help="base seed (default 0)")
     _object_args(g)
     g.add_argument("--objects", type=_range, default=(4, 8), help="objects per scene, MIN-MAX (default 4-8)")
     g.add_argument("--workers", type=_positive, default=1, help="parallel worker processes (default 1)")
@@ -547,7 +608,7 @@ def build_parser() -> argparse.ArgumentParser:
     g.set_defaults(func=_cmd_data_generate)
     sh = dsub.add_parser("show", help="contact sheet: messy RGB | mask | tidy RGB | mask")
     sh.add_argument("dir", type=Path, help="dataset folder")
-    sh.add_argument("--out", type=Path, default=Path("out/pairs.png"), help="PNG to write (default out/pairs.png)")
+    sh.add_argument("--out", type=_IMAGE, default="out/pairs.png", help="PNG to write (default out/pairs.png)")
     sh.add_argument("--pairs", type=_positive, default=6, help="pairs to show (default 6)")
     sh.add_argument("--view", default=None, help="camera (default: the dataset's first view)")
     sh.set_defaults(func=_cmd_data_show)
@@ -559,12 +620,12 @@ def build_parser() -> argparse.ArgumentParser:
     for stage, text in STAGE_HELP.items():
         t = tsub.add_parser(stage, help=text)
         t.add_argument("--data", type=Path, nargs="+", required=True, help="dataset folder(s), one per tidy style")
-        t.add_argument("--out", type=Path, required=True, help="run folder: checkpoint, loss log and curves")
+        t.add_argument("--out", type=_out_dir, required=True, help="run folder: checkpoint, loss log and curves")
         t.add_argument("--steps", type=_positive, default=None, help="training steps (default: the stage's)")
         t.add_argument("--batch", type=_positive, default=None, help="batch size (default 8)")
-        t.add_argument("--lr", type=float, default=None, help="learning rate (default: the stage's)")
+        t.add_argument("--lr", type=_positive_float, default=None, help="learning rate (default: the stage's)")
         t.add_argument("--view", default=None, help="camera of the training images (default top)")
-        t.add_argument("--seed", type=int, default=None, help="seed (default 0)")
+        t.add_argument("--seed", type=_seed, default=None, help="seed (default 0)")
         t.add_argument("--checkpoint-every", type=_positive, default=None, help="steps between checkpoints")
         t.add_argument(
             "--no-latent", action="store_true", help="arrange only: the ablation without the structural loss"
@@ -576,19 +637,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--method", default="ours", choices=("ours", "no_latent", "pix2pix", "cyclegan", "rule"))
     p.add_argument("--style", default="rows", help="tidy style (default rows)")
     p.add_argument("--weights", type=Path, default=None, help="folder of weights files (default: the shipped ones)")
-    p.add_argument("--out", type=Path, default=Path("out/imagine.png"), help="PNG (default out/imagine.png)")
+    p.add_argument("--out", type=_IMAGE, default="out/imagine.png", help="PNG (default out/imagine.png)")
     p.set_defaults(func=_cmd_imagine)
 
     p = sub.add_parser("export", help="write a training run's inference network as a weights file")
     p.add_argument("run", type=Path, help="training run folder (fetch-tidy train ... --out RUN)")
-    p.add_argument("--out", type=Path, required=True, help="weights file to write, e.g. weights/arrange.pt")
+    p.add_argument("--out", type=_out_file(".pt"), required=True, help="weights file to write, e.g. weights/arrange.pt")
     p.set_defaults(func=_cmd_export)
 
     p = sub.add_parser("evaluate", help="measure goal imagination on a dataset's test split")
     esub = p.add_subparsers(dest="what", required=True)
     e = esub.add_parser("imagine", help="every method side by side: masks, counts, centroids, PSNR/SSIM, latency")
     e.add_argument("--data", type=Path, nargs="+", required=True, help="dataset folder(s), one per tidy style")
-    e.add_argument("--out", type=Path, required=True, help="folder for results.json, results.md and figures")
+    e.add_argument("--out", type=_out_dir, required=True, help="folder for results.json, results.md and figures")
     e.add_argument("--weights", type=Path, default=None, help="folder of weights files (default: the shipped ones)")
     e.add_argument("--methods", default="ours,no_latent,pix2pix,cyclegan,rule", help="comma-separated (default: all)")
     e.add_argument("--view", default="top", help="camera (default top, what the models learned)")
@@ -618,6 +679,22 @@ def main(argv: list[str] | None = None) -> int:
     except FetchTidyError as exc:
         print(f"fetch-tidy: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("fetch-tidy: interrupted; files written so far are whole, and rerunning resumes", file=sys.stderr)
+        return 130
+    except OSError as exc:
+        where = f" ({exc.filename})" if exc.filename else ""
+        if exc.errno in (errno.ENOSPC, errno.EDQUOT):
+            print(
+                f"fetch-tidy: error: the disk is full{where}; free space and rerun (finished work is kept)",
+                file=sys.stderr,
+            )
+            return 1
+        if exc.errno in (errno.EACCES, errno.EPERM, errno.EROFS, errno.ENOTDIR, errno.EISDIR, errno.ENOENT):
+            print(f"fetch-tidy: error: {exc.strerror}{where}; choose a path you can write", file=sys.stderr)
+            return 2
+        print(f"fetch-tidy: error: {exc.strerror or exc}{where}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -207,7 +207,7 @@ def _release_gl_before_fork() -> None:
             renderer.release_gl()
         except Exception:  # noqa: BLE001 - a fork must not fail because a context could not be freed
             pass
-    egl = sys.modules.get("mujoco.egl")
+    egl: Any = sys.modules.get("mujoco.egl")
     if egl is not None and getattr(egl, "EGL_DISPLAY", None) is not None:
         egl.EGL.eglTerminate(egl.EGL_DISPLAY)
         egl.EGL_DISPLAY = None

@@ -10,21 +10,37 @@ import imageio.v2 as imageio
 import numpy as np
 import numpy.typing as npt
 
+from fetch_tidy.atomic import atomic_path
+from fetch_tidy.errors import ConfigError
+
 
 def write_mp4(frames: Iterable[npt.NDArray[np.uint8]], path: str | Path, fps: float) -> int:
     """Write RGB frames (H, W, 3) uint8 to ``path``; return the number of frames written.
 
-    Width and height should be multiples of 16 for H.264; others are padded by ffmpeg's scaler.
+    The file appears at ``path`` only once complete: an interrupted run leaves the old file (or none),
+    never a truncated one. Width and height should be multiples of 16 for H.264; others are padded
+    by ffmpeg's scaler.
+
+    Raises:
+        ConfigError: ``path`` does not end in ``.mp4``.
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    path = check_video_path(path)
     n = 0
     writer: Any
-    with imageio.get_writer(str(path), fps=fps, codec="libx264", quality=7, macro_block_size=16) as writer:
-        for frame in frames:
-            writer.append_data(np.asarray(frame, dtype=np.uint8))
-            n += 1
+    with atomic_path(path) as tmp:
+        with imageio.get_writer(str(tmp), fps=fps, codec="libx264", quality=7, macro_block_size=16) as writer:
+            for frame in frames:
+                writer.append_data(np.asarray(frame, dtype=np.uint8))
+                n += 1
     return n
+
+
+def check_video_path(path: str | Path) -> Path:
+    """``path`` as a Path, or a :class:`ConfigError` when it does not end in ``.mp4``."""
+    path = Path(path)
+    if path.suffix.lower() != ".mp4":
+        raise ConfigError(f"{path}: videos are written as MP4; give a path ending in .mp4")
+    return path
 
 
 def read_mp4_frames(path: str | Path) -> int:

@@ -168,7 +168,7 @@ def test_bad_configuration_gets_a_clear_error(kwargs, error, match, cache_dir):
 
 
 def test_bad_reset_options(env):
-    with pytest.raises(SceneError, match="allowed"):
+    with pytest.raises(ConfigError, match=r"options\['n_objects'\]=9; allowed: a whole number >= \d+ and <= \d+"):
         env.reset(seed=0, options={"n_objects": 9})
     with pytest.raises(SceneError, match="names from"):
         env.reset(seed=0, options={"objects": ["999_banana"]})
@@ -176,7 +176,7 @@ def test_bad_reset_options(env):
 
 def test_unknown_camera_render(env):
     env.reset(seed=0)
-    with pytest.raises(UnknownNameError, match="cameras: .*head"):
+    with pytest.raises(ConfigError, match="camera='ceiling'; allowed: .*head"):
         env.render_images("ceiling", 32, 32)
 
 

@@ -86,8 +86,10 @@ def test_exported_weights_rebuild_the_trained_network(tiny_pairs, tmp_path):
 def test_unknown_stages_and_settings_are_refused():
     with pytest.raises(ConfigError, match="allowed: segment, arrange"):
         trainer_class("gan")
-    with pytest.raises(ConfigError, match="steps, batch"):
+    with pytest.raises(ConfigError, match="steps=0; allowed: a whole number >= 1"):
         trainer_class("segment").config_class(steps=0)
+    with pytest.raises(ConfigError, match="lr=nan"):
+        trainer_class("segment").config_class(lr=float("nan"))
 
 
 def test_the_structural_loss_changes_the_arrangement_generators_update(tiny_pairs, tmp_path):

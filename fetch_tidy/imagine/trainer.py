@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import pickle
+import re
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -21,6 +22,7 @@ from torch import nn
 from torch.nn import functional as F
 from tqdm import tqdm
 
+from fetch_tidy import checks
 from fetch_tidy.atomic import atomic_path, write_json
 from fetch_tidy.data.dataset import PairDataset
 from fetch_tidy.errors import ConfigError, WeightsError
@@ -46,8 +48,10 @@ class TrainConfig:
     checkpoint_every: int = 250
 
     def __post_init__(self) -> None:
-        if self.steps < 1 or self.batch < 1 or self.checkpoint_every < 1 or self.lr <= 0:
-            raise ConfigError("steps, batch and checkpoint_every must be >= 1 and lr > 0")
+        for name in ("steps", "batch", "checkpoint_every"):
+            object.__setattr__(self, name, checks.integer(name, getattr(self, name), 1))
+        object.__setattr__(self, "lr", checks.real("lr", self.lr, hi=1.0, positive=True))
+        object.__setattr__(self, "seed", checks.integer("seed", self.seed, 0))
 
 
 def one_hot(mask: torch.Tensor) -> torch.Tensor:
@@ -266,10 +270,14 @@ def read_checkpoint(path: Path) -> dict[str, Any]:
     try:
         state = torch.load(path, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as exc:
-        first = str(exc).strip().splitlines()[-1][:200] if str(exc).strip() else ""
+        found = re.search(r"GLOBAL (\S+)", str(exc))
+        if found is None:
+            raise WeightsError(
+                f"{path} cannot be read (damaged or not a torch file); delete it or fetch it again"
+            ) from None
         raise WeightsError(
-            f"{path} holds Python objects other than tensors and plain data, which fetch-tidy never loads "
-            f"(they could run code); use a file written by fetch-tidy train or export. ({first})"
+            f"{path} holds Python objects other than tensors and plain data ({found.group(1)}), which fetch-tidy "
+            "never loads (they could run code); use a file written by fetch-tidy train or export"
         ) from None
     except Exception as exc:  # torch raises many kinds on a damaged file
         raise WeightsError(f"{path} cannot be read ({type(exc).__name__}); delete it or fetch it again") from None
