@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from fetch_tidy.agents.progress import EpisodeProgress
 from fetch_tidy.atomic import read_json, write_json
 from fetch_tidy.errors import ConfigError, StateFileError
 from fetch_tidy.scene.catalog import validate_names
@@ -165,8 +166,10 @@ def _make_agent(cfg: BenchmarkConfig, seed: int) -> Any:
     return ImaginedGoalAgent(cfg.agent_config(), seed=seed)
 
 
-def run_one(cfg: BenchmarkConfig, index: int, video_path: str | None) -> dict[str, Any]:
-    """Run and judge episode ``index``; the per-episode record written to results.json."""
+def run_one(cfg: BenchmarkConfig, index: int, video_path: str | None, progress: bool = False) -> dict[str, Any]:
+    """Run and judge episode ``index``; the per-episode record written to results.json.
+
+    ``progress`` shows a bar of the episode (``fetch-tidy tidy``); benchmark workers run without."""
     from fetch_tidy.agents.stages import failure_cause, judge_final, stage_record
     from fetch_tidy.video import write_mp4
 
@@ -191,7 +194,11 @@ def run_one(cfg: BenchmarkConfig, index: int, video_path: str | None) -> dict[st
             frames.append(env.render())
         agent = _make_agent(cfg, seed)
         t0 = time.perf_counter()
-        report = agent.run_episode(env, obs, on_step)
+        bar = EpisodeProgress(env, on_step, enabled=progress)
+        try:
+            report = agent.run_episode(env, obs, bar)
+        finally:
+            bar.close()
         wall = time.perf_counter() - t0
         names, _, verdict, tidy = judge_final(core)
         stages = stage_record(names, report.extra, initial, core.goal_poses) if report.extra else {}

@@ -17,6 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from fetch_tidy.agents.imagined import Imagination, ImaginedConfig, ImaginedGoalAgent
+from fetch_tidy.agents.progress import EpisodeProgress
 from fetch_tidy.agents.stages import judge_final
 from fetch_tidy.scene.builder import NUM_SEG_CLASSES
 from fetch_tidy.video import write_mp4
@@ -80,8 +81,11 @@ def run_demo(
     config: ImaginedConfig | None = None,
     env_kwargs: dict[str, Any] | None = None,
     out: str | Path | None = "out/demo.mp4",
+    progress: bool = False,
 ) -> DemoResult:
-    """Tidy one table with the imagined-goal agent; film it to ``out`` (None: no video)."""
+    """Tidy one table with the imagined-goal agent; film it to ``out`` (None: no video).
+
+    ``progress`` shows a bar of the episode on stderr (objects at their goal, what the hand does)."""
     import gymnasium as gym
 
     import fetch_tidy  # noqa: F401  (registers the env)
@@ -104,7 +108,11 @@ def run_demo(
                 frames.append(np.hstack([env.render(), goal_panel(agent.last)]))
 
         t0 = time.perf_counter()
-        report = agent.run_episode(env, obs, on_step)
+        bar = EpisodeProgress(env, on_step, enabled=progress)
+        try:
+            report = agent.run_episode(env, obs, bar)
+        finally:
+            bar.close()
         wall = time.perf_counter() - t0
         names, _, verdict, tidy = judge_final(core)
         im = agent.last

@@ -123,6 +123,7 @@ def _env_args(p: argparse.ArgumentParser) -> None:
 
 def _cmd_render(args: argparse.Namespace) -> int:
     import gymnasium as gym
+    from tqdm import tqdm
 
     from fetch_tidy.agents.scripted import HoverAgent
     from fetch_tidy.video import write_mp4
@@ -148,7 +149,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
         def frames():
             nonlocal obs
             yield env.render()
-            for _ in range(args.steps):
+            for _ in tqdm(range(args.steps), desc="steps filmed", unit="step"):
                 obs, _, terminated, truncated, step_info = env.step(agent.act(obs))
                 yield env.render()
                 if terminated or truncated:
@@ -280,7 +281,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         from fetch_tidy.scene.tidy import TidyStyle
 
         env_kwargs["tidy_style"] = TidyStyle(arrangement=args.style)
-    r = run_demo(args.seed, args.n_objects, config, env_kwargs, None if args.no_video else args.out)
+    r = run_demo(args.seed, args.n_objects, config, env_kwargs, None if args.no_video else args.out, progress=True)
     print(f"objects: {', '.join(r.objects)}")
     repairs = "; ".join(r.goal_fixes) if r.goal_fixes else "none needed"
     held = "holds" if r.goal_count_consistent else "did NOT hold"
@@ -310,7 +311,7 @@ def _cmd_tidy(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     video = None if args.no_video else str(args.out)
     # Episode "index" args.seed of base seed 0 runs on env seed args.seed.
-    rec = run_one(cfg, args.seed, video)
+    rec = run_one(cfg, args.seed, video, progress=True)
     placed = sum(rec["placed"])
     print(f"objects: {', '.join(rec['objects'])}")
     print(
@@ -409,6 +410,7 @@ def _cmd_imagine(args: argparse.Namespace) -> int:
 
     import cv2
     import numpy as np
+    from tqdm import tqdm
 
     from fetch_tidy.data.sheet import colorize
     from fetch_tidy.envs import FetchTidyEnv
@@ -423,23 +425,33 @@ def _cmd_imagine(args: argparse.Namespace) -> int:
         "ycb_dir": None if args.ycb_dir is None else str(args.ycb_dir),
     }
     kwargs.update(control="joint", arm_start="tucked")
+    bar = tqdm(total=4, desc="imagine", unit="stage")
+    bar.set_postfix_str("building the scene")
     env = FetchTidyEnv(**kwargs, tidy_style=TidyStyle(arrangement=args.style))
     drawer = None
     try:
         options = {"n_objects": args.n_objects} if args.n_objects else None
+        bar.update()
+        bar.set_postfix_str("dropping the objects")
         env.reset(seed=args.seed, options=options)
+        bar.update()
+        bar.set_postfix_str(f"loading {args.method}")
         if args.method == "rule":
             drawer = EnvDrawer(kwargs)
             imaginer: Any = RuleImaginer(drawer, weights=args.weights, style=args.style)
         else:
             imaginer = GoalImaginer(args.method, weights=args.weights, style=args.style)
+        bar.update()
+        bar.set_postfix_str("imagining the tidy table")
         w, h = imaginer.size
         rgb = env.render_images("top", w, h, ("rgb",))["rgb"]
         t0 = time.perf_counter()
         goal = imaginer.imagine(rgb)
         ms = (time.perf_counter() - t0) * 1000
         truth = Counter(env.object_names)
+        bar.update()
     finally:
+        bar.close()
         env.close()
         if drawer is not None:
             drawer.close()

@@ -1,0 +1,55 @@
+"""A progress bar for one tidy episode: objects at their goal, simulated time, and what the hand is doing."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+#: Metres above the table at which an object counts as lifted by the hand.
+LIFTED = 0.03
+
+StepHook = Callable[[dict[str, Any], dict[str, Any]], None]
+
+
+class EpisodeProgress:
+    """An ``on_step`` hook that shows a tqdm bar of the episode; chain another hook through ``then``.
+
+    The bar counts objects within the goal threshold (``info["placed"]``); its note gives the
+    simulated time and, as a display for people (the agent never sees it), the object the hand
+    has lifted off the table, if any.
+
+    Args:
+        env: the env being run (just reset).
+        then: a hook to call after the bar's (videos).
+        enabled: False gives a hook that only calls ``then``.
+        every: env steps between bar refreshes.
+    """
+
+    def __init__(self, env: Any, then: StepHook | None = None, enabled: bool = True, every: int = 10) -> None:
+        self._core = env.unwrapped
+        self._then = then
+        self._every = every
+        self._steps = 0
+        n = len(self._core.object_names)
+        self.bar = tqdm(total=n, unit="obj", desc="objects at their goal", disable=not enabled, leave=True)
+
+    def __call__(self, obs: dict[str, Any], info: dict[str, Any]) -> None:
+        self._steps += 1
+        if self._steps % self._every == 0 and not self.bar.disable:
+            core = self._core
+            n = len(core.object_names)
+            self.bar.n = int(np.sum(np.asarray(info["placed"])[:n]))
+            # Object origins are at their bottom centre: a resting object is at the table's height.
+            heights = core.object_poses()[:, 2] - core.config.table.height
+            lifted = int(np.argmax(heights)) if n and heights.max() > LIFTED else None
+            doing = f"carrying {core.object_names[lifted]}" if lifted is not None else "planning, reaching or placing"
+            self.bar.set_postfix_str(f"{self._steps * core.config.control_dt:.0f} s simulated, {doing}")
+        if self._then is not None:
+            self._then(obs, info)
+
+    def close(self) -> None:
+        """End the bar."""
+        self.bar.close()
