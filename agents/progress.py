@@ -34,22 +34,38 @@ class EpisodeProgress:
         self._every = every
         self._steps = 0
         n = len(self._core.object_names)
-        self.bar = tqdm(total=n, unit="obj", desc="objects at their goal", disable=not enabled, leave=True)
+        self.bar = tqdm(
+            total=n, unit="obj", desc="objects at their goal", disable=not enabled, leave=True, mininterval=1.0
+        )
 
     def __call__(self, obs: dict[str, Any], info: dict[str, Any]) -> None:
         self._steps += 1
         if self._steps % self._every == 0 and not self.bar.disable:
             core = self._core
             n = len(core.object_names)
-            self.bar.n = int(np.sum(np.asarray(info["placed"])[:n]))
+            placed = _at_a_goal(core)
             # Object origins are at their bottom centre: a resting object is at the table's height.
             heights = core.object_poses()[:, 2] - core.config.table.height
             lifted = int(np.argmax(heights)) if n and heights.max() > LIFTED else None
             doing = f"carrying {core.object_names[lifted]}" if lifted is not None else "planning, reaching or placing"
-            self.bar.set_postfix_str(f"{self._steps * core.config.control_dt:.0f} s simulated, {doing}")
+            self.bar.set_postfix_str(f"{self._steps * core.config.control_dt:.0f} s simulated, {doing}", refresh=False)
+            self.bar.update(placed - self.bar.n)  # redraws at most once a second
         if self._then is not None:
             self._then(obs, info)
 
     def close(self) -> None:
         """End the bar."""
         self.bar.close()
+
+
+def _at_a_goal(core: Any) -> int:
+    """Objects within the env's goal threshold of a goal of their class (objects of one class are alike)."""
+    positions = core.object_poses()[:, :2]
+    goals = np.asarray(core.goal_poses)[:, :2]
+    names = np.array(core.object_names)
+    count = 0
+    for name in set(core.object_names):
+        mine = names == name
+        d = np.linalg.norm(positions[mine, None] - goals[None, mine], axis=-1)
+        count += min(int((d.min(axis=1) < core.config.distance_threshold).sum()), int(mine.sum()))
+    return count

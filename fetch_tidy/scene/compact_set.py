@@ -40,7 +40,10 @@ decimated to about {faces} triangles, textures downscaled to {size} px, each
 body re-centred on its footprint; collision shapes fitted as fetch-tidy does.
 
 Made with `fetch-tidy assets compact --from DIR` from a full YCB folder
-(source: {source}). Each file's SHA-256 is in `objects.json`.
+(source: {source}). Each file's SHA-256 is in `objects.json`. Where the source
+folder carried a licence of its own (a MuJoCo conversion of the meshes, such as
+the YCB_sim project's, Apache License 2.0), it is copied beside this file as
+`LICENSE`.
 """
 
 
@@ -101,6 +104,8 @@ def make_compact_set(
         }
         write_json(tmp / "objects.json", index)
         write_text(tmp / "README.md", CREDIT.format(faces=mesh_faces, size=texture_size, source=source.name))
+        if (source / "LICENSE").is_file():
+            shutil.copyfile(source / "LICENSE", tmp / "LICENSE")
         _check_loads(tmp)
         if out.exists():
             old = out.with_name(f".{out.name}.old")
