@@ -40,6 +40,7 @@ class DemoResult:
     goal_count_consistent: bool
     goal_fixes: list[str]
     video: Path | None
+    object_set: str = ""
 
 
 def palette() -> npt.NDArray[np.uint8]:
@@ -137,6 +138,7 @@ def run_demo(
             goal_count_consistent=bool(report.extra.get("goal_count_consistent")),
             goal_fixes=list(report.extra.get("goal_fixes", [])),
             video=video,
+            object_set=core.scene.library.describe(),
         )
     finally:
         agent.close()

@@ -121,6 +121,11 @@ def _env_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--n-objects", type=_positive, default=None, help="objects on the table (default: drawn from 4-8)")
 
 
+def _count_kwargs(n_objects: int | None) -> dict[str, int]:
+    """Env settings that admit ``--n-objects K`` (the default range is 4-8)."""
+    return {} if n_objects is None else {"min_objects": min(4, n_objects), "max_objects": max(8, n_objects)}
+
+
 def _cmd_render(args: argparse.Namespace) -> int:
     import gymnasium as gym
     from tqdm import tqdm
@@ -136,7 +141,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
         ycb_dir=args.ycb_dir,
         render_camera=args.camera,
         render_size=args.size,
-        max_objects=8,
+        **({"max_objects": 8} | _count_kwargs(args.n_objects)),
     )
     try:
         options = {"n_objects": args.n_objects} if args.n_objects else None
@@ -189,9 +194,9 @@ def _cmd_assets_compact(args: argparse.Namespace) -> int:
 def _cmd_info(args: argparse.Namespace) -> int:
     import gymnasium as gym
 
-    env = gym.make("FetchTidy-v0", object_set=args.object_set, ycb_dir=args.ycb_dir)
+    env = gym.make("FetchTidy-v0", object_set=args.object_set, ycb_dir=args.ycb_dir, **_count_kwargs(args.n_objects))
     try:
-        obs, info = env.reset(seed=args.seed)
+        obs, info = env.reset(seed=args.seed, options={"n_objects": args.n_objects} if args.n_objects else None)
         u: Any = env.unwrapped
         print(f"object set: {u.scene.library.describe()}")
         print(f"objects this episode: {', '.join(u.object_names)}")
@@ -276,12 +281,14 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     env_kwargs: dict[str, Any] = {
         "object_set": args.object_set,
         "ycb_dir": None if args.ycb_dir is None else str(args.ycb_dir),
+        **_count_kwargs(args.n_objects),
     }
     if args.style != "rows":
         from fetch_tidy.scene.tidy import TidyStyle
 
         env_kwargs["tidy_style"] = TidyStyle(arrangement=args.style)
     r = run_demo(args.seed, args.n_objects, config, env_kwargs, None if args.no_video else args.out, progress=True)
+    print(f"object set: {r.object_set}")
     print(f"objects: {', '.join(r.objects)}")
     repairs = "; ".join(r.goal_fixes) if r.goal_fixes else "none needed"
     held = "holds" if r.goal_count_consistent else "did NOT hold"
@@ -424,7 +431,7 @@ def _cmd_imagine(args: argparse.Namespace) -> int:
         "object_set": args.object_set,
         "ycb_dir": None if args.ycb_dir is None else str(args.ycb_dir),
     }
-    kwargs.update(control="joint", arm_start="tucked")
+    kwargs.update(control="joint", arm_start="tucked", **_count_kwargs(args.n_objects))
     bar = tqdm(total=4, desc="imagine", unit="stage")
     bar.set_postfix_str("building the scene")
     env = FetchTidyEnv(**kwargs, tidy_style=TidyStyle(arrangement=args.style))

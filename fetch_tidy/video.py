@@ -28,10 +28,15 @@ def write_mp4(frames: Iterable[npt.NDArray[np.uint8]], path: str | Path, fps: fl
     n = 0
     writer: Any
     with atomic_path(path) as tmp:
-        with imageio.get_writer(str(tmp), fps=fps, codec="libx264", quality=7, macro_block_size=16) as writer:
+        writer = imageio.get_writer(str(tmp), fps=fps, codec="libx264", quality=7, macro_block_size=16)
+        try:
             for frame in frames:
                 writer.append_data(np.asarray(frame, dtype=np.uint8))
                 n += 1
+        finally:
+            # Closed on errors too (imageio's context manager does not), so that ffmpeg has ended
+            # before the temporary file is removed and cannot write it again later.
+            writer.close()
     return n
 
 

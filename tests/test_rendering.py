@@ -151,3 +151,18 @@ def test_renders_headless_when_mujoco_was_imported_first():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip().splitlines()[-1] == "True"
+
+
+def test_an_interrupted_video_leaves_no_file(tmp_path):
+    from fetch_tidy.video import write_mp4
+
+    def frames():
+        for _ in range(5):
+            yield np.zeros((32, 48, 3), np.uint8)
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        write_mp4(frames(), tmp_path / "e.mp4", fps=10)
+    assert list(tmp_path.iterdir()) == []
+    with pytest.raises(ConfigError, match="ending in .mp4"):
+        write_mp4(iter(()), tmp_path / "e.avi", fps=10)
