@@ -28,6 +28,17 @@ def ycb_dir() -> Path:
     return Path(path) if path else compact_dir()
 
 
+@pytest.fixture(scope="session")
+def full_ycb_dir() -> Path:
+    """The full-size YCB folder of ``$FETCH_TIDY_YCB_DIR`` (16k-face meshes); tests of the full files skip without."""
+    path = os.environ.get("FETCH_TIDY_YCB_DIR")
+    if not path:
+        pytest.skip("needs the full-size YCB files: set FETCH_TIDY_YCB_DIR to a YCB folder")
+    if not Path(path).is_dir():
+        pytest.fail(f"FETCH_TIDY_YCB_DIR={path} is not a folder")
+    return Path(path)
+
+
 @pytest.fixture
 def official_ycb():
     """Factory writing a tiny object in the official YCB layout; see :func:`write_official_fixture`."""

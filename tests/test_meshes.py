@@ -7,8 +7,8 @@ import numpy as np
 from fetch_tidy.scene.meshes import decimate, decimated_mesh, load_mesh_arrays, mesh_bounds
 
 
-def test_decimated_ycb_mesh_keeps_bounds_and_uvs(ycb_dir, cache_dir):
-    src = ycb_dir / "meshes" / "003_cracker_box.msh"
+def test_decimated_ycb_mesh_keeps_bounds_and_uvs(full_ycb_dir, cache_dir):
+    src = full_ycb_dir / "meshes" / "003_cracker_box.msh"
     v, uv, f = load_mesh_arrays(src)
     out = decimated_mesh(src, 2000, cache_dir)
     v2, uv2, f2 = load_mesh_arrays(out)

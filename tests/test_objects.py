@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import tarfile
 from pathlib import Path
@@ -118,15 +117,17 @@ def test_a_failed_download_never_breaks_the_default_env(tmp_path, monkeypatch):
     env.close()
 
 
-def test_the_shipped_compact_copy_is_intact_and_reproducible(tmp_path, ycb_dir):
+def test_the_shipped_compact_copy_is_intact_and_small():
     assert verify_compact_set(compact_dir()) == []
     index = json.loads((compact_dir() / "objects.json").read_text())
     assert sorted(index["objects"]) == sorted(OBJECT_NAMES)
     size = sum(f.stat().st_size for f in compact_dir().rglob("*") if f.is_file())
     assert size < 5e6
-    if os.environ.get("FETCH_TIDY_YCB_DIR"):  # rebuilt from the full folder, it comes out byte for byte
-        remade = make_compact_set(ycb_dir, tmp_path / "ycb", tmp_path / "cache")
-        assert remade["objects"] == index["objects"]
+
+
+def test_the_compact_copy_is_remade_byte_for_byte_from_the_full_set(tmp_path, full_ycb_dir):
+    remade = make_compact_set(full_ycb_dir, tmp_path / "ycb", tmp_path / "cache")
+    assert remade["objects"] == json.loads((compact_dir() / "objects.json").read_text())["objects"]
 
 
 def test_missing_or_malformed_ycb_folder_errors(tmp_path, cache_dir, official_ycb):
