@@ -128,6 +128,15 @@ def test_the_shipped_compact_copy_is_intact_and_small():
 def test_the_compact_copy_is_remade_byte_for_byte_from_the_full_set(tmp_path, full_ycb_dir):
     remade = make_compact_set(full_ycb_dir, tmp_path / "ycb", tmp_path / "cache")
     assert remade["objects"] == json.loads((compact_dir() / "objects.json").read_text())["objects"]
+    # Its bodies are the ones the env builds from the full-size set.
+    full = load_library("ycb", OBJECT_NAMES, full_ycb_dir, tmp_path / "cache").models
+    compact = load_library("ycb", OBJECT_NAMES, compact_dir(), tmp_path / "cache").models
+    for name in OBJECT_NAMES:
+        assert (full[name].visual, full[name].collision, full[name].mass) == (
+            compact[name].visual,
+            compact[name].collision,
+            compact[name].mass,
+        ), name
 
 
 def test_missing_or_malformed_ycb_folder_errors(tmp_path, cache_dir, official_ycb):

@@ -92,6 +92,7 @@ def make_compact_set(
                 "visual_offset": {"pos": list(visual.pos), "quat": list(visual.quat)},
                 "mass_kg": model.mass,
                 "collision": {"type": collision.type, "pos": list(collision.pos), "size": list(collision.size)},
+                "footprint_centred": True,
                 "sha256": {mesh: _sha256(tmp / mesh), texture: _sha256(tmp / texture)},
             }
             objects[name] = entry

@@ -2,7 +2,11 @@
 
 * **MuJoCo layout** (as shipped for development in ``shared/ycb``): ``objects.json``
   beside ``meshes/NAME.msh`` and ``textures/NAME.png``; the JSON gives each
-  object's collision primitive, mass and visual-mesh offset.
+  object's collision primitive, mass and visual-mesh offset (``pos`` with
+  ``euler`` in radians, or a wxyz ``quat``). The compact copy shipped in the
+  package (:mod:`fetch_tidy.scene.compact_set`) is in this layout, its entries
+  marked ``"footprint_centred": true``: their offsets are already in the body
+  frame described below and are used as they are.
 * **Official YCB layout** (``fetch-tidy assets ycb`` downloads it):
   ``NAME/google_16k/textured.obj`` and ``NAME/google_16k/texture_map.png``.
   Collision shapes are fitted to the mesh bounds from the catalogue's shape
@@ -161,11 +165,14 @@ def _mujoco_layout_model(
     if ctype not in ("box", "cylinder", "mesh"):
         raise ObjectSetError(f"{where}: collision type {ctype!r}; allowed: box, cylinder, mesh")
     info = CATALOG[name]
-    lo, hi = mesh_bounds(mesh, cache_dir)
-    centre = _rotate(vquat, (lo + hi) / 2) + vpos
-    if ctype == "mesh" and not any(vquat[1:]):
-        vquat, vpos, centre = _squared(mesh, cache_dir, name, vpos, lo, hi)
-    shift = np.array([-centre[0], -centre[1], 0.0])
+    if entry.get("footprint_centred"):  # offsets already in the footprint-centred frame (the compact copy)
+        shift = np.zeros(3)
+    else:
+        lo, hi = mesh_bounds(mesh, cache_dir)
+        centre = _rotate(vquat, (lo + hi) / 2) + vpos
+        if ctype == "mesh" and not any(vquat[1:]):
+            vquat, vpos, centre = _squared(mesh, cache_dir, name, vpos, lo, hi)
+        shift = np.array([-centre[0], -centre[1], 0.0])
     visual = Part("mesh", pos=_tuple3(vpos + shift), quat=tuple(vquat), mesh=name)
     if ctype == "mesh":
         collision = Part("mesh", pos=visual.pos, quat=visual.quat, mesh=name)
