@@ -60,6 +60,9 @@ def main() -> None:
         f"Command: `python {' '.join(sys.argv)}`  ",
         f"Machine: {info['cpu']}, {info['cores']} cores. Seeds {first}-{first + args.episodes - 1} "
         "(development seeds, the ones the motion stack was tuned on: a drift check, not a headline).",
+        "The first environment is the quick start's (`constraints.txt`); an environment of the newest allowed "
+        "releases is made with `python3 -m venv /tmp/newest && /tmp/newest/bin/pip install torch==2.13.0 && "
+        "/tmp/newest/bin/pip install -e .` (no constraints).",
         "",
         "| " + " | ".join(KEYS) + " | tidied | 95 % interval | failed seeds (cause) |",
         "|" + "---|" * (len(KEYS) + 3),
