@@ -20,6 +20,7 @@ from typing import Any
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import machine, mark, replace_section, write_json  # noqa: E402
 
+from fetch_tidy import atomic  # noqa: E402
 from fetch_tidy.cli import main as cli  # noqa: E402
 from fetch_tidy.data.shards import read_manifest  # noqa: E402
 from fetch_tidy.imagine.weights import SHIPPED, load_weights  # noqa: E402
@@ -129,7 +130,7 @@ def write_card(path: Path, results: dict[str, Any], command: str) -> Path:
         "",
     ]
     card = path.with_suffix(".md")
-    card.write_text("\n".join(lines))
+    atomic.write_text(card, "\n".join(lines))
     return card
 
 

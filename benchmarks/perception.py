@@ -18,7 +18,6 @@ for cans). Writes the summary to ``benchmarks/results/perception/results.json`` 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import time
@@ -31,10 +30,11 @@ from scipy.optimize import linear_sum_assignment
 from tqdm import tqdm
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import machine, replace_section  # noqa: E402
+from common import machine, replace_section, write_json  # noqa: E402
 
 from fetch_tidy.geometry import quat_yaw  # noqa: E402
 from fetch_tidy.scene.catalog import object_info  # noqa: E402
+from fetch_tidy.versions import versions  # noqa: E402
 
 DETECTED_M = 0.03
 
@@ -192,7 +192,7 @@ def main() -> None:
     for k, v in times.items():
         table_rows[k]["seconds_per_image"] = float(np.median(v))
     args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "results.json").write_text(json.dumps({"scenes": args.scenes, "summary": table_rows}, indent=1))
+    write_json(args.out / "results.json", {"scenes": args.scenes, "versions": versions(), "summary": table_rows})
     info = machine()
     lines = [
         "## Pose estimation (geometric and DOPE-style estimators, top camera)",

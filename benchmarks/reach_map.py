@@ -20,6 +20,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import machine, replace_section, write_json  # noqa: E402
 
+from fetch_tidy.atomic import atomic_path  # noqa: E402
 from fetch_tidy.motion.ik import ArmIK  # noqa: E402
 from fetch_tidy.scene.table import Table  # noqa: E402
 
@@ -59,7 +60,8 @@ def main() -> None:
             cv2.circle(img, px(x, y), 4, (60, 170, 60) if ok[j, i] else (60, 60, 200), -1)
             if table.reachable(x, y):
                 cv2.circle(img, px(x, y), 7, (0, 0, 0), 1)
-    cv2.imwrite(str(args.out / "reach_map.png"), img)
+    with atomic_path(args.out / "reach_map.png") as tmp:
+        cv2.imwrite(str(tmp), img)
     inside = [(x, y) for y in ys for x in xs if table.reachable(x, y)]
     covered = sum(ok[list(ys).index(y), list(xs).index(x)] for x, y in inside)
     write_json(

@@ -121,7 +121,7 @@ def _env_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--n-objects", type=_positive, default=None, help="objects on the table (default: drawn from 4-8)")
 
 
-def _count_kwargs(n_objects: int | None) -> dict[str, int]:
+def _count_kwargs(n_objects: int | None) -> dict[str, Any]:
     """Env settings that admit ``--n-objects K`` (the default range is 4-8)."""
     return {} if n_objects is None else {"min_objects": min(4, n_objects), "max_objects": max(8, n_objects)}
 
