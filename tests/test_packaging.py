@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -39,10 +40,22 @@ env.close()
 """
 
 
+# What a clean checkout does not hold at its top: build outputs (a stale build/ would leak into the
+# wheel), environments, caches, data.
+NOT_SOURCE = {".git", ".venv", "build", "dist", "out", "data", "runs", ".ci-cache", ".pytest_cache", ".ruff_cache"}
+
+
+def _not_source(folder: str, names: list[str]) -> set[str]:
+    top = {n for n in names if n in NOT_SOURCE} if Path(folder) == ROOT else set()
+    return top | {n for n in names if n == "__pycache__" or n.endswith(".egg-info")}
+
+
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    src = tmp_path_factory.mktemp("src") / "fetch-tidy"
+    shutil.copytree(ROOT, src, ignore=_not_source)
     out = tmp_path_factory.mktemp("wheel")
-    cmd = [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(out), str(ROOT)]
+    cmd = [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(out), str(src)]
     subprocess.run(cmd, check=True, capture_output=True, text=True)
     (path,) = out.glob("fetch_tidy-*.whl")
     return path
