@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from fetch_tidy import checks
 from fetch_tidy.agents.progress import EpisodeProgress
 from fetch_tidy.atomic import read_json, write_json
 from fetch_tidy.errors import ConfigError, StateFileError
@@ -76,8 +77,7 @@ class BenchmarkConfig:
     depth: bool = True
 
     def __post_init__(self) -> None:
-        if self.agent not in AGENT_NAMES:
-            raise ConfigError(f"agent={self.agent!r}; allowed: {', '.join(AGENT_NAMES)}")
+        checks.choice("agent", self.agent, AGENT_NAMES)
         if self.agent == "imagined":
             self.agent_config()  # bad variants fail here, with their message
         if self.episodes < 1 or self.workers < 1 or self.videos < 0:
@@ -352,7 +352,9 @@ def summarize(episodes: list[dict[str, Any]]) -> dict[str, Any]:
         "by_object_count": by_count,
         "placement_rate_by_class": by_class,
         "tidy_rate": float(np.mean([e.get("tidy", False) for e in episodes])),
-        "failure_causes": dict(Counter(e["failure_cause"].split(":")[0] for e in episodes if e.get("failure_cause"))),
+        "failure_causes": dict(
+            Counter(_stage_name(e.get("failure_cause", "")) for e in episodes if e.get("failure_cause"))
+        ),
         **_stage_summary(episodes),
     }
 
@@ -372,3 +374,10 @@ def _stage_summary(episodes: list[dict[str, Any]]) -> dict[str, Any]:
         "target_position_error_p90_m": float(np.nanpercentile(tgt, 90)),
         "imagination_time_median_s": float(np.median([e["imagination_s"] for e in staged])),
     }
+
+
+def _stage_name(cause: str) -> str:
+    from fetch_tidy.agents.stages import cause_stage
+
+    stage = cause_stage(cause)
+    return "" if stage is None else stage.value

@@ -31,6 +31,7 @@ import numpy.typing as npt
 import torch
 from scipy.optimize import linear_sum_assignment
 
+from fetch_tidy import checks
 from fetch_tidy.agents.base import EpisodeReport
 from fetch_tidy.agents.executor import ArmExecutor
 from fetch_tidy.agents.pick_place import MoveReport, PickPlace
@@ -101,8 +102,7 @@ class ImaginedConfig:
             ("initial_poses", self.initial_poses, INITIAL_POSES),
             ("style", self.style, ARRANGEMENTS),
         ):
-            if value not in allowed:
-                raise ConfigError(f"{label}={value!r}; allowed: {', '.join(allowed)}")
+            checks.choice(label, value, allowed)
         if self.loop.skill.grasp != "physical":
             raise ConfigError(
                 "the imagined-goal agent grasps physically: grasp='attach' welds the simulator's own "

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
+from fetch_tidy import checks
 from fetch_tidy import constants as C
 from fetch_tidy.agents.executor import ArmExecutor
 from fetch_tidy.agents.move_poses import MovePoses
@@ -27,6 +28,8 @@ from fetch_tidy.scene.catalog import object_info
 from fetch_tidy.scene.fetch_robot import ACCELERATION_LIMITS, VELOCITY_LIMITS
 
 GRASP_MODES = ("physical", "attach")
+#: How a move's failure reason starts when no collision-free path was found (read by the failure analysis).
+PLANNING_FAILED = "planning failed"
 
 
 @dataclass(frozen=True)
@@ -63,8 +66,7 @@ class PickPlaceConfig:
     planner: PlannerConfig = field(default_factory=PlannerConfig)
 
     def __post_init__(self) -> None:
-        if self.grasp not in GRASP_MODES:
-            raise ConfigError(f"grasp={self.grasp!r}; allowed: {', '.join(GRASP_MODES)}")
+        checks.choice("grasp", self.grasp, GRASP_MODES)
         if self.max_attempts < 1:
             raise ConfigError(f"max_attempts={self.max_attempts}; must be >= 1")
         for name in ("speed", "line_speed", "carry_speed"):
@@ -204,7 +206,7 @@ class PickPlace:
         result = self.planner.plan(self.executor.q, q_goal)
         report.plans.append(result)
         if not result.success:
-            report.reason = f"planning failed: {result.reason}"
+            report.reason = f"{PLANNING_FAILED}: {result.reason}"
             return False
         self.executor.follow(time_parameterize(result.path, self._vmax, self._amax, speed))
         return True

@@ -6,12 +6,15 @@ from __future__ import annotations
 
 from collections import Counter
 from collections.abc import Sequence
+from dataclasses import dataclass
+from enum import Enum
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 from scipy.optimize import linear_sum_assignment
 
+from fetch_tidy.agents.pick_place import PLANNING_FAILED
 from fetch_tidy.judge import POSITION_TOL, Verdict, judge_arrangement
 from fetch_tidy.tidiness import TidyVerdict, judge_tidiness
 
@@ -72,10 +75,37 @@ def stage_record(
     }
 
 
-def failure_cause(record: dict[str, Any]) -> str:
-    """The first stage that went wrong in a failed episode ("" for a success)."""
+class FailureStage(str, Enum):
+    """The pipeline stage an episode failed at, in the order a cause is looked for."""
+
+    PERCEPTION = "perception"
+    GOAL = "goal"
+    TARGETS = "targets"
+    TIME = "time"
+    PLANNING = "planning"
+    GRASP_PLACE = "grasp/place"
+    PLACEMENT = "placement"
+
+
+@dataclass(frozen=True)
+class Failure:
+    """Why an episode failed: the first stage that went wrong and what it did."""
+
+    stage: FailureStage
+    detail: str
+
+    def __str__(self) -> str:
+        return f"{self.stage.value}: {self.detail}"
+
+
+def diagnose(record: dict[str, Any]) -> Failure | None:
+    """The first stage that went wrong in an episode record (None for a success).
+
+    Perception, goal and target checks apply to records of agents that perceive (the imagined-goal
+    agent's :func:`stage_record` fields); then time, planning, grasping and placement for every agent.
+    """
     if record["success"]:
-        return ""
+        return None
     if "perceived_counts_correct" in record:
         if not record["perceived_counts_correct"]:
             seen = Counter(record["perceived_objects"])
@@ -85,23 +115,35 @@ def failure_cause(record: dict[str, Any]) -> str:
                 for n in sorted(set(seen) | set(truth))
                 if seen.get(n, 0) != truth.get(n, 0)
             )
-            return f"perception: counted {diff}"
+            return Failure(FailureStage.PERCEPTION, f"counted {diff}")
         far = [e for e in record["target_position_error_m"] if e > POSITION_TOL]
         if far:
-            stage = "targets" if record["goal_count_consistent"] else "goal"
-            return f"{stage}: {len(far)} target(s) more than {POSITION_TOL * 100:.0f} cm from the canonical goal"
+            stage = FailureStage.TARGETS if record["goal_count_consistent"] else FailureStage.GOAL
+            return Failure(stage, f"{len(far)} target(s) more than {POSITION_TOL * 100:.0f} cm from the canonical goal")
     if record["truncated"]:
-        return f"time: {record['gave_up']}"
+        return Failure(FailureStage.TIME, str(record["gave_up"]))
     failures = record["move_failures"]
-    if any("planning failed" in f for f in failures):
-        return "planning: " + next(f for f in failures if "planning failed" in f)
+    planning = [f for f in failures if PLANNING_FAILED in f]
+    if planning:
+        return Failure(FailureStage.PLANNING, planning[0])
     if failures:
-        return "grasp/place: " + failures[-1]
+        return Failure(FailureStage.GRASP_PLACE, failures[-1])
     off = [
         f"{n.split('_', 1)[1]} {e * 100:.1f} cm"
         for n, e, p in zip(record["objects"], record["position_error_m"], record["placed"], strict=True)
         if not p
     ]
     if off:
-        return "placement: off its goal: " + ", ".join(off)
-    return "placement: footprints overlap"
+        return Failure(FailureStage.PLACEMENT, "off its goal: " + ", ".join(off))
+    return Failure(FailureStage.PLACEMENT, "footprints overlap")
+
+
+def failure_cause(record: dict[str, Any]) -> str:
+    """The first stage that went wrong in a failed episode, as the record stores it ("" for a success)."""
+    failure = diagnose(record)
+    return "" if failure is None else str(failure)
+
+
+def cause_stage(cause: str) -> FailureStage | None:
+    """The stage of a stored ``failure_cause`` string (None for "")."""
+    return FailureStage(cause.split(": ", 1)[0]) if cause else None

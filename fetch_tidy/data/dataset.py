@@ -9,6 +9,7 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
+from fetch_tidy import checks
 from fetch_tidy.data.shards import read_manifest, read_shard
 from fetch_tidy.errors import ConfigError
 
@@ -39,8 +40,7 @@ class PairDataset(Dataset):
     """
 
     def __init__(self, root: str | Path, split: str = "train", views: tuple[str, ...] | None = None) -> None:
-        if split not in SPLITS:
-            raise ConfigError(f"split={split!r}; allowed: {', '.join(SPLITS)}")
+        checks.choice("split", split, SPLITS)
         self.root = Path(root)
         self.manifest = read_manifest(self.root)
         gen = self.manifest["generation"]

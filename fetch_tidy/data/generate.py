@@ -21,6 +21,7 @@ import mujoco
 import numpy as np
 from tqdm import tqdm
 
+from fetch_tidy import checks
 from fetch_tidy import constants as C
 from fetch_tidy.data.shards import FORMAT_VERSION, intact_shard, read_manifest, shard_path, write_manifest, write_shard
 from fetch_tidy.errors import ConfigError
@@ -62,8 +63,7 @@ class GenerateConfig:
         if not self.views:
             raise ConfigError(f"no views; choose from {', '.join(C.CAMERAS)}")
         for v in self.views:
-            if v not in C.CAMERAS:
-                raise ConfigError(f"unknown view {v!r}; allowed: {', '.join(C.CAMERAS)}")
+            checks.choice("view", v, C.CAMERAS)
         if len(self.size) != 2 or min(self.size) < 8 or max(self.size) > 1920:
             raise ConfigError(f"size={self.size}; need (width, height) from 8 to 1920")
         if self.shard_size < 1 or self.workers < 1:

@@ -12,6 +12,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
+from fetch_tidy import checks
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.imagine.metrics import count_objects
 from fetch_tidy.imagine.pix2pixhd import GlobalGenerator
@@ -297,6 +298,5 @@ MODEL_CLASSES: dict[str, type[nn.Module]] = {
 
 def build_model(kind: str, kwargs: dict[str, Any]) -> nn.Module:
     """Build an inference network of ``kind`` from its settings."""
-    if kind not in MODEL_CLASSES:
-        raise ConfigError(f"model kind {kind!r}; allowed: {', '.join(MODEL_CLASSES)}")
+    checks.choice("model kind", kind, tuple(MODEL_CLASSES))
     return MODEL_CLASSES[kind](**kwargs)

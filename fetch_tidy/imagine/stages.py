@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import importlib
 
-from fetch_tidy.errors import ConfigError
+from fetch_tidy import checks
 from fetch_tidy.imagine.trainer import StageTrainer
 
 #: Where each stage's trainer lives (imported only when used).
@@ -34,8 +34,7 @@ STAGE_HELP = {
 
 def trainer_class(stage: str) -> type[StageTrainer]:
     """The trainer of ``stage``; raise listing the stages if unknown."""
-    if stage not in _TRAINERS:
-        raise ConfigError(f"unknown stage {stage!r}; allowed: {', '.join(STAGES)}")
+    checks.choice("stage", stage, STAGES)
     module, name = _TRAINERS[stage].split(":")
     cls = getattr(importlib.import_module(module), name)
     assert issubclass(cls, StageTrainer)

@@ -31,6 +31,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
+from fetch_tidy import checks
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.imagine.losses import feature_matching, latent_loss_d, latent_loss_g, multiscale_gan
 from fetch_tidy.imagine.models import MAX_COUNT, Arranger, mask_places, placement_planes
@@ -61,8 +62,7 @@ class ArrangeTrainConfig(TrainConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if self.norm not in NORMS:
-            raise ConfigError(f"norm={self.norm!r}; allowed: {', '.join(NORMS)}")
+        checks.choice("norm", self.norm, NORMS)
         if min(self.place_batch, self.place_updates, self.place_decay_steps) < 1 or self.place_lr <= 0:
             raise ConfigError("place_batch, place_updates and place_decay_steps must be >= 1 and place_lr > 0")
         if min(self.lambda_fm, self.lambda_latent, self.lambda_ce, self.object_weight, self.place_jitter_px) < 0:

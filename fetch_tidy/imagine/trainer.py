@@ -66,8 +66,7 @@ def style_planes(style: torch.Tensor, h: int, w: int) -> torch.Tensor:
 
 def style_index(style: str) -> int:
     """Index of a tidy style name; raise listing the allowed ones if unknown."""
-    if style not in ARRANGEMENTS:
-        raise ConfigError(f"tidy style {style!r}; allowed: {', '.join(ARRANGEMENTS)}")
+    checks.choice("tidy style", style, ARRANGEMENTS)
     return ARRANGEMENTS.index(style)
 
 

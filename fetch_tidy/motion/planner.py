@@ -11,6 +11,7 @@ from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
 
+from fetch_tidy import checks
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.motion.collision import CollisionChecker
 
@@ -61,8 +62,7 @@ class PlannerConfig:
     simplify: bool = True
 
     def __post_init__(self) -> None:
-        if self.planner not in PLANNERS:
-            raise ConfigError(f"planner={self.planner!r}; allowed: {', '.join(PLANNERS)}")
+        checks.choice("planner", self.planner, tuple(PLANNERS))
         if self.timeout <= 0 or self.attempts < 1 or self.resolution <= 0 or self.max_checks < 1:
             raise ConfigError("timeout and resolution must be positive, attempts and max_checks >= 1")
 

@@ -6,6 +6,7 @@ import logging
 from dataclasses import dataclass
 from pathlib import Path
 
+from fetch_tidy import checks
 from fetch_tidy.errors import ConfigError, ObjectSetError
 from fetch_tidy.scene.catalog import OBJECT_NAMES, validate_names
 from fetch_tidy.scene.compact_set import compact_dir
@@ -90,8 +91,7 @@ def load_library(
         ObjectSetError: the folder is missing, malformed or lacks an object.
     """
     names = validate_names(names)
-    if object_set not in OBJECT_SETS:
-        raise ConfigError(f"object_set={object_set!r}; allowed: {', '.join(OBJECT_SETS)}")
+    checks.choice("object_set", object_set, OBJECT_SETS)
     if object_set == "ycb" and ycb_dir is None:
         raise ConfigError(
             f"object_set='ycb' needs a YCB folder: pass ycb_dir=... or set ${YCB_ENV} "

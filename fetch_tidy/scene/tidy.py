@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from fetch_tidy import checks
 from fetch_tidy.errors import ConfigError, SceneError
 from fetch_tidy.scene.catalog import object_info
 from fetch_tidy.scene.table import Table
@@ -42,8 +43,7 @@ class TidyStyle:
     arrangement: str = "rows"
 
     def __post_init__(self) -> None:
-        if self.arrangement not in ARRANGEMENTS:
-            raise ConfigError(f"tidy arrangement {self.arrangement!r}; allowed: {', '.join(ARRANGEMENTS)}")
+        checks.choice("tidy arrangement", self.arrangement, ARRANGEMENTS)
         if min(self.gap, self.group_gap, self.row_gap) < 0:
             raise ConfigError("tidy gaps must be >= 0")
 

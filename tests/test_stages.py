@@ -1,0 +1,102 @@
+"""Cause attribution: every failed episode is put on the first stage that went wrong."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fetch_tidy.agents.stages import Failure, FailureStage, cause_stage, diagnose, failure_cause, stage_record
+
+NAMES = ["004_sugar_box", "004_sugar_box", "007_tuna_fish_can"]
+
+
+def _record(**changes):
+    base = {
+        "success": False,
+        "objects": NAMES,
+        "truncated": False,
+        "gave_up": "",
+        "move_failures": [],
+        "position_error_m": [0.001, 0.002, 0.08],
+        "placed": [True, True, False],
+    }
+    return {**base, **changes}
+
+
+def _perceiving(**changes):
+    perceived = {
+        "perceived_objects": NAMES,
+        "perceived_counts_correct": True,
+        "goal_count_consistent": True,
+        "target_position_error_m": [0.004, 0.003, 0.002],
+    }
+    return _record(**{**perceived, **changes})
+
+
+CASES = [
+    (_record(success=True), None, ""),
+    (
+        _perceiving(perceived_objects=NAMES[:2], perceived_counts_correct=False),
+        FailureStage.PERCEPTION,
+        "perception: counted tuna_fish_can 0 for 1",
+    ),
+    (
+        _perceiving(target_position_error_m=[0.004, 0.05, 0.2], goal_count_consistent=False),
+        FailureStage.GOAL,
+        "goal: 2 target(s) more than 3 cm from the canonical goal",
+    ),
+    (
+        _perceiving(target_position_error_m=[0.004, 0.05, 0.002]),
+        FailureStage.TARGETS,
+        "targets: 1 target(s) more than 3 cm from the canonical goal",
+    ),
+    (_record(truncated=True, gave_up="out of steps"), FailureStage.TIME, "time: out of steps"),
+    (
+        _record(move_failures=["004_sugar_box: grasp missed", "007_tuna_fish_can: planning failed: no path"]),
+        FailureStage.PLANNING,
+        "planning: 007_tuna_fish_can: planning failed: no path",
+    ),
+    (
+        _record(move_failures=["004_sugar_box: grasp missed", "004_sugar_box: slipped"]),
+        FailureStage.GRASP_PLACE,
+        "grasp/place: 004_sugar_box: slipped",
+    ),
+    (_record(), FailureStage.PLACEMENT, "placement: off its goal: tuna_fish_can 8.0 cm"),
+    (_record(placed=[True, True, True]), FailureStage.PLACEMENT, "placement: footprints overlap"),
+]
+
+
+@pytest.mark.parametrize(("record", "stage", "cause"), CASES, ids=[c[2].split(":")[0] or "success" for c in CASES])
+def test_each_failure_is_put_on_its_first_stage(record, stage, cause):
+    failure = diagnose(record)
+    assert (failure.stage if failure else None) == stage
+    assert failure_cause(record) == cause
+    assert cause_stage(cause) == stage
+
+
+def test_perception_comes_before_the_moves_and_time_before_planning():
+    record = _perceiving(perceived_counts_correct=False, perceived_objects=NAMES[:1], truncated=True)
+    assert diagnose(record).stage is FailureStage.PERCEPTION
+    record = _record(truncated=True, gave_up="x", move_failures=["a: planning failed: b"])
+    assert diagnose(record) == Failure(FailureStage.TIME, "x")
+
+
+def test_stage_record_matches_within_classes_and_counts_misses():
+    initial = np.zeros((3, 7))
+    initial[:, :3] = [[0.5, 0.1, 0.42], [0.6, -0.1, 0.42], [0.7, 0.0, 0.42]]
+    goals = np.array([[0.5, 0.2, 0.0], [0.5, 0.3, 0.0], [0.6, 0.0, 0.0]])
+    extra = {
+        "perceived_objects": ["004_sugar_box", "004_sugar_box"],  # the tuna can was missed
+        # the two sugar boxes in the other order, 1 cm and 2 cm off: matched within the class
+        "initial_poses": [[0.61, -0.1, 0.0], [0.5, 0.12, 0.0]],
+        "targets": [[0.5, 0.3, 0.0], [0.5, 0.24, 0.0]],
+        "goal_count_consistent": False,
+        "goal_fixes": ["added 007_tuna_fish_can"],
+        "imagination_s": 0.1,
+        "perception_s": 0.2,
+    }
+    rec = stage_record(NAMES, extra, initial, goals)
+    assert not rec["perceived_counts_correct"] and rec["objects_missed"] == 1
+    assert sorted(rec["initial_position_error_m"]) == pytest.approx([0.01, 0.02])
+    assert sorted(rec["target_position_error_m"]) == pytest.approx([0.0, 0.04])
+    assert rec["goal_fixes"] == ["added 007_tuna_fish_can"] and not rec["goal_count_consistent"]
