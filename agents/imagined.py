@@ -29,13 +29,13 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 import torch
-from scipy.optimize import linear_sum_assignment
 
 from fetch_tidy import checks
 from fetch_tidy.agents.base import EpisodeReport
 from fetch_tidy.agents.executor import ArmExecutor
 from fetch_tidy.agents.pick_place import MoveReport, PickPlace
 from fetch_tidy.agents.tidy_loop import LoopConfig, run_moves
+from fetch_tidy.assignment import match_within_classes
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.geometry import quat_yaw, yaw_quat
 from fetch_tidy.motion.ik import ArmIK
@@ -332,19 +332,14 @@ def _update(
 ) -> None:
     """Move believed poses to fresh estimates of their class (least summed distance); an estimate
     farther than ``gate`` from its match updates only a lost object."""
-    for name in set(names):
-        mine = [i for i, n in enumerate(names) if n == name]
-        # Only objects seen whole: the arm hiding part of one leaves a fit that matches what is seen.
-        est = [e for e in seen if e.name == name and e.iou >= min_iou and e.hidden <= MAX_HIDDEN]
-        if not est:
-            continue
-        cost = np.linalg.norm(belief[mine][:, None, :2] - np.array([e.pose[:2] for e in est])[None], axis=-1)
-        for r, c in zip(*linear_sum_assignment(cost), strict=True):
-            i = mine[r]
-            if cost[r, c] <= gate or lost[i]:
-                x, y, yaw = est[c].pose
-                belief[i] = (x, y, z, *yaw_quat(float(yaw)))
-                lost[i] = False
+    # Only objects seen whole: the arm hiding part of one leaves a fit that matches what is seen.
+    est = [e for e in seen if e.iou >= min_iou and e.hidden <= MAX_HIDDEN]
+    points = np.array([e.pose[:2] for e in est]).reshape(-1, 2)
+    for m in match_within_classes(names, belief[:, :2], [e.name for e in est], points):
+        if m.distance <= gate or lost[m.i]:
+            x, y, yaw = est[m.j].pose
+            belief[m.i] = (x, y, z, *yaw_quat(float(yaw)))
+            lost[m.i] = False
 
 
 def _see_held(

@@ -12,9 +12,9 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from scipy.optimize import linear_sum_assignment
 
 from fetch_tidy.agents.pick_place import PLANNING_FAILED
+from fetch_tidy.assignment import match_within_classes
 from fetch_tidy.judge import POSITION_TOL, Verdict, judge_arrangement
 from fetch_tidy.tidiness import TidyVerdict, judge_tidiness
 
@@ -32,21 +32,8 @@ def matched_errors(
 ) -> tuple[list[float], int]:
     """Distances (metres) between ``points`` and ``truth`` matched within each class (least summed
     distance), and how many true objects got no match."""
-    p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-    t = np.asarray(truth, dtype=np.float64).reshape(-1, 2)
-    out: list[float] = []
-    unmatched = 0
-    for name in set(true_names):
-        mine = [i for i, n in enumerate(names) if n == name]
-        theirs = [j for j, n in enumerate(true_names) if n == name]
-        if not mine:
-            unmatched += len(theirs)
-            continue
-        cost = np.linalg.norm(p[mine][:, None] - t[theirs][None], axis=-1)
-        rows, cols = linear_sum_assignment(cost)
-        out += cost[rows, cols].tolist()
-        unmatched += len(theirs) - len(rows)
-    return out, unmatched
+    matches = match_within_classes(names, points, true_names, truth)
+    return [m.distance for m in matches], len(true_names) - len(matches)
 
 
 def stage_record(

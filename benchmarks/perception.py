@@ -26,8 +26,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 from tqdm import tqdm
+
+from fetch_tidy.assignment import match_within_classes  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import machine, replace_section, write_json  # noqa: E402
@@ -61,12 +62,8 @@ def score(names: list[str], est: list[tuple[str, np.ndarray]], truth: np.ndarray
     for name in sorted(set(names)):
         idx = [i for i, n in enumerate(names) if n == name]
         mine = [p for n, p in est if n == name]
-        matched: dict[int, np.ndarray] = {}
-        if mine:
-            cost = np.array([[np.linalg.norm(p[:2] - truth[i, :2]) for i in idx] for p in mine])
-            for r, c in zip(*linear_sum_assignment(cost), strict=True):
-                if cost[r, c] <= DETECTED_M:
-                    matched[idx[c]] = mine[r]
+        found = match_within_classes([name] * len(mine), [p[:2] for p in mine], [name] * len(idx), truth[idx, :2])
+        matched = {idx[m.j]: mine[m.i] for m in found if m.distance <= DETECTED_M}
         info = object_info(name)
         for i in idx:
             p = matched.get(i)

@@ -8,8 +8,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
-from scipy.optimize import linear_sum_assignment
 
+from fetch_tidy.assignment import match_within_classes
 from fetch_tidy.geometry import quat_tilt, quat_yaw
 from fetch_tidy.scene.catalog import object_info
 from fetch_tidy.scene.footprint import footprints_overlap
@@ -107,12 +107,7 @@ def judge_arrangement(
 def class_assignment(names: Sequence[str], points: npt.ArrayLike, targets: npt.ArrayLike) -> npt.NDArray[np.int64]:
     """For each object, the index of the target of its own class it is assigned to: within each class
     the assignment that minimises the summed distances (Hungarian), targets listed per object."""
-    pts = np.asarray(points, dtype=np.float64)
-    tgt = np.asarray(targets, dtype=np.float64)
     order = np.arange(len(names))
-    for name in set(names):
-        idx = np.array([i for i, n in enumerate(names) if n == name])
-        cost = np.linalg.norm(pts[idx, None, :] - tgt[None, idx, :], axis=-1)
-        rows, cols = linear_sum_assignment(cost)
-        order[idx[rows]] = idx[cols]
+    for m in match_within_classes(names, points, names, targets):
+        order[m.i] = m.j
     return order

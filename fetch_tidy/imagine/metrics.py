@@ -15,9 +15,9 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 import torch
-from scipy.optimize import linear_sum_assignment
 from torch.nn import functional as F
 
+from fetch_tidy.assignment import match_within_classes
 from fetch_tidy.scene.builder import NUM_SEG_CLASSES, SEG_FIRST_OBJECT
 
 #: Smallest component (pixels) that counts as an object: smaller specks are generator noise.
@@ -94,16 +94,10 @@ def centroid_errors(pred: npt.NDArray[np.integer], gt: npt.NDArray[np.integer]) 
     """Distances (px) between matched object centroids of two masks, matched per class by optimal
     assignment; unmatched objects (a count mismatch) give no distance."""
     p, g = components(pred), components(gt)
-    out: list[float] = []
-    for cls in {c for c, _, _ in g}:
-        a = np.array([x for c, x, _ in p if c == cls])
-        b = np.array([x for c, x, _ in g if c == cls])
-        if len(a) == 0:
-            continue
-        cost = np.linalg.norm(a[:, None] - b[None], axis=2)
-        r, c = linear_sum_assignment(cost)
-        out += cost[r, c].tolist()
-    return out
+    matches = match_within_classes(
+        [c for c, _, _ in p], [x for _, x, _ in p], [c for c, _, _ in g], [x for _, x, _ in g]
+    )
+    return [m.distance for m in matches]
 
 
 def psnr(pred: torch.Tensor, gt: torch.Tensor) -> torch.Tensor:

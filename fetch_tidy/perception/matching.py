@@ -21,8 +21,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
-from scipy.optimize import linear_sum_assignment
 
+from fetch_tidy.assignment import match_within_classes
 from fetch_tidy.perception.geometric import Blob, GeometricEstimator, ObjectEstimate, split_blob, with_counts
 from fetch_tidy.scene.catalog import object_info
 from fetch_tidy.scene.footprint import footprints_overlap
@@ -196,16 +196,8 @@ def free_spot(
 def assign_targets(names: Sequence[str], positions: npt.ArrayLike, targets: GoalTargets) -> npt.NDArray[np.float64]:
     """Target (x, y, yaw) per current object (n, 3): within each class the assignment of least summed
     distance. Objects left without a target (none could be placed) keep NaN."""
-    pos = np.asarray(positions, dtype=np.float64).reshape(-1, 2)
     out = np.full((len(names), 3), np.nan)
-    for name in set(names):
-        mine = [i for i, n in enumerate(names) if n == name]
-        theirs = [j for j, n in enumerate(targets.names) if n == name]
-        k = min(len(mine), len(theirs))
-        if not k:
-            continue
-        cost = np.linalg.norm(pos[mine][:, None, :] - targets.poses[theirs][None, :, :2], axis=-1)
-        rows, cols = linear_sum_assignment(cost)
-        for r, c in zip(rows, cols, strict=True):
-            out[mine[r]] = targets.poses[theirs[c]]
+    pos = np.asarray(positions, dtype=np.float64).reshape(-1, 2)
+    for m in match_within_classes(names, pos, targets.names, targets.poses[:, :2]):
+        out[m.i] = targets.poses[m.j]
     return out
