@@ -6,7 +6,18 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
 from fetch_tidy.agents.pick_place import MoveReport
+from fetch_tidy.envs.config import FetchTidyConfig
 from fetch_tidy.motion.planner import PlanResult
+
+#: Simulated seconds an episode may take per object on the table (the agents' own move budget fits in it).
+SIM_SECONDS_PER_OBJECT = 90.0
+
+
+def episode_steps(n_objects: int, env_kwargs: dict[str, Any]) -> int:
+    """``max_episode_steps`` for an episode of up to ``n_objects`` in the env ``env_kwargs`` makes
+    (its control period from the env's own config)."""
+    settings = {k: v for k, v in env_kwargs.items() if k not in ("render_mode", "max_episode_steps")}
+    return int(SIM_SECONDS_PER_OBJECT / FetchTidyConfig.from_kwargs(**settings).control_dt) * n_objects
 
 
 @dataclass

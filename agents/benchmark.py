@@ -24,6 +24,7 @@ import numpy as np
 from tqdm import tqdm
 
 from fetch_tidy import checks
+from fetch_tidy.agents.base import episode_steps
 from fetch_tidy.agents.progress import EpisodeProgress
 from fetch_tidy.atomic import read_json, write_json
 from fetch_tidy.errors import ConfigError, StateFileError
@@ -151,8 +152,7 @@ def _make_env(cfg: BenchmarkConfig, render: bool) -> Any:
         kwargs["tidy_style"] = TidyStyle(arrangement=cfg.style)
     if render:
         kwargs.update(render_mode="rgb_array", render_size=(512, 384))
-    # The benchmark bounds episodes by the agent's own move budget: 90 s of simulated time per object.
-    steps = int(90.0 / 0.04) * cfg.objects[1]
+    steps = episode_steps(cfg.objects[1], kwargs)
     return gym.make("FetchTidy-v0", max_episode_steps=steps, **kwargs)
 
 

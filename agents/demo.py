@@ -16,10 +16,11 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
+from fetch_tidy.agents.base import episode_steps
 from fetch_tidy.agents.imagined import Imagination, ImaginedConfig, ImaginedGoalAgent
 from fetch_tidy.agents.progress import EpisodeProgress
 from fetch_tidy.agents.stages import judge_final
-from fetch_tidy.scene.builder import NUM_SEG_CLASSES
+from fetch_tidy.data.sheet import colorize
 from fetch_tidy.video import write_mp4
 
 #: Size of the execution view; the goal panel beside it is half as wide.
@@ -43,14 +44,6 @@ class DemoResult:
     object_set: str = ""
 
 
-def palette() -> npt.NDArray[np.uint8]:
-    """A fixed colour per semantic class (background black, table grey)."""
-    rng = np.random.default_rng(7)
-    colors = rng.integers(60, 255, (NUM_SEG_CLASSES, 3)).astype(np.uint8)
-    colors[0], colors[1], colors[2] = (0, 0, 0), (90, 90, 90), (40, 40, 160)
-    return colors
-
-
 def _fit(img: npt.NDArray[np.uint8], size: tuple[int, int]) -> npt.NDArray[np.uint8]:
     return np.asarray(cv2.resize(img, size, interpolation=cv2.INTER_NEAREST), dtype=np.uint8)
 
@@ -66,7 +59,7 @@ def goal_panel(im: Imagination) -> npt.NDArray[np.uint8]:
     """The imagined goal: tidy RGB over tidy mask, (VIEW height, VIEW width / 2, 3)."""
     w, h = VIEW[0] // 2, VIEW[1] // 2
     top = _label(_fit(im.tidy_rgb, (w, h)), "imagined goal")
-    bottom = _label(_fit(palette()[im.tidy_mask], (w, h)), "imagined mask")
+    bottom = _label(_fit(colorize(im.tidy_mask), (w, h)), "imagined mask")
     return np.vstack([top, bottom])
 
 
@@ -91,7 +84,8 @@ def run_demo(
 
     import fetch_tidy  # noqa: F401  (registers the env)
 
-    kwargs = {"control": "joint", "max_episode_steps": int(90.0 / 0.04) * 8, **(env_kwargs or {})}
+    kwargs = {"control": "joint", **(env_kwargs or {})}
+    kwargs["max_episode_steps"] = episode_steps(8, kwargs)
     if out is not None:
         kwargs.update(render_mode="rgb_array", render_size=VIEW)
     env: Any = gym.make("FetchTidy-v0", **kwargs)

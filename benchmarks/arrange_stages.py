@@ -40,7 +40,7 @@ from fetch_tidy.imagine.metrics import count_objects  # noqa: E402
 from fetch_tidy.imagine.models import Arranger, mask_places, object_counts, placement_planes  # noqa: E402
 from fetch_tidy.imagine.trainer import style_index  # noqa: E402
 from fetch_tidy.imagine.weights import SHIPPED, load_weights  # noqa: E402
-from fetch_tidy.scene.builder import NUM_SEG_CLASSES, SEG_FIRST_OBJECT  # noqa: E402
+from fetch_tidy.scene.catalog import NUM_SEG_CLASSES, SEG_FIRST_OBJECT  # noqa: E402
 
 
 def object_set(style: int, classes: np.ndarray) -> tuple[int, tuple[int, ...]]:

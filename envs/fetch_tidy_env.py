@@ -22,8 +22,8 @@ from fetch_tidy.geometry import quat_tilt, relative_pose, yaw_quat
 from fetch_tidy.motion.ik import TOP_DOWN_QUAT, ArmIK
 from fetch_tidy.rendering import SceneRenderer
 from fetch_tidy.scene.asset_cache import default_cache_dir
-from fetch_tidy.scene.builder import NUM_SEG_CLASSES, SEG_FIRST_OBJECT, Scene, build_scene
-from fetch_tidy.scene.catalog import OBJECT_NAMES
+from fetch_tidy.scene.builder import Scene, build_scene
+from fetch_tidy.scene.catalog import NUM_SEG_CLASSES, OBJECT_NAMES, SEG_FIRST_OBJECT
 from fetch_tidy.scene.fetch_robot import VELOCITY_LIMITS
 from fetch_tidy.scene.messy import sample_classes, sample_drop_poses
 from fetch_tidy.scene.object_sets import find_ycb_dir, load_library

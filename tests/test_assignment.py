@@ -17,8 +17,7 @@ def test_matches_stay_within_their_class_and_minimise_the_summed_distance():
     matches = match_within_classes(names_a, pa, names_b, pb)
     assert all(names_a[m.i] == names_b[m.j] for m in matches)
     matched = sorted(m.i for m in matches)  # one "b" of the first list has no partner; "c" none at all
-    assert matched[:3] == [0, 2, 3] or matched == [0, 1, 2, 3]
-    assert len(matched) == 4 and len({1, 4} & set(matched)) == 1
+    assert len(matched) == 4 and {0, 2, 3} <= set(matched) and len({1, 4} & set(matched)) == 1
     a_idx, b_idx = [0, 2, 3], [1, 2, 3]
     best = min(
         sum(np.linalg.norm(pa[i] - pb[j]) for i, j in zip(a_idx, perm, strict=True))

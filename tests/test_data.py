@@ -13,7 +13,7 @@ from fetch_tidy.data.shards import read_manifest, read_shard, shard_path
 from fetch_tidy.data.sheet import contact_sheet
 from fetch_tidy.envs import FetchTidyEnv
 from fetch_tidy.errors import ConfigError
-from fetch_tidy.scene.builder import SEG_FIRST_OBJECT
+from fetch_tidy.scene.catalog import SEG_FIRST_OBJECT
 from fetch_tidy.scene.tidy import tidy_layout
 
 SETTINGS = {"object_set": "proxy", "min_objects": 2, "max_objects": 4, "control": "joint", "arm_start": "tucked"}

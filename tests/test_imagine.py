@@ -8,7 +8,7 @@ from torch.nn import functional as F
 from fetch_tidy.imagine.losses import feature_matching, latent_loss_d, latent_loss_g, multiscale_gan
 from fetch_tidy.imagine.pix2pixhd import GlobalGenerator, LocalEnhancer, MultiscaleDiscriminator
 from fetch_tidy.imagine.structure import LatentDiscriminator, StructureTextureEncoder
-from fetch_tidy.scene.builder import NUM_SEG_CLASSES
+from fetch_tidy.scene.catalog import NUM_SEG_CLASSES
 
 C = NUM_SEG_CLASSES
 
@@ -136,7 +136,7 @@ def test_objects_are_placed_one_peak_each_on_their_class_plane():
     import numpy as np
 
     from fetch_tidy.imagine.models import mask_places, object_tokens, placement_planes
-    from fetch_tidy.scene.builder import SEG_FIRST_OBJECT
+    from fetch_tidy.scene.catalog import SEG_FIRST_OBJECT
 
     inst = np.zeros((32, 48), np.uint8)
     inst[4:8, 10:14] = SEG_FIRST_OBJECT + 0  # class 2, rank 0, centre (11.5, 5.5)

@@ -12,8 +12,7 @@ import torch
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.imagine.metrics import centroid_errors, confusion, count_objects, miou, object_areas, psnr, ssim
 from fetch_tidy.imagine.rule_based import RuleImaginer, names_of
-from fetch_tidy.scene.builder import SEG_FIRST_OBJECT, SEG_TABLE
-from fetch_tidy.scene.catalog import OBJECT_NAMES
+from fetch_tidy.scene.catalog import OBJECT_NAMES, SEG_FIRST_OBJECT, SEG_TABLE
 
 A, B = SEG_FIRST_OBJECT, SEG_FIRST_OBJECT + 1
 

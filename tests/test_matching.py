@@ -10,8 +10,7 @@ from fetch_tidy.envs import FetchTidyEnv
 from fetch_tidy.perception.camera import Camera
 from fetch_tidy.perception.geometric import GeometricEstimator
 from fetch_tidy.perception.matching import assign_targets, free_spot, goal_targets
-from fetch_tidy.scene.builder import SEG_FIRST_OBJECT
-from fetch_tidy.scene.catalog import OBJECT_NAMES
+from fetch_tidy.scene.catalog import OBJECT_NAMES, SEG_FIRST_OBJECT
 from fetch_tidy.scene.footprint import footprints_overlap
 
 CANS = ["005_tomato_soup_can"] * 3

@@ -13,8 +13,7 @@ from fetch_tidy import constants as C
 from fetch_tidy.envs import FetchTidyEnv
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.rendering import camera_extrinsics, camera_intrinsics
-from fetch_tidy.scene.builder import SEG_FIRST_OBJECT, SEG_ROBOT, SEG_TABLE
-from fetch_tidy.scene.catalog import OBJECT_NAMES
+from fetch_tidy.scene.catalog import OBJECT_NAMES, SEG_FIRST_OBJECT, SEG_ROBOT, SEG_TABLE
 from fetch_tidy.video import read_mp4_frames
 
 

@@ -9,14 +9,20 @@ import numpy as np
 from fetch_tidy.atomic import check_image_path, write_image
 from fetch_tidy.data.dataset import PairDataset
 from fetch_tidy.errors import ConfigError
+from fetch_tidy.scene.catalog import SEG_BACKGROUND, SEG_ROBOT, SEG_TABLE
+
+
+def palette() -> np.ndarray:
+    """The one colour table of id masks (256, 3) uint8: background black, table grey, robot blue,
+    every other id its own fixed colour."""
+    colors = np.random.default_rng(7).integers(60, 255, (256, 3)).astype(np.uint8)
+    colors[SEG_BACKGROUND], colors[SEG_TABLE], colors[SEG_ROBOT] = (0, 0, 0), (90, 90, 90), (40, 40, 160)
+    return colors
 
 
 def colorize(mask: np.ndarray) -> np.ndarray:
-    """RGB (H, W, 3) uint8 of an id mask: background black, each id its own fixed colour."""
-    rng = np.random.default_rng(12345)
-    palette = rng.integers(60, 256, (256, 3), dtype=np.uint8)
-    palette[0] = 0
-    return palette[mask.astype(np.int64) % 256]
+    """RGB (H, W, 3) uint8 of an id mask in the colours of :func:`palette`."""
+    return palette()[mask.astype(np.int64) % 256]
 
 
 def contact_sheet(root: str | Path, out: str | Path, pairs: int = 6, view: str | None = None) -> Path:

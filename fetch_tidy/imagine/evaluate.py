@@ -29,7 +29,7 @@ from fetch_tidy.data.sheet import colorize
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.imagine.imaginer import ImaginedGoal
 from fetch_tidy.imagine.metrics import centroid_errors, confusion, count_objects, miou, psnr, ssim
-from fetch_tidy.scene.builder import SEG_FIRST_OBJECT
+from fetch_tidy.scene.catalog import SEG_FIRST_OBJECT
 from fetch_tidy.versions import versions
 
 #: Methods whose ``semantic_mask`` is not part of how they imagine (the image-to-image baselines).

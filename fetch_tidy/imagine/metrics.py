@@ -18,7 +18,7 @@ import torch
 from torch.nn import functional as F
 
 from fetch_tidy.assignment import match_within_classes
-from fetch_tidy.scene.builder import NUM_SEG_CLASSES, SEG_FIRST_OBJECT
+from fetch_tidy.scene.catalog import NUM_SEG_CLASSES, SEG_FIRST_OBJECT
 
 #: Smallest component (pixels) that counts as an object: smaller specks are generator noise.
 MIN_AREA = 6

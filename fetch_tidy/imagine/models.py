@@ -19,7 +19,7 @@ from fetch_tidy.imagine.pix2pixhd import GlobalGenerator
 from fetch_tidy.imagine.swapping import StructureEncoder, SwapGenerator, TextureEncoder
 from fetch_tidy.imagine.trainer import one_hot, style_planes, to_signed, to_unit
 from fetch_tidy.imagine.unet import UNet
-from fetch_tidy.scene.builder import NUM_SEG_CLASSES, SEG_FIRST_OBJECT
+from fetch_tidy.scene.catalog import NUM_SEG_CLASSES, SEG_FIRST_OBJECT
 from fetch_tidy.scene.tidy import ARRANGEMENTS
 
 N_STYLES = len(ARRANGEMENTS)

@@ -18,8 +18,7 @@ import torch
 
 from fetch_tidy.imagine.imaginer import ImaginedGoal, SegmentingImaginer
 from fetch_tidy.imagine.metrics import count_objects
-from fetch_tidy.scene.builder import SEG_FIRST_OBJECT
-from fetch_tidy.scene.catalog import OBJECT_NAMES
+from fetch_tidy.scene.catalog import OBJECT_NAMES, SEG_FIRST_OBJECT
 
 #: draw(object names, tidy style) -> (semantic mask (H, W) uint8, RGB (H, W, 3) uint8) of the tidy scene.
 Drawer = Callable[[list[str], str], tuple[npt.NDArray[np.uint8], npt.NDArray[np.uint8]]]

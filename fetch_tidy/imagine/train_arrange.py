@@ -38,7 +38,7 @@ from fetch_tidy.imagine.models import MAX_COUNT, Arranger, mask_places, placemen
 from fetch_tidy.imagine.pix2pixhd import NORMS, MultiscaleDiscriminator
 from fetch_tidy.imagine.structure import LatentDiscriminator, StructureTextureEncoder
 from fetch_tidy.imagine.trainer import StageTrainer, TrainConfig, one_hot
-from fetch_tidy.scene.builder import NUM_SEG_CLASSES, SEG_FIRST_OBJECT
+from fetch_tidy.scene.catalog import NUM_SEG_CLASSES, SEG_FIRST_OBJECT
 
 
 @dataclass(frozen=True)

@@ -26,7 +26,7 @@ from fetch_tidy import checks
 from fetch_tidy.atomic import atomic_path, write_json
 from fetch_tidy.data.dataset import PairDataset
 from fetch_tidy.errors import ConfigError, WeightsError
-from fetch_tidy.scene.builder import NUM_SEG_CLASSES
+from fetch_tidy.scene.catalog import NUM_SEG_CLASSES
 from fetch_tidy.scene.tidy import ARRANGEMENTS
 
 CHECKPOINT = "checkpoint.pt"

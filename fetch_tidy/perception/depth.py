@@ -18,7 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from fetch_tidy.perception.camera import Camera
-from fetch_tidy.scene.builder import SEG_FIRST_OBJECT
+from fetch_tidy.scene.catalog import SEG_FIRST_OBJECT
 from fetch_tidy.scene.table import Table
 
 Array = npt.NDArray[np.float64]

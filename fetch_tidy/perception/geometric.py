@@ -24,8 +24,8 @@ from scipy.optimize import minimize
 from scipy.spatial import ConvexHull
 
 from fetch_tidy.perception.camera import View
-from fetch_tidy.scene.builder import SEG_FIRST_OBJECT, Scene
-from fetch_tidy.scene.catalog import OBJECT_NAMES, object_info
+from fetch_tidy.scene.builder import Scene
+from fetch_tidy.scene.catalog import OBJECT_NAMES, SEG_FIRST_OBJECT, object_info
 
 Array = npt.NDArray[np.float64]
 

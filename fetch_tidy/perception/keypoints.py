@@ -25,8 +25,7 @@ from torch.nn import functional as F
 from fetch_tidy.geometry import quat_mat
 from fetch_tidy.perception.camera import Camera
 from fetch_tidy.perception.geometric import ObjectEstimate
-from fetch_tidy.scene.builder import SEG_FIRST_OBJECT
-from fetch_tidy.scene.catalog import OBJECT_NAMES, object_info
+from fetch_tidy.scene.catalog import OBJECT_NAMES, SEG_FIRST_OBJECT, object_info
 
 Array = npt.NDArray[np.float64]
 

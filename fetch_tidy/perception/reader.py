@@ -12,8 +12,7 @@ import numpy.typing as npt
 from fetch_tidy.perception.camera import Camera
 from fetch_tidy.perception.depth import TableGrid, class_map
 from fetch_tidy.perception.geometric import GeometricEstimator, ObjectEstimate
-from fetch_tidy.scene.builder import SEG_FIRST_OBJECT
-from fetch_tidy.scene.catalog import OBJECT_NAMES, object_info
+from fetch_tidy.scene.catalog import OBJECT_NAMES, SEG_FIRST_OBJECT, object_info
 from fetch_tidy.scene.table import Table
 
 

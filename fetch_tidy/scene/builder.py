@@ -6,7 +6,7 @@ body carries the geoms of every object class in the library, and
 without collisions, off the table) by editing model fields, so episodes with
 different objects never recompile.
 
-Segmentation ids (see :data:`SEG_BACKGROUND` and friends): class ids are 0
+Segmentation ids (``fetch_tidy.scene.catalog.SEG_BACKGROUND`` and friends): class ids are 0
 background, 1 table, 2 robot, then ``3 + catalogue class id``; instance ids
 are 0 background, 1 table, 2 robot, then ``3 + slot index``.
 """
@@ -25,15 +25,11 @@ import numpy.typing as npt
 from fetch_tidy import constants as C
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.geometry import look_at_quat, quat_mat
-from fetch_tidy.scene.catalog import OBJECT_NAMES
+from fetch_tidy.scene.catalog import OBJECT_NAMES, SEG_FIRST_OBJECT, SEG_ROBOT, SEG_TABLE
 from fetch_tidy.scene.fetch_robot import fetch_spec
 from fetch_tidy.scene.object_model import ObjectModel, Part
 from fetch_tidy.scene.object_sets import ObjectLibrary
 from fetch_tidy.scene.table import Table
-
-SEG_BACKGROUND, SEG_TABLE, SEG_ROBOT, SEG_FIRST_OBJECT = 0, 1, 2, 3
-#: Number of semantic classes (background, table, robot and the ten objects).
-NUM_SEG_CLASSES = SEG_FIRST_OBJECT + len(OBJECT_NAMES)
 
 GROUP_SHOWN, GROUP_COLLISION, GROUP_HIDDEN = 1, 3, 5
 TIMESTEP = 0.002

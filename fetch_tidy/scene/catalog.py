@@ -78,6 +78,12 @@ _ROWS = (
 #: The ten object names, in class-id order.
 OBJECT_NAMES: tuple[str, ...] = tuple(r[0] for r in _ROWS)
 
+#: Segmentation class ids: background, table, robot, then object class ``k`` is ``SEG_FIRST_OBJECT + k``
+#: (catalogue order); instance ids: background, table, robot, then ``SEG_FIRST_OBJECT + slot``.
+SEG_BACKGROUND, SEG_TABLE, SEG_ROBOT, SEG_FIRST_OBJECT = 0, 1, 2, 3
+#: Number of semantic classes (background, table, robot and the ten objects).
+NUM_SEG_CLASSES = SEG_FIRST_OBJECT + len(OBJECT_NAMES)
+
 CATALOG: dict[str, ObjectInfo] = {
     row[0]: ObjectInfo(row[0], i, row[1], row[2], row[3], row[4], (row[5], row[6]), row[7])
     for i, row in enumerate(_ROWS)
