@@ -26,6 +26,7 @@ from tqdm import tqdm
 from fetch_tidy import checks
 from fetch_tidy.agents.base import episode_steps
 from fetch_tidy.agents.progress import EpisodeProgress
+from fetch_tidy.agents.registry import AGENTS
 from fetch_tidy.atomic import read_json, write_json
 from fetch_tidy.errors import ConfigError, StateFileError
 from fetch_tidy.scene.catalog import validate_names
@@ -33,16 +34,13 @@ from fetch_tidy.versions import versions
 
 log = logging.getLogger(__name__)
 
-#: Agents the benchmark can run, by name.
-AGENT_NAMES = ("oracle", "imagined")
-
 
 @dataclass(frozen=True)
 class BenchmarkConfig:
     """Settings of one benchmark run.
 
     Attributes:
-        agent: agent name, one of :data:`AGENT_NAMES`.
+        agent: agent name, one of :data:`~fetch_tidy.agents.registry.AGENTS`.
         episodes: number of episodes.
         seed: base seed; episode ``i`` runs on seed ``seed * 1000 + i``.
         objects: (min, max) objects per episode.
@@ -56,7 +54,8 @@ class BenchmarkConfig:
         object_names: object classes to draw from (None: the env's default set).
         style: the env's tidy style (its canonical goal), and the one the imagined agent is asked for.
         imaginer / estimator / initial_poses / depth: the imagined agent's variant
-            (see :class:`~fetch_tidy.agents.imagined.ImaginedConfig`); ignored by the oracle.
+            (see :class:`~fetch_tidy.agents.imagined.ImaginedConfig`); each agent's entry reads
+            the fields it uses.
     """
 
     agent: str = "oracle"
@@ -78,9 +77,8 @@ class BenchmarkConfig:
     depth: bool = True
 
     def __post_init__(self) -> None:
-        checks.choice("agent", self.agent, AGENT_NAMES)
-        if self.agent == "imagined":
-            self.agent_config()  # bad variants fail here, with their message
+        checks.choice("agent", self.agent, AGENTS.names())
+        self.agent_config()  # bad variants fail here, with their message
         if self.episodes < 1 or self.workers < 1 or self.videos < 0:
             raise ConfigError("episodes and workers must be >= 1, videos >= 0")
         bad = [i for i in self.video_episodes if not 0 <= i < self.episodes]
@@ -93,31 +91,12 @@ class BenchmarkConfig:
             raise ConfigError(f"objects={lo}-{hi}; need 1 <= MIN <= MAX <= 10")
 
     def agent_config(self) -> Any:
-        """The agent's settings (an ``OracleConfig`` or an ``ImaginedConfig``)."""
-        from fetch_tidy.agents.pick_place import PickPlaceConfig
-        from fetch_tidy.agents.tidy_loop import LoopConfig
-        from fetch_tidy.motion.planner import PlannerConfig
-
-        loop = LoopConfig(skill=PickPlaceConfig(grasp=self.grasp, planner=PlannerConfig(planner=self.planner)))
-        if self.agent == "oracle":
-            return loop
-        from fetch_tidy.agents.imagined import ImaginedConfig
-
-        return ImaginedConfig(
-            imaginer=self.imaginer,
-            estimator=self.estimator,
-            initial_poses=self.initial_poses,
-            style=self.style,
-            depth=self.depth,
-            loop=loop,
-        )
+        """The agent's settings (e.g. an ``OracleConfig`` or an ``ImaginedConfig``), from its registry entry."""
+        return AGENTS.get(self.agent).settings(self)
 
     def label(self) -> str:
         """A short name of the agent variant, e.g. ``imagined (rule, geometric, depth)``."""
-        if self.agent == "oracle":
-            return "oracle"
-        extra = ", simulator initial poses" if self.initial_poses == "simulator" else ""
-        return f"imagined ({self.imaginer}, {self.estimator}, {'depth' if self.depth else 'RGB only'}{extra})"
+        return AGENTS.get(self.agent).label(self)
 
     def episode_seed(self, index: int) -> int:
         """Seed of episode ``index``."""
@@ -157,13 +136,7 @@ def _make_env(cfg: BenchmarkConfig, render: bool) -> Any:
 
 
 def _make_agent(cfg: BenchmarkConfig, seed: int) -> Any:
-    if cfg.agent == "oracle":
-        from fetch_tidy.agents.oracle import OracleGoalAgent
-
-        return OracleGoalAgent(cfg.agent_config(), seed=seed)
-    from fetch_tidy.agents.imagined import ImaginedGoalAgent
-
-    return ImaginedGoalAgent(cfg.agent_config(), seed=seed)
+    return AGENTS.get(cfg.agent).make(cfg.agent_config(), seed)
 
 
 def run_one(cfg: BenchmarkConfig, index: int, video_path: str | None, progress: bool = False) -> dict[str, Any]:

@@ -34,6 +34,7 @@ from fetch_tidy import checks
 from fetch_tidy.agents.base import EpisodeReport
 from fetch_tidy.agents.executor import ArmExecutor
 from fetch_tidy.agents.pick_place import MoveReport, PickPlace
+from fetch_tidy.agents.registry import AgentEntry, loop_settings
 from fetch_tidy.agents.tidy_loop import LoopConfig, run_moves
 from fetch_tidy.assignment import match_within_classes
 from fetch_tidy.errors import ConfigError
@@ -359,3 +360,24 @@ def _see_held(
     yaw0 = quat_yaw(poses[held, 3:])
     yaw = float(e.pose[2]) + np.pi * round((yaw0 - float(e.pose[2])) / np.pi)
     poses[held, 3:] = yaw_quat(yaw)
+
+
+def _settings(cfg: Any) -> ImaginedConfig:
+    """The imagined-goal agent's settings from a benchmark config's fields."""
+    return ImaginedConfig(
+        imaginer=cfg.imaginer,
+        estimator=cfg.estimator,
+        initial_poses=cfg.initial_poses,
+        style=cfg.style,
+        depth=cfg.depth,
+        loop=loop_settings(cfg),
+    )
+
+
+def _label(cfg: Any) -> str:
+    extra = ", simulator initial poses" if cfg.initial_poses == "simulator" else ""
+    return f"imagined ({cfg.imaginer}, {cfg.estimator}, {'depth' if cfg.depth else 'RGB only'}{extra})"
+
+
+#: Its registration (:data:`fetch_tidy.agents.registry.AGENTS`).
+ENTRY = AgentEntry(settings=_settings, make=lambda config, seed: ImaginedGoalAgent(config, seed=seed), label=_label)

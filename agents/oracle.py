@@ -8,6 +8,7 @@ from typing import Any
 from fetch_tidy.agents.base import EpisodeReport
 from fetch_tidy.agents.executor import ArmExecutor
 from fetch_tidy.agents.pick_place import PickPlace
+from fetch_tidy.agents.registry import AgentEntry, loop_settings
 from fetch_tidy.agents.tidy_loop import LoopConfig, run_moves
 from fetch_tidy.motion.ik import ArmIK
 
@@ -51,3 +52,9 @@ class OracleGoalAgent:
         home = core.scene.home_qpos[core.scene.qpos_planning]
         run_moves(skill, core.object_names, core.object_poses, goals, core.config.table, self.config, home, report)
         return report
+
+
+#: Its registration (:data:`fetch_tidy.agents.registry.AGENTS`): the move loop's settings from the benchmark's.
+ENTRY = AgentEntry(
+    settings=loop_settings, make=lambda config, seed: OracleGoalAgent(config, seed=seed), label=lambda cfg: "oracle"
+)

@@ -558,21 +558,21 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--texture-size", type=_positive, default=None, help="longest texture side, px (default 512)")
     c.set_defaults(func=_cmd_assets_compact)
 
-    from fetch_tidy.agents.benchmark import AGENT_NAMES
     from fetch_tidy.agents.imagined import ESTIMATORS, INITIAL_POSES
     from fetch_tidy.agents.pick_place import GRASP_MODES
+    from fetch_tidy.agents.registry import AGENTS
     from fetch_tidy.motion.planner import PLANNERS
 
     p = sub.add_parser("tidy", help="tidy one messy table with an agent and film it (MP4)")
     _env_args(p)
-    p.add_argument("--agent", default="oracle", choices=AGENT_NAMES, help="agent (default oracle)")
+    p.add_argument("--agent", default="oracle", choices=AGENTS.names(), help="agent (default oracle)")
     p.add_argument("--grasp", default="physical", choices=GRASP_MODES, help="grasping (default physical friction)")
     p.add_argument("--out", type=_MP4, default="out/tidy.mp4", help="MP4 to write (default out/tidy.mp4)")
     p.add_argument("--no-video", action="store_true", help="do not render (faster)")
     p.set_defaults(func=_cmd_tidy)
 
     p = sub.add_parser("benchmark", help="run an agent on seeded episodes and report arrangement success")
-    p.add_argument("--agent", default="oracle", choices=AGENT_NAMES, help="agent to run (default oracle)")
+    p.add_argument("--agent", default="oracle", choices=AGENTS.names(), help="agent to run (default oracle)")
     p.add_argument("--episodes", type=_positive, default=10, help="episodes (default 10)")
     p.add_argument("--seed", type=_seed, default=0, help="base seed; episode i runs on seed*1000+i (default 0)")
     p.add_argument("--objects", type=_range, default=(4, 8), help="objects per episode, MIN-MAX (default 4-8)")
