@@ -33,6 +33,7 @@ import torch
 from fetch_tidy import checks
 from fetch_tidy.agents.base import EpisodeReport
 from fetch_tidy.agents.executor import ArmExecutor
+from fetch_tidy.agents.imaginers import IMAGINERS, ImaginerRequest, make_imaginer
 from fetch_tidy.agents.pick_place import MoveReport, PickPlace
 from fetch_tidy.agents.registry import AgentEntry, loop_settings
 from fetch_tidy.agents.tidy_loop import LoopConfig, run_moves
@@ -48,7 +49,6 @@ from fetch_tidy.scene.catalog import object_info
 from fetch_tidy.scene.tidy import ARRANGEMENTS, TidyStyle
 
 #: Goal imaginers the agent can use.
-IMAGINERS = ("rule", "ours", "no_latent", "pix2pix", "cyclegan")
 #: How target poses are read from the imagined goal: silhouettes of its mask, or the DOPE-style
 #: network on its RGB (belief maps + EPnP).
 ESTIMATORS = ("geometric", "dope")
@@ -98,7 +98,7 @@ class ImaginedConfig:
 
     def __post_init__(self) -> None:
         for label, value, allowed in (
-            ("imaginer", self.imaginer, IMAGINERS),
+            ("imaginer", self.imaginer, IMAGINERS.names()),
             ("estimator", self.estimator, ESTIMATORS),
             ("initial_poses", self.initial_poses, INITIAL_POSES),
             ("style", self.style, ARRANGEMENTS),
@@ -140,7 +140,6 @@ class ImaginedGoalAgent:
         self.seed = seed
         self._ik: ArmIK | None = None
         self._imaginer: Any = None
-        self._drawer: Any = None
         self._shapes: dict[str, npt.NDArray[np.float64]] | None = None
         self._keypoint_net: Any = None
         #: What the last episode saw and imagined.
@@ -150,32 +149,10 @@ class ImaginedGoalAgent:
     def _build_imaginer(self, core: Any) -> Any:
         if self._imaginer is not None:
             return self._imaginer
-        cfg = self.config
-        if cfg.imaginer == "rule":
-            from fetch_tidy.envs.tidy_drawer import EnvDrawer
-            from fetch_tidy.imagine.rule_based import RuleImaginer
-
-            c = core.config
-            # The drawing is the robot's own simulation of a tidy table: its object models, no episode state.
-            kwargs = {
-                "object_set": c.object_set,
-                "ycb_dir": None if c.ycb_dir is None else str(c.ycb_dir),
-                "cache_dir": None if c.cache_dir is None else str(c.cache_dir),
-                "texture_size": c.texture_size,
-                "mesh_faces": c.mesh_faces,
-                "table": c.table,
-                "control": "joint",
-                "arm_start": "tucked",
-            }
-            self._drawer = EnvDrawer(kwargs, view=cfg.camera)
-            self._imaginer = RuleImaginer(self._drawer, cfg.weights, cfg.style, c.max_objects)
-            self._drawer.size = self._imaginer.size
-        else:
-            from fetch_tidy.imagine.imaginer import GoalImaginer
-
-            if cfg.style not in ("rows", "columns"):
-                raise ConfigError(f"style={cfg.style!r}: the learned imaginers know rows and columns")
-            self._imaginer = GoalImaginer(cfg.imaginer, cfg.weights, cfg.style)
+        cfg, c = self.config, core.config
+        env = {k: getattr(c, k) for k in ("object_set", "ycb_dir", "cache_dir", "texture_size", "mesh_faces", "table")}
+        request = ImaginerRequest(cfg.weights, cfg.style, env, view=cfg.camera, max_objects=c.max_objects)
+        self._imaginer = make_imaginer(cfg.imaginer, request)
         return self._imaginer
 
     def _keypoints(self, imaginer: Any, cam: Camera, table_height: float) -> Any:
@@ -188,10 +165,9 @@ class ImaginedGoalAgent:
         return KeypointEstimator(self._keypoint_net, imaginer.segment_rgb, cam, table_height)
 
     def close(self) -> None:
-        """Free the rule imaginer's drawing env."""
-        if self._drawer is not None:
-            self._drawer.close()
-            self._drawer = None
+        """Free the imaginer (the rule imaginer's drawing env)."""
+        if self._imaginer is not None:
+            self._imaginer.close()
             self._imaginer = None
 
     # ------------------------------------------------------------- episode

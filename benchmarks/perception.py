@@ -108,10 +108,8 @@ def main() -> None:
 
     import torch
 
+    from fetch_tidy.agents.imaginers import ImaginerRequest, make_imaginer
     from fetch_tidy.envs import FetchTidyEnv
-    from fetch_tidy.envs.tidy_drawer import EnvDrawer
-    from fetch_tidy.imagine.imaginer import GoalImaginer
-    from fetch_tidy.imagine.rule_based import RuleImaginer
     from fetch_tidy.imagine.weights import SHIPPED, load_weights
     from fetch_tidy.perception.camera import Camera
     from fetch_tidy.perception.geometric import model_shapes
@@ -121,11 +119,9 @@ def main() -> None:
 
     env_kwargs = {"object_set": "ycb", "ycb_dir": args.ycb_dir, "control": "joint", "arm_start": "tucked"}
     env = FetchTidyEnv(**env_kwargs)
-    drawer = EnvDrawer(env_kwargs)
-    imaginers: dict[str, Any] = {}
-    for name in args.imaginers.split(","):
-        imaginers[name] = RuleImaginer(drawer) if name == "rule" else GoalImaginer(name)
-    seg_model = imaginers.get("ours") or GoalImaginer("pix2pix")
+    request = ImaginerRequest(env=env_kwargs, size=(128, 96))
+    imaginers: dict[str, Any] = {name: make_imaginer(name, request) for name in args.imaginers.split(",")}
+    seg_model = imaginers.get("ours") or make_imaginer("pix2pix", request)
     shapes = model_shapes(env.scene)
     table = env.config.table
     w, h = seg_model.size
@@ -183,7 +179,8 @@ def main() -> None:
                 rows[key + ", count-consistent goals only"].extend(
                     score(names, list(zip(t.names, t.poses, strict=True)), goals, shapes)
                 )
-    drawer.close()
+    for imaginer in imaginers.values():
+        imaginer.close()
     env.close()
     table_rows = {k: summary(v) for k, v in rows.items() if v}
     for k, v in times.items():

@@ -108,10 +108,10 @@ def _object_args(p: argparse.ArgumentParser) -> None:
 
 
 def _imagined_args(p: argparse.ArgumentParser) -> None:
-    from fetch_tidy.agents.imagined import IMAGINERS
+    from fetch_tidy.agents.imaginers import IMAGINERS
     from fetch_tidy.scene.tidy import ARRANGEMENTS
 
-    p.add_argument("--imaginer", default="rule", choices=IMAGINERS, help="goal imaginer (default rule)")
+    p.add_argument("--imaginer", default="rule", choices=IMAGINERS.names(), help="goal imaginer (default rule)")
     p.add_argument("--style", default="rows", choices=ARRANGEMENTS, help="tidy style asked for (default rows)")
 
 
@@ -419,12 +419,11 @@ def _cmd_imagine(args: argparse.Namespace) -> int:
     import numpy as np
     from tqdm import tqdm
 
+    from fetch_tidy.agents.imaginers import ImaginerRequest, make_imaginer
     from fetch_tidy.data.sheet import colorize
     from fetch_tidy.envs import FetchTidyEnv
-    from fetch_tidy.envs.tidy_drawer import EnvDrawer
-    from fetch_tidy.imagine.imaginer import GoalImaginer
     from fetch_tidy.imagine.metrics import count_objects
-    from fetch_tidy.imagine.rule_based import RuleImaginer, names_of
+    from fetch_tidy.imagine.rule_based import names_of
     from fetch_tidy.scene.tidy import TidyStyle
 
     kwargs: dict[str, Any] = {
@@ -435,19 +434,15 @@ def _cmd_imagine(args: argparse.Namespace) -> int:
     bar = tqdm(total=4, desc="imagine", unit="stage")
     bar.set_postfix_str("building the scene")
     env = FetchTidyEnv(**kwargs, tidy_style=TidyStyle(arrangement=args.style))
-    drawer = None
+    imaginer: Any = None
     try:
         options = {"n_objects": args.n_objects} if args.n_objects else None
         bar.update()
         bar.set_postfix_str("dropping the objects")
         env.reset(seed=args.seed, options=options)
         bar.update()
-        bar.set_postfix_str(f"loading {args.method}")
-        if args.method == "rule":
-            drawer = EnvDrawer(kwargs)
-            imaginer: Any = RuleImaginer(drawer, weights=args.weights, style=args.style)
-        else:
-            imaginer = GoalImaginer(args.method, weights=args.weights, style=args.style)
+        bar.set_postfix_str(f"loading {args.imaginer}")
+        imaginer = make_imaginer(args.imaginer, ImaginerRequest(args.weights, args.style, kwargs))
         bar.update()
         bar.set_postfix_str("imagining the tidy table")
         w, h = imaginer.size
@@ -460,15 +455,15 @@ def _cmd_imagine(args: argparse.Namespace) -> int:
     finally:
         bar.close()
         env.close()
-        if drawer is not None:
-            drawer.close()
+        if imaginer is not None:
+            imaginer.close()
     strip = np.concatenate([rgb, colorize(goal.semantic_mask), colorize(goal.tidy_mask), goal.tidy_rgb], axis=1)
     strip = cv2.resize(strip, (strip.shape[1] * 3, strip.shape[0] * 3), interpolation=cv2.INTER_NEAREST)
     write_image(args.out, strip)
     imagined = Counter(names_of(count_objects(goal.tidy_mask, imaginer.object_area), 99))
     print(f"on the table: {', '.join(f'{n} x{k}' for n, k in sorted(truth.items()))}")
     listed = ", ".join(f"{n} x{k}" for n, k in sorted(imagined.items()))
-    print(f"imagined ({args.method}, {args.style}, {ms:.0f} ms): {listed}")
+    print(f"imagined ({args.imaginer}, {args.style}, {ms:.0f} ms): {listed}")
     print("the imagined tidy table holds exactly these objects" if imagined == truth else "object counts DIFFER")
     print(f"wrote {args.out.resolve()} (input | segmentation | imagined tidy mask | imagined tidy RGB)")
     return 0 if imagined == truth else 1
@@ -483,31 +478,23 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
 
 def _cmd_evaluate_imagine(args: argparse.Namespace) -> int:
+    from fetch_tidy.agents.imaginers import IMAGINERS, ImaginerRequest, make_imaginer
     from fetch_tidy.data.shards import read_manifest
-    from fetch_tidy.envs.tidy_drawer import EnvDrawer
     from fetch_tidy.imagine.evaluate import evaluate
-    from fetch_tidy.imagine.imaginer import METHODS, GoalImaginer
-    from fetch_tidy.imagine.rule_based import RuleImaginer
 
-    methods = [m for m in args.methods.split(",") if m]
-    unknown = [m for m in methods if m not in (*METHODS, "rule")]
-    if unknown or not methods:
-        raise ConfigError(f"--methods {args.methods!r}; allowed: {', '.join((*METHODS, 'rule'))}")
+    names = [m for m in args.imaginers.split(",") if m]
+    unknown = [m for m in names if m not in IMAGINERS.names()]
+    if unknown or not names:
+        raise ConfigError(f"--imaginers {args.imaginers!r}; allowed: {', '.join(IMAGINERS.names())}")
     manifest = read_manifest(args.data[0])
-    env = dict(manifest["env"])
-    size = tuple(manifest["generation"]["size"])
-    imaginers: dict[str, Any] = {}
-    drawer = None
-    for m in methods:
-        if m == "rule":
-            keys = ("object_set", "ycb_dir", "min_objects", "max_objects", "control", "arm_start")
-            kwargs = {k: env[k] for k in keys if k in env}
-            if args.ycb_dir is not None:
-                kwargs["ycb_dir"] = str(args.ycb_dir)
-            drawer = EnvDrawer(kwargs, view=args.view, size=(int(size[0]), int(size[1])))
-            imaginers[m] = RuleImaginer(drawer, weights=args.weights, max_objects=int(env.get("max_objects", 8)))
-        else:
-            imaginers[m] = GoalImaginer(m, weights=args.weights)
+    env = {k: v for k, v in manifest["env"].items() if k in ("object_set", "ycb_dir", "min_objects", "max_objects")}
+    if args.ycb_dir is not None:
+        env["ycb_dir"] = str(args.ycb_dir)
+    w, h = manifest["generation"]["size"]
+    request = ImaginerRequest(
+        args.weights, env=env, view=args.view, size=(int(w), int(h)), max_objects=int(env.get("max_objects", 8))
+    )
+    imaginers = {m: make_imaginer(m, request) for m in names}
     command = "fetch-tidy " + " ".join(sys.argv[1:])
     areas = next(iter(imaginers.values())).object_area
     try:
@@ -522,8 +509,8 @@ def _cmd_evaluate_imagine(args: argparse.Namespace) -> int:
             command=command,
         )
     finally:
-        if drawer is not None:
-            drawer.close()
+        for imaginer in imaginers.values():
+            imaginer.close()
     print((args.out / "results.md").read_text())
     n = next(iter(results["summary"].values()))["scenes"]
     print(f"{n} test scenes; wrote {args.out.resolve()}/results.json, results.md, fig18_rgb.png, fig19_masks.png")
@@ -559,6 +546,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.set_defaults(func=_cmd_assets_compact)
 
     from fetch_tidy.agents.imagined import ESTIMATORS, INITIAL_POSES
+    from fetch_tidy.agents.imaginers import IMAGINERS
     from fetch_tidy.agents.pick_place import GRASP_MODES
     from fetch_tidy.agents.registry import AGENTS
     from fetch_tidy.motion.planner import PLANNERS
@@ -653,7 +641,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("imagine", help="imagine the tidy goal of a fresh messy scene (top camera) and write a PNG")
     _env_args(p)
-    p.add_argument("--method", default="ours", choices=("ours", "no_latent", "pix2pix", "cyclegan", "rule"))
+    p.add_argument(
+        "--imaginer", "--method", default="ours", choices=IMAGINERS.names(), help="goal imaginer (default ours)"
+    )
     p.add_argument("--style", default="rows", help="tidy style (default rows)")
     p.add_argument("--weights", type=Path, default=None, help="folder of weights files (default: the shipped ones)")
     p.add_argument("--out", type=_IMAGE, default="out/imagine.png", help="PNG (default out/imagine.png)")
@@ -670,7 +660,12 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--data", type=Path, nargs="+", required=True, help="dataset folder(s), one per tidy style")
     e.add_argument("--out", type=_out_dir, required=True, help="folder for results.json, results.md and figures")
     e.add_argument("--weights", type=Path, default=None, help="folder of weights files (default: the shipped ones)")
-    e.add_argument("--methods", default="ours,no_latent,pix2pix,cyclegan,rule", help="comma-separated (default: all)")
+    e.add_argument(
+        "--imaginers",
+        "--methods",
+        default="ours,no_latent,pix2pix,cyclegan,rule",
+        help="comma-separated (default: all)",
+    )
     e.add_argument("--view", default="top", help="camera (default top, what the models learned)")
     e.add_argument("--limit", type=_positive, default=None, help="test pairs per dataset (default: all)")
     e.add_argument("--latency-images", type=int, default=20, help="images timed one by one per method (default 20)")

@@ -139,4 +139,5 @@ def test_evaluate_imagine_command_writes_every_method_and_the_figures(tiny_pairs
     assert res["summary"]["ours"]["scenes"] == 2  # one test pair in ten, two datasets
     for fig in ("fig18_rgb.png", "fig19_masks.png"):
         assert (out / fig).stat().st_size > 1000
-    assert main([*args, "--methods", "ours,magic"]) == 2
+    assert main([*args, "--imaginers", "ours,magic"]) == 2
+    assert main([*args, "--methods", "ours,magic"]) == 2  # the older name of the flag

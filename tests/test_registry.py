@@ -15,7 +15,7 @@ from fetch_tidy.errors import ConfigError, UnknownNameError
 from fetch_tidy.registry import Registry
 
 # One file: an agent that keeps the arm where it is for one step.
-STILL_AGENT = '''
+STILL_AGENT = """
 import numpy as np
 from fetch_tidy.agents.base import EpisodeReport
 from fetch_tidy.agents.registry import AgentEntry
@@ -37,7 +37,7 @@ class StillAgent:
 
 
 ENTRY = AgentEntry(settings=lambda cfg: None, make=lambda settings, seed: StillAgent(seed), label=lambda cfg: "still")
-'''
+"""
 
 
 def test_the_built_in_agents_are_registered_and_unknown_names_are_listed():

@@ -98,6 +98,9 @@ class SegmentingImaginer:
         self.size: tuple[int, int] = tuple(meta.get("size", (128, 96)))
         self.object_area: dict[int, float] = dict(meta.get("object_area_px") or {})
 
+    def close(self) -> None:
+        """Free what the imaginer holds beyond its networks (nothing here; the rule imaginer's drawing)."""
+
     def segment(self, rgb: torch.Tensor) -> torch.Tensor:
         """(B, 3, H, W) [0, 1] images -> (B, H, W) class ids."""
         return self.segmenter(rgb).argmax(1)

@@ -54,6 +54,12 @@ class RuleImaginer(SegmentingImaginer):
         self.draw = draw
         self.max_objects = max_objects
 
+    def close(self) -> None:
+        """Close the drawing (its envs), if it can be closed."""
+        close = getattr(self.draw, "close", None)
+        if close is not None:
+            close()
+
     @torch.no_grad()
     def imagine(self, rgb: npt.ArrayLike, style: str | None = None) -> ImaginedGoal:
         """Imagine the tidy goal of one image or a batch (see :meth:`GoalImaginer.imagine`)."""
