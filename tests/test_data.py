@@ -119,7 +119,7 @@ def test_contact_sheet(dataset, tmp_path):
     "kwargs, message",
     [
         ({"pairs": 0}, "at least 1"),
-        ({"pairs": 2, "views": ("kitchen",)}, "unknown view"),
+        ({"pairs": 2, "views": ("kitchen",)}, "view=.kitchen.; allowed: head"),
         ({"pairs": 2, "size": (4, 4)}, "size"),
     ],
 )
