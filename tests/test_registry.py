@@ -74,3 +74,34 @@ def test_a_new_agent_is_one_file_plus_one_registration_and_runs_through_the_benc
     assert [e["index"] for e in results["episodes"]] == [0, 1]
     assert all(not e["success"] and e["gave_up"] == "it only holds still" for e in results["episodes"])
     assert results["settings"]["agent"] == "still"
+
+
+# One file: an imaginer that imagines what the rule imaginer does (its own name, its own registration).
+ECHO_IMAGINER = """
+from fetch_tidy.agents.imaginers import ImaginerEntry, make_imaginer
+
+ENTRY = ImaginerEntry(make=lambda request: make_imaginer("rule", request), styles=("rows",))
+"""
+
+
+def test_a_new_imaginer_is_one_file_plus_one_registration_and_drives_the_agent(tmp_path):
+    plugin = tmp_path / "plugin"
+    plugin.mkdir()
+    (plugin / "echo_imaginer.py").write_text(ECHO_IMAGINER)
+    info = plugin / "echo_imaginer-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: echo-imaginer\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text("[fetch_tidy.imaginers]\necho = echo_imaginer:ENTRY\n")
+    env = {**os.environ, "PYTHONPATH": str(plugin), "MUJOCO_GL": "egl"}
+    out = tmp_path / "run"
+    args = ["benchmark", "--agent", "imagined", "--imaginer", "echo", "--episodes", "1", "--objects", "2-2"]
+    run = subprocess.run(
+        [sys.executable, "-m", "fetch_tidy.cli", *args, "--object-set", "ycb", "--out", str(out)],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert run.returncode == 0, run.stderr[-3000:]
+    (episode,) = json.loads((out / "results.json").read_text())["episodes"]
+    assert episode["goal_count_consistent"] and episode["perceived_counts_correct"]
