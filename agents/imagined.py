@@ -23,15 +23,14 @@ import time
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-import torch
 
 from fetch_tidy import checks
 from fetch_tidy.agents.base import EpisodeReport
+from fetch_tidy.agents.estimators import ESTIMATORS, GoalView, TargetReader
 from fetch_tidy.agents.executor import ArmExecutor
 from fetch_tidy.agents.imaginers import IMAGINERS, ImaginerRequest, make_imaginer
 from fetch_tidy.agents.pick_place import MoveReport, PickPlace
@@ -43,7 +42,7 @@ from fetch_tidy.geometry import quat_yaw, yaw_quat
 from fetch_tidy.motion.ik import ArmIK
 from fetch_tidy.perception.camera import Camera
 from fetch_tidy.perception.geometric import ObjectEstimate, model_shapes
-from fetch_tidy.perception.matching import GoalTargets, assign_targets, goal_targets, targets_from_estimates
+from fetch_tidy.perception.matching import GoalTargets, assign_targets
 from fetch_tidy.perception.reader import TableReader
 from fetch_tidy.scene.catalog import object_info
 from fetch_tidy.scene.tidy import ARRANGEMENTS, TidyStyle
@@ -51,7 +50,6 @@ from fetch_tidy.scene.tidy import ARRANGEMENTS, TidyStyle
 #: Goal imaginers the agent can use.
 #: How target poses are read from the imagined goal: silhouettes of its mask, or the DOPE-style
 #: network on its RGB (belief maps + EPnP).
-ESTIMATORS = ("geometric", "dope")
 #: Where the initial object poses come from.
 INITIAL_POSES = ("perceived", "simulator")
 #: A resting object's estimate updates the belief only when at most this share of its silhouette is hidden.
@@ -99,7 +97,7 @@ class ImaginedConfig:
     def __post_init__(self) -> None:
         for label, value, allowed in (
             ("imaginer", self.imaginer, IMAGINERS.names()),
-            ("estimator", self.estimator, ESTIMATORS),
+            ("estimator", self.estimator, ESTIMATORS.names()),
             ("initial_poses", self.initial_poses, INITIAL_POSES),
             ("style", self.style, ARRANGEMENTS),
         ):
@@ -141,7 +139,7 @@ class ImaginedGoalAgent:
         self._ik: ArmIK | None = None
         self._imaginer: Any = None
         self._shapes: dict[str, npt.NDArray[np.float64]] | None = None
-        self._keypoint_net: Any = None
+        self._targets: TargetReader | None = None  # the goal's target reader, kept for later episodes
         #: What the last episode saw and imagined.
         self.last: Imagination | None = None
 
@@ -154,15 +152,6 @@ class ImaginedGoalAgent:
         request = ImaginerRequest(cfg.weights, cfg.style, env, view=cfg.camera, max_objects=c.max_objects)
         self._imaginer = make_imaginer(cfg.imaginer, request)
         return self._imaginer
-
-    def _keypoints(self, imaginer: Any, cam: Camera, table_height: float) -> Any:
-        from fetch_tidy.imagine.weights import SHIPPED, load_weights
-        from fetch_tidy.perception.keypoints import KeypointEstimator
-
-        if self._keypoint_net is None:
-            root = SHIPPED if self.config.weights is None else Path(self.config.weights)
-            self._keypoint_net, _ = load_weights(root / "keypoints.pt", "keypoints", torch.device("cpu"))
-        return KeypointEstimator(self._keypoint_net, imaginer.segment_rgb, cam, table_height)
 
     def close(self) -> None:
         """Free the imaginer (the rule imaginer's drawing env)."""
@@ -224,11 +213,9 @@ class ImaginedGoalAgent:
         t_imagine = time.perf_counter() - t2
         counts = dict(Counter(names))
         style = TidyStyle(arrangement=cfg.style)
-        if cfg.estimator == "dope":
-            found_goal = self._keypoints(imaginer, cam, table.height).estimate(goal.tidy_rgb, goal.tidy_mask)
-            targets = targets_from_estimates(found_goal, table, counts, style)
-        else:
-            targets = goal_targets(goal.tidy_mask, est, table, counts, style)
+        if self._targets is None:
+            self._targets = ESTIMATORS.get(cfg.estimator).make(cfg.weights)
+        targets = self._targets.read(GoalView(goal, imaginer, cam, est, table, counts, style))
         goals = assign_targets(names, initial[:, :2], targets)
         no_target = np.isnan(goals).any(axis=1)
         goals[no_target] = initial[no_target]  # nothing to aim for: it stays

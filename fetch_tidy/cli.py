@@ -545,7 +545,8 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--texture-size", type=_positive, default=None, help="longest texture side, px (default 512)")
     c.set_defaults(func=_cmd_assets_compact)
 
-    from fetch_tidy.agents.imagined import ESTIMATORS, INITIAL_POSES
+    from fetch_tidy.agents.estimators import ESTIMATORS
+    from fetch_tidy.agents.imagined import INITIAL_POSES
     from fetch_tidy.agents.imaginers import IMAGINERS
     from fetch_tidy.agents.pick_place import GRASP_MODES
     from fetch_tidy.agents.registry import AGENTS
@@ -576,7 +577,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="film the first K episodes as MP4 (K), or the listed episodes (I,J or one as I,); default none",
     )
     _imagined_args(p)
-    p.add_argument("--estimator", default="geometric", choices=ESTIMATORS, help="pose estimator (imagined agent)")
+    p.add_argument(
+        "--estimator", default="geometric", choices=ESTIMATORS.names(), help="pose estimator (imagined agent)"
+    )
     p.add_argument(
         "--initial-poses",
         default="perceived",
