@@ -470,7 +470,7 @@ def _cmd_imagine(args: argparse.Namespace) -> int:
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
-    from fetch_tidy.imagine.weights import export_weights
+    from fetch_tidy.imagine.export import export_weights
 
     path = export_weights(args.run, args.out)
     print(f"wrote {path.resolve()} ({path.stat().st_size / 1e6:.2f} MB)")

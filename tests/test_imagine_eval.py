@@ -109,8 +109,8 @@ def test_imaginer_input_is_checked(tmp_path):
 
 def test_evaluate_imagine_command_writes_every_method_and_the_figures(tiny_pairs, tmp_path):
     from fetch_tidy.cli import main
+    from fetch_tidy.imagine.export import export_weights
     from fetch_tidy.imagine.stages import trainer_class
-    from fetch_tidy.imagine.weights import export_weights
 
     weights = tmp_path / "weights"
     tiny = {

@@ -10,8 +10,8 @@ import pytest
 import torch
 
 from fetch_tidy.errors import WeightsError
+from fetch_tidy.imagine.checkpoints import read_checkpoint
 from fetch_tidy.imagine.imaginer import GoalImaginer
-from fetch_tidy.imagine.trainer import read_checkpoint
 from fetch_tidy.imagine.weights import SHIPPED, load_weights
 
 

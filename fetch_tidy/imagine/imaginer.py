@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
@@ -24,7 +25,7 @@ import torch
 
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.imagine.models import object_counts
-from fetch_tidy.imagine.trainer import style_index
+from fetch_tidy.imagine.tensors import style_index
 from fetch_tidy.imagine.weights import SHIPPED, load_weights
 
 #: Learned methods and the weights files each needs (beside ``segment.pt``).
@@ -152,14 +153,20 @@ class GoalImaginer(SegmentingImaginer):
         if method in ("ours", "no_latent"):
             self.arranger, _ = load_weights(root / files[0], "arranger", self.device)
             self.texture, _ = load_weights(root / files[1], "texture", self.device)
+            styled: Any = self.arranger
         else:
             self.translator, _ = load_weights(root / files[0], "translator", self.device)
+            styled = self.translator
+        #: The tidy styles the network learned to be asked for (its weights file says which).
+        self.styles: tuple[str, ...] = tuple(styled.style_names)
+        style_index(style, self.styles)
 
     @torch.no_grad()
     def imagine(self, rgb: npt.ArrayLike, style: str | None = None) -> ImaginedGoal:
         """Imagine the tidy goal of one image (H, W, 3) or a batch (B, H, W, 3), uint8 RGB."""
         batch, x, single = self._inputs(rgb)
-        sty = torch.full((len(batch),), style_index(style or self.style), dtype=torch.long, device=self.device)
+        index = style_index(style or self.style, self.styles)
+        sty = torch.full((len(batch),), index, dtype=torch.long, device=self.device)
         seg = self.segment(x)
         if self.method in ("ours", "no_latent"):
             tidy_mask = self.arranger(seg, sty, object_counts(seg, self.object_area)).argmax(1)

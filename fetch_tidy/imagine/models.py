@@ -5,7 +5,7 @@ its weights) so that a weights file alone rebuilds it.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import torch
@@ -17,11 +17,12 @@ from fetch_tidy.errors import ConfigError
 from fetch_tidy.imagine.metrics import count_objects
 from fetch_tidy.imagine.pix2pixhd import GlobalGenerator
 from fetch_tidy.imagine.swapping import StructureEncoder, SwapGenerator, TextureEncoder
-from fetch_tidy.imagine.trainer import one_hot, style_planes, to_signed, to_unit
+from fetch_tidy.imagine.tensors import one_hot, style_planes, to_signed, to_unit
 from fetch_tidy.imagine.unet import UNet
 from fetch_tidy.scene.catalog import NUM_SEG_CLASSES, SEG_FIRST_OBJECT
 from fetch_tidy.scene.tidy import ARRANGEMENTS
 
+#: Style inputs of a network trained on every style the env knows (training builds its networks so).
 N_STYLES = len(ARRANGEMENTS)
 
 
@@ -120,12 +121,13 @@ class Placer(nn.Module):
     input holds gets exactly one place.
     """
 
-    def __init__(self, width: int = 128, layers: int = 3, heads: int = 4) -> None:
+    def __init__(self, width: int = 128, layers: int = 3, heads: int = 4, n_styles: int = N_STYLES) -> None:
         super().__init__()
         n_obj = NUM_SEG_CLASSES - SEG_FIRST_OBJECT
+        self.n_styles = n_styles
         self.cls = nn.Embedding(n_obj, width)
         self.rank = nn.Embedding(MAX_COUNT, width)
-        self.scene = nn.Linear(n_obj * (MAX_COUNT + 2) + N_STYLES, width)
+        self.scene = nn.Linear(n_obj * (MAX_COUNT + 2) + n_styles, width)
         layer = nn.TransformerEncoderLayer(width, heads, 2 * width, dropout=0.0, batch_first=True)
         self.encoder = nn.TransformerEncoder(layer, layers, enable_nested_tensor=False)
         self.head = nn.Sequential(nn.Linear(width, width), nn.ReLU(True), nn.Linear(width, 2))
@@ -141,7 +143,7 @@ class Placer(nn.Module):
             [
                 F.one_hot(counts.clamp(0, MAX_COUNT), MAX_COUNT + 1).flatten(1).float(),
                 counts.float() / MAX_COUNT,
-                F.one_hot(style, N_STYLES).float(),
+                F.one_hot(style, self.n_styles).float(),
             ],
             1,
         )
@@ -191,21 +193,25 @@ class Arranger(nn.Module):
         n_blocks: int = 4,
         global_context: bool = True,
         norm: str = "batch",
+        style_names: Sequence[str] = ARRANGEMENTS,
     ) -> None:
         super().__init__()
         c = NUM_SEG_CLASSES
+        #: The tidy styles of its style input, in the order of their indices.
+        self.style_names = tuple(style_names)
         #: Channels of the generator's input (the condition its discriminators see, too).
-        self.in_channels = c + N_STYLES + 2 + (c - SEG_FIRST_OBJECT)
+        self.in_channels = c + len(self.style_names) + 2 + (c - SEG_FIRST_OBJECT)
         self.net = GlobalGenerator(
             self.in_channels, c, ngf=ngf, n_down=n_down, n_blocks=n_blocks, global_context=global_context, norm=norm
         )
-        self.placer = Placer()
+        self.placer = Placer(n_styles=len(self.style_names))
 
     def inputs(self, mask: torch.Tensor, style: torch.Tensor, places: torch.Tensor) -> torch.Tensor:
         """The generator's input tensor (also the condition its discriminators see); ``places`` is
         a :func:`placement_planes` map."""
         b, h, w = mask.shape
-        parts = [one_hot(mask), style_planes(style, h, w), coord_planes(b, h, w, mask.device), places]
+        planes = style_planes(style, h, w, len(self.style_names))
+        parts = [one_hot(mask), planes, coord_planes(b, h, w, mask.device), places]
         return torch.cat(parts, 1)
 
     def place(self, counts: torch.Tensor, style: torch.Tensor, h: int, w: int) -> torch.Tensor:
@@ -250,10 +256,14 @@ class Translator(nn.Module):
             CycleGAN's tidy -> messy generator.
     """
 
-    def __init__(self, arch: str = "unet", ngf: int = 16, styled: bool = True) -> None:
+    def __init__(
+        self, arch: str = "unet", ngf: int = 16, styled: bool = True, style_names: Sequence[str] = ARRANGEMENTS
+    ) -> None:
         super().__init__()
         self.styled = styled
-        in_ch = 3 + (N_STYLES if styled else 0)
+        #: The tidy styles of its style input, in the order of their indices (none when not styled).
+        self.style_names = tuple(style_names) if styled else ()
+        in_ch = 3 + len(self.style_names)
         if arch == "unet":
             self.net: nn.Module = UNet(in_ch, 3, ngf=ngf, depth=4)
         elif arch == "resnet":
@@ -266,7 +276,8 @@ class Translator(nn.Module):
         if self.styled:
             if style is None:
                 raise ConfigError("this translator needs a tidy style")
-            x = torch.cat([x, style_planes(style, *x.shape[-2:])], 1)
+            h, w = x.shape[-2:]
+            x = torch.cat([x, style_planes(style, h, w, len(self.style_names))], 1)
         out = self.net(x)
         assert isinstance(out, torch.Tensor)
         return to_unit(torch.tanh(out))

@@ -37,8 +37,10 @@ from fetch_tidy.imagine.losses import feature_matching, latent_loss_d, latent_lo
 from fetch_tidy.imagine.models import MAX_COUNT, Arranger, mask_places, placement_planes
 from fetch_tidy.imagine.pix2pixhd import NORMS, MultiscaleDiscriminator
 from fetch_tidy.imagine.structure import LatentDiscriminator, StructureTextureEncoder
-from fetch_tidy.imagine.trainer import StageTrainer, TrainConfig, one_hot
+from fetch_tidy.imagine.tensors import one_hot
+from fetch_tidy.imagine.trainer import StageTrainer, TrainConfig
 from fetch_tidy.scene.catalog import NUM_SEG_CLASSES, SEG_FIRST_OBJECT
+from fetch_tidy.scene.tidy import ARRANGEMENTS
 
 
 @dataclass(frozen=True)
@@ -100,6 +102,7 @@ class ArrangeTrainer(StageTrainer):
             "ngf": cfg.ngf,
             "global_context": cfg.global_context,
             "norm": cfg.norm,
+            "style_names": list(ARRANGEMENTS),
         }
 
     def build(self) -> None:

@@ -15,7 +15,9 @@ from torch.nn import functional as F
 from fetch_tidy.imagine.losses import lsgan
 from fetch_tidy.imagine.models import N_STYLES, Translator
 from fetch_tidy.imagine.pix2pixhd import PatchDiscriminator
-from fetch_tidy.imagine.trainer import StageTrainer, TrainConfig, style_planes, to_signed
+from fetch_tidy.imagine.tensors import style_planes, to_signed
+from fetch_tidy.imagine.trainer import StageTrainer, TrainConfig
+from fetch_tidy.scene.tidy import ARRANGEMENTS
 
 
 @dataclass(frozen=True)
@@ -39,7 +41,7 @@ class Pix2PixTrainer(StageTrainer):
 
     @staticmethod
     def model_kwargs(cfg: Any) -> dict[str, Any]:
-        return {"arch": "unet", "ngf": cfg.ngf, "styled": True}
+        return {"arch": "unet", "ngf": cfg.ngf, "styled": True, "style_names": list(ARRANGEMENTS)}
 
     def build(self) -> None:
         self.G = Translator(**self.model_kwargs(self.cfg))
@@ -95,7 +97,7 @@ class CycleGANTrainer(StageTrainer):
 
     @staticmethod
     def model_kwargs(cfg: Any) -> dict[str, Any]:
-        return {"arch": "resnet", "ngf": cfg.ngf, "styled": True}
+        return {"arch": "resnet", "ngf": cfg.ngf, "styled": True, "style_names": list(ARRANGEMENTS)}
 
     def build(self) -> None:
         assert isinstance(self.cfg, CycleGANConfig)

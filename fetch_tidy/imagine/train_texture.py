@@ -23,7 +23,8 @@ from fetch_tidy.imagine.losses import lsgan
 from fetch_tidy.imagine.models import TextureRestorer
 from fetch_tidy.imagine.pix2pixhd import PatchDiscriminator
 from fetch_tidy.imagine.swapping import CooccurrenceDiscriminator, random_patches
-from fetch_tidy.imagine.trainer import StageTrainer, TrainConfig, to_signed
+from fetch_tidy.imagine.tensors import to_signed
+from fetch_tidy.imagine.trainer import StageTrainer, TrainConfig
 
 
 @dataclass(frozen=True)

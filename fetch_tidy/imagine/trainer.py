@@ -8,8 +8,6 @@ A stage subclasses :class:`StageTrainer`: it names its networks and optimisers, 
 from __future__ import annotations
 
 import dataclasses
-import pickle
-import re
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -19,17 +17,15 @@ from typing import Any, ClassVar
 import numpy as np
 import torch
 from torch import nn
-from torch.nn import functional as F
 from tqdm import tqdm
 
 from fetch_tidy import checks
 from fetch_tidy.atomic import atomic_path, write_json
 from fetch_tidy.data.dataset import PairDataset
-from fetch_tidy.errors import ConfigError, WeightsError
-from fetch_tidy.scene.catalog import NUM_SEG_CLASSES
-from fetch_tidy.scene.tidy import ARRANGEMENTS
+from fetch_tidy.errors import ConfigError
+from fetch_tidy.imagine.checkpoints import CHECKPOINT, read_checkpoint
+from fetch_tidy.imagine.tensors import style_index
 
-CHECKPOINT = "checkpoint.pt"
 #: The camera the goal-imagination models see by default: the fixed camera above the robot,
 #: looking down over the table (every object in view, few occlusions).
 DEFAULT_VIEW = "top"
@@ -52,32 +48,6 @@ class TrainConfig:
             object.__setattr__(self, name, checks.integer(name, getattr(self, name), 1))
         object.__setattr__(self, "lr", checks.real("lr", self.lr, hi=1.0, positive=True))
         object.__setattr__(self, "seed", checks.integer("seed", self.seed, 0))
-
-
-def one_hot(mask: torch.Tensor) -> torch.Tensor:
-    """(B, H, W) class ids -> (B, C, H, W) float one-hot."""
-    return F.one_hot(mask.clamp(0, NUM_SEG_CLASSES - 1), NUM_SEG_CLASSES).permute(0, 3, 1, 2).float()
-
-
-def style_planes(style: torch.Tensor, h: int, w: int) -> torch.Tensor:
-    """(B,) tidy-style indices (into :data:`ARRANGEMENTS`) -> (B, n_styles, H, W) constant one-hot planes."""
-    return F.one_hot(style, len(ARRANGEMENTS)).float()[:, :, None, None].expand(-1, -1, h, w)
-
-
-def style_index(style: str) -> int:
-    """Index of a tidy style name; raise listing the allowed ones if unknown."""
-    checks.choice("tidy style", style, ARRANGEMENTS)
-    return ARRANGEMENTS.index(style)
-
-
-def to_signed(rgb: torch.Tensor) -> torch.Tensor:
-    """[0, 1] images -> [-1, 1] (what the networks take and give)."""
-    return rgb * 2 - 1
-
-
-def to_unit(x: torch.Tensor) -> torch.Tensor:
-    """[-1, 1] network output -> [0, 1] images."""
-    return ((x + 1) / 2).clamp(0, 1)
 
 
 class StyledPairs:
@@ -255,48 +225,6 @@ class StageTrainer:
 def _fixed(cfg: dict[str, Any]) -> dict[str, Any]:
     """The settings a resumed run must share (the step budget and checkpoint interval may change)."""
     return {k: v for k, v in cfg.items() if k not in ("steps", "checkpoint_every")}
-
-
-def read_checkpoint(path: Path) -> dict[str, Any]:
-    """Load a checkpoint or weights file as data only: tensors, numbers, strings and containers.
-
-    A file that holds anything else (a pickled object runs code when unpickled) is refused
-    without running it, as are damaged files and tensors holding NaN or infinity.
-
-    Raises:
-        WeightsError: the file is damaged, unsafe, not a fetch-tidy file, or holds NaN or inf.
-    """
-    try:
-        state = torch.load(path, map_location="cpu", weights_only=True)
-    except pickle.UnpicklingError as exc:
-        found = re.search(r"GLOBAL (\S+)", str(exc))
-        if found is None:
-            raise WeightsError(
-                f"{path} cannot be read (damaged or not a torch file); delete it or fetch it again"
-            ) from None
-        raise WeightsError(
-            f"{path} holds Python objects other than tensors and plain data ({found.group(1)}), which fetch-tidy "
-            "never loads (they could run code); use a file written by fetch-tidy train or export"
-        ) from None
-    except Exception as exc:  # torch raises many kinds on a damaged file
-        raise WeightsError(f"{path} cannot be read ({type(exc).__name__}); delete it or fetch it again") from None
-    if not isinstance(state, dict):
-        raise WeightsError(f"{path} is not a fetch-tidy checkpoint")
-    bad = _non_finite(state)
-    if bad:
-        raise WeightsError(f"{path} holds NaN or infinite values in {', '.join(bad[:5])}; it cannot be used")
-    return state
-
-
-def _non_finite(tree: Any, prefix: str = "") -> list[str]:
-    """Keys (dotted) of the floating-point tensors in ``tree`` that hold NaN or infinity."""
-    if isinstance(tree, torch.Tensor):
-        return [prefix or "<tensor>"] if tree.is_floating_point() and not bool(torch.isfinite(tree).all()) else []
-    if isinstance(tree, dict):
-        return [k for key, v in tree.items() for k in _non_finite(v, f"{prefix}.{key}" if prefix else str(key))]
-    if isinstance(tree, (list, tuple)):
-        return [k for i, v in enumerate(tree) for k in _non_finite(v, f"{prefix}[{i}]")]
-    return []
 
 
 def plot_losses(log: list[dict[str, float]], keys: Sequence[str], path: Path, title: str) -> None:

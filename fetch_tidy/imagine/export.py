@@ -1,0 +1,81 @@
+"""Export a training run's inference network as a weights file (the training side of the weights files).
+
+A weights file (``*.pt``) holds the network's kind and settings (a styled network's ``style_names``
+among them), the object classes it learned, its state in float16, and where it came from
+(stage, training settings, data, steps, wall time). :func:`fetch_tidy.imagine.weights.load_weights`
+reads it.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from fetch_tidy.atomic import atomic_path
+from fetch_tidy.errors import ConfigError
+from fetch_tidy.imagine.checkpoints import CHECKPOINT, read_checkpoint
+from fetch_tidy.imagine.weights import FORMAT
+from fetch_tidy.scene.catalog import OBJECT_NAMES
+
+
+def export_weights(run: str | Path, out: str | Path, **meta: Any) -> Path:
+    """Write the inference network of the training run in ``run`` to the weights file ``out``."""
+    from fetch_tidy.imagine.stages import trainer_class
+
+    path = Path(run) / CHECKPOINT
+    if not path.exists():
+        raise ConfigError(f"{run} holds no training checkpoint ({CHECKPOINT}); train a stage there first")
+    state = read_checkpoint(path)
+    cls = trainer_class(str(state.get("stage", "arrange")))
+    cfg = cls.config_class(**state["config"])
+    net_state = state["nets"][cls.inference_net]
+    kwargs = cls.model_kwargs(cfg)
+    data = _data_facts(state.get("data") or [], cfg.view, with_areas=cls.stage == "segment")
+    payload = {
+        "format": FORMAT,
+        "kind": cls.model_kind,
+        "kwargs": kwargs,
+        "classes": list(OBJECT_NAMES),
+        "state_dict": {k: v.half() if v.is_floating_point() else v for k, v in net_state.items()},
+        "stage": cls.stage,
+        "config": state["config"],
+        "data": state.get("data", []),
+        **data,
+        "steps": int(state["step"]),
+        "seconds": state.get("seconds"),
+        **meta,
+    }
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(out) as tmp:
+        torch.save(payload, tmp)
+    return out
+
+
+def _data_facts(roots: list[str], view: str, with_areas: bool) -> dict[str, Any]:
+    """Image size and tidy styles of the training data and, for the segmenter, the typical object
+    areas that object counting uses (from the training split's instance masks)."""
+    from fetch_tidy.data.dataset import PairDataset
+    from fetch_tidy.imagine.metrics import object_areas
+
+    if not roots:
+        return {}
+    parts = [PairDataset(r, "train", views=(view,)) for r in roots]
+    facts: dict[str, Any] = {
+        "size": list(parts[0].manifest["generation"]["size"]),
+        "styles": [p.tidy_style for p in parts],
+        "view": view,
+    }
+    if with_areas:
+        masks, classes = [], []
+        for p in parts:
+            v = p.views[0]
+            for i in p.pairs:
+                pair = p.pair(i)
+                for s in (0, 1):
+                    masks.append(pair["instance"][s, v])
+                    classes.append(pair["classes"])
+        facts["object_area_px"] = object_areas(masks, classes)
+    return facts

@@ -1,0 +1,39 @@
+"""Tensor conventions shared by the networks, their training and inference: one-hot masks, style
+planes, signed images. (Inference imports these, never the trainers.)"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import torch
+from torch.nn import functional as F
+
+from fetch_tidy import checks
+from fetch_tidy.scene.catalog import NUM_SEG_CLASSES
+from fetch_tidy.scene.tidy import ARRANGEMENTS
+
+
+def one_hot(mask: torch.Tensor) -> torch.Tensor:
+    """(B, H, W) class ids -> (B, C, H, W) float one-hot."""
+    return F.one_hot(mask.clamp(0, NUM_SEG_CLASSES - 1), NUM_SEG_CLASSES).permute(0, 3, 1, 2).float()
+
+
+def style_planes(style: torch.Tensor, h: int, w: int, n_styles: int = len(ARRANGEMENTS)) -> torch.Tensor:
+    """(B,) tidy-style indices -> (B, n_styles, H, W) constant one-hot planes."""
+    return F.one_hot(style, n_styles).float()[:, :, None, None].expand(-1, -1, h, w)
+
+
+def style_index(style: str, styles: Sequence[str] = ARRANGEMENTS) -> int:
+    """Index of a tidy style name among ``styles`` (a network's own, or every style the env knows)."""
+    checks.choice("tidy style", style, tuple(styles))
+    return list(styles).index(style)
+
+
+def to_signed(rgb: torch.Tensor) -> torch.Tensor:
+    """[0, 1] images -> [-1, 1] (what the networks take and give)."""
+    return rgb * 2 - 1
+
+
+def to_unit(x: torch.Tensor) -> torch.Tensor:
+    """[-1, 1] network output -> [0, 1] images."""
+    return ((x + 1) / 2).clamp(0, 1)

@@ -1,0 +1,38 @@
+"""Weights files describe themselves: the styles and classes they learned; a mismatch is a clear error."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from fetch_tidy.errors import ConfigError, WeightsError
+from fetch_tidy.imagine.imaginer import GoalImaginer
+from fetch_tidy.imagine.models import Arranger
+from fetch_tidy.imagine.weights import LEGACY_STYLE_NAMES, SHIPPED, load_weights
+from fetch_tidy.scene.catalog import OBJECT_NAMES
+
+
+def test_shipped_styled_networks_know_the_styles_they_learned():
+    for kind, file in (("arranger", "arrange.pt"), ("translator", "pix2pix.pt")):
+        net, _ = load_weights(SHIPPED / file, kind)
+        assert net.style_names == LEGACY_STYLE_NAMES
+    assert GoalImaginer("ours").styles == LEGACY_STYLE_NAMES
+
+
+def test_a_network_is_asked_only_for_its_own_styles(tmp_path):
+    """A network that learned two styles keeps its input size whatever styles the env gains later."""
+    net = Arranger(ngf=8, style_names=("rows", "columns"))
+    assert net.in_channels == Arranger(ngf=8).in_channels - 1
+    payload = torch.load(SHIPPED / "arrange.pt", weights_only=True)
+    payload["kwargs"]["style_names"] = ["rows", "columns", "size", "spiral"]  # one more than it learned
+    torch.save(payload, tmp_path / "arrange.pt")
+    with pytest.raises(ConfigError, match="does not fit its arranger network"):
+        load_weights(tmp_path / "arrange.pt", "arranger")
+
+
+def test_classes_other_than_the_catalogues_are_refused(tmp_path):
+    payload = torch.load(SHIPPED / "segment.pt", weights_only=True)
+    payload["classes"] = list(OBJECT_NAMES[:5])
+    torch.save(payload, tmp_path / "segment.pt")
+    with pytest.raises(WeightsError, match="trained on the object classes"):
+        load_weights(tmp_path / "segment.pt", "segmenter")
