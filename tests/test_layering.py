@@ -35,3 +35,34 @@ def test_import_direction(folder):
             if name.startswith(RULES[folder]):
                 bad.append(f"{path.relative_to(ROOT)} imports {name}")
     assert not bad, "\n".join(bad)
+
+
+#: The training side of goal imagination; what runs at inference never imports it.
+TRAINING = (
+    "fetch_tidy.imagine.trainer",
+    "fetch_tidy.imagine.stages",
+    "fetch_tidy.imagine.export",
+    "fetch_tidy.imagine.train_",
+    "fetch_tidy.data.generate",
+)
+INFERENCE = ("imaginer.py", "models.py", "weights.py", "rule_based.py", "tensors.py", "checkpoints.py", "metrics.py")
+
+
+def test_inference_never_imports_training():
+    bad = []
+    for name in INFERENCE:
+        path = ROOT / "fetch_tidy" / "imagine" / name
+        bad += [f"{name} imports {m}" for m in _imports(path) if m.startswith(TRAINING)]
+    for path in sorted((ROOT / "fetch_tidy" / "perception").rglob("*.py")):
+        bad += [f"{path.name} imports {m}" for m in _imports(path) if m.startswith(TRAINING)]
+    assert not bad, "\n".join(bad)
+
+
+def test_the_torch_code_does_not_import_the_scene_builder():
+    bad = [
+        f"{path.name} imports {m}"
+        for path in sorted((ROOT / "fetch_tidy" / "imagine").rglob("*.py"))
+        for m in _imports(path)
+        if m == "fetch_tidy.scene.builder"
+    ]
+    assert not bad, "\n".join(bad)
