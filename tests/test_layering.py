@@ -9,7 +9,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 RULES = {
-    # folder: forbidden import prefixes (fetch_tidy/cli.py, the top of the stack, is exempt)
+    # folder: forbidden import prefixes (fetch_tidy/cli/, the top of the stack, is exempt)
     "fetch_tidy": ("fetch_tidy.envs", "fetch_tidy.agents"),
     "envs": ("fetch_tidy.agents",),
 }
@@ -29,7 +29,7 @@ def _imports(path: Path) -> set[str]:
 def test_import_direction(folder):
     bad = []
     for path in sorted((ROOT / folder).rglob("*.py")):
-        if path == ROOT / "fetch_tidy" / "cli.py":
+        if path.is_relative_to(ROOT / "fetch_tidy" / "cli"):
             continue
         for name in _imports(path):
             if name.startswith(RULES[folder]):

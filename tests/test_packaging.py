@@ -22,7 +22,7 @@ import importlib, pkgutil, sys
 from pathlib import Path
 import fetch_tidy
 assert Path(fetch_tidy.__file__).is_relative_to(Path(sys.argv[1])), fetch_tidy.__file__
-names = [m.name for m in pkgutil.walk_packages(fetch_tidy.__path__, "fetch_tidy.")]
+names = [m.name for m in pkgutil.walk_packages(fetch_tidy.__path__, "fetch_tidy.") if not m.name.endswith("__main__")]
 for name in names:
     importlib.import_module(name)
 from fetch_tidy.envs import FetchTidyEnv

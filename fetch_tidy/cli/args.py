@@ -1,0 +1,139 @@
+"""Argument types and shared argument groups of the ``fetch-tidy`` command line."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+YCB_DIR_HELP = "YCB folder (default $FETCH_TIDY_YCB_DIR, a download in the cache, else the shipped compact copy)"
+
+
+def size_arg(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"size {text!r}; expected WIDTHxHEIGHT, e.g. 640x480") from None
+    if w < 1 or h < 1:
+        raise argparse.ArgumentTypeError(f"size {text!r}; both sides must be >= 1")
+    return w, h
+
+
+def seed_arg(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        v = -1
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"seed {text!r}; expected a whole number >= 0")
+    return v
+
+
+def positive_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        v = math.nan
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"{text!r}; expected a finite number > 0")
+    return v
+
+
+def writable(path: Path) -> Path:
+    """``path`` if it can be written: its nearest existing folder is a folder we may write into."""
+    probe = path.expanduser().absolute()
+    while not probe.exists():
+        probe = probe.parent
+    if probe != path.expanduser().absolute() and not probe.is_dir():
+        raise argparse.ArgumentTypeError(f"{path}: {probe} is a file, not a folder")
+    folder = probe if probe.is_dir() else probe.parent
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise argparse.ArgumentTypeError(f"{path}: cannot write into {folder} (permission denied); choose another path")
+    return path
+
+
+def out_dir(text: str) -> Path:
+    path = writable(Path(text))
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text}: exists and is not a folder")
+    return path
+
+
+def out_file(*suffixes: str) -> Any:
+    def parse(text: str) -> Path:
+        path = Path(text)
+        if path.suffix.lower() not in suffixes:
+            raise argparse.ArgumentTypeError(
+                f"{text}: unknown file type {path.suffix!r}; allowed: {', '.join(suffixes)}"
+            )
+        if path.is_dir():
+            raise argparse.ArgumentTypeError(f"{text} is a folder; give a file name ending in {suffixes[0]}")
+        return writable(path)
+
+    return parse
+
+
+MP4 = out_file(".mp4")
+IMAGE = out_file(".png", ".jpg", ".jpeg")
+
+
+def positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        v = 0
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}; expected a whole number >= 1")
+    return v
+
+
+def object_args(p: argparse.ArgumentParser) -> None:
+    from fetch_tidy.scene.object_sets import OBJECT_SETS
+
+    p.add_argument("--object-set", default="auto", choices=OBJECT_SETS, help="object models (default auto)")
+    p.add_argument("--ycb-dir", type=Path, default=None, help=YCB_DIR_HELP)
+
+
+def imagined_args(p: argparse.ArgumentParser) -> None:
+    from fetch_tidy.agents.imaginers import IMAGINERS
+    from fetch_tidy.scene.tidy import ARRANGEMENTS
+
+    p.add_argument("--imaginer", default="rule", choices=IMAGINERS.names(), help="goal imaginer (default rule)")
+    p.add_argument("--style", default="rows", choices=ARRANGEMENTS, help="tidy style asked for (default rows)")
+
+
+def env_args(p: argparse.ArgumentParser) -> None:
+    object_args(p)
+    p.add_argument("--seed", type=seed_arg, default=0, help="episode seed")
+    p.add_argument("--n-objects", type=positive_int, default=None, help="objects on the table (default 4-8)")
+
+
+def count_kwargs(n_objects: int | None) -> dict[str, Any]:
+    """Env settings that admit ``--n-objects K`` (the default range is 4-8)."""
+    return {} if n_objects is None else {"min_objects": min(4, n_objects), "max_objects": max(8, n_objects)}
+
+
+def object_range(text: str) -> tuple[int, int]:
+    try:
+        parts = [int(v) for v in text.split("-")]
+    except ValueError:
+        parts = []
+    if len(parts) == 1:
+        parts *= 2
+    if len(parts) != 2 or not 1 <= parts[0] <= parts[1] <= 10:
+        raise argparse.ArgumentTypeError(f"objects {text!r}; expected MIN-MAX with 1 <= MIN <= MAX <= 10, e.g. 4-8")
+    return parts[0], parts[1]
+
+
+def videos_arg(text: str) -> tuple[int, tuple[int, ...]]:
+    try:
+        if "," in text:  # episode indices; one index is written "I,"
+            return 0, tuple(int(v) for v in text.split(",") if v)
+        count = int(text)
+    except ValueError:
+        count = -1
+    if count < 0:
+        raise argparse.ArgumentTypeError(f"videos {text!r}; expected a count K >= 0 or episode indices I,J,...")
+    return count, ()

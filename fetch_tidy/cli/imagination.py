@@ -1,0 +1,215 @@
+"""``fetch-tidy train | imagine | export | evaluate imagine``: goal imagination."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from fetch_tidy.atomic import write_image
+from fetch_tidy.cli.args import (
+    IMAGE,
+    count_kwargs,
+    env_args,
+    out_dir,
+    out_file,
+    positive_float,
+    positive_int,
+    seed_arg,
+)
+from fetch_tidy.errors import ConfigError
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    from fetch_tidy.imagine.stages import trainer_class
+
+    cls = trainer_class(args.stage)
+    fields = {f.name for f in dataclasses.fields(cls.config_class)}
+    overrides = {k: getattr(args, k) for k in ("steps", "batch", "lr", "view", "seed", "checkpoint_every")}
+    overrides = {k: v for k, v in overrides.items() if v is not None}
+    if args.no_latent:
+        if "lambda_latent" not in fields:
+            raise ConfigError(f"--no-latent is an option of the arrange stage, not of {args.stage}")
+        overrides["lambda_latent"] = 0.0
+    cfg = cls.config_class(**overrides)
+    trainer = cls(args.data, args.out, cfg)
+    if trainer.step:
+        print(f"resuming at step {trainer.step} of {cfg.steps}")
+    t0 = time.perf_counter()
+    trainer.train()
+    last = trainer.log[-1] if trainer.log else {}
+    key = cls.curves[0]
+    print(
+        f"trained {args.stage} to step {trainer.step} in {time.perf_counter() - t0:.0f} s; "
+        f"last {key} {last.get(key, float('nan')):.4f}; "
+        f"wrote {args.out.resolve()}/checkpoint.pt, losses.json, losses.png"
+    )
+    return 0
+
+
+def _cmd_imagine(args: argparse.Namespace) -> int:
+    from collections import Counter
+
+    import cv2
+    import numpy as np
+    from tqdm import tqdm
+
+    from fetch_tidy.agents.imaginers import ImaginerRequest, make_imaginer
+    from fetch_tidy.data.sheet import colorize
+    from fetch_tidy.envs import FetchTidyEnv
+    from fetch_tidy.imagine.metrics import count_objects
+    from fetch_tidy.imagine.rule_based import names_of
+    from fetch_tidy.scene.tidy import TidyStyle
+
+    kwargs: dict[str, Any] = {
+        "object_set": args.object_set,
+        "ycb_dir": None if args.ycb_dir is None else str(args.ycb_dir),
+    }
+    kwargs.update(control="joint", arm_start="tucked", **count_kwargs(args.n_objects))
+    bar = tqdm(total=4, desc="imagine", unit="stage")
+    bar.set_postfix_str("building the scene")
+    env = FetchTidyEnv(**kwargs, tidy_style=TidyStyle(arrangement=args.style))
+    imaginer: Any = None
+    try:
+        options = {"n_objects": args.n_objects} if args.n_objects else None
+        bar.update()
+        bar.set_postfix_str("dropping the objects")
+        env.reset(seed=args.seed, options=options)
+        bar.update()
+        bar.set_postfix_str(f"loading {args.imaginer}")
+        imaginer = make_imaginer(args.imaginer, ImaginerRequest(args.weights, args.style, kwargs))
+        bar.update()
+        bar.set_postfix_str("imagining the tidy table")
+        w, h = imaginer.size
+        rgb = env.render_images("top", w, h, ("rgb",))["rgb"]
+        t0 = time.perf_counter()
+        goal = imaginer.imagine(rgb)
+        ms = (time.perf_counter() - t0) * 1000
+        truth = Counter(env.object_names)
+        bar.update()
+    finally:
+        bar.close()
+        env.close()
+        if imaginer is not None:
+            imaginer.close()
+    strip = np.concatenate([rgb, colorize(goal.semantic_mask), colorize(goal.tidy_mask), goal.tidy_rgb], axis=1)
+    strip = cv2.resize(strip, (strip.shape[1] * 3, strip.shape[0] * 3), interpolation=cv2.INTER_NEAREST)
+    write_image(args.out, strip)
+    imagined = Counter(names_of(count_objects(goal.tidy_mask, imaginer.object_area), 99))
+    print(f"on the table: {', '.join(f'{n} x{k}' for n, k in sorted(truth.items()))}")
+    listed = ", ".join(f"{n} x{k}" for n, k in sorted(imagined.items()))
+    print(f"imagined ({args.imaginer}, {args.style}, {ms:.0f} ms): {listed}")
+    print("the imagined tidy table holds exactly these objects" if imagined == truth else "object counts DIFFER")
+    print(f"wrote {args.out.resolve()} (input | segmentation | imagined tidy mask | imagined tidy RGB)")
+    return 0 if imagined == truth else 1
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from fetch_tidy.imagine.export import export_weights
+
+    path = export_weights(args.run, args.out)
+    print(f"wrote {path.resolve()} ({path.stat().st_size / 1e6:.2f} MB)")
+    return 0
+
+
+def _cmd_evaluate_imagine(args: argparse.Namespace) -> int:
+    from fetch_tidy.agents.imaginers import IMAGINERS, ImaginerRequest, make_imaginer
+    from fetch_tidy.data.shards import read_manifest
+    from fetch_tidy.imagine.evaluate import evaluate
+
+    names = [m for m in args.imaginers.split(",") if m]
+    unknown = [m for m in names if m not in IMAGINERS.names()]
+    if unknown or not names:
+        raise ConfigError(f"--imaginers {args.imaginers!r}; allowed: {', '.join(IMAGINERS.names())}")
+    manifest = read_manifest(args.data[0])
+    env = {k: v for k, v in manifest["env"].items() if k in ("object_set", "ycb_dir", "min_objects", "max_objects")}
+    if args.ycb_dir is not None:
+        env["ycb_dir"] = str(args.ycb_dir)
+    w, h = manifest["generation"]["size"]
+    request = ImaginerRequest(
+        args.weights, env=env, view=args.view, size=(int(w), int(h)), max_objects=int(env.get("max_objects", 8))
+    )
+    imaginers = {m: make_imaginer(m, request) for m in names}
+    command = "fetch-tidy " + " ".join(sys.argv[1:])
+    areas = next(iter(imaginers.values())).object_area
+    try:
+        results = evaluate(
+            args.data,
+            args.out,
+            imaginers,
+            areas=areas,
+            view=args.view,
+            limit=args.limit,
+            latency_images=args.latency_images,
+            command=command,
+        )
+    finally:
+        for imaginer in imaginers.values():
+            imaginer.close()
+    print((args.out / "results.md").read_text())
+    n = next(iter(results["summary"].values()))["scenes"]
+    print(f"{n} test scenes; wrote {args.out.resolve()}/results.json, results.md, fig18_rgb.png, fig19_masks.png")
+    return 0
+
+
+def add_parsers(sub: Any) -> None:
+    """The goal-imagination commands."""
+    from fetch_tidy.agents.imaginers import IMAGINERS
+
+    p = sub.add_parser("train", help="train a goal-imagination stage or baseline (resumes from --out's checkpoint)")
+    tsub = p.add_subparsers(dest="stage", required=True)
+    from fetch_tidy.imagine.stages import STAGE_HELP
+
+    for stage, text in STAGE_HELP.items():
+        t = tsub.add_parser(stage, help=text)
+        t.add_argument("--data", type=Path, nargs="+", required=True, help="dataset folder(s), one per tidy style")
+        t.add_argument("--out", type=out_dir, required=True, help="run folder: checkpoint, loss log and curves")
+        t.add_argument("--steps", type=positive_int, default=None, help="training steps (default: the stage's)")
+        t.add_argument("--batch", type=positive_int, default=None, help="batch size (default 8)")
+        t.add_argument("--lr", type=positive_float, default=None, help="learning rate (default: the stage's)")
+        t.add_argument("--view", default=None, help="camera of the training images (default top)")
+        t.add_argument("--seed", type=seed_arg, default=None, help="seed (default 0)")
+        t.add_argument("--checkpoint-every", type=positive_int, default=None, help="steps between checkpoints")
+        t.add_argument(
+            "--no-latent", action="store_true", help="arrange only: the ablation without the structural loss"
+        )
+        t.set_defaults(func=_cmd_train)
+
+    p = sub.add_parser("imagine", help="imagine the tidy goal of a fresh messy scene (top camera) and write a PNG")
+    env_args(p)
+    p.add_argument(
+        "--imaginer", "--method", default="ours", choices=IMAGINERS.names(), help="goal imaginer (default ours)"
+    )
+    p.add_argument("--style", default="rows", help="tidy style (default rows)")
+    p.add_argument("--weights", type=Path, default=None, help="folder of weights files (default: the shipped ones)")
+    p.add_argument("--out", type=IMAGE, default="out/imagine.png", help="PNG (default out/imagine.png)")
+    p.set_defaults(func=_cmd_imagine)
+
+    p = sub.add_parser("export", help="write a training run's inference network as a weights file")
+    p.add_argument("run", type=Path, help="training run folder (fetch-tidy train ... --out RUN)")
+    p.add_argument("--out", type=out_file(".pt"), required=True, help="weights file to write, e.g. weights/arrange.pt")
+    p.set_defaults(func=_cmd_export)
+
+    p = sub.add_parser("evaluate", help="measure goal imagination on a dataset's test split")
+    esub = p.add_subparsers(dest="what", required=True)
+    e = esub.add_parser("imagine", help="every method side by side: masks, counts, centroids, PSNR/SSIM, latency")
+    e.add_argument("--data", type=Path, nargs="+", required=True, help="dataset folder(s), one per tidy style")
+    e.add_argument("--out", type=out_dir, required=True, help="folder for results.json, results.md and figures")
+    e.add_argument("--weights", type=Path, default=None, help="folder of weights files (default: the shipped ones)")
+    e.add_argument(
+        "--imaginers",
+        "--methods",
+        default="ours,no_latent,pix2pix,cyclegan,rule",
+        help="comma-separated (default: all)",
+    )
+    e.add_argument("--view", default="top", help="camera (default top, what the models learned)")
+    e.add_argument("--limit", type=positive_int, default=None, help="test pairs per dataset (default: all)")
+    e.add_argument("--latency-images", type=int, default=20, help="images timed one by one per method (default 20)")
+    e.add_argument(
+        "--ycb-dir", type=Path, default=None, help="YCB folder for the rule-based drawer (default: the dataset's)"
+    )
+    e.set_defaults(func=_cmd_evaluate_imagine)
