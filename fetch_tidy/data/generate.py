@@ -183,24 +183,7 @@ def generate(
         "generation": {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(cfg).items() if k != "workers"},
         "env": env_settings,
     }
-    recorded: dict[str, str] = {}
-    if (root / "manifest.json").exists():
-        old = read_manifest(root)
-        if {k: old.get(k) for k in params} != params:
-            raise ConfigError(f"{root} holds a dataset made with other settings; choose another --out or delete it")
-        recorded = dict(old.get("shard_sha256") or {})
-    for stale in root.glob(".shard-*.part.npz"):  # left by a run that was killed while writing
-        stale.unlink()
-    hashes: dict[str, str] = {}
-    damaged = []
-    for i in range(cfg.n_shards):
-        digest = intact_shard(root, i, recorded.get(str(i)))
-        if digest is not None:
-            hashes[str(i)] = digest
-        elif shard_path(root, i).exists():
-            damaged.append(shard_path(root, i).name)
-    if damaged:
-        log.warning("%s: %d damaged shard(s) made again: %s", root, len(damaged), ", ".join(damaged))
+    hashes = _intact_shards(root, params, cfg.n_shards)
     manifest = {
         **params,
         "package_version": _version(),
@@ -237,6 +220,30 @@ def generate(
     )
     write_manifest(root, manifest)
     return manifest
+
+
+def _intact_shards(root: Path, params: dict[str, Any], n_shards: int) -> dict[str, str]:
+    """SHA-256 by shard index (as a string) of the shards of ``root`` that are whole; damaged ones are
+    logged (and made again by the caller). A manifest of other settings is an error."""
+    recorded: dict[str, str] = {}
+    if (root / "manifest.json").exists():
+        old = read_manifest(root)
+        if {k: old.get(k) for k in params} != params:
+            raise ConfigError(f"{root} holds a dataset made with other settings; choose another --out or delete it")
+        recorded = dict(old.get("shard_sha256") or {})
+    for stale in root.glob(".shard-*.part.npz"):  # left by a run that was killed while writing
+        stale.unlink()
+    hashes: dict[str, str] = {}
+    damaged = []
+    for i in range(n_shards):
+        digest = intact_shard(root, i, recorded.get(str(i)))
+        if digest is not None:
+            hashes[str(i)] = digest
+        elif shard_path(root, i).exists():
+            damaged.append(shard_path(root, i).name)
+    if damaged:
+        log.warning("%s: %d damaged shard(s) made again: %s", root, len(damaged), ", ".join(damaged))
+    return hashes
 
 
 def _version() -> str:

@@ -77,25 +77,7 @@ def make_compact_set(
     try:
         (tmp / "meshes").mkdir()
         (tmp / "textures").mkdir()
-        objects: dict[str, Any] = {}
-        for name, model in models.items():
-            visual, collision = model.visual[0], model.collision[0]
-            asset = model.meshes[name]
-            mesh, texture = f"meshes/{name}.msh", f"textures/{name}.png"
-            shutil.copyfile(asset.file, tmp / mesh)
-            if asset.texture is None:
-                raise ObjectSetError(f"{name} in {source} has no texture")
-            shutil.copyfile(asset.texture, tmp / texture)
-            entry: dict[str, Any] = {
-                "mesh": mesh,
-                "texture": texture,
-                "visual_offset": {"pos": list(visual.pos), "quat": list(visual.quat)},
-                "mass_kg": model.mass,
-                "collision": {"type": collision.type, "pos": list(collision.pos), "size": list(collision.size)},
-                "footprint_centred": True,
-                "sha256": {mesh: _sha256(tmp / mesh), texture: _sha256(tmp / texture)},
-            }
-            objects[name] = entry
+        objects = {name: _write_object(tmp, name, model, source) for name, model in models.items()}
         index = {
             "source": "YCB Object and Model Set (CC BY 4.0), compact copy made by fetch-tidy",
             "frame": "body origin at the object's bottom centre, z up; visual_offset places the mesh in that frame",
@@ -119,6 +101,26 @@ def make_compact_set(
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return index
+
+
+def _write_object(folder: Path, name: str, model: Any, source: Path) -> dict[str, Any]:
+    """Copy one object's drawn mesh and texture into ``folder``; its ``objects.json`` entry."""
+    visual, collision = model.visual[0], model.collision[0]
+    asset = model.meshes[name]
+    mesh, texture = f"meshes/{name}.msh", f"textures/{name}.png"
+    if asset.texture is None:
+        raise ObjectSetError(f"{name} in {source} has no texture")
+    shutil.copyfile(asset.file, folder / mesh)
+    shutil.copyfile(asset.texture, folder / texture)
+    return {
+        "mesh": mesh,
+        "texture": texture,
+        "visual_offset": {"pos": list(visual.pos), "quat": list(visual.quat)},
+        "mass_kg": model.mass,
+        "collision": {"type": collision.type, "pos": list(collision.pos), "size": list(collision.size)},
+        "footprint_centred": True,
+        "sha256": {mesh: _sha256(folder / mesh), texture: _sha256(folder / texture)},
+    }
 
 
 def verify_compact_set(folder: Path) -> list[str]:

@@ -74,35 +74,42 @@ def download_ycb(
             done.append(out / name)
             continue
         url = f"{base_url.rstrip('/')}/{name}_google_16k.tgz"
-        with tempfile.TemporaryDirectory(dir=out.parent, prefix=f"{_TMP_PREFIX}{out.name}-") as tmp:
-            archive = Path(tmp) / "a.tgz"
-            try:
-                with urllib.request.urlopen(url, timeout=timeout) as resp, archive.open("wb") as fh:
-                    shutil.copyfileobj(resp, fh)
-            except OSError as exc:
-                raise DownloadError(f"could not fetch {url}: {exc}") from None
-            size, digest = archive.stat().st_size, _sha256(archive)
-            if name in known and known[name] != (size, digest):
-                raise DownloadError(
-                    f"{url} is {size} bytes with SHA-256 {digest[:12]}..., expected {known[name][0]} bytes "
-                    f"and {known[name][1][:12]}...: damaged or changed; nothing was kept"
-                )
-            try:
-                with tarfile.open(archive) as tar:
-                    _safe_extract(tar, Path(tmp) / "x")
-            except (OSError, EOFError, zlib.error, tarfile.TarError) as exc:
-                raise DownloadError(f"{url} is not a complete .tgz archive ({exc}); nothing was kept") from None
-            got = Path(tmp) / "x" / name / "google_16k"
-            _check_object(got, url, name)
-            if target.exists():
-                shutil.rmtree(target)
-            target.parent.mkdir(parents=True, exist_ok=True)
-            os.replace(got, target)
+        size, digest = _fetch(url, name, out, known.get(name), timeout)
         record = read_json(out / RECORD, "delete it; it is rebuilt") if (out / RECORD).is_file() else {}
         record[name] = {"url": url, "bytes": size, "sha256": digest}
         write_json(out / RECORD, record)
         done.append(out / name)
     return done
+
+
+def _fetch(url: str, name: str, out: Path, known: tuple[int, str] | None, timeout: float) -> tuple[int, str]:
+    """Fetch, check and unpack one object's archive into ``out``; (archive bytes, SHA-256)."""
+    with tempfile.TemporaryDirectory(dir=out.parent, prefix=f"{_TMP_PREFIX}{out.name}-") as tmp:
+        archive = Path(tmp) / "a.tgz"
+        try:
+            with urllib.request.urlopen(url, timeout=timeout) as resp, archive.open("wb") as fh:
+                shutil.copyfileobj(resp, fh)
+        except OSError as exc:
+            raise DownloadError(f"could not fetch {url}: {exc}") from None
+        size, digest = archive.stat().st_size, _sha256(archive)
+        if known is not None and known != (size, digest):
+            raise DownloadError(
+                f"{url} is {size} bytes with SHA-256 {digest[:12]}..., expected {known[0]} bytes "
+                f"and {known[1][:12]}...: damaged or changed; nothing was kept"
+            )
+        try:
+            with tarfile.open(archive) as tar:
+                _safe_extract(tar, Path(tmp) / "x")
+        except (OSError, EOFError, zlib.error, tarfile.TarError) as exc:
+            raise DownloadError(f"{url} is not a complete .tgz archive ({exc}); nothing was kept") from None
+        got = Path(tmp) / "x" / name / "google_16k"
+        _check_object(got, url, name)
+        target = out / name / "google_16k"
+        if target.exists():
+            shutil.rmtree(target)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        os.replace(got, target)
+    return size, digest
 
 
 def _complete(folder: Path) -> bool:
