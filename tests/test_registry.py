@@ -40,6 +40,33 @@ ENTRY = AgentEntry(settings=lambda cfg: None, make=lambda settings, seed: StillA
 """
 
 
+def _plugin(tmp_path, module: str, source: str, group: str, name: str):
+    """A folder holding one module and, as an installed package's pyproject would declare it, its
+    registration: an entry point ``name`` of ``group``."""
+    plugin = tmp_path / "plugin"
+    plugin.mkdir()
+    (plugin / f"{module}.py").write_text(source)
+    info = plugin / f"{module}-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {module}\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text(textwrap.dedent(f"[{group}]\n{name} = {module}:ENTRY\n"))
+    return plugin
+
+
+def _benchmark(plugin, out, args: list[str]) -> dict:
+    """``fetch-tidy benchmark ARGS`` in a process that sees ``plugin``; its results.json."""
+    env = {**os.environ, "PYTHONPATH": str(plugin), "MUJOCO_GL": "egl"}
+    run = subprocess.run(
+        [sys.executable, "-m", "fetch_tidy.cli", "benchmark", *args, "--out", str(out)],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert run.returncode == 0, run.stderr[-3000:]
+    return json.loads((out / "results.json").read_text())
+
+
 def test_the_built_in_agents_are_registered_and_unknown_names_are_listed():
     assert AGENTS.names()[:2] == ("oracle", "imagined")
     with pytest.raises(UnknownNameError, match="unknown agent 'psychic'; known: oracle, imagined"):
@@ -51,26 +78,9 @@ def test_the_built_in_agents_are_registered_and_unknown_names_are_listed():
 
 
 def test_a_new_agent_is_one_file_plus_one_registration_and_runs_through_the_benchmark_cli(tmp_path):
-    plugin = tmp_path / "plugin"
-    plugin.mkdir()
-    (plugin / "still_agent.py").write_text(STILL_AGENT)
-    info = plugin / "still_agent-0.1.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: still-agent\nVersion: 0.1\n")
-    # The registration: an entry point of the group fetch_tidy.agents, as the package's pyproject would declare.
-    (info / "entry_points.txt").write_text(textwrap.dedent("[fetch_tidy.agents]\nstill = still_agent:ENTRY\n"))
-    env = {**os.environ, "PYTHONPATH": str(plugin), "MUJOCO_GL": "egl"}
-    out = tmp_path / "run"
-    args = ["benchmark", "--agent", "still", "--episodes", "2", "--objects", "2-3", "--object-set", "proxy"]
-    run = subprocess.run(
-        [sys.executable, "-m", "fetch_tidy.cli", *args, "--workers", "2", "--out", str(out)],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
-    assert run.returncode == 0, run.stderr[-3000:]
-    results = json.loads((out / "results.json").read_text())
+    plugin = _plugin(tmp_path, "still_agent", STILL_AGENT, "fetch_tidy.agents", "still")
+    args = ["--agent", "still", "--episodes", "2", "--objects", "2-3", "--object-set", "proxy", "--workers", "2"]
+    results = _benchmark(plugin, tmp_path / "run", args)
     assert [e["index"] for e in results["episodes"]] == [0, 1]
     assert all(not e["success"] and e["gave_up"] == "it only holds still" for e in results["episodes"])
     assert results["settings"]["agent"] == "still"
@@ -85,23 +95,7 @@ ENTRY = ImaginerEntry(make=lambda request: make_imaginer("rule", request), style
 
 
 def test_a_new_imaginer_is_one_file_plus_one_registration_and_drives_the_agent(tmp_path):
-    plugin = tmp_path / "plugin"
-    plugin.mkdir()
-    (plugin / "echo_imaginer.py").write_text(ECHO_IMAGINER)
-    info = plugin / "echo_imaginer-0.1.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: echo-imaginer\nVersion: 0.1\n")
-    (info / "entry_points.txt").write_text("[fetch_tidy.imaginers]\necho = echo_imaginer:ENTRY\n")
-    env = {**os.environ, "PYTHONPATH": str(plugin), "MUJOCO_GL": "egl"}
-    out = tmp_path / "run"
-    args = ["benchmark", "--agent", "imagined", "--imaginer", "echo", "--episodes", "1", "--objects", "2-2"]
-    run = subprocess.run(
-        [sys.executable, "-m", "fetch_tidy.cli", *args, "--object-set", "ycb", "--out", str(out)],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
-    assert run.returncode == 0, run.stderr[-3000:]
-    (episode,) = json.loads((out / "results.json").read_text())["episodes"]
+    plugin = _plugin(tmp_path, "echo_imaginer", ECHO_IMAGINER, "fetch_tidy.imaginers", "echo")
+    args = ["--agent", "imagined", "--imaginer", "echo", "--episodes", "1", "--objects", "2-2", "--object-set", "ycb"]
+    (episode,) = _benchmark(plugin, tmp_path / "run", args)["episodes"]
     assert episode["goal_count_consistent"] and episode["perceived_counts_correct"]
