@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from enum import Enum
 
 import numpy as np
 import numpy.typing as npt
@@ -30,6 +31,14 @@ from fetch_tidy.scene.fetch_robot import ACCELERATION_LIMITS, VELOCITY_LIMITS
 GRASP_MODES = ("physical", "attach")
 #: How a move's failure reason starts when no collision-free path was found (read by the failure analysis).
 PLANNING_FAILED = "planning failed"
+
+
+class Outcome(Enum):
+    """How one grasp attempt of a move ended."""
+
+    PLACED = "placed"  # the object was set down at its target
+    RETRY = "retry"  # the grasp missed or the object slipped: try again
+    FATAL = "fatal"  # a motion could not be planned or executed: give up the move
 
 
 @dataclass(frozen=True)
@@ -258,10 +267,10 @@ class PickPlace:
         for _ in range(self.config.max_attempts):
             report.reason = ""
             outcome = self._attempt(slot, name, poses, target, report)
-            if outcome == "placed":
+            if outcome is Outcome.PLACED:
                 report.placed = True
                 return report
-            if outcome == "fatal":
+            if outcome is Outcome.FATAL:
                 return report
             # A missed or slipped grasp: look again (the object may have moved) and retry.
             poses = self.perceive()
@@ -274,7 +283,7 @@ class PickPlace:
         poses: npt.NDArray[np.float64],
         target: tuple[float, float, float],
         report: MoveReport,
-    ) -> str:
+    ) -> Outcome:
         ex, cfg = self.executor, self.config
         self.checker.hold(None)
         self.checker.max_hand_tilt = None
@@ -284,7 +293,7 @@ class PickPlace:
         if isinstance(plan, str):
             report.reason = plan
             report.blocked_by = tuple(sorted(self.poses.last_blockers))
-            return "fatal"
+            return Outcome.FATAL
         g = plan.grasp
         report.executed = True
         report.attempts += 1
@@ -292,17 +301,17 @@ class PickPlace:
         self.checker.set_fingers(g.opening)
         self.checker.ignore(())
         if not self._transit(plan.q_pre, cfg.speed, report):
-            return "fatal"
+            return Outcome.FATAL
         ex.set_fingers(g.opening, steps=4)
         quat = hand_quat(g.hand_yaw)
         grasp_pos, _ = self.ik.grip_pose(plan.q_grasp)
         if not self._line(grasp_pos, quat, report):
-            return "fatal"
+            return Outcome.FATAL
         ex.set_fingers(0.0, steps=12)
         if ex.finger_gap < 0.5 * g.width:
             report.reason = "grasp missed (fingers closed on nothing)"
             self._line(grasp_pos + [0, 0, cfg.lift], quat, report)
-            return "retry"
+            return Outcome.RETRY
         if cfg.grasp == "attach":
             self.core.attach(slot)
         self._held = (slot, *self._grasped_at(poses[slot], g))
@@ -311,7 +320,7 @@ class PickPlace:
         lift = self.poses.lift_height(slot)
         lifted = self._line(grasp_pos + [0, 0, lift], quat, report, min_fraction=min(1.0, cfg.lift / lift))
         failed = self._held_check(lifted, g, "lift", report)
-        if failed:
+        if failed is not None:
             return failed
         # Look at the object in the hand: where it really sits sets the place pose and the carry's checks.
         poses = self.perceive()
@@ -321,7 +330,7 @@ class PickPlace:
         q_place, q_preplace, place_quat = replanned
         self._check_holding(slot, g, poses)
         failed = self._held_check(self._transit(q_preplace, cfg.carry_speed, report), g, "transit", report)
-        if failed:
+        if failed is not None:
             return failed
         # Look again above the spot (the object can turn in the fingers while the wrist turns) and
         # correct the hand before setting the object down.
@@ -335,7 +344,7 @@ class PickPlace:
                 report.reason = ""
         place_pos, _ = self.ik.grip_pose(q_place)
         if not self._line(place_pos, place_quat, report):
-            return self._drop(report, "fatal")
+            return self._drop(report, Outcome.FATAL)
         self.core.attach(None)
         ex.set_fingers(g.opening, steps=10)
         self._held = None
@@ -343,17 +352,17 @@ class PickPlace:
         self.checker.max_hand_tilt = None
         rise = object_info(name).height + cfg.approach + FINGERTIP_BELOW_GRIP - g.grip_height
         self._line(place_pos + [0, 0, rise], place_quat, report)
-        return "placed"
+        return Outcome.PLACED
 
-    def _held_check(self, moved: bool, g: Grasp, stage: str, report: MoveReport) -> str:
-        """After a motion while holding: "" when it went and the object is still between the fingers,
-        else drop it and return the outcome ("fatal" if the motion failed, "retry" after a slip)."""
+    def _held_check(self, moved: bool, g: Grasp, stage: str, report: MoveReport) -> Outcome | None:
+        """After a motion while holding: None when it went and the object is still between the fingers,
+        else drop it and return the outcome (fatal if the motion failed, retry after a slip)."""
         if not moved:
-            return self._drop(report, "fatal")
+            return self._drop(report, Outcome.FATAL)
         if self.executor.finger_gap < 0.5 * g.width:
             report.reason = f"object slipped during the {stage}"
-            return self._drop(report, "retry")
-        return ""
+            return self._drop(report, Outcome.RETRY)
+        return None
 
     def _check_holding(self, slot: int, g: Grasp, poses: npt.NDArray[np.float64]) -> None:
         """From now on the checks carry the object in ``slot`` where ``poses`` and the joints put it."""
@@ -363,7 +372,7 @@ class PickPlace:
         self.checker.ignore(())
         self.checker.max_hand_tilt = self.config.carry_tilt
 
-    def _drop(self, report: MoveReport, outcome: str) -> str:
+    def _drop(self, report: MoveReport, outcome: Outcome) -> Outcome:
         """Let go of whatever is held (the object falls where it is)."""
         self.core.attach(None)
         self.executor.set_fingers(C.FINGER_OPEN / 2, steps=8)
