@@ -4,15 +4,17 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
 
 from fetch_tidy import constants as C
-from fetch_tidy.envs.fetch_tidy_env import FetchTidyEnv
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.motion.trajectory import Trajectory
+
+if TYPE_CHECKING:  # the type only: skills act through the env's step, never import its module
+    from fetch_tidy.envs.fetch_tidy_env import FetchTidyEnv
 
 
 class EpisodeTruncated(Exception):
@@ -50,6 +52,11 @@ class ArmExecutor:
         self.step_time = 0.0  # wall seconds inside env.step
         self.last_obs: dict[str, Any] | None = None
         self.last_info: dict[str, Any] = {}
+
+    def attach(self, slot: int | None) -> None:
+        """Weld the object in ``slot`` to the hand, or release it (None): the ``grasp="attach"``
+        comparison mode only; physical grasping never calls it."""
+        self.core.attach(slot)
 
     @property
     def q(self) -> npt.NDArray[np.float64]:

@@ -10,7 +10,6 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from fetch_tidy.envs.fetch_tidy_env import READY_SEED
 from fetch_tidy.geometry import quat_yaw
 from fetch_tidy.motion.collision import CollisionChecker
 from fetch_tidy.motion.grasps import (
@@ -22,7 +21,7 @@ from fetch_tidy.motion.grasps import (
     top_down_grasps,
     wrap_angle,
 )
-from fetch_tidy.motion.ik import ArmIK
+from fetch_tidy.motion.ik import READY_SEED, ArmIK
 from fetch_tidy.scene.catalog import object_info
 
 if TYPE_CHECKING:

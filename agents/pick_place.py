@@ -313,7 +313,7 @@ class PickPlace:
             self._line(grasp_pos + [0, 0, cfg.lift], quat, report)
             return Outcome.RETRY
         if cfg.grasp == "attach":
-            self.core.attach(slot)
+            self.executor.attach(slot)
         self._held = (slot, *self._grasped_at(poses[slot], g))
         # The held object travels with the hand in the collision checks, as it sits at the grasp.
         self._check_holding(slot, g, poses)
@@ -345,7 +345,7 @@ class PickPlace:
         place_pos, _ = self.ik.grip_pose(q_place)
         if not self._line(place_pos, place_quat, report):
             return self._drop(report, Outcome.FATAL)
-        self.core.attach(None)
+        self.executor.attach(None)
         ex.set_fingers(g.opening, steps=10)
         self._held = None
         self.checker.hold(None)
@@ -374,7 +374,7 @@ class PickPlace:
 
     def _drop(self, report: MoveReport, outcome: Outcome) -> Outcome:
         """Let go of whatever is held (the object falls where it is)."""
-        self.core.attach(None)
+        self.executor.attach(None)
         self.executor.set_fingers(C.FINGER_OPEN / 2, steps=8)
         self._held = None
         self.checker.hold(None)

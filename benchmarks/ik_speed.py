@@ -18,9 +18,11 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import machine, measure_section, replace_section, write_json  # noqa: E402
 
-from fetch_tidy.envs.fetch_tidy_env import READY_SEED  # noqa: E402
 from fetch_tidy.motion.grasps import hand_quat  # noqa: E402
-from fetch_tidy.motion.ik import ArmIK  # noqa: E402
+from fetch_tidy.motion.ik import (
+    READY_SEED,  # noqa: E402
+    ArmIK,  # noqa: E402
+)
 from fetch_tidy.scene.table import Table  # noqa: E402
 
 TARGET_MS = 1.0

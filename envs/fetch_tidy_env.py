@@ -19,7 +19,7 @@ from fetch_tidy.envs.config import IMAGE_MODALITIES, FetchTidyConfig
 from fetch_tidy.envs.rewards import compute_reward, goal_distances, reward_from_distances
 from fetch_tidy.errors import ConfigError, InvalidActionError, SceneError
 from fetch_tidy.geometry import quat_tilt, relative_pose, yaw_quat
-from fetch_tidy.motion.ik import TOP_DOWN_QUAT, ArmIK
+from fetch_tidy.motion.ik import READY_SEED, TOP_DOWN_QUAT, ArmIK
 from fetch_tidy.rendering import SceneRenderer
 from fetch_tidy.scene.asset_cache import default_cache_dir
 from fetch_tidy.scene.builder import Scene, build_scene
@@ -41,8 +41,6 @@ _UPRIGHT_TILT = 0.2  # radians; more than this counts as toppled
 OBS_ROBOT_DIM = 21
 #: Keys ``reset(options=...)`` takes.
 RESET_OPTIONS = ("objects", "n_objects")
-#: IK seed of the ``ready`` arm pose (torso + arm), elbow up.
-READY_SEED = np.array([0.2, 0.0, 0.6, 0.0, 1.5, 0.0, 1.0, 0.0])
 #: Where the grip-site position sits in ``observation``.
 OBS_GRIP_POS = slice(18, 21)
 

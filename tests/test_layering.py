@@ -66,3 +66,18 @@ def test_the_torch_code_does_not_import_the_scene_builder():
         if m == "fetch_tidy.scene.builder"
     ]
     assert not bad, "\n".join(bad)
+
+
+SKILLS = ("executor.py", "pick_place.py", "move_poses.py", "tidy_loop.py")
+
+
+def test_skills_never_import_the_env_module():
+    """The skills act through the env's step (and the executor's attach); constants they share live in
+    the library (e.g. the IK seed of the ready pose), not in the env module."""
+    bad = []
+    for name in SKILLS:
+        tree = ast.parse((ROOT / "agents" / name).read_text())
+        for node in tree.body:  # imports under `if TYPE_CHECKING:` are types only
+            if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("fetch_tidy.envs"):
+                bad.append(f"{name} imports {node.module}")
+    assert not bad, "\n".join(bad)

@@ -6,11 +6,10 @@ import numpy as np
 import pytest
 
 from fetch_tidy.envs import FetchTidyEnv
-from fetch_tidy.envs.fetch_tidy_env import READY_SEED
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.motion.collision import CollisionChecker
 from fetch_tidy.motion.grasps import hand_quat, top_down_grasps
-from fetch_tidy.motion.ik import ArmIK
+from fetch_tidy.motion.ik import READY_SEED, ArmIK
 from fetch_tidy.motion.planner import MotionPlanner, PlannerConfig
 
 

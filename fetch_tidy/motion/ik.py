@@ -14,6 +14,8 @@ from fetch_tidy.scene.fetch_robot import fetch_spec
 
 #: Gripper pointing straight down (its x axis along world -z), fingers closing along world y.
 TOP_DOWN_QUAT = np.array([np.sqrt(0.5), 0.0, np.sqrt(0.5), 0.0])
+#: IK seed of the ``ready`` arm pose (torso + arm), elbow up.
+READY_SEED = np.array([0.2, 0.0, 0.6, 0.0, 1.5, 0.0, 1.0, 0.0])
 
 
 @dataclass(frozen=True)
