@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import numpy as np
@@ -12,11 +13,13 @@ from fetch_tidy.errors import ConfigError
 from fetch_tidy.scene.catalog import SEG_BACKGROUND, SEG_ROBOT, SEG_TABLE
 
 
+@functools.cache
 def palette() -> np.ndarray:
-    """The one colour table of id masks (256, 3) uint8: background black, table grey, robot blue,
-    every other id its own fixed colour."""
+    """The one colour table of id masks (256, 3) uint8, made once (read-only): background black,
+    table grey, robot blue, every other id its own fixed colour."""
     colors = np.random.default_rng(7).integers(60, 255, (256, 3)).astype(np.uint8)
     colors[SEG_BACKGROUND], colors[SEG_TABLE], colors[SEG_ROBOT] = (0, 0, 0), (90, 90, 90), (40, 40, 160)
+    colors.flags.writeable = False
     return colors
 
 
