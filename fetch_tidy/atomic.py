@@ -9,6 +9,7 @@ it is damaged instead of raising a bare ``JSONDecodeError``.
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
 import os
 import tempfile
@@ -60,6 +61,15 @@ def write_text(target: str | Path, text: str) -> None:
 def write_json(target: str | Path, data: Any, indent: int | None = 1) -> None:
     """Write ``data`` as JSON to ``target`` atomically."""
     write_text(target, json.dumps(data, indent=indent) + ("\n" if indent is not None else ""))
+
+
+def file_sha256(path: str | Path) -> str:
+    """SHA-256 of a file, hex (read in 1 MiB blocks): how files written here are verified later."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
 
 
 def read_json(path: str | Path, what_to_do: str = "delete it and rerun") -> Any:

@@ -22,7 +22,6 @@ Arrays of a shard (K pairs, V views, H x W images, N = max objects; ``scene`` is
 
 from __future__ import annotations
 
-import hashlib
 import os
 import zipfile
 import zlib
@@ -31,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from fetch_tidy.atomic import atomic_path, read_json, write_json
+from fetch_tidy.atomic import atomic_path, file_sha256, read_json, write_json
 from fetch_tidy.errors import ConfigError, StateFileError
 
 MANIFEST = "manifest.json"
@@ -84,15 +83,6 @@ def read_manifest(root: str | Path) -> dict[str, Any]:
     if not isinstance(manifest, dict) or "generation" not in manifest:
         raise StateFileError(f"{path} is not a fetch-tidy dataset manifest; delete it and rerun data generate")
     return manifest
-
-
-def file_sha256(path: Path) -> str:
-    """SHA-256 of a file, hex."""
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 def intact_shard(root: Path, index: int, recorded: str | None) -> str | None:

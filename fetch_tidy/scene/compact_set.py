@@ -10,7 +10,6 @@ Model Set); the folder carries its credit in ``README.md``.
 
 from __future__ import annotations
 
-import hashlib
 import importlib.resources
 import shutil
 import tempfile
@@ -20,7 +19,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from fetch_tidy.atomic import write_json, write_text
+from fetch_tidy.atomic import file_sha256, read_json, write_json, write_text
 from fetch_tidy.errors import ObjectSetError
 from fetch_tidy.scene.catalog import OBJECT_NAMES
 from fetch_tidy.scene.ycb_folder import load_ycb_models
@@ -119,26 +118,20 @@ def _write_object(folder: Path, name: str, model: Any, source: Path) -> dict[str
         "mass_kg": model.mass,
         "collision": {"type": collision.type, "pos": list(collision.pos), "size": list(collision.size)},
         "footprint_centred": True,
-        "sha256": {mesh: _sha256(folder / mesh), texture: _sha256(folder / texture)},
+        "sha256": {mesh: file_sha256(folder / mesh), texture: file_sha256(folder / texture)},
     }
 
 
 def verify_compact_set(folder: Path) -> list[str]:
     """Files of ``folder`` whose SHA-256 differs from its ``objects.json`` (empty when all are intact)."""
-    from fetch_tidy.atomic import read_json
-
     index = read_json(folder / "objects.json", "reinstall fetch-tidy or rebuild it with fetch-tidy assets compact")
     bad = []
     for entry in index["objects"].values():
         for rel, digest in entry.get("sha256", {}).items():
             path = folder / rel
-            if not path.is_file() or _sha256(path) != digest:
+            if not path.is_file() or file_sha256(path) != digest:
                 bad.append(rel)
     return bad
-
-
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 def _check_loads(folder: Path) -> None:

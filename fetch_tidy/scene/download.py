@@ -11,7 +11,6 @@ are recorded in ``out/downloads.json``.
 
 from __future__ import annotations
 
-import hashlib
 import os
 import shutil
 import tarfile
@@ -24,7 +23,7 @@ from pathlib import Path
 import cv2
 from tqdm import tqdm
 
-from fetch_tidy.atomic import read_json, write_json
+from fetch_tidy.atomic import file_sha256, read_json, write_json
 from fetch_tidy.errors import DownloadError, ObjectSetError
 from fetch_tidy.scene.catalog import validate_names
 from fetch_tidy.scene.meshes import load_mesh_arrays
@@ -91,7 +90,7 @@ def _fetch(url: str, name: str, out: Path, known: tuple[int, str] | None, timeou
                 shutil.copyfileobj(resp, fh)
         except OSError as exc:
             raise DownloadError(f"could not fetch {url}: {exc}") from None
-        size, digest = archive.stat().st_size, _sha256(archive)
+        size, digest = archive.stat().st_size, file_sha256(archive)
         if known is not None and known != (size, digest):
             raise DownloadError(
                 f"{url} is {size} bytes with SHA-256 {digest[:12]}..., expected {known[0]} bytes "
@@ -112,13 +111,17 @@ def _fetch(url: str, name: str, out: Path, known: tuple[int, str] | None, timeou
     return size, digest
 
 
+#: Files of an official YCB object folder (``NAME/google_16k/``) that fetch-tidy reads.
+NEEDED = ("textured.obj", "texture_map.png")
+
+
 def _complete(folder: Path) -> bool:
-    return (folder / "textured.obj").is_file() and (folder / "texture_map.png").is_file()
+    return all((folder / f).is_file() for f in NEEDED)
 
 
 def _check_object(folder: Path, url: str, name: str) -> None:
     """Refuse an unpacked object whose mesh MuJoCo cannot read or whose texture does not decode."""
-    for needed in ("textured.obj", "texture_map.png"):
+    for needed in NEEDED:
         if not (folder / needed).is_file():
             raise DownloadError(f"{url} does not hold {name}/google_16k/{needed}; nothing was kept")
     try:
@@ -127,14 +130,6 @@ def _check_object(folder: Path, url: str, name: str) -> None:
         raise DownloadError(f"{url}: {exc}; nothing was kept") from None
     if cv2.imread(str(folder / "texture_map.png"), cv2.IMREAD_COLOR) is None:
         raise DownloadError(f"{url}: texture_map.png is not a readable image; nothing was kept")
-
-
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with path.open("rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 def _safe_extract(tar: tarfile.TarFile, dest: Path) -> None:
