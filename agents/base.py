@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
-from fetch_tidy.agents.pick_place import MoveReport
+from fetch_tidy.agents.skills.pick_place import MoveReport
 from fetch_tidy.envs.config import FetchTidyConfig
 from fetch_tidy.motion.planner import PlanResult
 
@@ -20,6 +20,33 @@ def episode_steps(n_objects: int, env_kwargs: dict[str, Any]) -> int:
     return int(SIM_SECONDS_PER_OBJECT / FetchTidyConfig.from_kwargs(**settings).control_dt) * n_objects
 
 
+@dataclass(frozen=True)
+class PerceptionRecord:
+    """What an agent that perceives saw and aimed for at the start of an episode (JSON-able).
+
+    Attributes:
+        perceived_objects: the class of each object it read on the table.
+        initial_poses: their (x, y, yaw), as it read them.
+        goal_found: it found objects in its imagined goal.
+        goal_count_consistent: the imagined goal held the objects it read on the table.
+        goal_fixes: the repairs made to the imagined goal's objects.
+        targets: the target (x, y, yaw) it chose for each object it read.
+        objects_without_target: how many of them got no target (they stay).
+        setup_s / perception_s / imagination_s: wall seconds of each step.
+    """
+
+    perceived_objects: list[str]
+    initial_poses: list[list[float]]
+    goal_found: bool
+    goal_count_consistent: bool
+    goal_fixes: list[str]
+    targets: list[list[float]]
+    objects_without_target: int
+    setup_s: float
+    perception_s: float
+    imagination_s: float
+
+
 @dataclass
 class EpisodeReport:
     """What an agent did in one episode.
@@ -32,7 +59,7 @@ class EpisodeReport:
         other_plans: planning queries outside the moves (e.g. the final retract).
         truncated: the env truncated the episode (time limit or unstable physics).
         gave_up: why the agent stopped before every object was at its goal ("" otherwise).
-        extra: what an agent reports beyond the moves (e.g. what it perceived and imagined), JSON-able.
+        perception: what an agent that perceives saw and aimed for (None for the oracle).
     """
 
     moves: list[MoveReport] = field(default_factory=list)
@@ -42,7 +69,7 @@ class EpisodeReport:
     other_plans: list[PlanResult] = field(default_factory=list)
     truncated: bool = False
     gave_up: str = ""
-    extra: dict[str, Any] = field(default_factory=dict)
+    perception: PerceptionRecord | None = None
 
     @property
     def plans(self) -> list[PlanResult]:

@@ -9,7 +9,7 @@ the table plane. It
 2. imagines the tidy table from the same image (:mod:`fetch_tidy.imagine`);
 3. reads a target pose per object from the imagined goal mask, repairing a goal that holds other
    objects than the table (:mod:`fetch_tidy.perception.matching`);
-4. tidies with the motion stack, the same move loop as the oracle (:mod:`fetch_tidy.agents.tidy_loop`),
+4. tidies with the motion stack, the same move loop as the oracle (:mod:`fetch_tidy.agents.skills.tidy_loop`),
    looking again with the camera before each decision (objects the arm hides keep their last pose;
    the held object follows the hand).
 
@@ -29,13 +29,15 @@ import numpy as np
 import numpy.typing as npt
 
 from fetch_tidy import checks
-from fetch_tidy.agents.base import EpisodeReport
+from fetch_tidy.agents.base import EpisodeReport, PerceptionRecord
 from fetch_tidy.agents.estimators import ESTIMATORS, GoalView, TargetReader
-from fetch_tidy.agents.executor import ArmExecutor
 from fetch_tidy.agents.imaginers import IMAGINERS, ImaginerRequest, make_imaginer
-from fetch_tidy.agents.pick_place import MoveReport, PickPlace
+from fetch_tidy.agents.privileged import GroundTruth
 from fetch_tidy.agents.registry import AgentEntry, loop_settings
-from fetch_tidy.agents.tidy_loop import LoopConfig, run_moves
+from fetch_tidy.agents.skills.executor import ArmExecutor
+from fetch_tidy.agents.skills.pick_place import MoveReport, PickPlace
+from fetch_tidy.agents.skills.robot import Robot, SimRobot
+from fetch_tidy.agents.skills.tidy_loop import LoopConfig, run_moves
 from fetch_tidy.assignment import match_within_classes
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.geometry import quat_yaw, yaw_quat
@@ -144,10 +146,10 @@ class ImaginedGoalAgent:
         self.last: Imagination | None = None
 
     # ------------------------------------------------------------ building
-    def _build_imaginer(self, core: Any) -> Any:
+    def _build_imaginer(self, robot: Robot) -> Any:
         if self._imaginer is not None:
             return self._imaginer
-        cfg, c = self.config, core.config
+        cfg, c = self.config, robot.config
         env = {k: getattr(c, k) for k in ("object_set", "ycb_dir", "cache_dir", "texture_size", "mesh_faces", "table")}
         request = ImaginerRequest(cfg.weights, cfg.style, env, view=cfg.camera, max_objects=c.max_objects)
         self._imaginer = make_imaginer(cfg.imaginer, request)
@@ -159,6 +161,20 @@ class ImaginedGoalAgent:
             self._imaginer.close()
             self._imaginer = None
 
+    def _eyes(self, robot: Robot, imaginer: Any) -> _Eyes:
+        """The camera, its images and the table reader of this episode."""
+        cfg = self.config
+        w, h = imaginer.size
+        cam = robot.camera(cfg.camera, w, h)
+        if self._shapes is None:
+            self._shapes = model_shapes(robot.scene)  # the object models the robot knows
+        dw, dh = cfg.depth_size
+        depth_cam = robot.camera(cfg.camera, dw, dh) if cfg.depth else None
+        reader = TableReader(
+            imaginer.segment_rgb, cam, robot.config.table, imaginer.object_area, self._shapes, depth_cam
+        )
+        return _Eyes(robot, cfg.camera, (w, h), cfg.depth_size if cfg.depth else None, cam, reader)
+
     # ------------------------------------------------------------- episode
     def run_episode(
         self,
@@ -167,43 +183,29 @@ class ImaginedGoalAgent:
         on_step: Callable[[dict[str, Any], dict[str, Any]], None] | None = None,
     ) -> EpisodeReport:
         """Tidy the table of the episode ``env`` was just reset to (``obs`` is not read)."""
-        core = env.unwrapped
+        robot = SimRobot(env, on_step)
+        truth = GroundTruth.of(env) if self.config.initial_poses == "simulator" else None
+        return self.tidy(robot, truth)
+
+    def tidy(self, robot: Robot, truth: GroundTruth | None = None) -> EpisodeReport:
+        """Tidy the table ``robot`` stands at, toward the goal it imagines; ``truth`` (the
+        ``initial_poses="simulator"`` variant only) gives the object classes and initial poses."""
         cfg = self.config
-        table = core.config.table
+        table = robot.config.table
         report = EpisodeReport()
         t0 = time.perf_counter()
-        imaginer = self._build_imaginer(core)
-        w, h = imaginer.size
-        cam_id = core.scene.camera_ids[cfg.camera]
-        cam = Camera.of(core.model, core.data, cam_id, w, h)
-        if self._shapes is None:
-            self._shapes = model_shapes(core.scene)  # the object models the robot knows
-        dw, dh = cfg.depth_size
-        reader = TableReader(
-            imaginer.segment_rgb,
-            cam,
-            table,
-            imaginer.object_area,
-            self._shapes,
-            Camera.of(core.model, core.data, cam_id, dw, dh) if cfg.depth else None,
-        )
-        est = reader.image  # reads the imagined goal mask, seen by the same camera
-
-        def look() -> tuple[npt.NDArray[np.uint8], npt.NDArray[np.float32] | None]:
-            rgb = np.asarray(core.render_images(cfg.camera, w, h, ("rgb",))["rgb"])
-            depth = core.render_images(cfg.camera, dw, dh, ("depth",))["depth"] if cfg.depth else None
-            return rgb, depth
-
-        rgb, depth = look()
+        imaginer = self._build_imaginer(robot)
+        eyes = self._eyes(robot, imaginer)
+        rgb, depth = eyes.look()
         t_build = time.perf_counter() - t0
         # 1. the objects on the table
         t1 = time.perf_counter()
-        seg, found = reader.read(rgb, depth)
-        if cfg.initial_poses == "simulator":
-            names = list(core.object_names)
-            initial = np.array([(p[0], p[1], quat_yaw(p[3:])) for p in core.object_poses()]).reshape(-1, 3)
+        seg, found = eyes.reader.read(rgb, depth)
+        if truth is not None:
+            names = list(truth.names)
+            initial = np.array([(p[0], p[1], quat_yaw(p[3:])) for p in truth.poses()]).reshape(-1, 3)
         else:
-            found = found[: core.config.max_objects]
+            found = found[: robot.config.max_objects]
             names = [e.name for e in found]
             initial = np.array([e.pose for e in found]).reshape(-1, 3)
         t_perceive = time.perf_counter() - t1
@@ -212,77 +214,120 @@ class ImaginedGoalAgent:
         goal = imaginer.imagine(rgb)
         t_imagine = time.perf_counter() - t2
         counts = dict(Counter(names))
-        style = TidyStyle(arrangement=cfg.style)
         if self._targets is None:
             self._targets = ESTIMATORS.get(cfg.estimator).make(cfg.weights)
-        targets = self._targets.read(GoalView(goal, imaginer, cam, est, table, counts, style))
+        view = GoalView(goal, imaginer, eyes.cam, eyes.reader.image, table, counts, TidyStyle(arrangement=cfg.style))
+        targets = self._targets.read(view)
         goals = assign_targets(names, initial[:, :2], targets)
         no_target = np.isnan(goals).any(axis=1)
         goals[no_target] = initial[no_target]  # nothing to aim for: it stays
         self.last = Imagination(rgb, seg, goal.tidy_mask, goal.tidy_rgb, names, initial, targets, goals)
-        report.extra = {
-            "perceived_objects": names,
-            "initial_poses": np.round(initial, 4).tolist(),
-            "goal_found": targets.found,
-            "goal_count_consistent": targets.count_consistent,
-            "goal_fixes": targets.fixes,
-            "targets": np.round(goals, 4).tolist(),
-            "objects_without_target": int(no_target.sum()),
-            "setup_s": round(t_build, 3),
-            "perception_s": round(t_perceive, 3),
-            "imagination_s": round(t_imagine, 3),
-        }
+        report.perception = PerceptionRecord(
+            perceived_objects=names,
+            initial_poses=np.round(initial, 4).tolist(),
+            goal_found=targets.found,
+            goal_count_consistent=targets.count_consistent,
+            goal_fixes=list(targets.fixes),
+            targets=np.round(goals, 4).tolist(),
+            objects_without_target=int(no_target.sum()),
+            setup_s=round(t_build, 3),
+            perception_s=round(t_perceive, 3),
+            imagination_s=round(t_imagine, 3),
+        )
         if not names:
             report.gave_up = "saw no objects on the table"
             return report
         # 4. tidy, looking again before each decision
-        belief = np.array([[x, y, table.height, *yaw_quat(yaw)] for x, y, yaw in initial])
-        lost = np.zeros(len(names), bool)
-        executor = ArmExecutor(env, on_step)
         if self._ik is None:
             self._ik = ArmIK()
-        skill: PickPlace | None = None
-
-        def perceive() -> npt.NDArray[np.float64]:
-            held = None if skill is None else skill.holding
-            if held is None:
-                seen = reader.read(*look(), counts)[1]
-                _update(belief, lost, names, seen, table.height, cfg.track_gate, cfg.min_iou)
-                return belief.copy()
-            # The object in the hand: where the grasp put it, turned as the camera sees it from
-            # above (the top-down map keeps its footprint while it is lifted). Without depth the
-            # skill tracks it from the grasp alone (track_held), so there is nothing to look at.
-            out = belief.copy()
-            if cfg.depth:
-                assert skill is not None
-                tracked = skill.held_pose()
-                assert tracked is not None
-                out[held] = tracked
-                seen = reader.read(*look(), counts, resting=False)[1]
-                _see_held(out, held, names[held], seen, HELD_GATE, cfg.min_iou)
-            return out
-
-        def after_move(result: MoveReport) -> None:
-            if result.placed:
-                x, y, yaw = result.target
-                belief[result.slot] = (x, y, table.height, *yaw_quat(yaw))
-            elif result.executed:
-                lost[result.slot] = True  # it may have fallen anywhere: the next look finds it
-
+        tracker = _Tracker(eyes, names, initial, counts, table.height, cfg)
         skill = PickPlace(
-            executor,
-            perceive,
+            ArmExecutor(robot),
+            tracker.perceive,
+            names,
             cfg.loop.skill,
             self.seed,
             self._ik,
-            names=names,
-            scene=core.scene.believed(names),
+            scene=robot.scene.believed(names),
             track_held=not cfg.depth,
         )
-        home = core.scene.home_qpos[core.scene.qpos_planning]
+        tracker.skill = skill
+        home = robot.scene.home_qpos[robot.scene.qpos_planning]
         goal_list = [(float(g[0]), float(g[1]), float(g[2])) for g in goals]
-        run_moves(skill, names, perceive, goal_list, table, cfg.loop, home, report, after_move)
+        run_moves(skill, names, tracker.perceive, goal_list, table, cfg.loop, home, report, tracker.after_move)
         return report
+
+
+@dataclass
+class _Eyes:
+    """The agent's camera in one episode: its images, its calibration, the table reader on them."""
+
+    robot: Robot
+    camera: str
+    size: tuple[int, int]
+    depth_size: tuple[int, int] | None  # None: RGB only
+    cam: Camera
+    reader: TableReader
+
+    def look(self) -> tuple[npt.NDArray[np.uint8], npt.NDArray[np.float32] | None]:
+        """An RGB image and, with depth, a depth image."""
+        w, h = self.size
+        rgb = np.asarray(self.robot.images(self.camera, w, h, ("rgb",))["rgb"])
+        if self.depth_size is None:
+            return rgb, None
+        dw, dh = self.depth_size
+        return rgb, self.robot.images(self.camera, dw, dh, ("depth",))["depth"]
+
+
+class _Tracker:
+    """The believed poses of the episode's objects, kept up to date from the camera.
+
+    Objects the arm hides keep their last pose; the held object follows the hand; an object a
+    move lost (dropped, pushed) is found again by the next look.
+    """
+
+    def __init__(
+        self,
+        eyes: _Eyes,
+        names: list[str],
+        initial: npt.NDArray[np.float64],
+        counts: dict[str, int],
+        z: float,
+        config: ImaginedConfig,
+    ) -> None:
+        self.eyes, self.names, self.counts, self.z, self.config = eyes, names, counts, z, config
+        self.belief = np.array([[x, y, z, *yaw_quat(yaw)] for x, y, yaw in initial])
+        self.lost = np.zeros(len(names), bool)
+        self.skill: PickPlace | None = None  # set once the skill is built (it asks for poses)
+
+    def perceive(self) -> npt.NDArray[np.float64]:
+        """The believed poses (n, 7), after a fresh look."""
+        cfg, reader = self.config, self.eyes.reader
+        held = None if self.skill is None else self.skill.holding
+        if held is None:
+            seen = reader.read(*self.eyes.look(), self.counts)[1]
+            _update(self.belief, self.lost, self.names, seen, self.z, cfg.track_gate, cfg.min_iou)
+            return self.belief.copy()
+        # The object in the hand: where the grasp put it, turned as the camera sees it from
+        # above (the top-down map keeps its footprint while it is lifted). Without depth the
+        # skill tracks it from the grasp alone (track_held), so there is nothing to look at.
+        out = self.belief.copy()
+        if cfg.depth:
+            assert self.skill is not None
+            tracked = self.skill.held_pose()
+            assert tracked is not None
+            out[held] = tracked
+            seen = reader.read(*self.eyes.look(), self.counts, resting=False)[1]
+            _see_held(out, held, self.names[held], seen, HELD_GATE, cfg.min_iou)
+        return out
+
+    def after_move(self, result: MoveReport) -> None:
+        """A placed object is believed at its target; one a failed move touched is lost until seen."""
+        if result.placed:
+            x, y, yaw = result.target
+            self.belief[result.slot] = (x, y, self.z, *yaw_quat(yaw))
+        elif result.executed:
+            self.lost[result.slot] = True  # it may have fallen anywhere: the next look finds it
 
 
 def _update(

@@ -6,10 +6,12 @@ from collections.abc import Callable
 from typing import Any
 
 from fetch_tidy.agents.base import EpisodeReport
-from fetch_tidy.agents.executor import ArmExecutor
-from fetch_tidy.agents.pick_place import PickPlace
+from fetch_tidy.agents.privileged import GroundTruth
 from fetch_tidy.agents.registry import AgentEntry, loop_settings
-from fetch_tidy.agents.tidy_loop import LoopConfig, run_moves
+from fetch_tidy.agents.skills.executor import ArmExecutor
+from fetch_tidy.agents.skills.pick_place import PickPlace
+from fetch_tidy.agents.skills.robot import SimRobot
+from fetch_tidy.agents.skills.tidy_loop import LoopConfig, run_moves
 from fetch_tidy.motion.ik import ArmIK
 
 #: The oracle's settings are the move loop's.
@@ -42,15 +44,14 @@ class OracleGoalAgent:
         on_step: Callable[[dict[str, Any], dict[str, Any]], None] | None = None,
     ) -> EpisodeReport:
         """Tidy the table of the episode ``env`` was just reset to."""
-        core = env.unwrapped
-        executor = ArmExecutor(env, on_step)
+        truth = GroundTruth.of(env)
+        robot = SimRobot(env, on_step)
         if self._ik is None:
             self._ik = ArmIK()
-        skill = PickPlace(executor, core.object_poses, self.config.skill, self.seed, self._ik)
-        goals = [(float(g[0]), float(g[1]), float(g[2])) for g in core.goal_poses]
+        skill = PickPlace(ArmExecutor(robot), truth.poses, truth.names, self.config.skill, self.seed, self._ik)
         report = EpisodeReport()
-        home = core.scene.home_qpos[core.scene.qpos_planning]
-        run_moves(skill, core.object_names, core.object_poses, goals, core.config.table, self.config, home, report)
+        home = robot.scene.home_qpos[robot.scene.qpos_planning]
+        run_moves(skill, truth.names, truth.poses, truth.goals, robot.config.table, self.config, home, report)
         return report
 
 

@@ -1,7 +1,7 @@
 """The agents the benchmark, the CLI and the demo can run, by name: one registration each.
 
 An agent is one file that defines an :class:`AgentEntry` (how to make its settings
-from a :class:`~fetch_tidy.agents.benchmark.BenchmarkConfig`, the agent from
+from a :class:`~fetch_tidy.agents.harness.benchmark.BenchmarkConfig`, the agent from
 them, and a label), plus one line below, or an entry point of the group
 ``fetch_tidy.agents`` in another package (see :mod:`fetch_tidy.registry`).
 """
@@ -44,8 +44,8 @@ AGENTS.register("imagined", "fetch_tidy.agents.imagined:ENTRY")
 
 def loop_settings(cfg: Any) -> Any:
     """The move loop's settings a benchmark config asks for (grasp mode, planner)."""
-    from fetch_tidy.agents.pick_place import PickPlaceConfig
-    from fetch_tidy.agents.tidy_loop import LoopConfig
+    from fetch_tidy.agents.skills.pick_place import PickPlaceConfig
+    from fetch_tidy.agents.skills.tidy_loop import LoopConfig
     from fetch_tidy.motion.planner import PlannerConfig
 
     return LoopConfig(skill=PickPlaceConfig(grasp=cfg.grasp, planner=PlannerConfig(planner=cfg.planner)))

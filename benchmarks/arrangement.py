@@ -16,7 +16,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import machine, mark, replace_section  # noqa: E402
 
-from fetch_tidy.agents.benchmark import BenchmarkConfig, run_benchmark  # noqa: E402
+from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, run_benchmark  # noqa: E402
 
 BARS = {"success": 0.90, "placement": 0.98, "plan_median_ms": 30.0, "plan_p95_ms": 300.0, "wall_6_s": 60.0}
 

@@ -19,7 +19,7 @@ from typing import Any
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import machine, mark, replace_section  # noqa: E402
 
-from fetch_tidy.agents.benchmark import BenchmarkConfig, run_benchmark  # noqa: E402
+from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, run_benchmark  # noqa: E402
 
 BARS = {"success": 0.80, "gap": 0.10, "target_m": 0.02, "wall_s": 90.0}
 

@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from fetch_tidy.agents.benchmark import BenchmarkConfig, run_benchmark
+from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, run_benchmark
 from fetch_tidy.cli import main
 from fetch_tidy.errors import ConfigError, ObjectSetError, UnknownNameError
 

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from fetch_tidy.agents.imagined import ImaginedConfig, ImaginedGoalAgent
-from fetch_tidy.agents.pick_place import PickPlaceConfig
-from fetch_tidy.agents.tidy_loop import LoopConfig
+from fetch_tidy.agents.skills.pick_place import PickPlaceConfig
+from fetch_tidy.agents.skills.tidy_loop import LoopConfig
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.judge import judge_arrangement
 
@@ -90,8 +90,8 @@ def test_the_agent_tidies_a_real_table_without_the_goal_or_the_object_state(epis
     core, names, goals, report, _ = episode
     verdict = judge_arrangement(names, core.object_poses(), goals, core.config.table)
     assert verdict.success, [(m.name, m.reason) for m in report.moves if not m.placed]
-    assert sorted(report.extra["perceived_objects"]) == sorted(names)
-    assert report.extra["goal_count_consistent"]
+    assert sorted(report.perception.perceived_objects) == sorted(names)
+    assert report.perception.goal_count_consistent
 
 
 def test_its_targets_come_from_the_imagined_image_and_are_near_the_canonical_goal(episode):

@@ -68,16 +68,43 @@ def test_the_torch_code_does_not_import_the_scene_builder():
     assert not bad, "\n".join(bad)
 
 
-SKILLS = ("executor.py", "pick_place.py", "move_poses.py", "tidy_loop.py")
+SKILLS = ROOT / "agents" / "skills"
 
 
 def test_skills_never_import_the_env_module():
-    """The skills act through the env's step (and the executor's attach); constants they share live in
-    the library (e.g. the IK seed of the ready pose), not in the env module."""
+    """The skills act through the robot interface; constants they share live in the library (e.g.
+    the IK seed of the ready pose), not in the env module."""
     bad = []
-    for name in SKILLS:
-        tree = ast.parse((ROOT / "agents" / name).read_text())
+    for path in sorted(SKILLS.glob("*.py")):
+        tree = ast.parse(path.read_text())
         for node in tree.body:  # imports under `if TYPE_CHECKING:` are types only
             if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("fetch_tidy.envs"):
-                bad.append(f"{name} imports {node.module}")
+                bad.append(f"{path.name} imports {node.module}")
+    assert not bad, "\n".join(bad)
+
+
+#: Where an agent may reach the simulator: the robot interface's sim implementation, the oracle's door.
+DOORS = (SKILLS / "robot.py", ROOT / "agents" / "privileged.py")
+
+
+def test_agents_touch_the_simulator_only_through_the_robot_and_the_oracle_door():
+    """Agents and skills never read ``env.unwrapped``; the harness (it judges) is exempt."""
+    bad = []
+    for path in sorted((ROOT / "agents").rglob("*.py")):
+        if path in DOORS or path.is_relative_to(ROOT / "agents" / "harness"):
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Attribute) and node.attr == "unwrapped":
+                bad.append(f"{path.relative_to(ROOT)}:{node.lineno} reads .unwrapped")
+    assert not bad, "\n".join(bad)
+
+
+def test_the_harness_is_imported_by_no_agent_or_skill():
+    bad = []
+    for path in sorted((ROOT / "agents").rglob("*.py")):
+        if path.is_relative_to(ROOT / "agents" / "harness"):
+            continue
+        bad += [
+            f"{path.relative_to(ROOT)} imports {m}" for m in _imports(path) if m.startswith("fetch_tidy.agents.harness")
+        ]
     assert not bad, "\n".join(bad)

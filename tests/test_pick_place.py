@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fetch_tidy.agents.executor import ArmExecutor
 from fetch_tidy.agents.oracle import OracleConfig, OracleGoalAgent
-from fetch_tidy.agents.pick_place import PickPlace, PickPlaceConfig
+from fetch_tidy.agents.skills.executor import ArmExecutor
+from fetch_tidy.agents.skills.pick_place import PickPlace, PickPlaceConfig
+from fetch_tidy.agents.skills.robot import SimRobot
 from fetch_tidy.envs import FetchTidyEnv
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.judge import judge_arrangement
@@ -31,7 +32,8 @@ def _carry(env, grasp):
         if obj[2] > table + 0.03:  # off the table: only the hand can hold it up
             held.append((obj[:3] - grip, env.data.eq_active.copy()))
 
-    skill = PickPlace(ArmExecutor(env, on_step), env.object_poses, PickPlaceConfig(grasp=grasp))
+    robot = SimRobot(env, on_step)
+    skill = PickPlace(ArmExecutor(robot), env.object_poses, env.object_names, PickPlaceConfig(grasp=grasp))
     target = (0.62, -0.25, 0.0)
     report = skill.move(0, target)
     return report, held, target

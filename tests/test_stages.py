@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fetch_tidy.agents.stages import Failure, FailureStage, cause_stage, diagnose, failure_cause, stage_record
+from fetch_tidy.agents.base import PerceptionRecord
+from fetch_tidy.agents.harness.stages import Failure, FailureStage, cause_stage, diagnose, failure_cause, stage_record
 
 NAMES = ["004_sugar_box", "004_sugar_box", "007_tuna_fish_can"]
 
@@ -85,17 +86,20 @@ def test_stage_record_matches_within_classes_and_counts_misses():
     initial = np.zeros((3, 7))
     initial[:, :3] = [[0.5, 0.1, 0.42], [0.6, -0.1, 0.42], [0.7, 0.0, 0.42]]
     goals = np.array([[0.5, 0.2, 0.0], [0.5, 0.3, 0.0], [0.6, 0.0, 0.0]])
-    extra = {
-        "perceived_objects": ["004_sugar_box", "004_sugar_box"],  # the tuna can was missed
+    seen = PerceptionRecord(
+        perceived_objects=["004_sugar_box", "004_sugar_box"],  # the tuna can was missed
         # the two sugar boxes in the other order, 1 cm and 2 cm off: matched within the class
-        "initial_poses": [[0.61, -0.1, 0.0], [0.5, 0.12, 0.0]],
-        "targets": [[0.5, 0.3, 0.0], [0.5, 0.24, 0.0]],
-        "goal_count_consistent": False,
-        "goal_fixes": ["added 007_tuna_fish_can"],
-        "imagination_s": 0.1,
-        "perception_s": 0.2,
-    }
-    rec = stage_record(NAMES, extra, initial, goals)
+        initial_poses=[[0.61, -0.1, 0.0], [0.5, 0.12, 0.0]],
+        goal_found=True,
+        goal_count_consistent=False,
+        goal_fixes=["added 007_tuna_fish_can"],
+        targets=[[0.5, 0.3, 0.0], [0.5, 0.24, 0.0]],
+        objects_without_target=0,
+        setup_s=0.0,
+        perception_s=0.2,
+        imagination_s=0.1,
+    )
+    rec = stage_record(NAMES, seen, initial, goals)
     assert not rec["perceived_counts_correct"] and rec["objects_missed"] == 1
     assert sorted(rec["initial_position_error_m"]) == pytest.approx([0.01, 0.02])
     assert sorted(rec["target_position_error_m"]) == pytest.approx([0.0, 0.04])

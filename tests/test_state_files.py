@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 from conftest import TINY_SETTINGS
 
-from fetch_tidy.agents.benchmark import BenchmarkConfig, run_benchmark
+from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, run_benchmark
 from fetch_tidy.atomic import atomic_path, read_json
 from fetch_tidy.data.dataset import PairDataset
 from fetch_tidy.data.generate import GenerateConfig, generate

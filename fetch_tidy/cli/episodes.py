@@ -84,7 +84,7 @@ def _cmd_info(args: argparse.Namespace) -> int:
 
 
 def _cmd_benchmark(args: argparse.Namespace) -> int:
-    from fetch_tidy.agents.benchmark import BenchmarkConfig, run_benchmark
+    from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, run_benchmark
 
     cfg = BenchmarkConfig(
         agent=args.agent,
@@ -124,7 +124,7 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from fetch_tidy.agents.demo import run_demo
+    from fetch_tidy.agents.harness.demo import run_demo
     from fetch_tidy.agents.imagined import ImaginedConfig
 
     config = ImaginedConfig(imaginer=args.imaginer, style=args.style)
@@ -153,7 +153,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _cmd_tidy(args: argparse.Namespace) -> int:
-    from fetch_tidy.agents.benchmark import BenchmarkConfig, run_one
+    from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, run_one
 
     n = args.n_objects
     cfg = BenchmarkConfig(
@@ -196,7 +196,7 @@ def add_parsers(sub: Any) -> None:
 
     from fetch_tidy.agents.estimators import ESTIMATORS
     from fetch_tidy.agents.imagined import INITIAL_POSES
-    from fetch_tidy.agents.pick_place import GRASP_MODES
+    from fetch_tidy.agents.skills.pick_place import GRASP_MODES
     from fetch_tidy.agents.registry import AGENTS
     from fetch_tidy.motion.planner import PLANNERS
 

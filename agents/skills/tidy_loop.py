@@ -14,8 +14,8 @@ import numpy as np
 import numpy.typing as npt
 
 from fetch_tidy.agents.base import EpisodeReport
-from fetch_tidy.agents.executor import EpisodeTruncated
-from fetch_tidy.agents.pick_place import MoveReport, PickPlace, PickPlaceConfig
+from fetch_tidy.agents.skills.executor import EpisodeTruncated
+from fetch_tidy.agents.skills.pick_place import MoveReport, PickPlace, PickPlaceConfig
 from fetch_tidy.errors import ConfigError, SceneError
 from fetch_tidy.geometry import quat_yaw
 from fetch_tidy.motion.ordering import Move, at_goal, buffer_spot, next_move

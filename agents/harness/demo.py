@@ -17,9 +17,9 @@ import numpy as np
 import numpy.typing as npt
 
 from fetch_tidy.agents.base import episode_steps
+from fetch_tidy.agents.harness.progress import EpisodeProgress
+from fetch_tidy.agents.harness.stages import judge_final
 from fetch_tidy.agents.imagined import Imagination, ImaginedConfig, ImaginedGoalAgent
-from fetch_tidy.agents.progress import EpisodeProgress
-from fetch_tidy.agents.stages import judge_final
 from fetch_tidy.data.sheet import colorize
 from fetch_tidy.video import write_mp4
 
@@ -110,6 +110,7 @@ def run_demo(
             bar.close()
         wall = time.perf_counter() - t0
         names, _, verdict, tidy = judge_final(core)
+        seen = report.perception
         im = agent.last
         video = None
         if out is not None and im is not None:
@@ -129,8 +130,8 @@ def run_demo(
             placed=sum(o.placed for o in verdict.objects),
             wall_s=wall,
             sim_s=report.sim_time,
-            goal_count_consistent=bool(report.extra.get("goal_count_consistent")),
-            goal_fixes=list(report.extra.get("goal_fixes", [])),
+            goal_count_consistent=seen is not None and seen.goal_count_consistent,
+            goal_fixes=[] if seen is None else list(seen.goal_fixes),
             video=video,
             object_set=core.scene.library.describe(),
         )

@@ -13,7 +13,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from fetch_tidy.agents.pick_place import PLANNING_FAILED
+from fetch_tidy.agents.base import PerceptionRecord
+from fetch_tidy.agents.skills.pick_place import PLANNING_FAILED
 from fetch_tidy.assignment import match_within_classes
 from fetch_tidy.judge import POSITION_TOL, Verdict, judge_arrangement
 from fetch_tidy.tidiness import TidyVerdict, judge_tidiness
@@ -37,14 +38,14 @@ def matched_errors(
 
 
 def stage_record(
-    names: Sequence[str], extra: dict[str, Any], initial: npt.ArrayLike, goals: npt.ArrayLike
+    names: Sequence[str], seen: PerceptionRecord, initial: npt.ArrayLike, goals: npt.ArrayLike
 ) -> dict[str, Any]:
     """Per-stage facts of one episode: did perception count the table right and how far off were its
     initial poses; did the imagined goal hold the table's objects; how far were the targets the
     agent chose from the env's canonical goals."""
-    perceived = list(extra["perceived_objects"])
-    est = np.asarray(extra["initial_poses"], dtype=np.float64).reshape(-1, 3)
-    targets = np.asarray(extra["targets"], dtype=np.float64).reshape(-1, 3)
+    perceived = list(seen.perceived_objects)
+    est = np.asarray(seen.initial_poses, dtype=np.float64).reshape(-1, 3)
+    targets = np.asarray(seen.targets, dtype=np.float64).reshape(-1, 3)
     init = np.asarray(initial, dtype=np.float64).reshape(-1, 7)
     goal = np.asarray(goals, dtype=np.float64).reshape(-1, 3)
     init_err, missed = matched_errors(perceived, est[:, :2], names, init[:, :2])
@@ -54,11 +55,11 @@ def stage_record(
         "perceived_counts_correct": Counter(perceived) == Counter(names),
         "objects_missed": missed,
         "initial_position_error_m": [round(e, 5) for e in init_err],
-        "goal_count_consistent": bool(extra["goal_count_consistent"]),
-        "goal_fixes": list(extra["goal_fixes"]),
+        "goal_count_consistent": bool(seen.goal_count_consistent),
+        "goal_fixes": list(seen.goal_fixes),
         "target_position_error_m": [round(e, 5) for e in tgt_err],
-        "imagination_s": extra["imagination_s"],
-        "perception_s": extra["perception_s"],
+        "imagination_s": seen.imagination_s,
+        "perception_s": seen.perception_s,
     }
 
 

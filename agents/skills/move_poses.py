@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
@@ -23,9 +23,10 @@ from fetch_tidy.motion.grasps import (
 )
 from fetch_tidy.motion.ik import READY_SEED, ArmIK
 from fetch_tidy.scene.catalog import object_info
+from fetch_tidy.scene.table import Table
 
 if TYPE_CHECKING:
-    from fetch_tidy.agents.pick_place import PickPlaceConfig
+    from fetch_tidy.agents.skills.pick_place import PickPlaceConfig
 
 #: Clearance (metres) checked at the grasp and place poses, where the fingers work close to
 #: the table and neighbours (they get there on straight lines, not planned transits).
@@ -48,30 +49,29 @@ class MovePoses:
     """Solves and checks the poses of a move against the world the collision checker holds.
 
     Args:
-        core: the env (its table).
+        table: the table the objects stand on.
         ik: the arm's IK solver.
         checker: collision checker, synced by the caller to the believed world.
         config: the pick-and-place settings (lift, approach, place drop).
         joints: returns the robot's current torso + arm joint values.
+        names: the believed class of each object slot.
     """
 
     def __init__(
         self,
-        core: Any,
+        table: Table,
         ik: ArmIK,
         checker: CollisionChecker,
         config: PickPlaceConfig,
         joints: Callable[[], npt.NDArray[np.float64]],
-        names: Sequence[str] | None = None,
+        names: Sequence[str],
     ) -> None:
-        self.core = core
-        #: Believed class of each slot (default: the env's episode objects).
-        self.names = list(core.object_names if names is None else names)
+        self.names = list(names)
         self.ik = ik
         self.checker = checker
         self.config = config
         self.joints = joints
-        self.table = core.config.table
+        self.table = table
         #: Objects in the way of every grasp or place pose of the last impossible move (they could move away).
         self.last_blockers: set[int] = set()
 

@@ -25,7 +25,7 @@ from tqdm import tqdm
 
 from fetch_tidy import checks
 from fetch_tidy.agents.base import episode_steps
-from fetch_tidy.agents.progress import EpisodeProgress
+from fetch_tidy.agents.harness.progress import EpisodeProgress
 from fetch_tidy.agents.registry import AGENTS
 from fetch_tidy.atomic import read_json, write_json
 from fetch_tidy.errors import ConfigError, StateFileError
@@ -143,7 +143,7 @@ def run_one(cfg: BenchmarkConfig, index: int, video_path: str | None, progress: 
     """Run and judge episode ``index``; the per-episode record written to results.json.
 
     ``progress`` shows a bar of the episode (``fetch-tidy tidy``); benchmark workers run without."""
-    from fetch_tidy.agents.stages import failure_cause, judge_final, stage_record
+    from fetch_tidy.agents.harness.stages import failure_cause, judge_final, stage_record
     from fetch_tidy.video import write_mp4
 
     seed = cfg.episode_seed(index)
@@ -174,7 +174,8 @@ def run_one(cfg: BenchmarkConfig, index: int, video_path: str | None, progress: 
             bar.close()
         wall = time.perf_counter() - t0
         names, _, verdict, tidy = judge_final(core)
-        stages = stage_record(names, report.extra, initial, core.goal_poses) if report.extra else {}
+        seen = report.perception
+        stages = {} if seen is None else stage_record(names, seen, initial, core.goal_poses)
         if video_path is not None:
             frames.append(env.render())
             write_mp4(frames, video_path, fps=16)  # twice real time
@@ -275,7 +276,7 @@ def run_benchmark(cfg: BenchmarkConfig, out: str | Path, progress: bool = True) 
         "episodes": episodes,
     }
     write_json(out / "results.json", results)
-    from fetch_tidy.agents.report import write_report
+    from fetch_tidy.agents.harness.report import write_report
 
     write_report(results, out)
     return results
@@ -350,7 +351,7 @@ def _stage_summary(episodes: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 def _stage_name(cause: str) -> str:
-    from fetch_tidy.agents.stages import cause_stage
+    from fetch_tidy.agents.harness.stages import cause_stage
 
     stage = cause_stage(cause)
     return "" if stage is None else stage.value

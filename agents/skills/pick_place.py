@@ -11,8 +11,8 @@ import numpy.typing as npt
 
 from fetch_tidy import checks
 from fetch_tidy import constants as C
-from fetch_tidy.agents.executor import ArmExecutor
-from fetch_tidy.agents.move_poses import MovePoses
+from fetch_tidy.agents.skills.executor import ArmExecutor
+from fetch_tidy.agents.skills.move_poses import MovePoses
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.geometry import compose_pose, relative_pose
 from fetch_tidy.motion.collision import CollisionChecker
@@ -136,21 +136,21 @@ class PickPlace:
         self,
         executor: ArmExecutor,
         perceive: Callable[[], npt.NDArray[np.float64]],
+        names: Sequence[str],
         config: PickPlaceConfig | None = None,
         seed: int = 0,
         ik: ArmIK | None = None,
-        names: Sequence[str] | None = None,
         scene: Scene | None = None,
         track_held: bool = False,
     ) -> None:
         self.executor = executor
         self._perceive = perceive
         self.config = config or PickPlaceConfig()
-        self.core = executor.core
+        robot = executor.robot
         if scene is not None and self.config.grasp == "attach":
             raise ConfigError("grasp='attach' welds the env's own object slots; it needs the env's scene (scene=None)")
-        self.scene = self.core.scene if scene is None else scene
-        self.names = list(self.core.object_names if names is None else names)
+        self.scene = robot.scene if scene is None else scene
+        self.names = list(names)
         self.track_held = track_held
         self._held: tuple[int, npt.NDArray[np.float64], npt.NDArray[np.float64]] | None = None
         self.ik = ik or ArmIK()
@@ -164,7 +164,9 @@ class PickPlace:
         self._vmax = np.array([VELOCITY_LIMITS[n] for n in C.PLANNING_JOINTS])
         self._amax = np.array([ACCELERATION_LIMITS[n] for n in C.PLANNING_JOINTS])
         #: Grasp, place and lift poses of a move, solved and checked against the believed world.
-        self.poses = MovePoses(self.core, self.ik, self.checker, self.config, lambda: self.executor.q, self.names)
+        self.poses = MovePoses(
+            robot.config.table, self.ik, self.checker, self.config, lambda: self.executor.q, self.names
+        )
 
     @property
     def holding(self) -> int | None:
@@ -202,10 +204,10 @@ class PickPlace:
     # ----------------------------------------------------------------- world
     def _world(self, poses: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """Full qpos of the believed world: the robot's joints, objects at ``poses`` ((n, 7))."""
-        sc, d = self.scene, self.core.data
+        sc, robot = self.scene, self.executor.robot
         q = sc.home_qpos.copy()
-        q[sc.qpos_planning] = d.qpos[sc.qpos_planning]
-        q[sc.qpos_fingers] = d.qpos[sc.qpos_fingers]
+        q[sc.qpos_planning] = robot.joints()
+        q[sc.qpos_fingers] = robot.fingers()
         for slot, pose in enumerate(poses):
             q[sc.slot_qpos[slot] : sc.slot_qpos[slot] + 7] = pose
         return q
@@ -253,7 +255,7 @@ class PickPlace:
         self.checker.hold(None)
         self.checker.max_hand_tilt = None
         self.checker.sync(self._world(self.perceive()))
-        self.checker.set_fingers(float(self.core.data.qpos[self.scene.qpos_fingers].mean()))
+        self.checker.set_fingers(float(self.executor.robot.fingers().mean()))
         self.checker.ignore(())
         report = MoveReport(-1, "", (0.0, 0.0, 0.0))
         self._transit(np.asarray(q_home, dtype=np.float64), self.config.speed, report)
