@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 import torch
 
+from fetch_tidy.counting import count_objects
 from fetch_tidy.errors import ConfigError
-from fetch_tidy.imagine.metrics import centroid_errors, confusion, count_objects, miou, object_areas, psnr, ssim
+from fetch_tidy.imagine.metrics import centroid_errors, confusion, miou, object_areas, psnr, ssim
 from fetch_tidy.imagine.rule_based import RuleImaginer, names_of
 from fetch_tidy.scene.catalog import OBJECT_NAMES, SEG_FIRST_OBJECT, SEG_TABLE
 

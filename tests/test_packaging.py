@@ -27,7 +27,7 @@ for name in names:
     importlib.import_module(name)
 from fetch_tidy.envs import FetchTidyEnv
 from fetch_tidy.imagine.imaginer import GoalImaginer
-from fetch_tidy.imagine.metrics import count_objects
+from fetch_tidy.counting import count_objects
 env = FetchTidyEnv(control="joint", arm_start="tucked", cache_dir=sys.argv[2])
 env.reset(seed=11)
 assert "compact copy" in env.scene.library.describe(), env.scene.library.describe()

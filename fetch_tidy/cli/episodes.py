@@ -196,8 +196,8 @@ def add_parsers(sub: Any) -> None:
 
     from fetch_tidy.agents.estimators import ESTIMATORS
     from fetch_tidy.agents.imagined import INITIAL_POSES
-    from fetch_tidy.agents.skills.pick_place import GRASP_MODES
     from fetch_tidy.agents.registry import AGENTS
+    from fetch_tidy.agents.skills.pick_place import GRASP_MODES
     from fetch_tidy.motion.planner import PLANNERS
 
     p = sub.add_parser("tidy", help="tidy one messy table with an agent and film it (MP4)")

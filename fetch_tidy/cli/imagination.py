@@ -59,9 +59,9 @@ def _cmd_imagine(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from fetch_tidy.agents.imaginers import ImaginerRequest, make_imaginer
+    from fetch_tidy.counting import count_objects
     from fetch_tidy.data.sheet import colorize
     from fetch_tidy.envs import FetchTidyEnv
-    from fetch_tidy.imagine.metrics import count_objects
     from fetch_tidy.imagine.rule_based import names_of
     from fetch_tidy.scene.tidy import TidyStyle
 

@@ -1,27 +1,21 @@
-"""Measures of imagined goals: mask mIoU, object counts by class, centroid error, PSNR and SSIM.
+"""Measures of imagined goals: mask mIoU, typical object areas, centroid error, PSNR and SSIM.
 
-Objects are counted in a semantic mask as connected components (8-connected) of each object
-class of at least :data:`MIN_AREA` pixels. Neighbours of one class often touch in the image (a
-tall box hides the gap to the next), so with a table of typical object areas
-(:func:`object_areas`) a component counts as ``max(1, round(area / typical area))`` objects.
+Objects are counted by :mod:`fetch_tidy.counting` (the rule the imaginers and the estimator share),
+with the typical areas :func:`object_areas` measures on a dataset.
 """
 
 from __future__ import annotations
 
-from collections import Counter
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable
 
-import cv2
 import numpy as np
 import numpy.typing as npt
 import torch
 from torch.nn import functional as F
 
 from fetch_tidy.assignment import match_within_classes
+from fetch_tidy.counting import MIN_AREA, components
 from fetch_tidy.scene.catalog import NUM_SEG_CLASSES, SEG_FIRST_OBJECT
-
-#: Smallest component (pixels) that counts as an object: smaller specks are generator noise.
-MIN_AREA = 6
 
 
 def confusion(
@@ -38,35 +32,6 @@ def miou(conf: npt.NDArray[np.int64]) -> float:
     union = conf.sum(0) + conf.sum(1) - tp
     present = union > 0
     return float((tp[present] / union[present]).mean())
-
-
-def components(
-    mask: npt.NDArray[np.integer], min_area: int = MIN_AREA
-) -> list[tuple[int, npt.NDArray[np.float64], int]]:
-    """(class id, centroid (x, y) px, area px) of every object component of a semantic mask."""
-    out = []
-    for cls in np.unique(mask):
-        if cls < SEG_FIRST_OBJECT:
-            continue
-        n, _, stats, cents = cv2.connectedComponentsWithStats((mask == cls).astype(np.uint8), connectivity=8)
-        out += [
-            (int(cls), cents[i], int(stats[i, cv2.CC_STAT_AREA]))
-            for i in range(1, n)
-            if stats[i, cv2.CC_STAT_AREA] >= min_area
-        ]
-    return out
-
-
-def count_objects(
-    mask: npt.NDArray[np.integer], areas: Mapping[int, float] | None = None, min_area: int = MIN_AREA
-) -> Counter[int]:
-    """Objects per class id in a semantic mask; ``areas`` (class id -> typical object area, px)
-    splits merged neighbours (classes missing from it count one object per component)."""
-    out: Counter[int] = Counter()
-    for cls, _, area in components(mask, min_area):
-        typical = (areas or {}).get(cls)
-        out[cls] += max(1, round(area / typical)) if typical else 1
-    return out
 
 
 def object_areas(
@@ -95,7 +60,7 @@ def centroid_errors(pred: npt.NDArray[np.integer], gt: npt.NDArray[np.integer]) 
     assignment; unmatched objects (a count mismatch) give no distance."""
     p, g = components(pred), components(gt)
     matches = match_within_classes(
-        [c for c, _, _ in p], [x for _, x, _ in p], [c for c, _, _ in g], [x for _, x, _ in g]
+        [c.cls for c in p], [c.centroid for c in p], [c.cls for c in g], [c.centroid for c in g]
     )
     return [m.distance for m in matches]
 

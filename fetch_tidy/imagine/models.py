@@ -13,8 +13,8 @@ from torch import nn
 from torch.nn import functional as F
 
 from fetch_tidy import checks
+from fetch_tidy.counting import count_objects
 from fetch_tidy.errors import ConfigError
-from fetch_tidy.imagine.metrics import count_objects
 from fetch_tidy.imagine.pix2pixhd import GlobalGenerator
 from fetch_tidy.imagine.swapping import StructureEncoder, SwapGenerator, TextureEncoder
 from fetch_tidy.imagine.tensors import one_hot, style_planes, to_signed, to_unit
@@ -39,7 +39,7 @@ MAX_COUNT = 8
 
 def object_counts(masks: torch.Tensor, areas: Mapping[int, float]) -> torch.Tensor:
     """(B, n object classes) objects per class in semantic masks (B, H, W), counted as the rule-based
-    imaginer and the evaluation count them (:func:`~fetch_tidy.imagine.metrics.count_objects`:
+    imaginer and the evaluation count them (:func:`~fetch_tidy.counting.count_objects`:
     connected components, merged neighbours split by ``areas``), at most :data:`MAX_COUNT`."""
     out = torch.zeros(len(masks), NUM_SEG_CLASSES - SEG_FIRST_OBJECT, dtype=torch.long)
     for i, m in enumerate(masks.cpu().numpy()):

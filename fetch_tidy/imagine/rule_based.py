@@ -2,7 +2,7 @@
 
 It shows what learning adds and where it loses: with a correct count it gives the tidy rule's
 scene exactly, and it cannot imagine any arrangement but the rule's. Counting is the
-segmentation's connected components per class (:func:`~fetch_tidy.imagine.metrics.count_objects`):
+segmentation's connected components per class (:func:`~fetch_tidy.counting.count_objects`):
 two touching objects of one class count as one. Drawing is done by a ``draw`` callable, e.g. a
 renderer of the scene with those objects at their tidy spots (the command line uses the env's).
 """
@@ -16,8 +16,8 @@ import numpy as np
 import numpy.typing as npt
 import torch
 
+from fetch_tidy.counting import count_objects
 from fetch_tidy.imagine.imaginer import ImaginedGoal, SegmentingImaginer
-from fetch_tidy.imagine.metrics import count_objects
 from fetch_tidy.scene.catalog import OBJECT_NAMES, SEG_FIRST_OBJECT
 
 #: draw(object names, tidy style) -> (semantic mask (H, W) uint8, RGB (H, W, 3) uint8) of the tidy scene.

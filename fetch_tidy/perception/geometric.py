@@ -23,6 +23,7 @@ import numpy.typing as npt
 from scipy.optimize import minimize
 from scipy.spatial import ConvexHull
 
+from fetch_tidy.counting import components, objects_in
 from fetch_tidy.perception.camera import View
 from fetch_tidy.scene.builder import Scene
 from fetch_tidy.scene.catalog import OBJECT_NAMES, SEG_FIRST_OBJECT, object_info
@@ -146,21 +147,14 @@ class GeometricEstimator:
         if mask.ndim != 2 or mask.shape[::-1] != tuple(self.cam.size):
             raise ValueError(f"mask of shape {mask.shape}; need (H, W) = {self.cam.size[::-1]}, the camera's size")
         out: list[Blob] = []
-        for cls in np.unique(mask):
-            if cls < SEG_FIRST_OBJECT or cls >= SEG_FIRST_OBJECT + len(OBJECT_NAMES):
-                continue
-            name = OBJECT_NAMES[int(cls) - SEG_FIRST_OBJECT]
-            n, labels, stats, cents = cv2.connectedComponentsWithStats((mask == cls).astype(np.uint8), connectivity=8)
-            for i in range(1, n):
-                area = int(stats[i, cv2.CC_STAT_AREA])
-                if area < self.min_area:
-                    continue
-                typical = self.areas.get(int(cls))
-                if typical is None:
-                    xy = self.cam.ray_to_plane(cents[i], self.table_height + object_info(name).height / 2)
-                    typical = self.expected_area(name, xy)
-                k = max(1, round(area / typical))
-                out.append(Blob(name, labels == i, k, k, float(typical)))
+        for c in components(mask, self.min_area):
+            name = OBJECT_NAMES[c.cls - SEG_FIRST_OBJECT]
+            typical = self.areas.get(c.cls)
+            if typical is None:
+                xy = self.cam.ray_to_plane(c.centroid, self.table_height + object_info(name).height / 2)
+                typical = self.expected_area(name, xy)
+            k = objects_in(c.area, typical)
+            out.append(Blob(name, c.pixels, k, k, float(typical)))
         return out
 
     def iou(self, name: str, pose: npt.ArrayLike, component: npt.NDArray[np.bool_]) -> float:
