@@ -37,8 +37,8 @@ from common import machine, replace_section, write_json  # noqa: E402
 
 from fetch_tidy.counting import count_objects  # noqa: E402
 from fetch_tidy.data.dataset import PairDataset  # noqa: E402
-from fetch_tidy.imagine.models import Arranger, mask_places, object_counts, placement_planes  # noqa: E402
-from fetch_tidy.imagine.tensors import style_index  # noqa: E402
+from fetch_tidy.imagine.networks.models import Arranger, mask_places, object_counts, placement_planes  # noqa: E402
+from fetch_tidy.imagine.networks.tensors import style_index  # noqa: E402
 from fetch_tidy.imagine.weights import SHIPPED, load_weights  # noqa: E402
 from fetch_tidy.scene.catalog import NUM_SEG_CLASSES, SEG_FIRST_OBJECT  # noqa: E402
 

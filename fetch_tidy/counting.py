@@ -5,7 +5,7 @@ An object blob is a connected component (8-connected) of one object class of at 
 gap to the next), so a blob of ``area`` pixels counts as ``max(1, round(area / typical))``
 objects (:func:`objects_in`), ``typical`` being the area one object of its class covers. Where the
 typical area comes from is the caller's: a table measured on a dataset
-(:func:`fetch_tidy.imagine.metrics.object_areas`; a class missing from it counts one object per
+(:func:`fetch_tidy.imagine.evaluation.metrics.object_areas`; a class missing from it counts one object per
 blob), or the camera's projection of the object model (the geometric estimator).
 """
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import torch
 from torch.nn import functional as F
 
-from fetch_tidy.imagine.losses import feature_matching, latent_loss_d, latent_loss_g, multiscale_gan
-from fetch_tidy.imagine.pix2pixhd import GlobalGenerator, LocalEnhancer, MultiscaleDiscriminator
-from fetch_tidy.imagine.structure import LatentDiscriminator, StructureTextureEncoder
+from fetch_tidy.imagine.networks.pix2pixhd import GlobalGenerator, LocalEnhancer, MultiscaleDiscriminator
+from fetch_tidy.imagine.networks.structure import LatentDiscriminator, StructureTextureEncoder
+from fetch_tidy.imagine.training.losses import feature_matching, latent_loss_d, latent_loss_g, multiscale_gan
 from fetch_tidy.scene.catalog import NUM_SEG_CLASSES
 
 C = NUM_SEG_CLASSES
@@ -83,14 +83,14 @@ def test_a_short_training_run_lowers_the_loss():
 
 
 def test_every_inference_network_runs_forward_and_backward():
-    from fetch_tidy.imagine.models import Arranger, Segmenter, TextureRestorer, Translator
-    from fetch_tidy.imagine.swapping import CooccurrenceDiscriminator, random_patches
+    from fetch_tidy.imagine.networks.models import Arranger, Segmenter, TextureRestorer, Translator
+    from fetch_tidy.imagine.networks.swapping import CooccurrenceDiscriminator, random_patches
 
     torch.manual_seed(0)
     rgb = torch.rand(2, 3, 32, 48)
     mask = _masks(7, h=32, w=48).argmax(1)
     style = torch.tensor([0, 1])
-    from fetch_tidy.imagine.models import object_counts
+    from fetch_tidy.imagine.networks.models import object_counts
 
     seg = Segmenter(ngf=4)
     arr = Arranger(ngf=4)
@@ -119,10 +119,10 @@ def test_every_inference_network_runs_forward_and_backward():
 
 
 def test_the_arrangement_input_carries_the_style():
-    from fetch_tidy.imagine.models import Arranger
+    from fetch_tidy.imagine.networks.models import Arranger
 
     torch.manual_seed(0)
-    from fetch_tidy.imagine.models import object_counts
+    from fetch_tidy.imagine.networks.models import object_counts
 
     torch.manual_seed(0)
     arr = Arranger(ngf=4)
@@ -135,7 +135,7 @@ def test_the_arrangement_input_carries_the_style():
 def test_objects_are_placed_one_peak_each_on_their_class_plane():
     import numpy as np
 
-    from fetch_tidy.imagine.models import mask_places, object_tokens, placement_planes
+    from fetch_tidy.imagine.networks.models import mask_places, object_tokens, placement_planes
     from fetch_tidy.scene.catalog import SEG_FIRST_OBJECT
 
     inst = np.zeros((32, 48), np.uint8)
@@ -161,7 +161,7 @@ def test_the_arranger_needs_the_counts_and_places_every_counted_object():
     import pytest
 
     from fetch_tidy.errors import ConfigError
-    from fetch_tidy.imagine.models import Arranger, object_counts, object_tokens
+    from fetch_tidy.imagine.networks.models import Arranger, object_counts, object_tokens
 
     torch.manual_seed(0)
     arr = Arranger(ngf=4)
@@ -183,7 +183,7 @@ def test_the_arranger_needs_the_counts_and_places_every_counted_object():
 
 
 def test_the_placer_sees_each_scene_as_a_set_of_its_own_objects():
-    from fetch_tidy.imagine.models import Placer, object_tokens
+    from fetch_tidy.imagine.networks.models import Placer, object_tokens
 
     torch.manual_seed(0)
     placer = Placer(width=32, layers=2)

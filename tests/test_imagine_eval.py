@@ -11,7 +11,7 @@ import torch
 
 from fetch_tidy.counting import count_objects
 from fetch_tidy.errors import ConfigError
-from fetch_tidy.imagine.metrics import centroid_errors, confusion, miou, object_areas, psnr, ssim
+from fetch_tidy.imagine.evaluation.metrics import centroid_errors, confusion, miou, object_areas, psnr, ssim
 from fetch_tidy.imagine.rule_based import RuleImaginer, names_of
 from fetch_tidy.scene.catalog import OBJECT_NAMES, SEG_FIRST_OBJECT, SEG_TABLE
 
@@ -57,7 +57,7 @@ def test_mask_and_image_metrics():
 
 
 def test_the_rule_based_imaginer_draws_the_counted_objects(tmp_path):
-    from fetch_tidy.imagine.models import Segmenter
+    from fetch_tidy.imagine.networks.models import Segmenter
 
     assert names_of(Counter({B: 2, A: 1}), 8) == [OBJECT_NAMES[0], OBJECT_NAMES[1], OBJECT_NAMES[1]]
     assert len(names_of(Counter({A: 10}), 8)) == 8
@@ -86,7 +86,7 @@ def _write_weights(folder, name, kind, net, kwargs):
 
 def test_imaginer_input_is_checked(tmp_path):
     from fetch_tidy.imagine.imaginer import GoalImaginer
-    from fetch_tidy.imagine.models import Arranger, Segmenter, TextureRestorer
+    from fetch_tidy.imagine.networks.models import Arranger, Segmenter, TextureRestorer
 
     _write_weights(tmp_path, "segment.pt", "segmenter", Segmenter(ngf=4), {"ngf": 4})
     _write_weights(tmp_path, "arrange.pt", "arranger", Arranger(ngf=4), {"ngf": 4})
@@ -110,8 +110,8 @@ def test_imaginer_input_is_checked(tmp_path):
 
 def test_evaluate_imagine_command_writes_every_method_and_the_figures(tiny_pairs, tmp_path):
     from fetch_tidy.cli import main
-    from fetch_tidy.imagine.export import export_weights
-    from fetch_tidy.imagine.stages import trainer_class
+    from fetch_tidy.imagine.training.export import export_weights
+    from fetch_tidy.imagine.training.stages import trainer_class
 
     weights = tmp_path / "weights"
     tiny = {

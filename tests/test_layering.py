@@ -37,24 +37,29 @@ def test_import_direction(folder):
     assert not bad, "\n".join(bad)
 
 
-#: The training side of goal imagination; what runs at inference never imports it.
-TRAINING = (
-    "fetch_tidy.imagine.trainer",
-    "fetch_tidy.imagine.stages",
-    "fetch_tidy.imagine.export",
-    "fetch_tidy.imagine.train_",
-    "fetch_tidy.data.generate",
-)
-INFERENCE = ("imaginer.py", "models.py", "weights.py", "rule_based.py", "tensors.py", "checkpoints.py", "metrics.py")
+#: The training side: what runs at inference never imports it.
+TRAINING = ("fetch_tidy.imagine.training", "fetch_tidy.data.generate")
+IMAGINE = ROOT / "fetch_tidy" / "imagine"
 
 
 def test_inference_never_imports_training():
+    """Everything in ``imagine`` outside ``imagine/training`` (the imaginers, the networks, the
+    weights files, the evaluation) and all of perception run without the training code."""
+    inference = [p for p in IMAGINE.rglob("*.py") if not p.is_relative_to(IMAGINE / "training")]
+    inference += list((ROOT / "fetch_tidy" / "perception").rglob("*.py"))
     bad = []
-    for name in INFERENCE:
-        path = ROOT / "fetch_tidy" / "imagine" / name
-        bad += [f"{name} imports {m}" for m in _imports(path) if m.startswith(TRAINING)]
-    for path in sorted((ROOT / "fetch_tidy" / "perception").rglob("*.py")):
-        bad += [f"{path.name} imports {m}" for m in _imports(path) if m.startswith(TRAINING)]
+    for path in sorted(inference):
+        bad += [f"{path.relative_to(ROOT)} imports {m}" for m in _imports(path) if m.startswith(TRAINING)]
+    assert not bad, "\n".join(bad)
+
+
+def test_the_networks_import_only_networks_and_the_library_below():
+    """``imagine/networks`` is the bottom of imagination: no imaginer, evaluation or training above it."""
+    bad = []
+    for path in sorted((IMAGINE / "networks").rglob("*.py")):
+        for m in _imports(path):
+            if m.startswith("fetch_tidy.imagine.") and not m.startswith("fetch_tidy.imagine.networks"):
+                bad.append(f"{path.relative_to(ROOT)} imports {m}")
     assert not bad, "\n".join(bad)
 
 

@@ -14,7 +14,7 @@ import pytest
 
 from fetch_tidy.data.generate import GenerateConfig, generate
 from fetch_tidy.envs import FetchTidyEnv
-from fetch_tidy.imagine.evaluate import evaluate
+from fetch_tidy.imagine.evaluation.evaluate import evaluate
 from fetch_tidy.imagine.imaginer import GoalImaginer
 from fetch_tidy.imagine.weights import SHIPPED, load_weights
 from fetch_tidy.scene.tidy import TidyStyle

@@ -6,9 +6,9 @@ import pytest
 import torch
 
 from fetch_tidy.errors import ConfigError
-from fetch_tidy.imagine.export import export_weights
-from fetch_tidy.imagine.stages import STAGES, trainer_class
-from fetch_tidy.imagine.trainer import CHECKPOINT
+from fetch_tidy.imagine.training.export import export_weights
+from fetch_tidy.imagine.training.stages import STAGES, trainer_class
+from fetch_tidy.imagine.training.trainer import CHECKPOINT
 from fetch_tidy.imagine.weights import load_weights
 
 #: Tiny widths per stage, so a run takes seconds.

@@ -7,7 +7,7 @@ import torch
 
 from fetch_tidy.errors import ConfigError, WeightsError
 from fetch_tidy.imagine.imaginer import GoalImaginer
-from fetch_tidy.imagine.models import Arranger
+from fetch_tidy.imagine.networks.models import Arranger
 from fetch_tidy.imagine.weights import LEGACY_STYLE_NAMES, SHIPPED, load_weights
 from fetch_tidy.scene.catalog import OBJECT_NAMES
 

@@ -25,7 +25,7 @@ from fetch_tidy.errors import ConfigError
 def _cmd_train(args: argparse.Namespace) -> int:
     import dataclasses
 
-    from fetch_tidy.imagine.stages import trainer_class
+    from fetch_tidy.imagine.training.stages import trainer_class
 
     cls = trainer_class(args.stage)
     fields = {f.name for f in dataclasses.fields(cls.config_class)}
@@ -109,7 +109,7 @@ def _cmd_imagine(args: argparse.Namespace) -> int:
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
-    from fetch_tidy.imagine.export import export_weights
+    from fetch_tidy.imagine.training.export import export_weights
 
     path = export_weights(args.run, args.out)
     print(f"wrote {path.resolve()} ({path.stat().st_size / 1e6:.2f} MB)")
@@ -119,7 +119,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
 def _cmd_evaluate_imagine(args: argparse.Namespace) -> int:
     from fetch_tidy.agents.imaginers import IMAGINERS, ImaginerRequest, make_imaginer
     from fetch_tidy.data.shards import read_manifest
-    from fetch_tidy.imagine.evaluate import evaluate
+    from fetch_tidy.imagine.evaluation.evaluate import evaluate
 
     names = [m for m in args.imaginers.split(",") if m]
     unknown = [m for m in names if m not in IMAGINERS.names()]
@@ -162,7 +162,7 @@ def add_parsers(sub: Any) -> None:
 
     p = sub.add_parser("train", help="train a goal-imagination stage or baseline (resumes from --out's checkpoint)")
     tsub = p.add_subparsers(dest="stage", required=True)
-    from fetch_tidy.imagine.stages import STAGE_HELP
+    from fetch_tidy.imagine.training.stages import STAGE_HELP
 
     for stage, text in STAGE_HELP.items():
         t = tsub.add_parser(stage, help=text)

@@ -24,8 +24,8 @@ import numpy.typing as npt
 import torch
 
 from fetch_tidy.errors import ConfigError
-from fetch_tidy.imagine.models import object_counts
-from fetch_tidy.imagine.tensors import style_index
+from fetch_tidy.imagine.networks.models import object_counts
+from fetch_tidy.imagine.networks.tensors import style_index
 from fetch_tidy.imagine.weights import SHIPPED, load_weights
 
 #: Learned methods and the weights files each needs (beside ``segment.pt``).

@@ -1,4 +1,4 @@
-"""Weights files of the inference networks: load with checks (:mod:`fetch_tidy.imagine.export` writes them).
+"""Weights files of the inference networks: load with checks (:mod:`fetch_tidy.imagine.training.export` writes them).
 
 A weights file (``*.pt``) holds the network's kind and settings, its state in float16, and
 where it came from (stage, training settings, data, steps, wall time). The shipped ones live in
@@ -15,7 +15,7 @@ from torch import nn
 
 from fetch_tidy.errors import ConfigError, WeightsError
 from fetch_tidy.imagine.checkpoints import read_checkpoint
-from fetch_tidy.imagine.models import build_model
+from fetch_tidy.imagine.networks.models import build_model
 from fetch_tidy.scene.catalog import OBJECT_NAMES
 
 FORMAT = "fetch-tidy-weights"

@@ -19,12 +19,12 @@ from typing import Any
 import torch
 from torch.nn import functional as F
 
-from fetch_tidy.imagine.losses import lsgan
-from fetch_tidy.imagine.models import TextureRestorer
-from fetch_tidy.imagine.pix2pixhd import PatchDiscriminator
-from fetch_tidy.imagine.swapping import CooccurrenceDiscriminator, random_patches
-from fetch_tidy.imagine.tensors import to_signed
-from fetch_tidy.imagine.trainer import StageTrainer, TrainConfig
+from fetch_tidy.imagine.networks.models import TextureRestorer
+from fetch_tidy.imagine.networks.pix2pixhd import PatchDiscriminator
+from fetch_tidy.imagine.networks.swapping import CooccurrenceDiscriminator, random_patches
+from fetch_tidy.imagine.networks.tensors import to_signed
+from fetch_tidy.imagine.training.losses import lsgan
+from fetch_tidy.imagine.training.trainer import StageTrainer, TrainConfig
 
 
 @dataclass(frozen=True)
@@ -41,7 +41,7 @@ class TextureConfig(TrainConfig):
 
 
 class TextureTrainer(StageTrainer):
-    """Trains :class:`~fetch_tidy.imagine.models.TextureRestorer`."""
+    """Trains :class:`~fetch_tidy.imagine.networks.models.TextureRestorer`."""
 
     stage = "texture"
     config_class = TextureConfig

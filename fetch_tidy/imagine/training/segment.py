@@ -11,8 +11,8 @@ from typing import Any
 import torch
 from torch.nn import functional as F
 
-from fetch_tidy.imagine.models import Segmenter
-from fetch_tidy.imagine.trainer import StageTrainer, TrainConfig
+from fetch_tidy.imagine.networks.models import Segmenter
+from fetch_tidy.imagine.training.trainer import StageTrainer, TrainConfig
 
 
 @dataclass(frozen=True)
@@ -25,7 +25,7 @@ class SegmentConfig(TrainConfig):
 
 
 class SegmentTrainer(StageTrainer):
-    """Trains :class:`~fetch_tidy.imagine.models.Segmenter` on both scenes of every pair."""
+    """Trains :class:`~fetch_tidy.imagine.networks.models.Segmenter` on both scenes of every pair."""
 
     stage = "segment"
     config_class = SegmentConfig

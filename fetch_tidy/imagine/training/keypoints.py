@@ -14,8 +14,8 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from fetch_tidy.imagine.models import KeypointNet
-from fetch_tidy.imagine.trainer import StageTrainer, TrainConfig
+from fetch_tidy.imagine.networks.models import KeypointNet
+from fetch_tidy.imagine.training.trainer import StageTrainer, TrainConfig
 from fetch_tidy.perception.keypoints import N_POINTS, project_keypoints, render_targets
 from fetch_tidy.scene.catalog import OBJECT_NAMES
 
@@ -31,7 +31,7 @@ class KeypointConfig(TrainConfig):
 
 
 class KeypointTrainer(StageTrainer):
-    """Trains :class:`~fetch_tidy.imagine.models.KeypointNet` on both scenes of every pair."""
+    """Trains :class:`~fetch_tidy.imagine.networks.models.KeypointNet` on both scenes of every pair."""
 
     stage = "keypoints"
     config_class = KeypointConfig

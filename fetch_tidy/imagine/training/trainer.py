@@ -24,7 +24,7 @@ from fetch_tidy.atomic import atomic_path, write_json
 from fetch_tidy.data.dataset import PairDataset
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.imagine.checkpoints import CHECKPOINT, read_checkpoint
-from fetch_tidy.imagine.tensors import style_index
+from fetch_tidy.imagine.networks.tensors import style_index
 
 #: The camera the goal-imagination models see by default: the fixed camera above the robot,
 #: looking down over the table (every object in view, few occlusions).
@@ -103,7 +103,7 @@ class StageTrainer:
     opts: ClassVar[tuple[str, ...]] = ()
     curves: ClassVar[tuple[str, ...]] = ()
     #: The network that inference uses (exported as the stage's weights) and its kind (see
-    #: :data:`fetch_tidy.imagine.models.MODEL_CLASSES`).
+    #: :data:`fetch_tidy.imagine.networks.models.MODEL_CLASSES`).
     inference_net: ClassVar[str] = ""
     model_kind: ClassVar[str] = ""
 

@@ -15,10 +15,10 @@ from torch.nn import functional as F
 from fetch_tidy import checks
 from fetch_tidy.counting import count_objects
 from fetch_tidy.errors import ConfigError
-from fetch_tidy.imagine.pix2pixhd import GlobalGenerator
-from fetch_tidy.imagine.swapping import StructureEncoder, SwapGenerator, TextureEncoder
-from fetch_tidy.imagine.tensors import one_hot, style_planes, to_signed, to_unit
-from fetch_tidy.imagine.unet import UNet
+from fetch_tidy.imagine.networks.pix2pixhd import GlobalGenerator
+from fetch_tidy.imagine.networks.swapping import StructureEncoder, SwapGenerator, TextureEncoder
+from fetch_tidy.imagine.networks.tensors import one_hot, style_planes, to_signed, to_unit
+from fetch_tidy.imagine.networks.unet import UNet
 from fetch_tidy.scene.catalog import NUM_SEG_CLASSES, SEG_FIRST_OBJECT
 from fetch_tidy.scene.tidy import ARRANGEMENTS
 

@@ -2,7 +2,7 @@
 
 Per step, on a batch of pairs (one view, one or more tidy styles):
 
-* the placer (:class:`~fetch_tidy.imagine.models.Placer`) learns where each object of a pair lies
+* the placer (:class:`~fetch_tidy.imagine.networks.models.Placer`) learns where each object of a pair lies
   in its tidy image (mean squared error of the places, ``place_updates`` times a step on
   ``place_batch`` pairs drawn apart from the batch, with its own optimiser at ``place_lr``, decayed
   on a cosine to 2 % of it over ``place_decay_steps`` steps, then held there: a small network
@@ -33,12 +33,12 @@ from torch.nn import functional as F
 
 from fetch_tidy import checks
 from fetch_tidy.errors import ConfigError
-from fetch_tidy.imagine.losses import feature_matching, latent_loss_d, latent_loss_g, multiscale_gan
-from fetch_tidy.imagine.models import MAX_COUNT, Arranger, mask_places, placement_planes
-from fetch_tidy.imagine.pix2pixhd import NORMS, MultiscaleDiscriminator
-from fetch_tidy.imagine.structure import LatentDiscriminator, StructureTextureEncoder
-from fetch_tidy.imagine.tensors import one_hot
-from fetch_tidy.imagine.trainer import StageTrainer, TrainConfig
+from fetch_tidy.imagine.networks.models import MAX_COUNT, Arranger, mask_places, placement_planes
+from fetch_tidy.imagine.networks.pix2pixhd import NORMS, MultiscaleDiscriminator
+from fetch_tidy.imagine.networks.structure import LatentDiscriminator, StructureTextureEncoder
+from fetch_tidy.imagine.networks.tensors import one_hot
+from fetch_tidy.imagine.training.losses import feature_matching, latent_loss_d, latent_loss_g, multiscale_gan
+from fetch_tidy.imagine.training.trainer import StageTrainer, TrainConfig
 from fetch_tidy.scene.catalog import NUM_SEG_CLASSES, SEG_FIRST_OBJECT
 from fetch_tidy.scene.tidy import ARRANGEMENTS
 
@@ -86,7 +86,7 @@ class _MaskDecoder(nn.Module):
 
 
 class ArrangeTrainer(StageTrainer):
-    """Trains :class:`~fetch_tidy.imagine.models.Arranger` with the thesis's objective."""
+    """Trains :class:`~fetch_tidy.imagine.networks.models.Arranger` with the thesis's objective."""
 
     stage = "arrange"
     config_class = ArrangeTrainConfig

@@ -22,7 +22,7 @@ from fetch_tidy.scene.catalog import OBJECT_NAMES
 
 def export_weights(run: str | Path, out: str | Path, **meta: Any) -> Path:
     """Write the inference network of the training run in ``run`` to the weights file ``out``."""
-    from fetch_tidy.imagine.stages import trainer_class
+    from fetch_tidy.imagine.training.stages import trainer_class
 
     path = Path(run) / CHECKPOINT
     if not path.exists():
@@ -58,7 +58,7 @@ def _data_facts(roots: list[str], view: str, with_areas: bool) -> dict[str, Any]
     """Image size and tidy styles of the training data and, for the segmenter, the typical object
     areas that object counting uses (from the training split's instance masks)."""
     from fetch_tidy.data.dataset import PairDataset
-    from fetch_tidy.imagine.metrics import object_areas
+    from fetch_tidy.imagine.evaluation.metrics import object_areas
 
     if not roots:
         return {}

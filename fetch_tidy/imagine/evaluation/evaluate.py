@@ -28,8 +28,8 @@ from fetch_tidy.counting import count_objects
 from fetch_tidy.data.dataset import PairDataset
 from fetch_tidy.data.sheet import colorize
 from fetch_tidy.errors import ConfigError
+from fetch_tidy.imagine.evaluation.metrics import centroid_errors, confusion, miou, psnr, ssim
 from fetch_tidy.imagine.imaginer import ImaginedGoal
-from fetch_tidy.imagine.metrics import centroid_errors, confusion, miou, psnr, ssim
 from fetch_tidy.scene.catalog import SEG_FIRST_OBJECT
 from fetch_tidy.versions import versions
 

@@ -5,16 +5,16 @@ from __future__ import annotations
 import importlib
 
 from fetch_tidy import checks
-from fetch_tidy.imagine.trainer import StageTrainer
+from fetch_tidy.imagine.training.trainer import StageTrainer
 
 #: Where each stage's trainer lives (imported only when used).
 _TRAINERS = {
-    "segment": "fetch_tidy.imagine.train_segment:SegmentTrainer",
-    "arrange": "fetch_tidy.imagine.train_arrange:ArrangeTrainer",
-    "texture": "fetch_tidy.imagine.train_texture:TextureTrainer",
-    "pix2pix": "fetch_tidy.imagine.train_baselines:Pix2PixTrainer",
-    "cyclegan": "fetch_tidy.imagine.train_baselines:CycleGANTrainer",
-    "keypoints": "fetch_tidy.imagine.train_keypoints:KeypointTrainer",
+    "segment": "fetch_tidy.imagine.training.segment:SegmentTrainer",
+    "arrange": "fetch_tidy.imagine.training.arrange:ArrangeTrainer",
+    "texture": "fetch_tidy.imagine.training.texture:TextureTrainer",
+    "pix2pix": "fetch_tidy.imagine.training.baselines:Pix2PixTrainer",
+    "cyclegan": "fetch_tidy.imagine.training.baselines:CycleGANTrainer",
+    "keypoints": "fetch_tidy.imagine.training.keypoints:KeypointTrainer",
 }
 
 

@@ -1,0 +1,1 @@
+"""The networks of goal imagination (torch modules and the tensor conventions they share); no training code."""
