@@ -47,7 +47,7 @@ from fetch_tidy.perception.geometric import ObjectEstimate, model_shapes
 from fetch_tidy.perception.matching import GoalTargets, assign_targets
 from fetch_tidy.perception.reader import TableReader
 from fetch_tidy.scene.catalog import object_info
-from fetch_tidy.scene.tidy import ARRANGEMENTS, TidyStyle
+from fetch_tidy.scene.tidy import STYLES, TidyStyle
 
 #: Goal imaginers the agent can use.
 #: How target poses are read from the imagined goal: silhouettes of its mask, or the DOPE-style
@@ -101,7 +101,7 @@ class ImaginedConfig:
             ("imaginer", self.imaginer, IMAGINERS.names()),
             ("estimator", self.estimator, ESTIMATORS.names()),
             ("initial_poses", self.initial_poses, INITIAL_POSES),
-            ("style", self.style, ARRANGEMENTS),
+            ("style", self.style, STYLES.names()),
         ):
             checks.choice(label, value, allowed)
         if self.loop.skill.grasp != "physical":

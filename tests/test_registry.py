@@ -14,11 +14,11 @@ from fetch_tidy.agents.registry import AGENTS
 from fetch_tidy.errors import ConfigError, UnknownNameError
 from fetch_tidy.registry import Registry
 
-# One file: an agent that keeps the arm where it is for one step.
+# One file: an agent that keeps the arm where it is for one step, through the robot interface.
 STILL_AGENT = """
-import numpy as np
 from fetch_tidy.agents.base import EpisodeReport
 from fetch_tidy.agents.registry import AgentEntry
+from fetch_tidy.agents.skills.robot import SimRobot
 
 
 class StillAgent:
@@ -28,12 +28,9 @@ class StillAgent:
         self.seed = seed
 
     def run_episode(self, env, obs, on_step=None):
-        core = env.unwrapped
-        hold = np.append(core.data.qpos[core.scene.qpos_planning], 1.0)
-        obs, _, _, truncated, info = env.step(hold)
-        if on_step is not None:
-            on_step(obs, info)
-        return EpisodeReport(steps=1, sim_time=core.config.control_dt, gave_up="it only holds still")
+        robot = SimRobot(env, on_step)
+        robot.step(robot.joints(), 1.0)
+        return EpisodeReport(steps=robot.steps, sim_time=robot.control_dt, gave_up="it only holds still")
 
 
 ENTRY = AgentEntry(settings=lambda cfg: None, make=lambda settings, seed: StillAgent(seed), label=lambda cfg: "still")
@@ -99,3 +96,112 @@ def test_a_new_imaginer_is_one_file_plus_one_registration_and_drives_the_agent(t
     args = ["--agent", "imagined", "--imaginer", "echo", "--episodes", "1", "--objects", "2-2", "--object-set", "ycb"]
     (episode,) = _benchmark(plugin, tmp_path / "run", args)["episodes"]
     assert episode["goal_count_consistent"] and episode["perceived_counts_correct"]
+
+
+# One file: a target reader that aims every object at the spot the geometric reader gives the first.
+HUDDLE_ESTIMATOR = """
+from fetch_tidy.agents.estimators import ESTIMATORS, EstimatorEntry
+
+
+class Huddle:
+    def __init__(self):
+        self.inner = ESTIMATORS.get("geometric").make(None)
+
+    def read(self, view):
+        targets = self.inner.read(view)
+        targets.poses[:] = targets.poses[:1]
+        return targets
+
+
+ENTRY = EstimatorEntry(lambda weights: Huddle())
+"""
+
+
+def test_a_new_estimator_is_one_file_plus_one_registration_and_runs_through_the_benchmark_cli(tmp_path):
+    plugin = _plugin(tmp_path, "huddle_estimator", HUDDLE_ESTIMATOR, "fetch_tidy.estimators", "huddle")
+    args = ["--agent", "imagined", "--estimator", "huddle", "--episodes", "1", "--objects", "3-3"]
+    results = _benchmark(plugin, tmp_path / "run", [*args, "--object-set", "ycb"])
+    (episode,) = results["episodes"]
+    assert results["settings"]["estimator"] == "huddle"
+    # every target is the first one's, so at most one object can end at a goal of its class
+    errors = sorted(episode["target_position_error_m"])
+    assert errors[0] < 0.02 and errors[-1] > 0.05 and not episode["success"]
+
+
+# One file: a tidy style, every object in one line along the table's front edge.
+FRONT_STYLE = """
+import numpy as np
+
+
+def front_line(names, table, style):
+    ys = np.linspace(-0.2, 0.2, len(names)) if len(names) > 1 else np.zeros(1)
+    return np.array([(0.55, y, 0.0) for y in ys])
+
+
+ENTRY = front_line
+"""
+
+
+def _python(plugin, code: str) -> str:
+    env = {**os.environ, "PYTHONPATH": str(plugin)}
+    run = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr[-3000:]
+    return run.stdout
+
+
+def test_a_new_tidy_style_is_one_file_plus_one_registration(tmp_path):
+    plugin = _plugin(tmp_path, "front_style", FRONT_STYLE, "fetch_tidy.styles", "front")
+    code = textwrap.dedent("""
+        from fetch_tidy.envs.config import FetchTidyConfig
+        from fetch_tidy.scene.tidy import STYLES, TidyStyle, tidy_layout
+        from fetch_tidy.imagine.networks.tensors import style_index
+        names = ["005_tomato_soup_can", "004_sugar_box"]
+        goals = tidy_layout(names, FetchTidyConfig().table, TidyStyle(arrangement="front"))
+        print(STYLES.names(), goals[:, 1].round(2).tolist(), style_index("front"))
+    """)
+    out = _python(plugin, code)
+    assert "('rows', 'columns', 'size', 'front') [-0.2, 0.2] 3" in out
+    # the shipped networks keep the styles they learned: asking one for the new style is a clear error
+    code = "from fetch_tidy.imagine.imaginer import GoalImaginer; GoalImaginer('ours', style='front')"
+    env = {**os.environ, "PYTHONPATH": str(plugin)}
+    run = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert run.returncode != 0 and "tidy style='front'" in run.stderr and "rows, columns, size" in run.stderr
+
+
+# One file: a planner, OMPL's RRT-Connect with a shorter range.
+SHORT_PLANNER = """
+from ompl import geometric as og
+
+
+def ENTRY(si):
+    planner = og.RRTConnect(si)
+    planner.setRange(0.5)
+    return planner
+"""
+
+
+def test_a_new_planner_is_one_file_plus_one_registration(tmp_path):
+    plugin = _plugin(tmp_path, "short_planner", SHORT_PLANNER, "fetch_tidy.planners", "ShortRRTConnect")
+    code = textwrap.dedent("""
+        import numpy as np
+        from fetch_tidy.motion.planner import PLANNERS, MotionPlanner, PlannerConfig
+
+        class Wall:  # a wall across the straight line, open at one end
+            checks = 0
+
+            def is_free(self, q, clearance=None):
+                self.checks += 1
+                return not (abs(q[0]) < 0.1 and q[1] < 0.6)
+
+            def collisions(self, q):
+                return [] if self.is_free(q) else [("arm", "wall", 0.0)]
+
+            def segment_free(self, a, b, resolution):
+                return all(self.is_free(a + t * (b - a)) for t in np.linspace(0, 1, 200))
+
+        lo, hi = -np.ones(2), np.ones(2)
+        start, goal = np.array([-0.5, 0.0]), np.array([0.5, 0.0])
+        result = MotionPlanner(Wall(), lo, hi, PlannerConfig(planner="ShortRRTConnect"), 0).plan(start, goal)
+        print(PLANNERS.names()[-1], result.success, result.attempts)
+    """)
+    assert "ShortRRTConnect True 1" in _python(plugin, code)

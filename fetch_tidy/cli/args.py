@@ -98,10 +98,10 @@ def object_args(p: argparse.ArgumentParser) -> None:
 
 def imagined_args(p: argparse.ArgumentParser) -> None:
     from fetch_tidy.agents.imaginers import IMAGINERS
-    from fetch_tidy.scene.tidy import ARRANGEMENTS
+    from fetch_tidy.scene.tidy import STYLES
 
     p.add_argument("--imaginer", default="rule", choices=IMAGINERS.names(), help="goal imaginer (default rule)")
-    p.add_argument("--style", default="rows", choices=ARRANGEMENTS, help="tidy style asked for (default rows)")
+    p.add_argument("--style", default="rows", choices=STYLES.names(), help="tidy style asked for (default rows)")
 
 
 def env_args(p: argparse.ArgumentParser) -> None:

@@ -70,7 +70,7 @@ def _cmd_data_show(args: argparse.Namespace) -> int:
 
 def add_parsers(sub: Any) -> None:
     """The dataset commands."""
-    from fetch_tidy.scene.tidy import ARRANGEMENTS
+    from fetch_tidy.scene.tidy import STYLES
 
     p = sub.add_parser("data", help="the paired messy/tidy scene dataset")
     dsub = p.add_subparsers(dest="data_command", required=True)
@@ -83,7 +83,9 @@ def add_parsers(sub: Any) -> None:
     object_args(g)
     g.add_argument("--objects", type=object_range, default=(4, 8), help="objects per scene, MIN-MAX (default 4-8)")
     g.add_argument("--workers", type=positive_int, default=1, help="parallel worker processes (default 1)")
-    g.add_argument("--style", default="rows", choices=ARRANGEMENTS, help="tidy style of the tidy scenes (default rows)")
+    g.add_argument(
+        "--style", default="rows", choices=STYLES.names(), help="tidy style of the tidy scenes (default rows)"
+    )
     g.add_argument("--shard-size", type=positive_int, default=50, help="pairs per shard file (default 50)")
     g.set_defaults(func=_cmd_data_generate)
     sh = dsub.add_parser("show", help="contact sheet: messy RGB | mask | tidy RGB | mask")

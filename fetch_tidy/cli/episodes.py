@@ -216,7 +216,7 @@ def add_parsers(sub: Any) -> None:
     object_args(p)
     p.add_argument("--object-names", default=None, help="comma-separated classes to draw from (default: env default)")
     p.add_argument("--grasp", default="physical", choices=GRASP_MODES, help="grasping (default physical friction)")
-    p.add_argument("--planner", default="RRTConnect", choices=tuple(PLANNERS), help="OMPL planner")
+    p.add_argument("--planner", default="RRTConnect", choices=PLANNERS.names(), help="OMPL planner")
     p.add_argument("--workers", type=positive_int, default=1, help="parallel worker processes (default 1)")
     p.add_argument(
         "--videos",

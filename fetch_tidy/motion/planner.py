@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -14,17 +16,14 @@ from ompl import util as ou
 from fetch_tidy import checks
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.motion.collision import CollisionChecker
+from fetch_tidy.registry import Registry
 
-#: Planner names :class:`PlannerConfig` accepts, mapped to OMPL's geometric planners.
-PLANNERS: dict[str, type] = {
-    "RRTConnect": og.RRTConnect,
-    "RRT": og.RRT,
-    "RRTstar": og.RRTstar,
-    "PRM": og.PRM,
-    "KPIECE1": og.KPIECE1,
-    "BKPIECE1": og.BKPIECE1,
-    "LBKPIECE1": og.LBKPIECE1,
-}
+#: Planners by name: each entry makes an OMPL planner from a ``SpaceInformation``. The built-ins
+#: are OMPL's geometric planners; another package adds one under the entry-point group
+#: ``fetch_tidy.planners`` (``name = "my_package.planners:make_my_planner"``).
+PLANNERS: Registry[Callable[[Any], Any]] = Registry("planner", group="fetch_tidy.planners")
+for _name in ("RRTConnect", "RRT", "RRTstar", "PRM", "KPIECE1", "BKPIECE1", "LBKPIECE1"):
+    PLANNERS.register(_name, getattr(og, _name))
 
 ou.setLogLevel(ou.LogLevel.LOG_WARN)
 
@@ -62,7 +61,7 @@ class PlannerConfig:
     simplify: bool = True
 
     def __post_init__(self) -> None:
-        checks.choice("planner", self.planner, tuple(PLANNERS))
+        checks.choice("planner", self.planner, PLANNERS.names())
         if self.timeout <= 0 or self.attempts < 1 or self.resolution <= 0 or self.max_checks < 1:
             raise ConfigError("timeout and resolution must be positive, attempts and max_checks >= 1")
 
@@ -152,7 +151,7 @@ class MotionPlanner:
             ss.setStateValidityChecker(self._valid)
             si = ss.getSpaceInformation()
             si.setStateValidityCheckingResolution(cfg.resolution / self._extent)
-            ss.setPlanner(PLANNERS[cfg.planner](si))
+            ss.setPlanner(PLANNERS.get(cfg.planner)(si))
             ss.setStartAndGoalStates(self._state(start), self._state(goal))
             c_start, t_start = self.checker.checks, time.perf_counter()
 

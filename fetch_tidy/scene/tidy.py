@@ -13,12 +13,17 @@ reachable band.
 The other styles (``TidyStyle.arrangement``): ``columns``, the same class groups in lines
 running front to back (along x), side by side from left to right; ``size``, every object in
 rows as above but sorted by footprint, largest first, whatever its class.
+
+Styles are a registry (:data:`STYLES`): a style is a function ``(names, table, style) -> (n, 3)``
+goals, registered by name here or from another package under the entry-point group
+``fetch_tidy.styles``. The learned imaginers' weights files store the styles they were trained
+with, so a new style never breaks a shipped file.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,11 +31,15 @@ import numpy.typing as npt
 
 from fetch_tidy import checks
 from fetch_tidy.errors import ConfigError, SceneError
+from fetch_tidy.registry import Registry
 from fetch_tidy.scene.catalog import object_info
 from fetch_tidy.scene.table import Table
 
-#: Tidy styles, by name.
+#: The built-in tidy styles, by name (every style, plugins included: :data:`STYLES`).
 ARRANGEMENTS = ("rows", "columns", "size")
+
+#: A tidy style's layout: goal (x, y, yaw) of each object of ``names`` on ``table``, in their order.
+Layout = Callable[[Sequence[str], Table, "TidyStyle"], npt.NDArray[np.float64]]
 
 
 @dataclass(frozen=True)
@@ -43,7 +52,7 @@ class TidyStyle:
     arrangement: str = "rows"
 
     def __post_init__(self) -> None:
-        checks.choice("tidy arrangement", self.arrangement, ARRANGEMENTS)
+        checks.choice("tidy arrangement", self.arrangement, STYLES.names())
         if min(self.gap, self.group_gap, self.row_gap) < 0:
             raise ConfigError("tidy gaps must be >= 0")
 
@@ -56,53 +65,86 @@ def oriented_extents(name: str) -> tuple[float, float, float]:
     return 0.0, 2 * hx, 2 * hy
 
 
-def tidy_layout(names: Sequence[str], table: Table, style: TidyStyle = TidyStyle()) -> npt.NDArray[np.float64]:
-    """Goal (x, y, yaw) of every object, in the order of ``names``; metres and radians.
+def tidy_layout(names: Sequence[str], table: Table, style: TidyStyle | None = None) -> npt.NDArray[np.float64]:
+    """Goal (x, y, yaw) of every object, in the order of ``names``; metres and radians (``style``
+    default: ``TidyStyle()``, rows).
 
     Raises:
         SceneError: the objects do not fit in the reachable part of the table.
     """
+    style = TidyStyle() if style is None else style
     if not names:
         return np.zeros((0, 3))
-    x_lo, x_hi = table.x_range
-    x_near = max(x_lo, table.reach_center[0] + table.reach[0])
-    x_far = min(x_hi, table.reach_center[0] + table.reach[1])
-    if style.arrangement == "size":
-        order = sorted(range(len(names)), key=lambda k: (-_area(names[k]), object_info(names[k]).class_id, k))
-        groups = list(range(len(names)))  # every object its own group, with plain gaps between all
-        gap_between = {(a, b): style.gap for a in groups for b in groups}
-    else:
-        order = sorted(range(len(names)), key=lambda i: (object_info(names[i]).class_id, i))
-        groups = [object_info(n).class_id for n in names]
-        gap_between = {}
-    if style.arrangement == "columns":
-        # Lines run along x through the reachable band; lines are stacked along y.
-        x_mid = (x_near + x_far) / 2
-        along, across = _lines(
-            names, order, groups, gap_between, style, x_far - x_near, 2 * table.work_half_width, x_mid, table.center[1]
-        )
-        out = np.zeros((len(names), 3))
-        for k, (a, c, yaw) in enumerate(zip(along, across, _yaws(names), strict=True)):
-            out[k] = (a, c, yaw - math.pi / 2)
-    else:
-        along, across = _lines(
-            names,
-            order,
-            groups,
-            gap_between,
-            style,
-            2 * table.work_half_width,
-            x_far - x_near,
-            table.center[1],
-            (x_near + x_far) / 2,
-        )
-        out = np.zeros((len(names), 3))
-        for k, (a, c, yaw) in enumerate(zip(along, across, _yaws(names), strict=True)):
-            out[k] = (c, a, yaw)
+    out = np.asarray(STYLES.get(style.arrangement)(names, table, style), dtype=np.float64).reshape(len(names), 3)
     for k, (gx, gy, _) in enumerate(out):
         if not table.reachable(gx, gy):
             raise SceneError(f"tidy spot of {names[k]} at ({gx:.2f}, {gy:.2f}) is out of reach; fewer objects fit")
     return out
+
+
+def _band(table: Table) -> tuple[float, float]:
+    """(near, far) x of the table's reachable band."""
+    x_lo, x_hi = table.x_range
+    return max(x_lo, table.reach_center[0] + table.reach[0]), min(x_hi, table.reach_center[0] + table.reach[1])
+
+
+def _by_class(names: Sequence[str]) -> tuple[list[int], list[int]]:
+    order = sorted(range(len(names)), key=lambda i: (object_info(names[i]).class_id, i))
+    return order, [object_info(n).class_id for n in names]
+
+
+def _in_rows(
+    names: Sequence[str], table: Table, style: TidyStyle, order: list[int], groups: list[int], gaps: dict
+) -> npt.NDArray[np.float64]:
+    """Lines across the table (along y), stacked from the robot outward."""
+    x_near, x_far = _band(table)
+    along, across = _lines(
+        names,
+        order,
+        groups,
+        gaps,
+        style,
+        2 * table.work_half_width,
+        x_far - x_near,
+        table.center[1],
+        (x_near + x_far) / 2,
+    )
+    out = np.zeros((len(names), 3))
+    for k, (a, c, yaw) in enumerate(zip(along, across, _yaws(names), strict=True)):
+        out[k] = (c, a, yaw)
+    return out
+
+
+def rows(names: Sequence[str], table: Table, style: TidyStyle) -> npt.NDArray[np.float64]:
+    """Class groups in catalogue order, in rows across the table (the canonical style)."""
+    return _in_rows(names, table, style, *_by_class(names), {})
+
+
+def columns(names: Sequence[str], table: Table, style: TidyStyle) -> npt.NDArray[np.float64]:
+    """Class groups in lines running front to back (along x), side by side from left to right."""
+    x_near, x_far = _band(table)
+    order, groups = _by_class(names)
+    x_mid = (x_near + x_far) / 2
+    along, across = _lines(
+        names, order, groups, {}, style, x_far - x_near, 2 * table.work_half_width, x_mid, table.center[1]
+    )
+    out = np.zeros((len(names), 3))
+    for k, (a, c, yaw) in enumerate(zip(along, across, _yaws(names), strict=True)):
+        out[k] = (a, c, yaw - math.pi / 2)
+    return out
+
+
+def by_size(names: Sequence[str], table: Table, style: TidyStyle) -> npt.NDArray[np.float64]:
+    """Every object in rows, sorted by footprint, largest first, whatever its class."""
+    order = sorted(range(len(names)), key=lambda k: (-_area(names[k]), object_info(names[k]).class_id, k))
+    groups = list(range(len(names)))  # every object its own group, with plain gaps between all
+    return _in_rows(names, table, style, order, groups, {(a, b): style.gap for a in groups for b in groups})
+
+
+#: Tidy styles by name: the built-ins, then plugins (entry-point group ``fetch_tidy.styles``).
+STYLES: Registry[Layout] = Registry("tidy style", group="fetch_tidy.styles")
+for _name, _layout in zip(ARRANGEMENTS, (rows, columns, by_size), strict=True):
+    STYLES.register(_name, _layout)
 
 
 def _area(name: str) -> float:

@@ -10,7 +10,7 @@ from torch.nn import functional as F
 
 from fetch_tidy import checks
 from fetch_tidy.scene.catalog import NUM_SEG_CLASSES
-from fetch_tidy.scene.tidy import ARRANGEMENTS
+from fetch_tidy.scene.tidy import STYLES
 
 
 def one_hot(mask: torch.Tensor) -> torch.Tensor:
@@ -18,15 +18,18 @@ def one_hot(mask: torch.Tensor) -> torch.Tensor:
     return F.one_hot(mask.clamp(0, NUM_SEG_CLASSES - 1), NUM_SEG_CLASSES).permute(0, 3, 1, 2).float()
 
 
-def style_planes(style: torch.Tensor, h: int, w: int, n_styles: int = len(ARRANGEMENTS)) -> torch.Tensor:
-    """(B,) tidy-style indices -> (B, n_styles, H, W) constant one-hot planes."""
-    return F.one_hot(style, n_styles).float()[:, :, None, None].expand(-1, -1, h, w)
+def style_planes(style: torch.Tensor, h: int, w: int, n_styles: int | None = None) -> torch.Tensor:
+    """(B,) tidy-style indices -> (B, n_styles, H, W) constant one-hot planes (default: one plane
+    per registered style)."""
+    n = len(STYLES.names()) if n_styles is None else n_styles
+    return F.one_hot(style, n).float()[:, :, None, None].expand(-1, -1, h, w)
 
 
-def style_index(style: str, styles: Sequence[str] = ARRANGEMENTS) -> int:
-    """Index of a tidy style name among ``styles`` (a network's own, or every style the env knows)."""
-    checks.choice("tidy style", style, tuple(styles))
-    return list(styles).index(style)
+def style_index(style: str, styles: Sequence[str] | None = None) -> int:
+    """Index of a tidy style name among ``styles`` (a network's own; default every registered style)."""
+    known = STYLES.names() if styles is None else tuple(styles)
+    checks.choice("tidy style", style, known)
+    return list(known).index(style)
 
 
 def to_signed(rgb: torch.Tensor) -> torch.Tensor:

@@ -40,7 +40,7 @@ from fetch_tidy.imagine.networks.tensors import one_hot
 from fetch_tidy.imagine.training.losses import feature_matching, latent_loss_d, latent_loss_g, multiscale_gan
 from fetch_tidy.imagine.training.trainer import StageTrainer, TrainConfig
 from fetch_tidy.scene.catalog import NUM_SEG_CLASSES, SEG_FIRST_OBJECT
-from fetch_tidy.scene.tidy import ARRANGEMENTS
+from fetch_tidy.scene.tidy import STYLES
 
 
 @dataclass(frozen=True)
@@ -102,7 +102,7 @@ class ArrangeTrainer(StageTrainer):
             "ngf": cfg.ngf,
             "global_context": cfg.global_context,
             "norm": cfg.norm,
-            "style_names": list(ARRANGEMENTS),
+            "style_names": list(STYLES.names()),
         }
 
     def build(self) -> None:

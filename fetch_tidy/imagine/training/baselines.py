@@ -12,12 +12,12 @@ from typing import Any
 import torch
 from torch.nn import functional as F
 
-from fetch_tidy.imagine.networks.models import N_STYLES, Translator
+from fetch_tidy.imagine.networks.models import Translator
 from fetch_tidy.imagine.networks.pix2pixhd import PatchDiscriminator
 from fetch_tidy.imagine.networks.tensors import style_planes, to_signed
 from fetch_tidy.imagine.training.losses import lsgan
 from fetch_tidy.imagine.training.trainer import StageTrainer, TrainConfig
-from fetch_tidy.scene.tidy import ARRANGEMENTS
+from fetch_tidy.scene.tidy import STYLES
 
 
 @dataclass(frozen=True)
@@ -41,11 +41,11 @@ class Pix2PixTrainer(StageTrainer):
 
     @staticmethod
     def model_kwargs(cfg: Any) -> dict[str, Any]:
-        return {"arch": "unet", "ngf": cfg.ngf, "styled": True, "style_names": list(ARRANGEMENTS)}
+        return {"arch": "unet", "ngf": cfg.ngf, "styled": True, "style_names": list(STYLES.names())}
 
     def build(self) -> None:
         self.G = Translator(**self.model_kwargs(self.cfg))
-        self.D = PatchDiscriminator(6 + N_STYLES, ndf=32, n_layers=3)
+        self.D = PatchDiscriminator(6 + len(STYLES.names()), ndf=32, n_layers=3)
         self.opt_g = self.adam(self.G.parameters(), self.cfg.lr)
         self.opt_d = self.adam(self.D.parameters(), self.cfg.lr)
 
@@ -97,13 +97,13 @@ class CycleGANTrainer(StageTrainer):
 
     @staticmethod
     def model_kwargs(cfg: Any) -> dict[str, Any]:
-        return {"arch": "resnet", "ngf": cfg.ngf, "styled": True, "style_names": list(ARRANGEMENTS)}
+        return {"arch": "resnet", "ngf": cfg.ngf, "styled": True, "style_names": list(STYLES.names())}
 
     def build(self) -> None:
         assert isinstance(self.cfg, CycleGANConfig)
         self.G = Translator(**self.model_kwargs(self.cfg))
         self.F = Translator(arch="resnet", ngf=self.cfg.ngf, styled=False)
-        self.D_tidy = PatchDiscriminator(3 + N_STYLES, ndf=32, n_layers=3)  # told the style it should see
+        self.D_tidy = PatchDiscriminator(3 + len(STYLES.names()), ndf=32, n_layers=3)  # told the style it should see
         self.D_messy = PatchDiscriminator(3, ndf=32, n_layers=3)
         self.opt_g = self.adam([*self.G.parameters(), *self.F.parameters()], self.cfg.lr)
         self.opt_d = self.adam([*self.D_tidy.parameters(), *self.D_messy.parameters()], self.cfg.lr)

@@ -53,7 +53,8 @@ class TrainConfig:
 class StyledPairs:
     """The pairs of one split of several dataset folders, each with its tidy style (from its manifest).
 
-    Item ``k`` is the :class:`PairDataset` item plus ``style`` (int index into :data:`ARRANGEMENTS`)
+    Item ``k`` is the :class:`PairDataset` item plus ``style`` (int index into the
+    registered styles, :data:`~fetch_tidy.scene.tidy.STYLES`)
     and ``part`` (which folder it came from).
     """
 
