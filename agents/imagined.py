@@ -34,19 +34,17 @@ from fetch_tidy.agents.estimators import ESTIMATORS, GoalView, TargetReader
 from fetch_tidy.agents.imaginers import IMAGINERS, ImaginerRequest, make_imaginer
 from fetch_tidy.agents.privileged import GroundTruth
 from fetch_tidy.agents.registry import AgentEntry, loop_settings
+from fetch_tidy.agents.skills.belief import BeliefTracker, Eyes
 from fetch_tidy.agents.skills.executor import ArmExecutor
-from fetch_tidy.agents.skills.pick_place import MoveReport, PickPlace
+from fetch_tidy.agents.skills.pick_place import PickPlace
 from fetch_tidy.agents.skills.robot import Robot, SimRobot
 from fetch_tidy.agents.skills.tidy_loop import LoopConfig, run_moves
-from fetch_tidy.assignment import match_within_classes
 from fetch_tidy.errors import ConfigError
-from fetch_tidy.geometry import quat_yaw, yaw_quat
+from fetch_tidy.geometry import quat_yaw
 from fetch_tidy.motion.ik import ArmIK
-from fetch_tidy.perception.camera import Camera
-from fetch_tidy.perception.geometric import ObjectEstimate, model_shapes
+from fetch_tidy.perception.geometric import model_shapes
 from fetch_tidy.perception.matching import GoalTargets, assign_targets
 from fetch_tidy.perception.reader import TableReader
-from fetch_tidy.scene.catalog import object_info
 from fetch_tidy.scene.tidy import STYLES, TidyStyle
 
 #: Goal imaginers the agent can use.
@@ -54,10 +52,6 @@ from fetch_tidy.scene.tidy import STYLES, TidyStyle
 #: network on its RGB (belief maps + EPnP).
 #: Where the initial object poses come from.
 INITIAL_POSES = ("perceived", "simulator")
-#: A resting object's estimate updates the belief only when at most this share of its silhouette is hidden.
-MAX_HIDDEN = 0.05
-#: The held object's estimate corrects its heading only within this distance of the tracked pose, metres.
-HELD_GATE = 0.02
 
 
 @dataclass(frozen=True)
@@ -161,7 +155,7 @@ class ImaginedGoalAgent:
             self._imaginer.close()
             self._imaginer = None
 
-    def _eyes(self, robot: Robot, imaginer: Any) -> _Eyes:
+    def _eyes(self, robot: Robot, imaginer: Any) -> Eyes:
         """The camera, its images and the table reader of this episode."""
         cfg = self.config
         w, h = imaginer.size
@@ -173,7 +167,7 @@ class ImaginedGoalAgent:
         reader = TableReader(
             imaginer.segment_rgb, cam, robot.config.table, imaginer.object_area, self._shapes, depth_cam
         )
-        return _Eyes(robot, cfg.camera, (w, h), cfg.depth_size if cfg.depth else None, cam, reader)
+        return Eyes(robot, cfg.camera, (w, h), cfg.depth_size if cfg.depth else None, cam, reader)
 
     # ------------------------------------------------------------- episode
     def run_episode(
@@ -210,37 +204,14 @@ class ImaginedGoalAgent:
             initial = np.array([e.pose for e in found]).reshape(-1, 3)
         t_perceive = time.perf_counter() - t1
         # 2. the imagined goal, 3. a target per object
-        t2 = time.perf_counter()
-        goal = imaginer.imagine(rgb)
-        t_imagine = time.perf_counter() - t2
-        counts = dict(Counter(names))
-        if self._targets is None:
-            self._targets = ESTIMATORS.get(cfg.estimator).make(cfg.weights)
-        view = GoalView(goal, imaginer, eyes.cam, eyes.reader.image, table, counts, TidyStyle(arrangement=cfg.style))
-        targets = self._targets.read(view)
-        goals = assign_targets(names, initial[:, :2], targets)
-        no_target = np.isnan(goals).any(axis=1)
-        goals[no_target] = initial[no_target]  # nothing to aim for: it stays
-        self.last = Imagination(rgb, seg, goal.tidy_mask, goal.tidy_rgb, names, initial, targets, goals)
-        report.perception = PerceptionRecord(
-            perceived_objects=names,
-            initial_poses=np.round(initial, 4).tolist(),
-            goal_found=targets.found,
-            goal_count_consistent=targets.count_consistent,
-            goal_fixes=list(targets.fixes),
-            targets=np.round(goals, 4).tolist(),
-            objects_without_target=int(no_target.sum()),
-            setup_s=round(t_build, 3),
-            perception_s=round(t_perceive, 3),
-            imagination_s=round(t_imagine, 3),
-        )
+        goals, report.perception = self._aim(imaginer, eyes, (rgb, seg), names, initial, (t_build, t_perceive))
         if not names:
             report.gave_up = "saw no objects on the table"
             return report
         # 4. tidy, looking again before each decision
         if self._ik is None:
             self._ik = ArmIK()
-        tracker = _Tracker(eyes, names, initial, counts, table.height, cfg)
+        tracker = BeliefTracker(eyes, names, initial, dict(Counter(names)), table.height, cfg)
         skill = PickPlace(
             ArmExecutor(robot),
             tracker.perceive,
@@ -257,117 +228,46 @@ class ImaginedGoalAgent:
         run_moves(skill, names, tracker.perceive, goal_list, table, cfg.loop, home, report, tracker.after_move)
         return report
 
-
-@dataclass
-class _Eyes:
-    """The agent's camera in one episode: its images, its calibration, the table reader on them."""
-
-    robot: Robot
-    camera: str
-    size: tuple[int, int]
-    depth_size: tuple[int, int] | None  # None: RGB only
-    cam: Camera
-    reader: TableReader
-
-    def look(self) -> tuple[npt.NDArray[np.uint8], npt.NDArray[np.float32] | None]:
-        """An RGB image and, with depth, a depth image."""
-        w, h = self.size
-        rgb = np.asarray(self.robot.images(self.camera, w, h, ("rgb",))["rgb"])
-        if self.depth_size is None:
-            return rgb, None
-        dw, dh = self.depth_size
-        return rgb, self.robot.images(self.camera, dw, dh, ("depth",))["depth"]
-
-
-class _Tracker:
-    """The believed poses of the episode's objects, kept up to date from the camera.
-
-    Objects the arm hides keep their last pose; the held object follows the hand; an object a
-    move lost (dropped, pushed) is found again by the next look.
-    """
-
-    def __init__(
+    def _aim(
         self,
-        eyes: _Eyes,
+        imaginer: Any,
+        eyes: Eyes,
+        seen: tuple[npt.NDArray[np.uint8], npt.NDArray[np.uint8]],
         names: list[str],
         initial: npt.NDArray[np.float64],
-        counts: dict[str, int],
-        z: float,
-        config: ImaginedConfig,
-    ) -> None:
-        self.eyes, self.names, self.counts, self.z, self.config = eyes, names, counts, z, config
-        self.belief = np.array([[x, y, z, *yaw_quat(yaw)] for x, y, yaw in initial])
-        self.lost = np.zeros(len(names), bool)
-        self.skill: PickPlace | None = None  # set once the skill is built (it asks for poses)
-
-    def perceive(self) -> npt.NDArray[np.float64]:
-        """The believed poses (n, 7), after a fresh look."""
-        cfg, reader = self.config, self.eyes.reader
-        held = None if self.skill is None else self.skill.holding
-        if held is None:
-            seen = reader.read(*self.eyes.look(), self.counts)[1]
-            _update(self.belief, self.lost, self.names, seen, self.z, cfg.track_gate, cfg.min_iou)
-            return self.belief.copy()
-        # The object in the hand: where the grasp put it, turned as the camera sees it from
-        # above (the top-down map keeps its footprint while it is lifted). Without depth the
-        # skill tracks it from the grasp alone (track_held), so there is nothing to look at.
-        out = self.belief.copy()
-        if cfg.depth:
-            assert self.skill is not None
-            tracked = self.skill.held_pose()
-            assert tracked is not None
-            out[held] = tracked
-            seen = reader.read(*self.eyes.look(), self.counts, resting=False)[1]
-            _see_held(out, held, self.names[held], seen, HELD_GATE, cfg.min_iou)
-        return out
-
-    def after_move(self, result: MoveReport) -> None:
-        """A placed object is believed at its target; one a failed move touched is lost until seen."""
-        if result.placed:
-            x, y, yaw = result.target
-            self.belief[result.slot] = (x, y, self.z, *yaw_quat(yaw))
-        elif result.executed:
-            self.lost[result.slot] = True  # it may have fallen anywhere: the next look finds it
-
-
-def _update(
-    belief: npt.NDArray[np.float64],
-    lost: npt.NDArray[np.bool_],
-    names: list[str],
-    seen: list[ObjectEstimate],
-    z: float,
-    gate: float,
-    min_iou: float,
-) -> None:
-    """Move believed poses to fresh estimates of their class (least summed distance); an estimate
-    farther than ``gate`` from its match updates only a lost object."""
-    # Only objects seen whole: the arm hiding part of one leaves a fit that matches what is seen.
-    est = [e for e in seen if e.iou >= min_iou and e.hidden <= MAX_HIDDEN]
-    points = np.array([e.pose[:2] for e in est]).reshape(-1, 2)
-    for m in match_within_classes(names, belief[:, :2], [e.name for e in est], points):
-        if m.distance <= gate or lost[m.i]:
-            x, y, yaw = est[m.j].pose
-            belief[m.i] = (x, y, z, *yaw_quat(float(yaw)))
-            lost[m.i] = False
-
-
-def _see_held(
-    poses: npt.NDArray[np.float64], held: int, name: str, seen: list[ObjectEstimate], gate: float, min_iou: float
-) -> None:
-    """Correct the heading of the held object with the estimate of its class nearest to it (within
-    ``gate``, a good fit), the half turn nearest the tracked heading. Only the heading: seen from
-    above, the hand hides much of what it holds, and the position is better known from the grasp."""
-    if object_info(name).symmetric:
-        return
-    near = [e for e in seen if e.name == name and e.iou >= min_iou]
-    if not near:
-        return
-    e = min(near, key=lambda e: float(np.linalg.norm(e.pose[:2] - poses[held, :2])))
-    if np.linalg.norm(e.pose[:2] - poses[held, :2]) > gate:
-        return
-    yaw0 = quat_yaw(poses[held, 3:])
-    yaw = float(e.pose[2]) + np.pi * round((yaw0 - float(e.pose[2])) / np.pi)
-    poses[held, 3:] = yaw_quat(yaw)
+        times: tuple[float, float],
+    ) -> tuple[npt.NDArray[np.float64], PerceptionRecord]:
+        """Imagine the tidy table from the image ``seen`` (RGB, its segmentation) and read a target
+        (x, y, yaw) per object read on the table (objects with none stay where they are); with
+        the record of what it saw and aimed for (``times``: seconds of setup and perception)."""
+        cfg = self.config
+        rgb, seg = seen
+        t2 = time.perf_counter()
+        goal = imaginer.imagine(rgb)
+        t_imagine = time.perf_counter() - t2
+        counts = dict(Counter(names))
+        if self._targets is None:
+            self._targets = ESTIMATORS.get(cfg.estimator).make(cfg.weights)
+        style = TidyStyle(arrangement=cfg.style)
+        view = GoalView(goal, imaginer, eyes.cam, eyes.reader.image, eyes.reader.table, counts, style)
+        targets = self._targets.read(view)
+        goals = assign_targets(names, initial[:, :2], targets)
+        no_target = np.isnan(goals).any(axis=1)
+        goals[no_target] = initial[no_target]  # nothing to aim for: it stays
+        self.last = Imagination(rgb, seg, goal.tidy_mask, goal.tidy_rgb, names, initial, targets, goals)
+        record = PerceptionRecord(
+            perceived_objects=names,
+            initial_poses=np.round(initial, 4).tolist(),
+            goal_found=targets.found,
+            goal_count_consistent=targets.count_consistent,
+            goal_fixes=list(targets.fixes),
+            targets=np.round(goals, 4).tolist(),
+            objects_without_target=int(no_target.sum()),
+            setup_s=round(times[0], 3),
+            perception_s=round(times[1], 3),
+            imagination_s=round(t_imagine, 3),
+        )
+        return goals, record
 
 
 def _settings(cfg: Any) -> ImaginedConfig:

@@ -144,30 +144,19 @@ def run_one(cfg: BenchmarkConfig, index: int, video_path: str | None, progress: 
 
     ``progress`` shows a bar of the episode (``fetch-tidy tidy``); benchmark workers run without."""
     from fetch_tidy.agents.harness.stages import failure_cause, judge_final, stage_record
-    from fetch_tidy.video import write_mp4
 
     seed = cfg.episode_seed(index)
     env = _make_env(cfg, render=video_path is not None)
     agent = None
     try:
-        frames: list[np.ndarray] = []
-        on_step: Callable[[dict[str, Any], dict[str, Any]], None] | None = None
-        if video_path is not None:
-            count = [0]
-
-            def on_step(obs: dict[str, Any], info: dict[str, Any]) -> None:
-                count[0] += 1
-                if count[0] % 3 == 0:  # every third 25 Hz control step: ~8 frames per simulated second
-                    frames.append(env.render())
-
+        camera = _Film(env, video_path)
         obs, info = env.reset(seed=seed)
         core = env.unwrapped
         initial = core.object_poses()  # for the report only: the agent never gets it
-        if video_path is not None:
-            frames.append(env.render())
+        camera.shoot()
         agent = _make_agent(cfg, seed)
         t0 = time.perf_counter()
-        bar = EpisodeProgress(env, on_step, enabled=progress)
+        bar = EpisodeProgress(env, camera.on_step, enabled=progress)
         try:
             report = agent.run_episode(env, obs, bar)
         finally:
@@ -176,17 +165,53 @@ def run_one(cfg: BenchmarkConfig, index: int, video_path: str | None, progress: 
         names, _, verdict, tidy = judge_final(core)
         seen = report.perception
         stages = {} if seen is None else stage_record(names, seen, initial, core.goal_poses)
-        if video_path is not None:
-            frames.append(env.render())
-            write_mp4(frames, video_path, fps=16)  # twice real time
+        camera.finish()
     finally:
         env.close()
         if agent is not None and hasattr(agent, "close"):
             agent.close()
-    plans = report.plans
     record = {
         "index": index,
         "seed": seed,
+        **_record(names, verdict, tidy, report, wall),
+        "video": video_path,
+        **stages,
+    }
+    record["failure_cause"] = failure_cause(record)
+    return record
+
+
+class _Film:
+    """Frames of an episode for its MP4 (nothing when ``path`` is None): the first and last scene
+    and every third 25 Hz control step (~8 frames per simulated second, played twice real time)."""
+
+    def __init__(self, env: Any, path: str | None) -> None:
+        self.env, self.path = env, path
+        self.frames: list[np.ndarray] = []
+        self.count = 0
+        self.on_step: Callable[[dict[str, Any], dict[str, Any]], None] | None = None if path is None else self._step
+
+    def _step(self, obs: dict[str, Any], info: dict[str, Any]) -> None:
+        self.count += 1
+        if self.count % 3 == 0:
+            self.frames.append(self.env.render())
+
+    def shoot(self) -> None:
+        if self.path is not None:
+            self.frames.append(self.env.render())
+
+    def finish(self) -> None:
+        from fetch_tidy.video import write_mp4
+
+        if self.path is not None:
+            self.shoot()
+            write_mp4(self.frames, self.path, fps=16)
+
+
+def _record(names: list[str], verdict: Any, tidy: Any, report: Any, wall: float) -> dict[str, Any]:
+    """The judged outcome and the agent's moves, plans and times of one episode."""
+    plans = report.plans
+    return {
         "n_objects": len(names),
         "objects": names,
         "success": verdict.success,
@@ -214,11 +239,7 @@ def run_one(cfg: BenchmarkConfig, index: int, video_path: str | None, progress: 
         "sim_time_s": round(report.sim_time, 2),
         "truncated": report.truncated,
         "gave_up": report.gave_up,
-        "video": video_path,
-        **stages,
     }
-    record["failure_cause"] = failure_cause(record)
-    return record
 
 
 def _worker(job: tuple[BenchmarkConfig, int, str | None, str]) -> dict[str, Any]:

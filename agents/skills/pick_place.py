@@ -12,7 +12,7 @@ import numpy.typing as npt
 from fetch_tidy import checks
 from fetch_tidy import constants as C
 from fetch_tidy.agents.skills.executor import ArmExecutor
-from fetch_tidy.agents.skills.move_poses import MovePoses
+from fetch_tidy.agents.skills.move_poses import MovePlan, MovePoses
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.geometry import compose_pose, relative_pose
 from fetch_tidy.motion.collision import CollisionChecker
@@ -286,7 +286,7 @@ class PickPlace:
         target: tuple[float, float, float],
         report: MoveReport,
     ) -> Outcome:
-        ex, cfg = self.executor, self.config
+        """One try at a move: plan its poses, pick the object up, carry it and set it down."""
         self.checker.hold(None)
         self.checker.max_hand_tilt = None
         self.checker.sync(self._world(poses))
@@ -296,9 +296,17 @@ class PickPlace:
             report.reason = plan
             report.blocked_by = tuple(sorted(self.poses.last_blockers))
             return Outcome.FATAL
-        g = plan.grasp
         report.executed = True
         report.attempts += 1
+        failed = self._pick(slot, plan, poses, report)
+        if failed is not None:
+            return failed
+        return self._carry_and_place(slot, name, plan, target, report)
+
+    def _pick(self, slot: int, plan: MovePlan, poses: npt.NDArray[np.float64], report: MoveReport) -> Outcome | None:
+        """Reach the pre-grasp, go down, close the fingers and lift: None when the object is held
+        up in the hand, else the outcome of the try."""
+        ex, cfg, g = self.executor, self.config, plan.grasp
         ex.set_fingers(g.opening, steps=0)
         self.checker.set_fingers(g.opening)
         self.checker.ignore(())
@@ -321,9 +329,13 @@ class PickPlace:
         self._check_holding(slot, g, poses)
         lift = self.poses.lift_height(slot)
         lifted = self._line(grasp_pos + [0, 0, lift], quat, report, min_fraction=min(1.0, cfg.lift / lift))
-        failed = self._held_check(lifted, g, "lift", report)
-        if failed is not None:
-            return failed
+        return self._held_check(lifted, g, "lift", report)
+
+    def _carry_and_place(
+        self, slot: int, name: str, plan: MovePlan, target: tuple[float, float, float], report: MoveReport
+    ) -> Outcome:
+        """Carry the held object above its target, set it down and let go."""
+        ex, cfg, g = self.executor, self.config, plan.grasp
         # Look at the object in the hand: where it really sits sets the place pose and the carry's checks.
         poses = self.perceive()
         replanned = self.poses.replan_place(slot, name, g, target, poses)
