@@ -28,7 +28,7 @@ def _trainer(stage, data, out, **kw):
     return cls(data, out, cls.config_class(**{**base, **kw}))
 
 
-@pytest.mark.parametrize("stage", STAGES)
+@pytest.mark.parametrize("stage", STAGES.names())
 def test_a_short_run_lowers_the_stage_loss(stage, tiny_pairs, tmp_path):
     t = _trainer(stage, tiny_pairs, tmp_path / "run", steps=30)
     t.train(progress=False)

@@ -162,10 +162,10 @@ def add_parsers(sub: Any) -> None:
 
     p = sub.add_parser("train", help="train a goal-imagination stage or baseline (resumes from --out's checkpoint)")
     tsub = p.add_subparsers(dest="stage", required=True)
-    from fetch_tidy.imagine.training.stages import STAGE_HELP
+    from fetch_tidy.imagine.training.stages import STAGES
 
-    for stage, text in STAGE_HELP.items():
-        t = tsub.add_parser(stage, help=text)
+    for stage in STAGES.names():
+        t = tsub.add_parser(stage, help=STAGES.get(stage).help)
         t.add_argument("--data", type=Path, nargs="+", required=True, help="dataset folder(s), one per tidy style")
         t.add_argument("--out", type=out_dir, required=True, help="run folder: checkpoint, loss log and curves")
         t.add_argument("--steps", type=positive_int, default=None, help="training steps (default: the stage's)")

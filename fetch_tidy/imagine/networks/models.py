@@ -19,6 +19,7 @@ from fetch_tidy.imagine.networks.pix2pixhd import GlobalGenerator
 from fetch_tidy.imagine.networks.swapping import StructureEncoder, SwapGenerator, TextureEncoder
 from fetch_tidy.imagine.networks.tensors import one_hot, style_planes, to_signed, to_unit
 from fetch_tidy.imagine.networks.unet import UNet
+from fetch_tidy.registry import Registry
 from fetch_tidy.scene.catalog import NUM_SEG_CLASSES, SEG_FIRST_OBJECT
 from fetch_tidy.scene.tidy import ARRANGEMENTS
 
@@ -297,17 +298,20 @@ class KeypointNet(nn.Module):
         return out
 
 
-#: Inference network class of each kind of weights file.
-MODEL_CLASSES: dict[str, type[nn.Module]] = {
-    "segmenter": Segmenter,
-    "arranger": Arranger,
-    "texture": TextureRestorer,
-    "translator": Translator,
-    "keypoints": KeypointNet,
-}
+#: Inference network class of each kind of weights file: the built-ins, then plugins (entry-point
+#: group ``fetch_tidy.networks``; a weights file names its kind, so a new network never touches this file).
+NETWORKS: Registry[type[nn.Module]] = Registry("network", group="fetch_tidy.networks")
+for _kind, _cls in (
+    ("segmenter", Segmenter),
+    ("arranger", Arranger),
+    ("texture", TextureRestorer),
+    ("translator", Translator),
+    ("keypoints", KeypointNet),
+):
+    NETWORKS.register(_kind, _cls)
 
 
 def build_model(kind: str, kwargs: dict[str, Any]) -> nn.Module:
     """Build an inference network of ``kind`` from its settings."""
-    checks.choice("model kind", kind, tuple(MODEL_CLASSES))
-    return MODEL_CLASSES[kind](**kwargs)
+    checks.choice("model kind", kind, NETWORKS.names())
+    return NETWORKS.get(kind)(**kwargs)

@@ -1,41 +1,63 @@
-"""Every trainable goal-imagination stage and baseline, by the name ``fetch-tidy train`` takes."""
+"""Every trainable goal-imagination stage and baseline, by the name ``fetch-tidy train`` takes.
+
+One registry (:data:`STAGES`): a stage is its trainer (a ``"module:Class"`` path, imported only
+when used) and a line of help. Another package adds one under the entry-point group
+``fetch_tidy.stages``, its value the path of a :class:`Stage`.
+"""
 
 from __future__ import annotations
 
 import importlib
+from dataclasses import dataclass
 
 from fetch_tidy import checks
+from fetch_tidy.errors import ConfigError
 from fetch_tidy.imagine.training.trainer import StageTrainer
-
-#: Where each stage's trainer lives (imported only when used).
-_TRAINERS = {
-    "segment": "fetch_tidy.imagine.training.segment:SegmentTrainer",
-    "arrange": "fetch_tidy.imagine.training.arrange:ArrangeTrainer",
-    "texture": "fetch_tidy.imagine.training.texture:TextureTrainer",
-    "pix2pix": "fetch_tidy.imagine.training.baselines:Pix2PixTrainer",
-    "cyclegan": "fetch_tidy.imagine.training.baselines:CycleGANTrainer",
-    "keypoints": "fetch_tidy.imagine.training.keypoints:KeypointTrainer",
-}
+from fetch_tidy.registry import Registry
 
 
-#: Stage names, in pipeline order, then the baselines, then the DOPE-style pose network.
-STAGES = ("segment", "arrange", "texture", "pix2pix", "cyclegan", "keypoints")
+@dataclass(frozen=True)
+class Stage:
+    """A trainable stage: where its trainer lives and what it trains, in one line."""
 
-#: One line per stage, for the command line's help.
-STAGE_HELP = {
-    "segment": "messy RGB -> semantic mask (U-Net, cross-entropy)",
-    "arrange": "messy mask -> tidy mask (pix2pixHD + structural loss; --no-latent is the ablation)",
-    "texture": "tidy mask + messy RGB -> tidy RGB (swapping autoencoder + co-occurrence D)",
-    "pix2pix": "baseline: messy RGB -> tidy RGB directly (U-Net + PatchGAN)",
-    "cyclegan": "baseline: messy <-> tidy RGB, unpaired (CycleGAN)",
-    "keypoints": "pose estimation: RGB -> DOPE-style cuboid belief maps and corner fields",
-}
+    trainer: str
+    help: str
+
+    def load(self) -> type[StageTrainer]:
+        module, _, name = self.trainer.partition(":")
+        cls = getattr(importlib.import_module(module), name)
+        if not (isinstance(cls, type) and issubclass(cls, StageTrainer)):
+            raise ConfigError(f"{self.trainer} is not a StageTrainer")
+        return cls
+
+
+def _check(entry: object) -> None:
+    if not isinstance(entry, Stage):
+        raise ConfigError(f"a stage registration must be a Stage, not {type(entry).__name__}")
+
+
+#: Stages by name, in pipeline order, then the baselines, then the DOPE-style pose network.
+STAGES: Registry[Stage] = Registry("stage", group="fetch_tidy.stages", check=_check)
+for _name, _trainer, _help in (
+    ("segment", "segment:SegmentTrainer", "messy RGB -> semantic mask (U-Net, cross-entropy)"),
+    (
+        "arrange",
+        "arrange:ArrangeTrainer",
+        "messy mask -> tidy mask (pix2pixHD + structural loss; --no-latent is the ablation)",
+    ),
+    ("texture", "texture:TextureTrainer", "tidy mask + messy RGB -> tidy RGB (swapping autoencoder + co-occurrence D)"),
+    ("pix2pix", "baselines:Pix2PixTrainer", "baseline: messy RGB -> tidy RGB directly (U-Net + PatchGAN)"),
+    ("cyclegan", "baselines:CycleGANTrainer", "baseline: messy <-> tidy RGB, unpaired (CycleGAN)"),
+    (
+        "keypoints",
+        "keypoints:KeypointTrainer",
+        "pose estimation: RGB -> DOPE-style cuboid belief maps and corner fields",
+    ),
+):
+    STAGES.register(_name, Stage(f"fetch_tidy.imagine.training.{_trainer}", _help))
 
 
 def trainer_class(stage: str) -> type[StageTrainer]:
     """The trainer of ``stage``; raise listing the stages if unknown."""
-    checks.choice("stage", stage, STAGES)
-    module, name = _TRAINERS[stage].split(":")
-    cls = getattr(importlib.import_module(module), name)
-    assert issubclass(cls, StageTrainer)
-    return cls
+    checks.choice("stage", stage, STAGES.names())
+    return STAGES.get(stage).load()

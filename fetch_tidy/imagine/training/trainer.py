@@ -104,7 +104,7 @@ class StageTrainer:
     opts: ClassVar[tuple[str, ...]] = ()
     curves: ClassVar[tuple[str, ...]] = ()
     #: The network that inference uses (exported as the stage's weights) and its kind (see
-    #: :data:`fetch_tidy.imagine.networks.models.MODEL_CLASSES`).
+    #: :data:`fetch_tidy.imagine.networks.models.NETWORKS`).
     inference_net: ClassVar[str] = ""
     model_kind: ClassVar[str] = ""
 
