@@ -13,7 +13,6 @@ import dataclasses
 import json
 import logging
 import multiprocessing as mp
-import time
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -25,7 +24,7 @@ from tqdm import tqdm
 
 from fetch_tidy import checks
 from fetch_tidy.agents.base import episode_steps
-from fetch_tidy.agents.harness.progress import EpisodeProgress
+from fetch_tidy.agents.harness.progress import watch
 from fetch_tidy.agents.registry import AGENTS
 from fetch_tidy.atomic import read_json, write_json
 from fetch_tidy.errors import ConfigError, StateFileError
@@ -155,13 +154,7 @@ def run_one(cfg: BenchmarkConfig, index: int, video_path: str | None, progress: 
         initial = core.object_poses()  # for the report only: the agent never gets it
         camera.shoot()
         agent = _make_agent(cfg, seed)
-        t0 = time.perf_counter()
-        bar = EpisodeProgress(env, camera.on_step, enabled=progress)
-        try:
-            report = agent.run_episode(env, obs, bar)
-        finally:
-            bar.close()
-        wall = time.perf_counter() - t0
+        report, wall = watch(agent, env, obs, camera.on_step, progress)
         names, _, verdict, tidy = judge_final(core)
         seen = report.perception
         stages = {} if seen is None else stage_record(names, seen, initial, core.goal_poses)

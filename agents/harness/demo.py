@@ -7,7 +7,6 @@ beside it, and ends on the result.
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -17,7 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from fetch_tidy.agents.base import episode_steps
-from fetch_tidy.agents.harness.progress import EpisodeProgress
+from fetch_tidy.agents.harness.progress import watch
 from fetch_tidy.agents.harness.stages import judge_final
 from fetch_tidy.agents.imagined import Imagination, ImaginedConfig, ImaginedGoalAgent
 from fetch_tidy.data.sheet import colorize
@@ -102,13 +101,7 @@ def run_demo(
             if out is not None and count[0] % 3 == 0 and agent.last is not None:
                 frames.append(np.hstack([env.render(), goal_panel(agent.last)]))
 
-        t0 = time.perf_counter()
-        bar = EpisodeProgress(env, on_step, enabled=progress)
-        try:
-            report = agent.run_episode(env, obs, bar)
-        finally:
-            bar.close()
-        wall = time.perf_counter() - t0
+        report, wall = watch(agent, env, obs, on_step, progress)
         names, _, verdict, tidy = judge_final(core)
         seen = report.perception
         im = agent.last

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -56,6 +57,18 @@ class EpisodeProgress:
     def close(self) -> None:
         """End the bar."""
         self.bar.close()
+
+
+def watch(agent: Any, env: Any, obs: dict[str, Any], then: StepHook | None, enabled: bool) -> tuple[Any, float]:
+    """Run ``agent`` on the episode ``env`` was just reset to, under a progress bar (``enabled``)
+    that chains ``then``; its report and the episode's wall seconds."""
+    t0 = time.perf_counter()
+    bar = EpisodeProgress(env, then, enabled=enabled)
+    try:
+        report = agent.run_episode(env, obs, bar)
+    finally:
+        bar.close()
+    return report, time.perf_counter() - t0
 
 
 def _at_a_goal(core: Any) -> int:
