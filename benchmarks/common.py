@@ -68,13 +68,3 @@ def measure_section(title: str, command: str, machine_line: str, rows: list[tupl
     ]
     lines += [f"| {label} | {value} | {target} |" for label, value, target in rows]
     return "\n".join(lines)
-
-
-def wilson(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
-    """The Wilson score interval (95 % by default) of a rate of ``successes`` in ``n``."""
-    if n == 0:
-        return 0.0, 1.0
-    p = successes / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * (p * (1 - p) / n + z * z / (4 * n * n)) ** 0.5 / (1 + z * z / n)
-    return max(0.0, centre - half), min(1.0, centre + half)

@@ -23,7 +23,9 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import machine, replace_section, wilson  # noqa: E402
+from common import machine, replace_section  # noqa: E402
+
+from fetch_tidy.stats import wilson  # noqa: E402
 
 KEYS = ("mujoco", "mujoco-core", "torch", "ompl", "mink", "numpy")
 

@@ -25,10 +25,12 @@ from tqdm import tqdm
 from fetch_tidy import checks
 from fetch_tidy.agents.base import episode_steps
 from fetch_tidy.agents.harness.progress import watch
+from fetch_tidy.agents.harness.suites import MAX_EPISODES, suite
 from fetch_tidy.agents.registry import AGENTS
 from fetch_tidy.atomic import read_json, write_json
 from fetch_tidy.errors import ConfigError, StateFileError
 from fetch_tidy.scene.catalog import validate_names
+from fetch_tidy.stats import Rate
 from fetch_tidy.versions import versions
 
 log = logging.getLogger(__name__)
@@ -42,6 +44,8 @@ class BenchmarkConfig:
         agent: agent name, one of :data:`~fetch_tidy.agents.registry.AGENTS`.
         episodes: number of episodes.
         seed: base seed; episode ``i`` runs on seed ``seed * 1000 + i``.
+        suite: a named suite (:data:`~fetch_tidy.agents.harness.suites.SUITES`: ``dev`` to develop
+            on, ``test`` only to report on) instead of a base seed; it sets ``seed``.
         objects: (min, max) objects per episode.
         object_set: ``auto``, ``ycb`` or ``proxy``.
         ycb_dir: YCB folder (None: ``$FETCH_TIDY_YCB_DIR`` or the download cache).
@@ -74,8 +78,16 @@ class BenchmarkConfig:
     estimator: str = "geometric"
     initial_poses: str = "perceived"
     depth: bool = True
+    suite: str | None = None
 
     def __post_init__(self) -> None:
+        if self.suite is not None:
+            named = suite(self.suite)
+            if self.seed not in (0, named.base_seed):
+                raise ConfigError(f"suite={self.suite!r} sets the seed ({named.base_seed}); give no seed={self.seed}")
+            if self.episodes > MAX_EPISODES:
+                raise ConfigError(f"episodes={self.episodes}; a suite holds at most {MAX_EPISODES}")
+            object.__setattr__(self, "seed", named.base_seed)
         checks.choice("agent", self.agent, AGENTS.names())
         self.agent_config()  # bad variants fail here, with their message
         if self.episodes < 1 or self.workers < 1 or self.videos < 0:
@@ -318,9 +330,17 @@ def summarize(episodes: list[dict[str, Any]]) -> dict[str, Any]:
     for name in sorted({o for e in episodes for o in e["objects"]}):
         flags = [p for e in episodes for o, p in zip(e["objects"], e["placed"], strict=True) if o == name]
         by_class[name] = float(np.mean(flags))
+    started = moves - sum(e.get("moves_deferred", 0) for e in episodes)
+    rates = {
+        "arrangement_success": Rate(sum(bool(e["success"]) for e in episodes), len(episodes)),
+        "object_placement": Rate(sum(bool(p) for p in placed), len(placed)),
+        "tidy": Rate(sum(bool(e.get("tidy", False)) for e in episodes), len(episodes)),
+        "pick_success": Rate(sum(e["moves_placed"] for e in episodes), max(0, started)),
+    }
     return {
         "episodes": len(episodes),
         "objects": len(placed),
+        "rates": {k: r.as_dict() for k, r in rates.items()},
         "arrangement_success_rate": float(np.mean([e["success"] for e in episodes])),
         "object_placement_rate": float(np.mean(placed)),
         "position_error_median_m": float(np.median(pos)),

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from fetch_tidy.atomic import atomic_path, write_text
+from fetch_tidy.stats import Rate
 from fetch_tidy.versions import describe
 
 
@@ -17,7 +18,7 @@ def markdown_table(results: dict[str, Any]) -> str:
     cfg = results["settings"]
     lines = [
         f"Agent `{cfg['agent']}`{_variant(cfg)}, object set `{cfg['object_set']}`, grasp `{cfg['grasp']}`, planner "
-        f"`{cfg['planner']}`, {s['episodes']} episodes (seed {cfg['seed']}), "
+        f"`{cfg['planner']}`, {s['episodes']} episodes ({_seeds(cfg)}), "
         f"{cfg['objects'][0]}-{cfg['objects'][1]} objects.",
         "",
         f"Versions: {describe(results['versions'])}." if "versions" in results else "Versions: not recorded.",
@@ -26,12 +27,14 @@ def markdown_table(results: dict[str, Any]) -> str:
         "|---|---|---|---|---|",
     ]
     for n, row in s["by_object_count"].items():
+        won = round(row["arrangement_success_rate"] * row["episodes"])
         lines.append(
-            f"| {n} | {row['episodes']} | {row['arrangement_success_rate']:.0%} | {row['object_placement_rate']:.1%} "
+            f"| {n} | {row['episodes']} | {Rate(won, row['episodes'])} | {row['object_placement_rate']:.1%} "
             f"| {row['episode_wall_time_median_s']:.1f} s |"
         )
+    rates = _rates(s)
     lines.append(
-        f"| **all** | {s['episodes']} | **{s['arrangement_success_rate']:.0%}** | **{s['object_placement_rate']:.1%}** "
+        f"| **all** | {s['episodes']} | **{rates['arrangement_success']}** | **{rates['object_placement'].format(1)}** "
         f"| {s['episode_wall_time_median_s']:.1f} s |"
     )
     yaw = "n/a" if s["yaw_error_median_deg"] is None else f"{s['yaw_error_median_deg']:.1f} deg"
@@ -46,13 +49,30 @@ def markdown_table(results: dict[str, Any]) -> str:
         f"- median simulated time per episode {s['sim_time_median_s']:.0f} s; "
         f"truncated episodes {s['truncated_episodes']}",
         f"- rule-free tidiness judge (grouped, squared, in lines, upright, not overlapping): "
-        f"{s.get('tidy_rate', float('nan')):.0%} of episodes tidy",
+        f"{rates['tidy'] if 'tidy' in rates else 'n/a'} of episodes tidy",
         "- failure causes: " + (", ".join(f"{k} {v}" for k, v in s.get("failure_causes", {}).items()) or "none"),
         *_stage_lines(s),
         "- placement rate by object: "
         + ", ".join(f"{k.split('_', 1)[1]} {v:.0%}" for k, v in s["placement_rate_by_class"].items()),
     ]
     return "\n".join(lines) + "\n"
+
+
+def _rates(s: dict[str, Any]) -> dict[str, Rate]:
+    """The summary's rates with their counts (older results files have only the rates: counts from them)."""
+    if "rates" in s:
+        return {k: Rate(v["successes"], v["n"]) for k, v in s["rates"].items()}
+    n, objects = s["episodes"], s["objects"]
+    return {
+        "arrangement_success": Rate(round(s["arrangement_success_rate"] * n), n),
+        "object_placement": Rate(round(s["object_placement_rate"] * objects), objects),
+    }
+
+
+def _seeds(cfg: dict[str, Any]) -> str:
+    if cfg.get("suite"):
+        return f"`{cfg['suite']}` suite, seed {cfg['seed']}"
+    return f"seed {cfg['seed']}"
 
 
 def _variant(cfg: dict[str, Any]) -> str:

@@ -85,11 +85,15 @@ def _cmd_info(args: argparse.Namespace) -> int:
 
 def _cmd_benchmark(args: argparse.Namespace) -> int:
     from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, run_benchmark
+    from fetch_tidy.errors import ConfigError
+    from fetch_tidy.stats import Rate
 
+    if args.suite is not None and args.seed is not None:
+        raise ConfigError(f"--suite {args.suite} sets the seeds; give --suite or --seed, not both")
     cfg = BenchmarkConfig(
         agent=args.agent,
         episodes=args.episodes,
-        seed=args.seed,
+        seed=0 if args.seed is None else args.seed,
         objects=args.objects,
         object_set=args.object_set,
         ycb_dir=None if args.ycb_dir is None else str(args.ycb_dir),
@@ -104,13 +108,16 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
         estimator=args.estimator,
         initial_poses=args.initial_poses,
         depth=not args.no_depth,
+        suite=args.suite,
     )
     t0 = time.perf_counter()
     results = run_benchmark(cfg, args.out)
     s = results["summary"]
+    r = {k: Rate(v["successes"], v["n"]) for k, v in s["rates"].items()}
     print(
-        f"arrangement success {s['arrangement_success_rate']:.0%}, object placement {s['object_placement_rate']:.1%} "
-        f"over {s['episodes']} episodes; planning median {s['planning_time_median_s'] * 1e3:.1f} ms, "
+        f"arrangement success {r['arrangement_success']}, object placement {r['object_placement'].format(1)} "
+        f"over {s['episodes']} episodes{'' if cfg.suite is None else ' of the ' + cfg.suite + ' suite'}; "
+        f"planning median {s['planning_time_median_s'] * 1e3:.1f} ms, "
         f"p95 {s['planning_time_p95_s'] * 1e3:.1f} ms; episode wall time median {s['episode_wall_time_median_s']:.1f} s"
     )
     print(f"tidy (rule-free judge) {s['tidy_rate']:.0%}; failure causes: {s['failure_causes'] or 'none'}")
@@ -195,6 +202,7 @@ def add_parsers(sub: Any) -> None:
     p.set_defaults(func=_cmd_render)
 
     from fetch_tidy.agents.estimators import ESTIMATORS
+    from fetch_tidy.agents.harness.suites import SUITES
     from fetch_tidy.agents.imagined import INITIAL_POSES
     from fetch_tidy.agents.registry import AGENTS
     from fetch_tidy.agents.skills.pick_place import GRASP_MODES
@@ -211,7 +219,13 @@ def add_parsers(sub: Any) -> None:
     p = sub.add_parser("benchmark", help="run an agent on seeded episodes and report arrangement success")
     p.add_argument("--agent", default="oracle", choices=AGENTS.names(), help="agent to run (default oracle)")
     p.add_argument("--episodes", type=positive_int, default=10, help="episodes (default 10)")
-    p.add_argument("--seed", type=seed_arg, default=0, help="base seed; episode i runs on seed*1000+i (default 0)")
+    p.add_argument("--seed", type=seed_arg, default=None, help="base seed; episode i runs on seed*1000+i (default 0)")
+    p.add_argument(
+        "--suite",
+        default=None,
+        choices=tuple(SUITES),
+        help="a named seed suite instead of --seed: dev (develop and analyse on it) or test (report only)",
+    )
     p.add_argument("--objects", type=object_range, default=(4, 8), help="objects per episode, MIN-MAX (default 4-8)")
     object_args(p)
     p.add_argument("--object-names", default=None, help="comma-separated classes to draw from (default: env default)")
