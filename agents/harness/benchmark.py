@@ -239,6 +239,7 @@ def _record(names: list[str], verdict: Any, tidy: Any, report: Any, wall: float)
         "plans_succeeded": sum(p.success for p in plans),
         "planning_times_s": [round(p.planning_time, 6) for p in plans],
         "planning_wall_time_s": round(sum(p.planning_time for p in plans), 4),
+        "planning_wall_clock_nets": sum(p.wall_clock_nets for p in plans),
         "step_wall_time_s": round(report.step_wall_time, 4),
         "episode_wall_time_s": round(wall, 3),
         "sim_time_s": round(report.sim_time, 2),

@@ -77,6 +77,8 @@ class PlanResult:
         attempts: attempts used.
         checks: collision checks made.
         reason: why it failed ("" on success).
+        wall_clock_nets: attempts the wall-clock net (``timeout``) ended before the check budget:
+            only then can a plan depend on how busy the machine is, so it is recorded.
     """
 
     success: bool
@@ -85,6 +87,7 @@ class PlanResult:
     attempts: int = 0
     checks: int = 0
     reason: str = ""
+    wall_clock_nets: int = 0
 
 
 class MotionPlanner:
@@ -146,6 +149,7 @@ class MotionPlanner:
         if self.checker.segment_free(start, goal, self.config.resolution):
             return PlanResult(True, np.stack([start, goal]), time.perf_counter() - t0, 0, self.checker.checks - c0)
         cfg = self.config
+        nets = 0
         for attempt in range(1, cfg.attempts + 1):
             ss = og.SimpleSetup(self._space)
             ss.setStateValidityChecker(self._valid)
@@ -154,21 +158,29 @@ class MotionPlanner:
             ss.setPlanner(PLANNERS.get(cfg.planner)(si))
             ss.setStartAndGoalStates(self._state(start), self._state(goal))
             c_start, t_start = self.checker.checks, time.perf_counter()
+            net = [False]
 
-            def stop(c_start: int = c_start, t_start: float = t_start) -> bool:
-                return self.checker.checks - c_start > cfg.max_checks or time.perf_counter() - t_start > cfg.timeout
+            def stop(c_start: int = c_start, t_start: float = t_start, net: list[bool] = net) -> bool:
+                if self.checker.checks - c_start > cfg.max_checks:
+                    return True
+                net[0] = time.perf_counter() - t_start > cfg.timeout
+                return net[0]
 
             solved = ss.solve(ob.PlannerTerminationCondition(stop))
+            nets += net[0]
             if bool(solved) and ss.haveExactSolutionPath():
                 path = ss.getSolutionPath()
                 if cfg.simplify:
                     ss.getPathSimplifier().simplifyMax(path)
                 states = path.getStates()
                 path = np.array([[s[i] for i in range(self.dim)] for s in states])
-                return PlanResult(True, path, time.perf_counter() - t0, attempt, self.checker.checks - c0)
-        return self._fail(
-            f"no path in {cfg.attempts} attempts of {cfg.planner} ({cfg.max_checks} checks each)", t0, c0, cfg.attempts
-        )
+                return PlanResult(True, path, time.perf_counter() - t0, attempt, self.checker.checks - c0, "", nets)
+        why = f"no path in {cfg.attempts} attempts of {cfg.planner} ({cfg.max_checks} checks each)"
+        if nets:
+            why += f"; the {cfg.timeout:g} s wall-clock net ended {nets} of them first"
+        failed = self._fail(why, t0, c0, cfg.attempts)
+        failed.wall_clock_nets = nets
+        return failed
 
     def _fail(self, reason: str, t0: float, c0: int, attempts: int) -> PlanResult:
         return PlanResult(
