@@ -178,11 +178,9 @@ class MotionPlanner:
         why = f"no path in {cfg.attempts} attempts of {cfg.planner} ({cfg.max_checks} checks each)"
         if nets:
             why += f"; the {cfg.timeout:g} s wall-clock net ended {nets} of them first"
-        failed = self._fail(why, t0, c0, cfg.attempts)
-        failed.wall_clock_nets = nets
-        return failed
+        return self._fail(why, t0, c0, cfg.attempts, nets)
 
-    def _fail(self, reason: str, t0: float, c0: int, attempts: int) -> PlanResult:
+    def _fail(self, reason: str, t0: float, c0: int, attempts: int, nets: int = 0) -> PlanResult:
         return PlanResult(
-            False, np.zeros((0, self.dim)), time.perf_counter() - t0, attempts, self.checker.checks - c0, reason
+            False, np.zeros((0, self.dim)), time.perf_counter() - t0, attempts, self.checker.checks - c0, reason, nets
         )
