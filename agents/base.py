@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
-from fetch_tidy.agents.skills.pick_place import MoveReport
+from fetch_tidy.agents.skills.move_record import MoveReport
 from fetch_tidy.envs.config import FetchTidyConfig
 from fetch_tidy.motion.planner import PlanResult
 

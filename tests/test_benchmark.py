@@ -78,3 +78,20 @@ def test_bad_benchmark_settings_fail_before_any_episode(tmp_path):
         BenchmarkConfig(episodes=5, video_episodes=(7,))
     with pytest.raises(ObjectSetError, match="does not exist"):
         run_benchmark(BenchmarkConfig(object_set="ycb", ycb_dir=str(tmp_path / "none")), tmp_path / "out")
+
+
+def test_each_move_is_logged_with_its_situation_and_tries():
+    from fetch_tidy.agents.harness.benchmark import run_one
+
+    record = run_one(BenchmarkConfig(episodes=1, seed=5, objects=(3, 3), object_set="proxy"), 0, None)
+    log = record["move_log"]
+    assert len(log) == record["moves"] > 0
+    assert sum(len(m["tries"]) for m in log) == record["grasp_attempts"]
+    for m in log:
+        assert m["object"] in record["objects"]
+        x, y, _, tilt = m["start"]
+        assert 0.3 < x < 1.2 and abs(y) < 0.8 and tilt < 10  # an upright object on the table in front
+        assert m["nearest_m"] > 0
+        assert all(t["closed_at_step"] > 0 and t["outcome"] in ("placed", "retry", "fatal") for t in m["tries"])
+        assert all(isinstance(n, int) and n > 0 for n in m["refused"].values())
+    assert [m["placed"] for m in log].count(False) == len(record["move_failures"])

@@ -117,3 +117,37 @@ def test_a_wall_clock_net_that_ends_planning_is_recorded():
     result = MotionPlanner(_SlowWall(), -np.ones(2), np.ones(2), cfg, 0).plan([-0.5, 0.0], [0.5, 0.0])
     assert not result.success
     assert result.wall_clock_nets == 2 and "wall-clock net ended 2 of them first" in result.reason
+
+
+class _Wall:
+    """A 2-D world with a wall across the straight line from (-0.5, 0) to (0.5, 0)."""
+
+    checks = 0
+
+    def is_free(self, q, clearance=None):
+        self.checks += 1
+        return not (abs(q[0]) < 0.1 and q[1] < 0.6)
+
+    def collisions(self, q):
+        return [] if self.is_free(q) else [("arm", "wall", 0.0)]
+
+    def segment_free(self, a, b, resolution):
+        return all(self.is_free(a + t * (b - a)) for t in np.linspace(0, 1, 50))
+
+
+def test_plans_depend_on_the_planner_seed_and_its_own_queries_only():
+    """An episode run after another in one process plans as it would first: OMPL's process-wide
+    generator is reseeded for every attempt."""
+    cfg = PlannerConfig(simplify=False)
+
+    def paths(seed):
+        planner = MotionPlanner(_Wall(), -np.ones(2), np.ones(2), cfg, seed)
+        return [planner.plan([-0.5, 0.0], [0.5, 0.0]).path for _ in range(2)]
+
+    first = paths(5)
+    MotionPlanner(_Wall(), -np.ones(2), np.ones(2), cfg, 9).plan([-0.5, 0.1], [0.5, 0.0])  # other work between
+    again = paths(5)
+    for a, b in zip(first, again, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(first[0], first[1])  # each query samples anew
+    assert not np.array_equal(first[0], paths(6)[0])  # the seed matters

@@ -27,6 +27,7 @@ from fetch_tidy.agents.base import episode_steps
 from fetch_tidy.agents.harness.progress import watch
 from fetch_tidy.agents.harness.suites import MAX_EPISODES, suite
 from fetch_tidy.agents.registry import AGENTS
+from fetch_tidy.agents.skills.robot import StepHook
 from fetch_tidy.atomic import read_json, write_json
 from fetch_tidy.errors import ConfigError, StateFileError
 from fetch_tidy.scene.catalog import validate_names
@@ -150,10 +151,18 @@ def _make_agent(cfg: BenchmarkConfig, seed: int) -> Any:
     return AGENTS.get(cfg.agent).make(cfg.agent_config(), seed)
 
 
-def run_one(cfg: BenchmarkConfig, index: int, video_path: str | None, progress: bool = False) -> dict[str, Any]:
+def run_one(
+    cfg: BenchmarkConfig,
+    index: int,
+    video_path: str | None,
+    progress: bool = False,
+    watcher: Callable[[Any], StepHook] | None = None,
+) -> dict[str, Any]:
     """Run and judge episode ``index``; the per-episode record written to results.json.
 
-    ``progress`` shows a bar of the episode (``fetch-tidy tidy``); benchmark workers run without."""
+    ``progress`` shows a bar of the episode (``fetch-tidy tidy``); benchmark workers run without.
+    ``watcher``, given the env once it is reset, returns a hook called after each of its steps
+    (e.g. the failure analysis photographing a grasp)."""
     from fetch_tidy.agents.harness.stages import failure_cause, judge_final, stage_record
 
     seed = cfg.episode_seed(index)
@@ -166,7 +175,8 @@ def run_one(cfg: BenchmarkConfig, index: int, video_path: str | None, progress: 
         initial = core.object_poses()  # for the report only: the agent never gets it
         camera.shoot()
         agent = _make_agent(cfg, seed)
-        report, wall = watch(agent, env, obs, camera.on_step, progress)
+        hook = camera.on_step if watcher is None else _chain(camera.on_step, watcher(env))
+        report, wall = watch(agent, env, obs, hook, progress)
         names, _, verdict, tidy = judge_final(core)
         seen = report.perception
         stages = {} if seen is None else stage_record(names, seen, initial, core.goal_poses)
@@ -184,6 +194,15 @@ def run_one(cfg: BenchmarkConfig, index: int, video_path: str | None, progress: 
     }
     record["failure_cause"] = failure_cause(record)
     return record
+
+
+def _chain(first: StepHook | None, then: StepHook) -> StepHook:
+    def hook(obs: dict[str, Any], info: dict[str, Any]) -> None:
+        if first is not None:
+            first(obs, info)
+        then(obs, info)
+
+    return hook
 
 
 class _Film:
@@ -235,6 +254,7 @@ def _record(names: list[str], verdict: Any, tidy: Any, report: Any, wall: float)
         "grasp_attempts": sum(m.attempts for m in report.moves),
         "grasp_retries": sum(max(0, m.attempts - 1) for m in report.moves),
         "move_failures": [f"{m.name}: {m.reason}" for m in report.moves if not m.placed],
+        "move_log": [_move_entry(m) for m in report.moves],
         "plans": len(plans),
         "plans_succeeded": sum(p.success for p in plans),
         "planning_times_s": [round(p.planning_time, 6) for p in plans],
@@ -245,6 +265,34 @@ def _record(names: list[str], verdict: Any, tidy: Any, report: Any, wall: float)
         "sim_time_s": round(report.sim_time, 2),
         "truncated": report.truncated,
         "gave_up": report.gave_up,
+    }
+
+
+def _move_entry(m: Any) -> dict[str, Any]:
+    """One move of the episode record: the object, where it stood, what was refused and tried."""
+    return {
+        "object": m.name,
+        "slot": m.slot,
+        "start": [round(v, 4 if i < 2 else 1) for i, v in enumerate(m.start)],
+        "target": [round(v, 4) for v in m.target],
+        "nearest_m": None if m.nearest == float("inf") else round(m.nearest, 4),
+        "placed": m.placed,
+        "reason": m.reason,
+        "blocked_by": list(m.blocked_by),
+        "refused": dict(sorted(m.refused.items())),
+        "tries": [
+            {
+                "hand_yaw_deg": round(t.hand_yaw_deg, 1),
+                "grip_height_m": round(t.grip_height, 4),
+                "width_m": round(t.width, 4),
+                "closed_at_step": t.closed_at,
+                "outcome": t.outcome,
+                "reason": t.reason,
+            }
+            for t in m.tries
+        ],
+        "plans": len(m.plans),
+        "plans_failed": sum(not p.success for p in m.plans),
     }
 
 

@@ -14,7 +14,7 @@ import numpy as np
 import numpy.typing as npt
 
 from fetch_tidy.agents.base import PerceptionRecord
-from fetch_tidy.agents.skills.pick_place import PLANNING_FAILED
+from fetch_tidy.agents.skills.move_record import PLANNING_FAILED
 from fetch_tidy.assignment import match_within_classes
 from fetch_tidy.judge import POSITION_TOL, Verdict, judge_arrangement
 from fetch_tidy.tidiness import TidyVerdict, judge_tidiness

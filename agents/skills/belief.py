@@ -8,7 +8,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from fetch_tidy.agents.skills.pick_place import MoveReport, PickPlace
+from fetch_tidy.agents.skills.move_record import MoveReport
+from fetch_tidy.agents.skills.pick_place import PickPlace
 from fetch_tidy.agents.skills.robot import Robot
 from fetch_tidy.assignment import match_within_classes
 from fetch_tidy.geometry import quat_yaw, yaw_quat

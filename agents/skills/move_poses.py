@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -31,6 +32,8 @@ if TYPE_CHECKING:
 #: Clearance (metres) checked at the grasp and place poses, where the fingers work close to
 #: the table and neighbours (they get there on straight lines, not planned transits).
 CONTACT_CLEARANCE = 0.002
+#: Why a grasp was refused when its pose touches the table or a neighbour.
+IN_COLLISION = "grasp pose in collision"
 
 
 @dataclass(frozen=True)
@@ -74,6 +77,8 @@ class MovePoses:
         self.table = table
         #: Objects in the way of every grasp or place pose of the last impossible move (they could move away).
         self.last_blockers: set[int] = set()
+        #: Why each grasp or grasp + place pair the last :meth:`candidate` call turned down was refused.
+        self.refusals: Counter[str] = Counter()
 
     def free(
         self, q: npt.NDArray[np.float64], opening: float, ignore: tuple[int, ...], clearance: float | None = None
@@ -116,39 +121,49 @@ class MovePoses:
         rise = info.height + cfg.approach + FINGERTIP_BELOW_GRIP
         why = "no collision-free top-down grasp"
         blockers: set[int] = set()
-        picks: dict[int, tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]] | None] = {}
+        self.refusals = Counter()
+        picks: dict[int, tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]] | str] = {}
         for g, yaw in pairs:
             key = id(g)
             if key not in picks:
-                picks[key] = None
-                quat = hand_quat(g.hand_yaw)
-                grasp_pos = np.array([x, y, bottom + g.grip_height])
-                r = self.ik.solve_seeds(grasp_pos, quat, self.seeds(x, y))
-                if not r.converged:
-                    why = "no IK solution for the grasp"
-                    continue
-                if not self.free(r.q, g.opening, (slot,), CONTACT_CLEARANCE):
-                    blockers.update(self.checker.blocking_slots(r.q, CONTACT_CLEARANCE))
-                    continue
-                pre = self.ik.solve(grasp_pos + [0, 0, rise - g.grip_height], quat, r.q)
-                if not pre.converged or not self.free(pre.q, g.opening, ()):
-                    if pre.converged:
-                        blockers.update(self.checker.blocking_slots(pre.q))
-                    why = "pre-grasp pose unreachable or in collision"
-                    continue
-                picks[key] = (r.q, pre.q)
+                picks[key] = self._pick_poses(slot, g, np.array([x, y, bottom]), rise, blockers)
+                refused = picks[key]
+                if isinstance(refused, str):
+                    self.refusals[refused] += 1
+                    why = why if refused == IN_COLLISION else refused
             pick = picks[key]
-            if pick is None:
+            if isinstance(pick, str):
                 continue
             q_grasp, q_pre = pick
             # As planned, the object sits centred between the fingers at the grasp height.
             placed = self.place(slot, g, (gx, gy), yaw, np.zeros(2), g.grip_height, q_grasp)
             if isinstance(placed, str):
+                self.refusals[placed] += 1
                 why = placed
                 continue
             return MovePlan(g, q_pre, q_grasp, *placed)
         self.last_blockers = (self.last_blockers | blockers) - {slot}
         return why
+
+    def _pick_poses(
+        self, slot: int, g: Grasp, at: npt.NDArray[np.float64], rise: float, blockers: set[int]
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]] | str:
+        """Grasp and pre-grasp joint values of ``g`` for an object standing at ``at`` (x, y, bottom),
+        or why there are none (the objects in the way are added to ``blockers``)."""
+        quat = hand_quat(g.hand_yaw)
+        grasp_pos = at + [0, 0, g.grip_height]
+        r = self.ik.solve_seeds(grasp_pos, quat, self.seeds(float(at[0]), float(at[1])))
+        if not r.converged:
+            return "no IK solution for the grasp"
+        if not self.free(r.q, g.opening, (slot,), CONTACT_CLEARANCE):
+            blockers.update(self.checker.blocking_slots(r.q, CONTACT_CLEARANCE))
+            return IN_COLLISION
+        pre = self.ik.solve(grasp_pos + [0, 0, rise - g.grip_height], quat, r.q)
+        if not pre.converged or not self.free(pre.q, g.opening, ()):
+            if pre.converged:
+                blockers.update(self.checker.blocking_slots(pre.q))
+            return "pre-grasp pose unreachable or in collision"
+        return r.q, pre.q
 
     def place(
         self,

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from enum import Enum
 
 import numpy as np
 import numpy.typing as npt
@@ -13,8 +13,9 @@ from fetch_tidy import checks
 from fetch_tidy import constants as C
 from fetch_tidy.agents.skills.executor import ArmExecutor
 from fetch_tidy.agents.skills.move_poses import MovePlan, MovePoses
+from fetch_tidy.agents.skills.move_record import PLANNING_FAILED, GraspTry, MoveReport, Outcome
 from fetch_tidy.errors import ConfigError
-from fetch_tidy.geometry import compose_pose, relative_pose
+from fetch_tidy.geometry import compose_pose, quat_tilt, quat_yaw, relative_pose
 from fetch_tidy.motion.collision import CollisionChecker
 from fetch_tidy.motion.grasps import (
     FINGERTIP_BELOW_GRIP,
@@ -29,16 +30,6 @@ from fetch_tidy.scene.catalog import object_info
 from fetch_tidy.scene.fetch_robot import ACCELERATION_LIMITS, VELOCITY_LIMITS
 
 GRASP_MODES = ("physical", "attach")
-#: How a move's failure reason starts when no collision-free path was found (read by the failure analysis).
-PLANNING_FAILED = "planning failed"
-
-
-class Outcome(Enum):
-    """How one grasp attempt of a move ended."""
-
-    PLACED = "placed"  # the object was set down at its target
-    RETRY = "retry"  # the grasp missed or the object slipped: try again
-    FATAL = "fatal"  # a motion could not be planned or executed: give up the move
 
 
 @dataclass(frozen=True)
@@ -84,32 +75,6 @@ class PickPlaceConfig:
                 raise ConfigError(f"{name}={v}; allowed: (0, 1]")
 
 
-@dataclass
-class MoveReport:
-    """What happened when moving one object.
-
-    Attributes:
-        slot / name: the object.
-        target: (x, y, yaw) it was taken to.
-        placed: the skill released it at the target (the agent checks where it ended up).
-        executed: the robot moved (False when no grasp or place pose was free, nothing was tried).
-        blocked_by: when no grasp was free, the objects in the way.
-        attempts: grasp attempts the robot made (1 when the first grasp held).
-        plans: every planning query of the move.
-        reason: why the move failed ("" when placed).
-    """
-
-    slot: int
-    name: str
-    target: tuple[float, float, float]
-    placed: bool = False
-    executed: bool = False
-    blocked_by: tuple[int, ...] = ()
-    attempts: int = 0
-    plans: list[PlanResult] = field(default_factory=list)
-    reason: str = ""
-
-
 class PickPlace:
     """Moves objects one at a time with the env's robot.
 
@@ -153,6 +118,7 @@ class PickPlace:
         self.names = list(names)
         self.track_held = track_held
         self._held: tuple[int, npt.NDArray[np.float64], npt.NDArray[np.float64]] | None = None
+        self._closed_at = -1  # control step at which the fingers last closed in the current attempt
         self.ik = ik or ArmIK()
         self.checker = CollisionChecker(self.scene, self.config.clearance)
         self.checker.held_clearance = self.config.carry_clearance
@@ -265,7 +231,13 @@ class PickPlace:
         """Take the object in ``slot`` to ``target`` (x, y, yaw on the table)."""
         name = self.names[slot]
         poses = self.perceive()
-        report = MoveReport(slot, name, tuple(float(v) for v in target))  # type: ignore[arg-type]
+        report = MoveReport(slot, name, (float(target[0]), float(target[1]), float(target[2])))
+        pose = poses[slot]
+        yaw, tilt = math.degrees(quat_yaw(pose[3:])), math.degrees(quat_tilt(pose[3:]))
+        report.start = (float(pose[0]), float(pose[1]), yaw, tilt)
+        others = np.delete(poses[:, :2], slot, axis=0)
+        if len(others):
+            report.nearest = float(np.linalg.norm(others - pose[:2], axis=1).min())
         for _ in range(self.config.max_attempts):
             report.reason = ""
             outcome = self._attempt(slot, name, poses, target, report)
@@ -292,16 +264,22 @@ class PickPlace:
         self.checker.sync(self._world(poses))
         self.poses.last_blockers = set()
         plan = self.poses.candidate(slot, name, poses[slot], target)
+        report.refused.update(self.poses.refusals)
         if isinstance(plan, str):
             report.reason = plan
             report.blocked_by = tuple(sorted(self.poses.last_blockers))
             return Outcome.FATAL
         report.executed = True
         report.attempts += 1
-        failed = self._pick(slot, plan, poses, report)
-        if failed is not None:
-            return failed
-        return self._carry_and_place(slot, name, plan, target, report)
+        self._closed_at = -1
+        outcome = self._pick(slot, plan, poses, report)
+        if outcome is None:
+            outcome = self._carry_and_place(slot, name, plan, target, report)
+        g = plan.grasp
+        report.tries.append(
+            GraspTry(math.degrees(g.hand_yaw), g.grip_height, g.width, self._closed_at, outcome.value, report.reason)
+        )
+        return outcome
 
     def _pick(self, slot: int, plan: MovePlan, poses: npt.NDArray[np.float64], report: MoveReport) -> Outcome | None:
         """Reach the pre-grasp, go down, close the fingers and lift: None when the object is held
@@ -318,6 +296,7 @@ class PickPlace:
         if not self._line(grasp_pos, quat, report):
             return Outcome.FATAL
         ex.set_fingers(0.0, steps=12)
+        self._closed_at = ex.steps
         if ex.finger_gap < 0.5 * g.width:
             report.reason = "grasp missed (fingers closed on nothing)"
             self._line(grasp_pos + [0, 0, cfg.lift], quat, report)

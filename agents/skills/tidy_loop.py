@@ -15,7 +15,8 @@ import numpy.typing as npt
 
 from fetch_tidy.agents.base import EpisodeReport
 from fetch_tidy.agents.skills.executor import EpisodeTruncated
-from fetch_tidy.agents.skills.pick_place import MoveReport, PickPlace, PickPlaceConfig
+from fetch_tidy.agents.skills.move_record import MoveReport
+from fetch_tidy.agents.skills.pick_place import PickPlace, PickPlaceConfig
 from fetch_tidy.errors import ConfigError, SceneError
 from fetch_tidy.geometry import quat_yaw
 from fetch_tidy.motion.ordering import Move, at_goal, buffer_spot, next_move

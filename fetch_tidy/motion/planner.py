@@ -29,14 +29,15 @@ ou.setLogLevel(ou.LogLevel.LOG_WARN)
 
 
 def _seed_ompl(seed: int) -> None:
-    """Seed OMPL's process-wide generator. OMPL honours a seed only before its first random
-    number, so only the first planner of a process sets it (plans are reproducible per process)."""
-    if not _OMPL_SEEDED:
-        ou.RNG.setSeed(int(seed) + 1)  # OMPL rejects seed 0
-        _OMPL_SEEDED.append(True)
-
-
-_OMPL_SEEDED: list[bool] = []  # OMPL's generator is process-global; remember that it was seeded
+    """Seed OMPL's process-wide seed generator. Every planner, sampler and path simplifier made
+    after this draws its own seed from it, so an attempt built right after seeding samples the
+    same way whatever the process planned before (OMPL logs an error that earlier generators keep
+    their state, which is the point: they are not used again)."""
+    ou.setLogLevel(ou.LogLevel.LOG_NONE)
+    try:
+        ou.RNG.setSeed(int(seed) % (2**31 - 1) + 1)  # OMPL rejects seed 0
+    finally:
+        ou.setLogLevel(ou.LogLevel.LOG_WARN)
 
 
 @dataclass(frozen=True)
@@ -97,7 +98,9 @@ class MotionPlanner:
         checker: collision checker holding the world to avoid.
         lower / upper: joint limits (8,) of torso + arm.
         config: planner settings.
-        seed: seed of OMPL's random generator (plans are reproducible for one seed).
+        seed: seed of the plans' sampling. Each attempt reseeds OMPL from it, the query's number
+            and the attempt's, so a planner's plans depend on its seed and its own queries only,
+            not on what else the process planned (e.g. an earlier episode).
     """
 
     def __init__(
@@ -113,7 +116,8 @@ class MotionPlanner:
         self.lower = np.asarray(lower, dtype=np.float64)
         self.upper = np.asarray(upper, dtype=np.float64)
         self.dim = len(self.lower)
-        _seed_ompl(seed)
+        self.seed = int(seed)
+        self.queries = 0  # planning queries so far: each samples with its own seed
         self._space = ob.RealVectorStateSpace(self.dim)
         bounds = ob.RealVectorBounds(self.dim)
         for i in range(self.dim):
@@ -135,6 +139,7 @@ class MotionPlanner:
         """A collision-free path from ``q_start`` to ``q_goal`` (torso + arm, (8,) each)."""
         t0 = time.perf_counter()
         c0 = self.checker.checks
+        self.queries += 1
         start = np.clip(np.asarray(q_start, dtype=np.float64), self.lower, self.upper)
         goal = np.asarray(q_goal, dtype=np.float64)
         if np.any(goal < self.lower - 1e-3) or np.any(goal > self.upper + 1e-3):
@@ -151,6 +156,7 @@ class MotionPlanner:
         cfg = self.config
         nets = 0
         for attempt in range(1, cfg.attempts + 1):
+            _seed_ompl(hash((self.seed, self.queries, attempt)))
             ss = og.SimpleSetup(self._space)
             ss.setStateValidityChecker(self._valid)
             si = ss.getSpaceInformation()

@@ -1,0 +1,75 @@
+"""What one pick-and-place move reports: its outcome, each grasp attempt, the poses it refused."""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from dataclasses import dataclass, field
+from enum import Enum
+
+from fetch_tidy.motion.planner import PlanResult
+
+#: How a move's failure reason starts when no collision-free path was found (read by the failure analysis).
+PLANNING_FAILED = "planning failed"
+
+
+class Outcome(Enum):
+    """How one grasp attempt of a move ended."""
+
+    PLACED = "placed"  # the object was set down at its target
+    RETRY = "retry"  # the grasp missed or the object slipped: try again
+    FATAL = "fatal"  # a motion could not be planned or executed: give up the move
+
+
+@dataclass(frozen=True)
+class GraspTry:
+    """One grasp attempt of a move, as the episode record lists it.
+
+    Attributes:
+        hand_yaw_deg / grip_height / width: the grasp (hand yaw in degrees, grip site above the
+            object's bottom and the width between the fingers, metres).
+        closed_at: control step at which the fingers closed on the object (-1: they never did).
+        outcome: ``"placed"``, ``"retry"`` or ``"fatal"`` (:class:`Outcome`).
+        reason: why the attempt failed ("" when placed).
+    """
+
+    hand_yaw_deg: float
+    grip_height: float
+    width: float
+    closed_at: int
+    outcome: str
+    reason: str
+
+
+@dataclass
+class MoveReport:
+    """What happened when moving one object.
+
+    Attributes:
+        slot / name: the object.
+        target: (x, y, yaw) it was taken to.
+        placed: the skill released it at the target (the agent checks where it ended up).
+        executed: the robot moved (False when no grasp or place pose was free, nothing was tried).
+        blocked_by: when no grasp was free, the objects in the way.
+        attempts: grasp attempts the robot made (1 when the first grasp held).
+        plans: every planning query of the move.
+        reason: why the move failed ("" when placed).
+        start: the object's believed pose when the move began: x, y (metres), yaw and tilt (degrees).
+        nearest: distance from its centre to the nearest other object's centre, metres.
+        refused: grasps and grasp + place pairs turned down while choosing, by reason (all attempts).
+        tries: each grasp attempt made.
+    """
+
+    slot: int
+    name: str
+    target: tuple[float, float, float]
+    placed: bool = False
+    executed: bool = False
+    blocked_by: tuple[int, ...] = ()
+    attempts: int = 0
+    plans: list[PlanResult] = field(default_factory=list)
+    reason: str = ""
+    start: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    nearest: float = math.inf
+    refused: Counter[str] = field(default_factory=Counter)
+    tries: list[GraspTry] = field(default_factory=list)
