@@ -37,6 +37,7 @@ from common import machine, write_json  # noqa: E402
 from fetch_tidy import atomic  # noqa: E402
 from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, run_one  # noqa: E402
 from fetch_tidy.agents.harness.suites import MAX_EPISODES  # noqa: E402
+from fetch_tidy.constants import PREFIX  # noqa: E402
 from fetch_tidy.errors import ConfigError  # noqa: E402
 
 #: Steps to photograph in an episode: step -> (label, the spot (x, y) looked at).
@@ -83,6 +84,10 @@ def shots(record: dict[str, Any]) -> Shots:
     """Steps to photograph in an episode: when the fingers closed on each failed grasp (up to five)
     and a second later, with a label and the spot looked at."""
     out: Shots = {}
+    for e in record.get("topples", [])[:2]:
+        what = f"{e['object'][4:]} falls, last touched by {e['last_touched_by'][:28]}"
+        for before in (12, 4, 0):
+            out[max(1, e["step"] - before)] = (f"-{before} steps: {what}" if before else what, tuple(e["at"]))
     for move in record.get("move_log", []):
         for t in move["tries"]:
             if t["outcome"] != "placed" and t["closed_at_step"] >= 0 and len(out) < 10:
@@ -147,8 +152,77 @@ def write_sheet(tiles: list[np.ndarray], out: Path, cols: int = 4) -> None:
         Image.fromarray(sheet).save(tmp, format="PNG")
 
 
+class ToppleWatch:
+    """Finds when a standing object falls over, and what touched it last before.
+
+    After each step: every object the robot or another object touches is noted (the table and the
+    floor are not); the first time an object that stood upright tilts past ``tilt_deg``, the step,
+    the object and its last toucher (and how many steps before) are recorded.
+    """
+
+    def __init__(self, env: Any, tilt_deg: float = 30.0) -> None:
+        import mujoco
+
+        self.mj = mujoco
+        self.core = env.unwrapped
+        self.limit = math.radians(tilt_deg)
+        scene = self.core.scene
+        self.n = len(self.core.object_names)
+        self.bodies = [int(b) for b in scene.slot_bodies[: self.n]]
+        self.slot_of = {b: i for i, b in enumerate(self.bodies)}
+        m = self.core.model
+        self.robot = {b for b in range(m.nbody) if (self._name(b) or "").startswith(PREFIX)}
+        self.standing = [self._tilt(i) < math.radians(10) for i in range(self.n)]
+        self.last_touch: dict[int, tuple[int, str]] = {}
+        self.step = 0
+        self.events: list[dict[str, Any]] = []
+
+    def _tilt(self, slot: int) -> float:
+        w, x, y, z = self.core.data.xquat[self.bodies[slot]]
+        return math.acos(max(-1.0, min(1.0, 1 - 2 * (x * x + y * y))))
+
+    def _name(self, body: int) -> str:
+        m = self.core.model
+        if body in self.slot_of:
+            return f"{self.core.object_names[self.slot_of[body]]} (slot {self.slot_of[body]})"
+        return self.mj.mj_id2name(m, self.mj.mjtObj.mjOBJ_BODY, body) or f"body {body}"
+
+    def __call__(self, obs: dict[str, Any], info: dict[str, Any]) -> None:
+        self.step += 1
+        m, d = self.core.model, self.core.data
+        for k in range(d.ncon):
+            b1, b2 = int(m.geom_bodyid[d.contact.geom1[k]]), int(m.geom_bodyid[d.contact.geom2[k]])
+            for a, b in ((b1, b2), (b2, b1)):
+                if a in self.slot_of and (b in self.slot_of or b in self.robot):
+                    self.last_touch[self.slot_of[a]] = (self.step, self._name(b))
+        for i in range(self.n):
+            if self.standing[i] and self._tilt(i) > self.limit:
+                self.standing[i] = False
+                when, who = self.last_touch.get(i, (-1, "nothing"))
+                x, y = (float(v) for v in d.xpos[self.bodies[i]][:2])
+                self.events.append(
+                    {
+                        "step": self.step,
+                        "object": self.core.object_names[i],
+                        "slot": i,
+                        "at": [round(x, 3), round(y, 3)],
+                        "last_touched_by": who,
+                        "touched_steps_before": None if when < 0 else self.step - when,
+                    }
+                )
+
+
 def _run(job: tuple[BenchmarkConfig, int, str | None]) -> dict[str, Any]:
-    return run_one(*job)
+    cfg, index, video = job
+    made: list[ToppleWatch] = []
+
+    def watcher(env: Any) -> ToppleWatch:
+        made.append(ToppleWatch(env))
+        return made[-1]
+
+    record = run_one(cfg, index, video, watcher=watcher)
+    record["topples"] = made[0].events
+    return record
 
 
 def _fresh(jobs: list[Any], workers: int, fn: Callable[[Any], Any] = _run) -> Iterator[Any]:
@@ -194,6 +268,23 @@ def tables(failed: list[dict[str, Any]], n_episodes: int, all_records: list[dict
         for why, n in roots.most_common():
             objs = ", ".join(f"{o} {k}" for o, k in root_objects[why].most_common())
             lines += [f"| {why} | {n} | {objs} |"]
+    topples = [e for r in failed for e in r.get("topples", [])[:1]]
+    if topples:
+        lines += ["", "## The first object that fell over in each failed episode, and what touched it last", ""]
+        lines += [
+            "| last touched by | episodes | objects | steps between touch and fall (median) |",
+            "|---|---|---|---|",
+        ]
+        by: dict[str, list[dict[str, Any]]] = defaultdict(list)
+        for e in topples:
+            by[re.sub(r" \(slot \d+\)", "", e["last_touched_by"])].append(e)
+        for who, es in sorted(by.items(), key=lambda kv: -len(kv[1])):
+            objs = ", ".join(f"{o} {k}" for o, k in Counter(e["object"] for e in es).most_common())
+            gaps = [e["touched_steps_before"] for e in es if e["touched_steps_before"] is not None]
+            gap = f"{np.median(gaps):.0f}" if gaps else "-"
+            lines += [f"| {who} | {len(es)} | {objs} | {gap} |"]
+        fell = sum(bool(r.get("topples")) for r in failed)
+        lines += ["", f"An object fell over in {fell} of the {len(failed)} failed episodes replayed."]
     lines += ["", "## Failed episodes", "", "| episode | seed | objects | first failure | situation | refused |"]
     lines += ["|---|---|---|---|---|---|"]
     for r in failed:

@@ -151,3 +151,33 @@ def test_plans_depend_on_the_planner_seed_and_its_own_queries_only():
         np.testing.assert_array_equal(a, b)
     assert not np.array_equal(first[0], first[1])  # each query samples anew
     assert not np.array_equal(first[0], paths(6)[0])  # the seed matters
+
+
+@pytest.mark.parametrize("object_set", ["proxy", "ycb"])
+def test_a_held_object_collides_with_the_other_objects(object_set, tmp_path):
+    """Carried into a neighbour, the held object is a collision, whichever slots the two are in.
+
+    MuJoCo 4.1 filters body pairs by per-body contact bits: the checker keeps them the union of
+    its geoms' bits, else a held object in a higher slot passes through the lower ones."""
+    env = FetchTidyEnv(object_set=object_set, cache_dir=tmp_path)
+    env.reset(seed=3, options={"objects": ["003_cracker_box", "004_sugar_box", "005_tomato_soup_can"]})
+    sc = env.scene
+    checker = CollisionChecker(sc, clearance=0.01)
+    q = env.data.qpos[sc.qpos_planning].copy()
+    for held, other in [(0, 1), (1, 0), (2, 0), (1, 2)]:
+        qpos = env.data.qpos.copy()
+        a, b = sc.slot_qpos[held], sc.slot_qpos[other]
+        qpos[a : a + 3] = qpos[b : b + 3] + [0.03, 0.02, 0.05]  # its bottom in the other's top
+        checker.sync(qpos)
+        assert checker.is_free(q)  # resting objects do not collide with each other in the checks
+        checker.hold(held)
+        assert not checker.is_free(q), (held, other)
+        assert other in checker.blocking_slots(q)
+        m = checker.model
+        for body in (sc.slot_bodies[held], sc.slot_bodies[other]):
+            geoms = m.geom_bodyid == body
+            assert m.body_contype[body] == np.bitwise_or.reduce(m.geom_contype[geoms])
+            assert m.body_conaffinity[body] == np.bitwise_or.reduce(m.geom_conaffinity[geoms])
+        checker.hold(None)
+        assert checker.is_free(q)
+    env.close()

@@ -74,6 +74,13 @@ class CollisionChecker:
         world = ~(robot | held) & active
         m.geom_contype[mover], m.geom_conaffinity[mover] = _ROBOT_TYPE, _ROBOT_AFFINITY
         m.geom_contype[world], m.geom_conaffinity[world] = _WORLD_TYPE, _WORLD_AFFINITY
+        # MuJoCo filters body pairs by per-body bits compiled from the geoms' bits; left as compiled,
+        # they hide a held object's contacts with the other objects (it then carries them into its
+        # neighbours). Each body's bits are the union of its geoms' bits again.
+        m.body_contype[:] = 0
+        m.body_conaffinity[:] = 0
+        np.bitwise_or.at(m.body_contype, m.geom_bodyid, m.geom_contype.astype(m.body_contype.dtype))
+        np.bitwise_or.at(m.body_conaffinity, m.geom_bodyid, m.geom_conaffinity.astype(m.body_conaffinity.dtype))
         # Contacts are reported up to the margin, so distances below the clearance are seen.
         m.geom_margin[:] = 0.0
         m.geom_margin[mover] = self.clearance
