@@ -116,7 +116,7 @@ def test_a_wall_clock_net_that_ends_planning_is_recorded():
     cfg = PlannerConfig(max_checks=100000, timeout=0.05, attempts=2)
     result = MotionPlanner(_SlowWall(), -np.ones(2), np.ones(2), cfg, 0).plan([-0.5, 0.0], [0.5, 0.0])
     assert not result.success
-    assert result.wall_clock_nets == 2 and "wall-clock net ended 2 of them first" in result.reason
+    assert result.wall_clock_nets == 2 and "ended 2 of them first" in result.reason
 
 
 class _Wall:
@@ -181,3 +181,16 @@ def test_a_held_object_collides_with_the_other_objects(object_set, tmp_path):
         checker.hold(None)
         assert checker.is_free(q)
     env.close()
+
+
+def test_planning_escalates_its_budget_before_giving_up():
+    """Around the wall, 20 checks are too few; each further attempt gets ten times more."""
+    flat = MotionPlanner(_Wall(), -np.ones(2), np.ones(2), PlannerConfig(max_checks=20, attempts=3, escalation=1), 3)
+    result = flat.plan([-0.5, 0.0], [0.5, 0.0])
+    assert not result.success and "(20, 20, 20 checks)" in result.reason
+    cfg = PlannerConfig(max_checks=20, attempts=4, escalation=10, simplify=False)
+    assert [cfg.budget(a)[0] for a in (1, 2, 3, 4)] == [20, 200, 2000, 20000]
+    result = MotionPlanner(_Wall(), -np.ones(2), np.ones(2), cfg, 3).plan([-0.5, 0.0], [0.5, 0.0])
+    assert result.success and result.attempts > 1
+    with pytest.raises(ConfigError, match="escalation"):
+        PlannerConfig(escalation=0.5)

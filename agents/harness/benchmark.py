@@ -257,6 +257,7 @@ def _record(names: list[str], verdict: Any, tidy: Any, report: Any, wall: float)
         "move_log": [_move_entry(m) for m in report.moves],
         "plans": len(plans),
         "plans_succeeded": sum(p.success for p in plans),
+        "plans_escalated": sum(p.success and p.attempts > 1 for p in plans),
         "planning_times_s": [round(p.planning_time, 6) for p in plans],
         "planning_wall_time_s": round(sum(p.planning_time for p in plans), 4),
         "planning_wall_clock_nets": sum(p.wall_clock_nets for p in plans),

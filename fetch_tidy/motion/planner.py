@@ -46,10 +46,13 @@ class PlannerConfig:
 
     Attributes:
         planner: OMPL planner name, one of :data:`PLANNERS`.
-        max_checks: collision checks per planning attempt. This budget, not the clock, ends
-            an attempt, so a plan does not depend on how busy the machine is.
-        timeout: wall seconds per attempt, a safety net behind ``max_checks``.
-        attempts: attempts (each with a fresh planner) before giving up.
+        max_checks: collision checks of the first planning attempt. This budget, not the clock,
+            ends an attempt, so a plan does not depend on how busy the machine is.
+        timeout: wall seconds of the first attempt, a safety net behind ``max_checks``.
+        attempts: attempts (each with a fresh planner, freshly seeded) before giving up.
+        escalation: each further attempt gets this many times the previous one's check budget
+            and wall-clock net: easy queries stay cheap, hard ones (a tall object carried out
+            of a crowded corner) get the search they need before the move is given up.
         resolution: collision-check step along edges, radians (max-norm).
         simplify: shorten and smooth the path with OMPL's path simplifier (deterministic).
     """
@@ -58,6 +61,7 @@ class PlannerConfig:
     max_checks: int = 20000
     timeout: float = 5.0
     attempts: int = 3
+    escalation: float = 2.0
     resolution: float = 0.02
     simplify: bool = True
 
@@ -65,6 +69,13 @@ class PlannerConfig:
         checks.choice("planner", self.planner, PLANNERS.names())
         if self.timeout <= 0 or self.attempts < 1 or self.resolution <= 0 or self.max_checks < 1:
             raise ConfigError("timeout and resolution must be positive, attempts and max_checks >= 1")
+        if self.escalation < 1:
+            raise ConfigError(f"escalation={self.escalation}; must be >= 1 (budgets never shrink)")
+
+    def budget(self, attempt: int) -> tuple[int, float]:
+        """Collision checks and wall-clock net (seconds) of ``attempt`` (1 for the first)."""
+        scale = self.escalation ** (attempt - 1)
+        return int(round(self.max_checks * scale)), self.timeout * scale
 
 
 @dataclass
@@ -165,11 +176,18 @@ class MotionPlanner:
             ss.setStartAndGoalStates(self._state(start), self._state(goal))
             c_start, t_start = self.checker.checks, time.perf_counter()
             net = [False]
+            max_checks, timeout = cfg.budget(attempt)
 
-            def stop(c_start: int = c_start, t_start: float = t_start, net: list[bool] = net) -> bool:
-                if self.checker.checks - c_start > cfg.max_checks:
+            def stop(
+                c_start: int = c_start,
+                t_start: float = t_start,
+                net: list[bool] = net,
+                n: int = max_checks,
+                limit: float = timeout,
+            ) -> bool:
+                if self.checker.checks - c_start > n:
                     return True
-                net[0] = time.perf_counter() - t_start > cfg.timeout
+                net[0] = time.perf_counter() - t_start > limit
                 return net[0]
 
             solved = ss.solve(ob.PlannerTerminationCondition(stop))
@@ -181,9 +199,10 @@ class MotionPlanner:
                 states = path.getStates()
                 path = np.array([[s[i] for i in range(self.dim)] for s in states])
                 return PlanResult(True, path, time.perf_counter() - t0, attempt, self.checker.checks - c0, "", nets)
-        why = f"no path in {cfg.attempts} attempts of {cfg.planner} ({cfg.max_checks} checks each)"
+        budgets = ", ".join(str(cfg.budget(a)[0]) for a in range(1, cfg.attempts + 1))
+        why = f"no path in {cfg.attempts} attempts of {cfg.planner} ({budgets} checks)"
         if nets:
-            why += f"; the {cfg.timeout:g} s wall-clock net ended {nets} of them first"
+            why += f"; the wall-clock net ({cfg.timeout:g} s, escalating) ended {nets} of them first"
         return self._fail(why, t0, c0, cfg.attempts, nets)
 
     def _fail(self, reason: str, t0: float, c0: int, attempts: int, nets: int = 0) -> PlanResult:
