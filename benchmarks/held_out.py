@@ -1,0 +1,135 @@
+"""Held-out execution: the agents on the ``test`` suite, under the locked and the newest allowed versions.
+
+Usage::
+
+    python benchmarks/held_out.py --ycb-dir ../shared/ycb --python .venv/bin/python \\
+        [--python /path/to/newest/bin/python] [--agents oracle,imagined] [--episodes 200] [--workers 2]
+
+Each ``--python`` is the interpreter of an environment with fetch-tidy installed (the quick
+start's ``.venv`` installs ``constraints.txt``; one made with ``FETCH_TIDY_CONSTRAINTS=`` gets
+the newest releases ``pyproject.toml`` allows). For each environment and agent it runs
+``fetch-tidy benchmark --suite test`` (resuming finished episodes from ``--work``), reads the
+versions from the run's own ``results.json``, copies its results into
+``benchmarks/results/held_out/AGENT_mujocoVERSION/``, writes the table into RESULTS.md and appends the
+run to ``benchmarks/TEST_SUITE_LOG.md``: the test suite is for reporting only, and every run of
+it is logged.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import json
+import shlex
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import machine, mark, replace_section  # noqa: E402
+
+from fetch_tidy import atomic  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+BARS = {"oracle_success": 0.98, "oracle_ci_low": 0.95, "placement": 0.995, "imagined_gap": 0.03, "plan_p95_s": 0.3}
+KEYS = ("mujoco", "torch", "ompl", "mink")
+
+
+def run(python: str, agent: str, args: argparse.Namespace, out: Path) -> dict[str, Any]:
+    """Run (or resume) one agent on the test suite in the environment of ``python``; its results."""
+    cmd = [python, "-m", "fetch_tidy.cli", "benchmark", "--agent", agent, "--suite", "test"]
+    cmd += ["--episodes", str(args.episodes), "--objects", "4-8", "--object-set", "ycb", "--workers", str(args.workers)]
+    cmd += ["--out", str(out)] + (["--ycb-dir", args.ycb_dir] if args.ycb_dir else [])
+    subprocess.run(cmd, check=True)
+    results: dict[str, Any] = json.loads((out / "results.json").read_text())
+    results["command"] = shlex.join(cmd)
+    return results
+
+
+def rate(r: dict[str, Any]) -> str:
+    lo, hi = r["ci95"]
+    return f"{r['rate']:.1%} ({r['successes']}/{r['n']}; {lo:.1%}-{hi:.1%})"
+
+
+def commit() -> str:
+    head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=HERE)
+    dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True)
+    return head.stdout.strip() + (" (with local changes)" if dirty.stdout.strip() else "")
+
+
+def log_run(results: dict[str, Any], when: str, rev: str) -> None:
+    """Append one run to TEST_SUITE_LOG.md."""
+    s = results["summary"]["rates"]
+    v = results["versions"]
+    line = (
+        f"| {when} | {rev} | `{results['command']}` | success {rate(s['arrangement_success'])}, "
+        f"placement {rate(s['object_placement'])}; mujoco {v.get('mujoco')} |"
+    )
+    log = HERE / "TEST_SUITE_LOG.md"
+    atomic.write_text(log, log.read_text().rstrip("\n") + "\n" + line + "\n")
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--python", action="append", required=True, help="interpreter of an environment (repeat)")
+    p.add_argument("--ycb-dir", default=None)
+    p.add_argument("--agents", default="oracle,imagined")
+    p.add_argument("--episodes", type=int, default=200)
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--work", type=Path, default=Path("out/held_out"))
+    args = p.parse_args()
+    when = dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%d %H:%M")
+    rev = commit()
+    rows = []
+    for k, python in enumerate(args.python):
+        for agent in args.agents.split(","):
+            work = args.work / f"env{k}_{agent}"
+            results = run(python, agent, args, work)
+            log_run(results, when, rev)
+            rows.append((agent, results))
+            dest = HERE / "results" / "held_out" / f"{agent}_mujoco{results['versions'].get('mujoco')}"
+            dest.mkdir(parents=True, exist_ok=True)
+            for name in ("results.json", "results.md", "success_vs_objects.png", "time_breakdown.png"):
+                shutil.copy(work / name, dest / name)
+    info = machine()
+    lines = [
+        "## Held-out execution (the `test` suite: YCB, 4-8 objects, physical grasping)",
+        "",
+        f"Command: `python benchmarks/held_out.py {shlex.join(sys.argv[1:])}`  ",
+        f"Commit {rev}, {when} UTC. Machine: {info['cpu']}, {info['cores']} cores; `--workers {args.workers}`. "
+        "Rates with their counts and 95 % Wilson intervals. Every run is in `benchmarks/TEST_SUITE_LOG.md`.",
+        "",
+        "| agent | versions | episodes | arrangement success (>= 98 %, low end >= 95 %) "
+        "| object placement (>= 99.5 %) | pick success | planning p95 (<= 300 ms) | failure causes |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    oracle: dict[str, float] = {}
+    for agent, results in rows:
+        s, v = results["summary"], results["versions"]
+        versions = ", ".join(f"{key} {v.get(key)}" for key in KEYS)
+        if agent == "oracle":
+            oracle[v.get("mujoco", "")] = s["rates"]["arrangement_success"]["rate"]
+        ok = ""
+        succ = s["rates"]["arrangement_success"]
+        if agent == "oracle":
+            ok = mark(succ["rate"] >= BARS["oracle_success"] and succ["ci95"][0] >= BARS["oracle_ci_low"])
+        elif v.get("mujoco", "") in oracle:
+            gap = oracle[v.get("mujoco", "")] - succ["rate"]
+            ok = f"{mark(gap <= BARS['imagined_gap'])} ({gap * 100:+.1f} points from the oracle)"
+        place = s["rates"]["object_placement"]
+        p95 = s["planning_time_p95_s"]
+        causes = ", ".join(f"{c} {n}" for c, n in s.get("failure_causes", {}).items()) or "none"
+        lines.append(
+            f"| {agent} | {versions} | {s['episodes']} | {rate(succ)} {ok} "
+            f"| {rate(place)} {mark(place['rate'] >= BARS['placement'])} | {rate(s['rates']['pick_success'])} "
+            f"| {p95 * 1e3:.0f} ms {mark(p95 <= BARS['plan_p95_s'])} | {causes} |"
+        )
+    body = "\n".join(lines)
+    replace_section(HERE / "RESULTS.md", "held_out", body)
+    print(body)
+
+
+if __name__ == "__main__":
+    main()
