@@ -68,3 +68,25 @@ def test_the_oracle_tidies_three_objects(env):
     verdict = judge_arrangement(env.object_names, env.object_poses(), env.goal_poses, env.config.table)
     assert verdict.success, (report, verdict)
     assert report.moves and all(m.placed for m in report.moves)
+
+
+def test_a_missed_grasp_is_tried_again_from_a_fresh_look(env):
+    """The first look puts the can 5 cm off where it stands: the fingers close on nothing, the
+    skill looks again and picks it from where it really is; the record shows both tries."""
+    env.reset(seed=4, options={"objects": ["005_tomato_soup_can", "009_gelatin_box"]})
+    looks = []
+
+    def perceive():
+        poses = env.object_poses()
+        if not looks:  # a stale first look
+            poses[0, :2] += [0.0, 0.05]
+        looks.append(poses[0, :2].copy())
+        return poses
+
+    skill = PickPlace(ArmExecutor(SimRobot(env)), perceive, env.object_names, PickPlaceConfig())
+    report = skill.move(0, (0.62, -0.25, 0.0))
+    assert report.placed, report.reason
+    assert report.attempts == 2
+    assert [t.outcome for t in report.tries] == ["retry", "placed"]
+    assert report.tries[0].reason.startswith("grasp missed") and report.tries[0].closed_at > 0
+    assert abs(report.start[1] - looks[0][1]) < 1e-9  # the record keeps what the move first believed

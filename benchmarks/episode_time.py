@@ -1,0 +1,68 @@
+"""Wall time of a 6-object oracle episode, one episode at a time (the machine otherwise idle).
+
+Usage: ``python benchmarks/episode_time.py --ycb-dir ../shared/ycb [--episodes 20]``.
+
+Runs ``--episodes`` oracle episodes of the ``dev`` suite with exactly six YCB objects, one
+worker, and writes the median and 90th-percentile wall time, the simulated time per wall
+second and where the wall time went into RESULTS.md. Run it on an idle machine: it measures
+time, which depends on load (the outcomes do not).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import machine, mark, replace_section  # noqa: E402
+
+from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, run_benchmark  # noqa: E402
+
+BAR_S = 20.0
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--ycb-dir", default=None)
+    p.add_argument("--episodes", type=int, default=20)
+    p.add_argument("--work", type=Path, default=Path("out/episode_time"))
+    args = p.parse_args()
+    cfg = BenchmarkConfig(
+        agent="oracle", suite="dev", episodes=args.episodes, objects=(6, 6), object_set="ycb", ycb_dir=args.ycb_dir
+    )
+    results = run_benchmark(cfg, args.work)
+    eps = results["episodes"]
+    wall = np.array([e["episode_wall_time_s"] for e in eps])
+    sim = np.array([e["sim_time_s"] for e in eps])
+    step = np.array([e["step_wall_time_s"] for e in eps])
+    plan = np.array([e["planning_wall_time_s"] for e in eps])
+    info = machine()
+    s = results["summary"]["rates"]["arrangement_success"]
+    med = float(np.median(wall))
+    body = "\n".join(
+        [
+            "## A 6-object oracle episode, one at a time",
+            "",
+            f"Command: `python benchmarks/episode_time.py {' '.join(sys.argv[1:])}`  ",
+            f"Machine: {info['cpu']}, {info['cores']} cores, one episode at a time; mujoco "
+            f"{info['packages'].get('mujoco')}. {len(eps)} episodes of the `dev` suite with six YCB objects "
+            f"(success {s['successes']}/{s['n']}).",
+            "",
+            "| measure | value | bar |",
+            "|---|---|---|",
+            f"| episode wall time, median | {med:.1f} s {mark(med <= BAR_S)} | <= {BAR_S:.0f} s |",
+            f"| episode wall time, 90th percentile | {np.percentile(wall, 90):.1f} s | |",
+            f"| simulated seconds per wall second, median | {np.median(sim / wall):.1f} | |",
+            f"| share of wall time in env steps (physics, control) / planning | "
+            f"{np.sum(step) / np.sum(wall):.0%} / {np.sum(plan) / np.sum(wall):.0%} | |",
+        ]
+    )
+    replace_section(Path(__file__).resolve().parent / "RESULTS.md", "episode_time", body)
+    print(body)
+
+
+if __name__ == "__main__":
+    main()
