@@ -27,6 +27,7 @@ from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, run_one  # noqa
 from fetch_tidy.agents.skills import move_poses  # noqa: E402
 from fetch_tidy.envs import FetchTidyEnv  # noqa: E402
 from fetch_tidy.motion.grasps import Grasp, grip_heights, wrap_angle  # noqa: E402
+from fetch_tidy.scene.catalog import object_info  # noqa: E402
 from fetch_tidy.stats import Rate  # noqa: E402
 
 CAN = "002_master_chef_can"
@@ -54,7 +55,7 @@ def widest_gap(ycb_dir: str | None) -> tuple[float, float]:
 
 def forced_grasps(name: str, yaw: float, n_symmetric: int = 4) -> list[Grasp]:
     """Centred top-down grasps with the fingers fully open (what the real generator refuses for the can)."""
-    width = 2 * C.FINGER_OPEN - 0.03  # Grasp.opening adds 1.5 cm a side: the fingers then open fully
+    width = 2 * object_info(name).half_extents[0]  # the can's width: Grasp.opening then opens the fingers fully
     hands = [math.pi / 2 + k * math.pi / n_symmetric for k in range(2 * n_symmetric)]
     return [Grasp(wrap_angle(h), wrap_angle(h - yaw), z, width) for z in grip_heights(name) for h in hands]
 
@@ -76,7 +77,11 @@ def main() -> None:
         object_names=(CAN,),
     )
     records: list[dict[str, Any]] = [run_one(cfg, i, None) for i in range(args.episodes)]
-    placed = Rate(sum(r["success"] for r in records), len(records))
+    placed = Rate(sum(all(r["placed"]) for r in records), len(records))
+    ended = {
+        "upright on the table": sum(r["upright"][0] and r["on_table"][0] for r in records),
+        "fallen or off the table": sum(not (r["upright"][0] and r["on_table"][0]) for r in records),
+    }
     tries = [t for r in records for m in r["move_log"] for t in m["tries"]]
     refused: dict[str, int] = {}
     for r in records:
@@ -97,7 +102,8 @@ def main() -> None:
             f"- Widest gap between the finger pads, gripper fully open: {gap * 100:.2f} cm; the can's diameter: "
             f"{diameter * 100:.2f} cm.",
             f"- Forced centred top-down grasps (fingers fully open, 8 hand yaws x {len(grip_heights(CAN))} depths) on "
-            f"{len(records)} dev tables holding the can alone: placed {placed.format()}; grasp attempts made "
+            f"{len(records)} dev tables holding the can alone: at its goal {placed.format()}; the can ended "
+            f"{', '.join(f'{k} {v}' for k, v in ended.items())}; grasp attempts made "
             f"{len(tries)} ({', '.join(f'{k} {v}' for k, v in sorted(outcomes.items())) or 'none'}); grasps "
             f"refused before any motion: {', '.join(f'{k} {v}' for k, v in sorted(refused.items())) or 'none'}.",
         ]
