@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import machine, mark, replace_section  # noqa: E402
+from common import machine, mark, measure_section, replace_section  # noqa: E402
 
 from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, run_benchmark  # noqa: E402
 
@@ -42,24 +42,20 @@ def main() -> None:
     info = machine()
     s = results["summary"]["rates"]["arrangement_success"]
     med = float(np.median(wall))
-    body = "\n".join(
-        [
-            "## A 6-object oracle episode, one at a time",
-            "",
-            f"Command: `python benchmarks/episode_time.py {' '.join(sys.argv[1:])}`  ",
-            f"Machine: {info['cpu']}, {info['cores']} cores, one episode at a time; mujoco "
-            f"{info['packages'].get('mujoco')}. {len(eps)} episodes of the `dev` suite with six YCB objects "
-            f"(success {s['successes']}/{s['n']}).",
-            "",
-            "| measure | value | bar |",
-            "|---|---|---|",
-            f"| episode wall time, median | {med:.1f} s {mark(med <= BAR_S)} | <= {BAR_S:.0f} s |",
-            f"| episode wall time, 90th percentile | {np.percentile(wall, 90):.1f} s | |",
-            f"| simulated seconds per wall second, median | {np.median(sim / wall):.1f} | |",
-            f"| share of wall time in env steps (physics, control) / planning | "
-            f"{np.sum(step) / np.sum(wall):.0%} / {np.sum(plan) / np.sum(wall):.0%} | |",
-        ]
+    machine_line = (
+        f"Machine: {info['cpu']}, {info['cores']} cores, one episode at a time; mujoco "
+        f"{info['packages'].get('mujoco')}. {len(eps)} episodes of the `dev` suite with six YCB objects "
+        f"(success {s['successes']}/{s['n']})."
     )
+    shares = f"{np.sum(step) / np.sum(wall):.0%} / {np.sum(plan) / np.sum(wall):.0%}"
+    rows = [
+        ("episode wall time, median", f"{med:.1f} s {mark(med <= BAR_S)}", f"<= {BAR_S:.0f} s"),
+        ("episode wall time, 90th percentile", f"{np.percentile(wall, 90):.1f} s", ""),
+        ("simulated seconds per wall second, median", f"{np.median(sim / wall):.1f}", ""),
+        ("share of wall time in env steps (physics, control) / planning", shares, ""),
+    ]
+    command = f"python benchmarks/episode_time.py {' '.join(sys.argv[1:])}"
+    body = measure_section("A 6-object oracle episode, one at a time", command, machine_line, rows)
     replace_section(Path(__file__).resolve().parent / "RESULTS.md", "episode_time", body)
     print(body)
 

@@ -91,17 +91,20 @@ def test_planner_is_chosen_by_name():
         PlannerConfig(planner="Dijkstra")
 
 
-class _SlowWall:
-    """A wall across the straight line; each check takes a millisecond (a very busy machine)."""
+class _Wall:
+    """A 2-D world with a wall across the straight line from (-0.5, 0) to (0.5, 0), open above
+    ``top``; each check takes ``delay`` seconds (e.g. a millisecond: a very busy machine)."""
 
-    checks = 0
+    def __init__(self, top: float = 0.6, delay: float = 0.0) -> None:
+        self.top, self.delay, self.checks = top, delay, 0
 
     def is_free(self, q, clearance=None):
         import time
 
         self.checks += 1
-        time.sleep(0.001)
-        return not (abs(q[0]) < 0.1 and q[1] < 0.999)
+        if self.delay:
+            time.sleep(self.delay)
+        return not (abs(q[0]) < 0.1 and q[1] < self.top)
 
     def collisions(self, q):
         return [] if self.is_free(q) else [("arm", "wall", 0.0)]
@@ -114,25 +117,9 @@ def test_a_wall_clock_net_that_ends_planning_is_recorded():
     from fetch_tidy.motion.planner import MotionPlanner, PlannerConfig
 
     cfg = PlannerConfig(max_checks=100000, timeout=0.05, attempts=2)
-    result = MotionPlanner(_SlowWall(), -np.ones(2), np.ones(2), cfg, 0).plan([-0.5, 0.0], [0.5, 0.0])
+    result = MotionPlanner(_Wall(top=0.999, delay=0.001), -np.ones(2), np.ones(2), cfg, 0).plan([-0.5, 0.0], [0.5, 0.0])
     assert not result.success
     assert result.wall_clock_nets == 2 and "ended 2 of them first" in result.reason
-
-
-class _Wall:
-    """A 2-D world with a wall across the straight line from (-0.5, 0) to (0.5, 0)."""
-
-    checks = 0
-
-    def is_free(self, q, clearance=None):
-        self.checks += 1
-        return not (abs(q[0]) < 0.1 and q[1] < 0.6)
-
-    def collisions(self, q):
-        return [] if self.is_free(q) else [("arm", "wall", 0.0)]
-
-    def segment_free(self, a, b, resolution):
-        return all(self.is_free(a + t * (b - a)) for t in np.linspace(0, 1, 50))
 
 
 def test_plans_depend_on_the_planner_seed_and_its_own_queries_only():
