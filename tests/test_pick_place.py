@@ -90,3 +90,22 @@ def test_a_missed_grasp_is_tried_again_from_a_fresh_look(env):
     assert [t.outcome for t in report.tries] == ["retry", "placed"]
     assert report.tries[0].reason.startswith("grasp missed") and report.tries[0].closed_at > 0
     assert abs(report.start[1] - looks[0][1]) < 1e-9  # the record keeps what the move first believed
+
+
+def test_where_the_arm_cannot_lift_straight_up_it_lifts_leaning_away(env):
+    """A tall box close to the robot, held at its top and to be lifted 30 cm: the arm has no IK
+    that far straight up, so the lift leans away from the base (and the record says so)."""
+    import mujoco
+
+    from fetch_tidy.geometry import yaw_quat
+
+    env.reset(seed=4, options={"objects": ["003_cracker_box"]})
+    a = env.scene.slot_qpos[0]
+    env.data.qpos[a : a + 3] = [0.385, -0.114, env.config.table.height]
+    env.data.qpos[a + 3 : a + 7] = yaw_quat(np.radians(85.0))
+    env.data.qvel[:] = 0.0
+    mujoco.mj_forward(env.model, env.data)
+    skill = PickPlace(ArmExecutor(SimRobot(env)), env.object_poses, env.object_names, PickPlaceConfig(lift=0.3))
+    report = skill.move(0, (0.588, 0.2185, 0.0))
+    assert report.placed, report.reason
+    assert report.tries[0].lift_deg < 90

@@ -289,6 +289,7 @@ def _move_entry(m: Any) -> dict[str, Any]:
                 "closed_at_step": t.closed_at,
                 "outcome": t.outcome,
                 "reason": t.reason,
+                "lift_deg": t.lift_deg,
             }
             for t in m.tries
         ],

@@ -31,6 +31,8 @@ class GraspTry:
         closed_at: control step at which the fingers closed on the object (-1: they never did).
         outcome: ``"placed"``, ``"retry"`` or ``"fatal"`` (:class:`Outcome`).
         reason: why the attempt failed ("" when placed).
+        lift_deg: the lift's direction, degrees above the horizontal (90: straight up; less where
+            the arm could not lift straight up and leaned away from its base).
     """
 
     hand_yaw_deg: float
@@ -39,6 +41,7 @@ class GraspTry:
     closed_at: int
     outcome: str
     reason: str
+    lift_deg: float = 90.0
 
 
 @dataclass

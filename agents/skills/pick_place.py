@@ -30,6 +30,20 @@ from fetch_tidy.scene.catalog import object_info
 from fetch_tidy.scene.fetch_robot import ACCELERATION_LIMITS, VELOCITY_LIMITS
 
 GRASP_MODES = ("physical", "attach")
+#: Directions a held object is lifted in, degrees above the horizontal: straight up first; where
+#: the arm cannot go straight up (an object close to the robot), up and away from its base.
+LIFT_ELEVATIONS = (90.0, 60.0, 45.0)
+#: A checked straight path counts collisions once it has risen this far (metres): below, a lifted
+#: object is still within the carry clearance of the table it stood on.
+_CLEAR_OF_TABLE = 0.035
+
+
+def _lift_vector(at: npt.NDArray[np.float64], height: float, elevation_deg: float) -> npt.NDArray[np.float64]:
+    """A lift that gains ``height`` at ``elevation_deg`` above the horizontal, leaning away from the
+    robot's base (at the origin) when not straight up."""
+    e = math.radians(elevation_deg)
+    radial = np.array([at[0], at[1], 0.0]) / max(1e-9, float(np.hypot(at[0], at[1])))
+    return height * (np.array([0.0, 0.0, 1.0]) + radial * math.cos(e) / math.sin(e))
 
 
 @dataclass(frozen=True)
@@ -119,6 +133,7 @@ class PickPlace:
         self.track_held = track_held
         self._held: tuple[int, npt.NDArray[np.float64], npt.NDArray[np.float64]] | None = None
         self._closed_at = -1  # control step at which the fingers last closed in the current attempt
+        self._lift_elevation = 90.0  # direction of the current attempt's lift, degrees above the horizontal
         self.ik = ik or ArmIK()
         self.checker = CollisionChecker(self.scene, self.config.clearance)
         self.checker.held_clearance = self.config.carry_clearance
@@ -188,6 +203,10 @@ class PickPlace:
         self.executor.follow(time_parameterize(result.path, self._vmax, self._amax, speed))
         return True
 
+    def _risen(self, q: npt.NDArray[np.float64], start: npt.NDArray[np.float64]) -> float:
+        """How far ``q`` puts the grip site above ``start``, metres."""
+        return float(self.ik.grip_pose(q)[0][2] - start[2])
+
     def _escape(self, report: MoveReport) -> None:
         """Rise straight up (at most 15 cm) while the hand starts too close to something (e.g. after a drop)."""
         for _ in range(3):
@@ -198,10 +217,16 @@ class PickPlace:
                 return
 
     def _line(
-        self, end_pos: npt.ArrayLike, quat: npt.NDArray[np.float64], report: MoveReport, min_fraction: float = 1.0
+        self,
+        end_pos: npt.ArrayLike,
+        quat: npt.NDArray[np.float64],
+        report: MoveReport,
+        min_fraction: float = 1.0,
+        checked: bool = False,
     ) -> bool:
         """Move the grip site straight to ``end_pos``; with ``min_fraction`` < 1, going part of the
-        way (at least that fraction, e.g. a lift near the edge of the reach) is enough."""
+        way (at least that fraction, e.g. a lift near the edge of the reach) is enough; with
+        ``checked``, only when every waypoint is collision-free."""
         start, _ = self.ik.grip_pose(self.executor.q)
         path, ok = self.ik.line(self.executor.q, end_pos, quat)
         if not ok:
@@ -210,6 +235,9 @@ class PickPlace:
             if total <= 0 or np.linalg.norm(reached - start) < min_fraction * total or len(path) < 2:
                 report.reason = "no IK solution along a straight approach"
                 return False
+        if checked and not all(self.checker.is_free(q) for q in path[1:] if self._risen(q, start) > _CLEAR_OF_TABLE):
+            report.reason = "the straight path is blocked"
+            return False
         self.executor.follow(
             time_parameterize(path, self._vmax, self._amax, self.config.line_speed, stop_at_waypoints=False), 0.005
         )
@@ -271,13 +299,21 @@ class PickPlace:
             return Outcome.FATAL
         report.executed = True
         report.attempts += 1
-        self._closed_at = -1
+        self._closed_at, self._lift_elevation = -1, 90.0
         outcome = self._pick(slot, plan, poses, report)
         if outcome is None:
             outcome = self._carry_and_place(slot, name, plan, target, report)
         g = plan.grasp
         report.tries.append(
-            GraspTry(math.degrees(g.hand_yaw), g.grip_height, g.width, self._closed_at, outcome.value, report.reason)
+            GraspTry(
+                math.degrees(g.hand_yaw),
+                g.grip_height,
+                g.width,
+                self._closed_at,
+                outcome.value,
+                report.reason,
+                self._lift_elevation,
+            )
         )
         return outcome
 
@@ -307,7 +343,15 @@ class PickPlace:
         # The held object travels with the hand in the collision checks, as it sits at the grasp.
         self._check_holding(slot, g, poses)
         lift = self.poses.lift_height(slot)
-        lifted = self._line(grasp_pos + [0, 0, lift], quat, report, min_fraction=min(1.0, cfg.lift / lift))
+        lifted = False
+        for elevation in LIFT_ELEVATIONS:
+            end = grasp_pos + _lift_vector(grasp_pos, lift, elevation)
+            # Straight up is clear of the neighbours; a leaning lift is checked first.
+            lifted = self._line(end, quat, report, min_fraction=min(1.0, cfg.lift / lift), checked=elevation < 90)
+            if lifted:
+                self._lift_elevation = elevation
+                report.reason = ""
+                break
         return self._held_check(lifted, g, "lift", report)
 
     def _carry_and_place(
