@@ -31,6 +31,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import machine, mark, replace_section  # noqa: E402
 
 from fetch_tidy import atomic  # noqa: E402
+from fetch_tidy.stats import Rate  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 BARS = {"oracle_success": 0.98, "oracle_ci_low": 0.95, "placement": 0.995, "imagined_gap": 0.03, "plan_p95_s": 0.3}
@@ -49,8 +50,8 @@ def run(python: str, agent: str, args: argparse.Namespace, out: Path) -> dict[st
 
 
 def rate(r: dict[str, Any]) -> str:
-    lo, hi = r["ci95"]
-    return f"{r['rate']:.1%} ({r['successes']}/{r['n']}; {lo:.1%}-{hi:.1%})"
+    """A stored rate (``summary.rates.*``) as text, with its count and 95 % interval."""
+    return Rate(r["successes"], r["n"]).format(1)
 
 
 def commit() -> str:

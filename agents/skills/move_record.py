@@ -54,13 +54,12 @@ class MoveReport:
         placed: the skill released it at the target (the agent checks where it ended up).
         executed: the robot moved (False when no grasp or place pose was free, nothing was tried).
         blocked_by: when no grasp was free, the objects in the way.
-        attempts: grasp attempts the robot made (1 when the first grasp held).
         plans: every planning query of the move.
         reason: why the move failed ("" when placed).
         start: the object's believed pose when the move began: x, y (metres), yaw and tilt (degrees).
         nearest: distance from its centre to the nearest other object's centre, metres.
         refused: grasps and grasp + place pairs turned down while choosing, by reason (all attempts).
-        tries: each grasp attempt made.
+        tries: each grasp attempt the robot made.
     """
 
     slot: int
@@ -69,10 +68,14 @@ class MoveReport:
     placed: bool = False
     executed: bool = False
     blocked_by: tuple[int, ...] = ()
-    attempts: int = 0
     plans: list[PlanResult] = field(default_factory=list)
     reason: str = ""
     start: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     nearest: float = math.inf
     refused: Counter[str] = field(default_factory=Counter)
     tries: list[GraspTry] = field(default_factory=list)
+
+    @property
+    def attempts(self) -> int:
+        """Grasp attempts the robot made (1 when the first grasp held)."""
+        return len(self.tries)

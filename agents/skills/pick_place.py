@@ -298,7 +298,6 @@ class PickPlace:
             report.blocked_by = tuple(sorted(self.poses.last_blockers))
             return Outcome.FATAL
         report.executed = True
-        report.attempts += 1
         self._closed_at, self._lift_elevation = -1, 90.0
         outcome = self._pick(slot, plan, poses, report)
         if outcome is None:

@@ -174,22 +174,8 @@ class MotionPlanner:
             si.setStateValidityCheckingResolution(cfg.resolution / self._extent)
             ss.setPlanner(PLANNERS.get(cfg.planner)(si))
             ss.setStartAndGoalStates(self._state(start), self._state(goal))
-            c_start, t_start = self.checker.checks, time.perf_counter()
             net = [False]
-            max_checks, timeout = cfg.budget(attempt)
-
-            def stop(
-                c_start: int = c_start,
-                t_start: float = t_start,
-                net: list[bool] = net,
-                n: int = max_checks,
-                limit: float = timeout,
-            ) -> bool:
-                if self.checker.checks - c_start > n:
-                    return True
-                net[0] = time.perf_counter() - t_start > limit
-                return net[0]
-
+            stop = self._stop(*cfg.budget(attempt), net)
             solved = ss.solve(ob.PlannerTerminationCondition(stop))
             nets += net[0]
             if bool(solved) and ss.haveExactSolutionPath():
@@ -204,6 +190,19 @@ class MotionPlanner:
         if nets:
             why += f"; the wall-clock net ({cfg.timeout:g} s, escalating) ended {nets} of them first"
         return self._fail(why, t0, c0, cfg.attempts, nets)
+
+    def _stop(self, max_checks: int, timeout: float, net: list[bool]) -> Callable[[], bool]:
+        """An attempt's termination condition from now: after ``max_checks`` collision checks, or
+        (the wall-clock net, then recorded in ``net[0]``) after ``timeout`` seconds."""
+        c_start, t_start = self.checker.checks, time.perf_counter()
+
+        def stop() -> bool:
+            if self.checker.checks - c_start > max_checks:
+                return True
+            net[0] = time.perf_counter() - t_start > timeout
+            return net[0]
+
+        return stop
 
     def _fail(self, reason: str, t0: float, c0: int, attempts: int, nets: int = 0) -> PlanResult:
         return PlanResult(
