@@ -109,3 +109,70 @@ def test_where_the_arm_cannot_lift_straight_up_it_lifts_leaning_away(env):
     report = skill.move(0, (0.588, 0.2185, 0.0))
     assert report.placed, report.reason
     assert report.tries[0].lift_deg < 90
+
+
+def test_the_drill_is_carried_by_its_handle_to_its_goal(ycb_dir, cache_dir):
+    """The power drill lying flat is held by its handle, off its centre, and lands on its goal
+    turned as asked: the grasp spot, not the footprint centre, goes between the fingers."""
+    import math
+
+    import mujoco
+
+    from fetch_tidy.geometry import quat_yaw, yaw_quat
+
+    env = FetchTidyEnv(
+        object_set="ycb",
+        ycb_dir=ycb_dir,
+        cache_dir=cache_dir,
+        objects=("035_power_drill",),
+        min_objects=1,
+        max_objects=1,
+    )
+    try:
+        env.reset(seed=4, options={"objects": ["035_power_drill"]})
+        a = env.scene.slot_qpos[0]
+        env.data.qpos[a : a + 3] = [0.62, 0.2, env.config.table.height + 0.002]
+        env.data.qpos[a + 3 : a + 7] = yaw_quat(math.radians(40.0))
+        env.data.qvel[:] = 0.0
+        mujoco.mj_forward(env.model, env.data)
+        for _ in range(50):
+            mujoco.mj_step(env.model, env.data)
+        target = (0.6, -0.2, math.radians(-20.0))
+        skill = PickPlace(ArmExecutor(SimRobot(env)), env.object_poses, env.object_names, PickPlaceConfig())
+        report = skill.move(0, target)
+        assert report.placed, report.reason
+        final = env.object_poses()[0]
+        assert np.hypot(final[0] - target[0], final[1] - target[1]) < 0.03
+        assert abs(math.remainder(quat_yaw(final[3:]) - target[2], math.pi)) < math.radians(10.0)
+    finally:
+        env.close()
+
+
+def test_a_neighbour_that_blocks_every_grasp_is_moved_out_of_the_way_first(env):
+    """A sugar box with a cracker box 5 mm from its narrow side: no finger fits between them, and
+    the cracker box is already at its goal. The loop sets the box aside, moves the sugar box, and
+    brings the cracker box back; the record shows the blocked move and the buffer move."""
+    import mujoco
+
+    from fetch_tidy.agents.base import EpisodeReport
+    from fetch_tidy.agents.skills.tidy_loop import LoopConfig, run_moves
+
+    env.reset(seed=4, options={"objects": ["004_sugar_box", "003_cracker_box"]})
+    z = env.config.table.height
+    stand = {0: (0.60, 0.0), 1: (0.60 + 0.0235 + 0.005 + 0.036, 0.0)}
+    for slot, (x, y) in stand.items():
+        a = env.scene.slot_qpos[slot]
+        env.data.qpos[a : a + 7] = [x, y, z, 1.0, 0.0, 0.0, 0.0]
+    env.data.qvel[:] = 0.0
+    mujoco.mj_forward(env.model, env.data)
+    goals = [(0.55, -0.25, 0.0), (*stand[1], 0.0)]
+    skill = PickPlace(ArmExecutor(SimRobot(env)), env.object_poses, env.object_names, PickPlaceConfig())
+    report = EpisodeReport()
+    home = env.scene.home_qpos[env.scene.qpos_planning]
+    run_moves(skill, env.object_names, env.object_poses, goals, env.config.table, LoopConfig(), home, report)
+    first = report.moves[0]
+    assert (first.slot, first.executed, first.blocked_by) == (0, False, (1,)), first
+    assert first.refused["grasp pose in collision"] > 0
+    assert report.moves[1].slot == 1 and report.moves[1].to_buffer and report.moves[1].placed
+    verdict = judge_arrangement(env.object_names, env.object_poses(), goals, env.config.table)
+    assert verdict.success, (report.moves, verdict)

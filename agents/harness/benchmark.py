@@ -276,6 +276,7 @@ def _move_entry(m: Any) -> dict[str, Any]:
         "slot": m.slot,
         "start": [round(v, 4 if i < 2 else 1) for i, v in enumerate(m.start)],
         "target": [round(v, 4) for v in m.target],
+        "to_buffer": m.to_buffer,
         "nearest_m": None if m.nearest == float("inf") else round(m.nearest, 4),
         "placed": m.placed,
         "reason": m.reason,

@@ -135,8 +135,8 @@ class MovePoses:
             if isinstance(pick, str):
                 continue
             q_grasp, q_pre = pick
-            # As planned, the object sits centred between the fingers at the grasp height.
-            placed = self.place(slot, g, (gx, gy), yaw, np.zeros(2), g.grip_height, q_grasp)
+            # As planned, the grasp spot sits centred between the fingers at the grasp height.
+            placed = self.place(slot, g, (gx, gy), yaw, g.held_offset, g.grip_height, q_grasp)
             if isinstance(placed, str):
                 self.refusals[placed] += 1
                 why = placed
@@ -151,8 +151,8 @@ class MovePoses:
         """Grasp and pre-grasp joint values of ``g`` for an object standing at ``at`` (x, y, bottom),
         or why there are none (the objects in the way are added to ``blockers``)."""
         quat = hand_quat(g.hand_yaw)
-        grasp_pos = at + [0, 0, g.grip_height]
-        r = self.ik.solve_seeds(grasp_pos, quat, self.seeds(float(at[0]), float(at[1])))
+        grasp_pos = g.grip_site(at, g.hand_yaw)
+        r = self.ik.solve_seeds(grasp_pos, quat, self.seeds(float(grasp_pos[0]), float(grasp_pos[1])))
         if not r.converged:
             return "no IK solution for the grasp"
         if not self.free(r.q, g.opening, (slot,), CONTACT_CLEARANCE):

@@ -60,6 +60,7 @@ class MoveReport:
         nearest: distance from its centre to the nearest other object's centre, metres.
         refused: grasps and grasp + place pairs turned down while choosing, by reason (all attempts).
         tries: each grasp attempt the robot made.
+        to_buffer: the target was a buffer spot, to clear the way for other objects (set by the move loop).
     """
 
     slot: int
@@ -74,6 +75,7 @@ class MoveReport:
     nearest: float = math.inf
     refused: Counter[str] = field(default_factory=Counter)
     tries: list[GraspTry] = field(default_factory=list)
+    to_buffer: bool = False
 
     @property
     def attempts(self) -> int:

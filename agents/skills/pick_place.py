@@ -168,10 +168,11 @@ class PickPlace:
         self, pose: npt.NDArray[np.float64], g: Grasp
     ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         """Where an object believed at ``pose`` sits in the hand once the fingers have closed on it:
-        centred between the fingers (closing pushes it there), as it was along them."""
+        its grasp spot centred between the fingers (closing pushes it there), as it was along them."""
         grip_pos, grip_quat = self.ik.grip_pose(self.executor.q)
         close = np.array([-np.sin(g.hand_yaw), np.cos(g.hand_yaw), 0.0])
-        pos = pose[:3] - float(np.dot(pose[:3] - grip_pos, close)) * close
+        spot = g.grip_site(pose[:3], quat_yaw(pose[3:]) + g.offset)
+        pos = pose[:3] - float(np.dot(spot - grip_pos, close)) * close
         return relative_pose(grip_pos, grip_quat, pos, pose[3:])
 
     def perceive(self) -> npt.NDArray[np.float64]:

@@ -140,6 +140,7 @@ def _loop(
             report.gave_up = stuck or report.gave_up
             break
         result = skill.move(move.index, move.target)
+        result.to_buffer = move.to_buffer
         report.moves.append(result)
         if after_move is not None:
             after_move(result)

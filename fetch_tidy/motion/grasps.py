@@ -57,12 +57,31 @@ class Grasp:
         offset: hand yaw minus object yaw at the grasp (in (-pi, pi]); the place yaw is goal yaw plus this.
         grip_height: grip-site height above the object's bottom, metres.
         width: object width between the fingers, metres.
+        point: where the fingers close, (x, y) in the object's body frame (its footprint centre
+            for most objects, the handle of the drill).
     """
 
     hand_yaw: float
     offset: float
     grip_height: float
     width: float
+    point: tuple[float, float] = (0.0, 0.0)
+
+    def grip_site(self, at: npt.ArrayLike, hand_yaw: float) -> npt.NDArray[np.float64]:
+        """The grip site's position for the object's footprint centre at ``at`` (x, y, bottom z),
+        held by this grasp with the hand at ``hand_yaw`` (the object then has yaw ``hand_yaw - offset``)."""
+        at = np.asarray(at, dtype=np.float64)
+        yaw = hand_yaw - self.offset
+        c, s = math.cos(yaw), math.sin(yaw)
+        px, py = self.point
+        return at + [c * px - s * py, s * px + c * py, self.grip_height]
+
+    @property
+    def held_offset(self) -> npt.NDArray[np.float64]:
+        """The object's footprint centre in the hand's yaw frame, as this grasp holds it, (2,)."""
+        c, s = math.cos(self.offset), math.sin(self.offset)
+        px, py = self.point
+        return -np.array([c * px + s * py, -s * px + c * py])
 
     @property
     def opening(self) -> float:
@@ -72,7 +91,8 @@ class Grasp:
 
 def grip_heights(name: str) -> list[float]:
     """Grip-site heights above the object's bottom for top-down grasps of ``name``, metres, deepest first."""
-    h = object_info(name).height
+    info = object_info(name)
+    h = info.height if info.grasp_spot is None else info.grasp_spot.top
     tips = sorted({round(max(TIP_CLEARANCE, h - d), 4) for d in GRASP_DEPTHS})
     return [t + FINGERTIP_BELOW_GRIP for t in tips]
 
@@ -83,13 +103,22 @@ def top_down_grasps(name: str, yaw: float, n_symmetric: int = 4) -> list[Grasp]:
     Boxes and bottles are closed across a side narrower than :data:`MAX_GRASP_WIDTH`
     (the narrower side first), from either side (hand yaws half a turn apart: the
     fingers look the same, but the object then turns with the hand differently);
-    rotationally symmetric objects at ``2 * n_symmetric`` headings. An empty list
-    means the object is too wide for the gripper.
+    rotationally symmetric objects at ``2 * n_symmetric`` headings; an object with a
+    grasp spot (the drill) there, from either side. An empty list means the object is
+    too wide for the gripper.
     """
     info = object_info(name)
     hx, hy = info.half_extents
+    spot = info.grasp_spot
     out = []
     for z in grip_heights(name):
+        if spot is not None:
+            if spot.width > MAX_GRASP_WIDTH:
+                return []
+            for flip in (0.0, math.pi):
+                hand = wrap_angle(yaw + spot.across - math.pi / 2 + flip)
+                out.append(Grasp(hand, wrap_angle(hand - yaw), z, spot.width, (spot.x, spot.y)))
+            continue
         if info.symmetric:
             if 2 * hx > MAX_GRASP_WIDTH:
                 return []

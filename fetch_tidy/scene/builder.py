@@ -180,14 +180,28 @@ class Scene:
         return out
 
 
-def _box_inertial(model: ObjectModel) -> tuple[float, np.ndarray, np.ndarray]:
-    hx, hy = model.info.half_extents
-    h = model.info.height
+def _box_inertia(mass: float, half: npt.ArrayLike) -> npt.NDArray[np.float64]:
+    x, y, z = (2 * np.asarray(half, dtype=np.float64)) ** 2
+    return mass * np.array([y + z, x + z, x + y]) / 12
+
+
+def _inertial(model: ObjectModel) -> tuple[float, np.ndarray, np.ndarray]:
+    """Mass, centre of mass and diagonal inertia of an object: a solid box of its footprint and
+    height, or for a concave object the union of its collision boxes (of even density)."""
     m = model.mass
-    inertia = (
-        np.array([m * ((2 * hy) ** 2 + h**2), m * ((2 * hx) ** 2 + h**2), m * ((2 * hx) ** 2 + (2 * hy) ** 2)]) / 12
-    )
-    return m, np.array([0.0, 0.0, h / 2]), inertia
+    if not model.info.concave:
+        hx, hy = model.info.half_extents
+        h = model.info.height
+        return m, np.array([0.0, 0.0, h / 2]), _box_inertia(m, (hx, hy, h / 2))
+    boxes = [(np.array(p.pos), np.array(p.size)) for p in model.collision if p.type == "box"]
+    volumes = np.array([np.prod(2 * half) for _, half in boxes])
+    masses = m * volumes / volumes.sum()
+    com = sum(w * c for w, (c, _) in zip(masses, boxes, strict=True)) / m
+    inertia = np.zeros(3)
+    for w, (c, half) in zip(masses, boxes, strict=True):
+        d = c - com
+        inertia += _box_inertia(w, half) + w * (d @ d - d**2)  # parallel axes, diagonal terms
+    return m, com, inertia
 
 
 def _add_part(body: mujoco.MjsBody, part: Part, name: str, group: int, colliding: bool, material: str | None) -> None:
@@ -430,7 +444,7 @@ def _index(
         home_qpos=np.zeros(model.nq),
         _shown=shown_a,
         _colliding=colliding_a,
-        _inertial={n: _box_inertial(m) for n, m in library.models.items()},
+        _inertial={n: _inertial(m) for n, m in library.models.items()},
         slot_class=[None] * max_objects,
     )
     q = model.qpos0.copy()

@@ -18,6 +18,24 @@ RGB = tuple[float, float, float]
 
 
 @dataclass(frozen=True)
+class GraspSpot:
+    """Where a top-down grasp of an object that cannot be held at its centre closes, in its body frame.
+
+    Attributes:
+        x / y: the spot, metres from the footprint centre.
+        top: height of the part's top there, metres.
+        width: the part's width between the fingers, metres.
+        across: direction the fingers close along, radians from the body's x axis.
+    """
+
+    x: float
+    y: float
+    top: float
+    width: float
+    across: float
+
+
+@dataclass(frozen=True)
 class ObjectInfo:
     """What fetch-tidy knows about one YCB object class.
 
@@ -30,6 +48,7 @@ class ObjectInfo:
         mass: kilograms.
         colors: (primary, secondary) RGB in [0, 1].
         symmetric: True when the object looks the same under any yaw (cans), so yaw errors are ignored.
+        grasp_spot: for an object held off its centre (the drill, by its handle), where; else None.
     """
 
     name: str
@@ -40,6 +59,13 @@ class ObjectInfo:
     mass: float
     colors: tuple[RGB, RGB]
     symmetric: bool
+    grasp_spot: GraspSpot | None = None
+
+    @property
+    def concave(self) -> bool:
+        """True for shapes whose convex hull is far from the object (the L of the drill): they
+        collide as a few boxes instead (:mod:`fetch_tidy.scene.decompose`)."""
+        return self.shape == "drill"
 
     @property
     def label(self) -> str:
@@ -75,6 +101,10 @@ _ROWS = (
     ("035_power_drill", "drill", (0.092, 0.0935), 0.057, 0.895, (0.73, 0.22, 0.08), (0.10, 0.09, 0.08), False),
 )
 
+#: Grasp spots of the objects not held at their centre, measured on the YCB meshes: the drill,
+#: lying flat, by its handle below the barrel (its collision boxes there are at most 7 cm wide across x).
+_GRASP_SPOTS = {"035_power_drill": GraspSpot(x=0.030, y=-0.015, top=0.043, width=0.070, across=0.0)}
+
 #: The ten object names, in class-id order.
 OBJECT_NAMES: tuple[str, ...] = tuple(r[0] for r in _ROWS)
 
@@ -85,7 +115,7 @@ SEG_BACKGROUND, SEG_TABLE, SEG_ROBOT, SEG_FIRST_OBJECT = 0, 1, 2, 3
 NUM_SEG_CLASSES = SEG_FIRST_OBJECT + len(OBJECT_NAMES)
 
 CATALOG: dict[str, ObjectInfo] = {
-    row[0]: ObjectInfo(row[0], i, row[1], row[2], row[3], row[4], (row[5], row[6]), row[7])
+    row[0]: ObjectInfo(row[0], i, row[1], row[2], row[3], row[4], (row[5], row[6]), row[7], _GRASP_SPOTS.get(row[0]))
     for i, row in enumerate(_ROWS)
 }
 

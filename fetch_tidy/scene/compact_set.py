@@ -116,7 +116,10 @@ def _write_object(folder: Path, name: str, model: Any, source: Path) -> dict[str
         "texture": texture,
         "visual_offset": {"pos": list(visual.pos), "quat": list(visual.quat)},
         "mass_kg": model.mass,
-        "collision": {"type": collision.type, "pos": list(collision.pos), "size": list(collision.size)},
+        # A concave object's boxes are made from its mesh when loaded, as from the full-size set.
+        "collision": {"type": "mesh", "pos": list(visual.pos), "size": []}
+        if model.info.concave
+        else {"type": collision.type, "pos": list(collision.pos), "size": list(collision.size)},
         "footprint_centred": True,
         "sha256": {mesh: file_sha256(folder / mesh), texture: file_sha256(folder / texture)},
     }

@@ -28,13 +28,16 @@ import numpy as np
 
 from fetch_tidy.errors import ObjectSetError
 from fetch_tidy.scene.asset_cache import downscaled_texture
-from fetch_tidy.scene.catalog import CATALOG, OBJECT_NAMES
+from fetch_tidy.scene.catalog import CATALOG, OBJECT_NAMES, ObjectInfo
+from fetch_tidy.scene.decompose import box_parts
 from fetch_tidy.scene.meshes import decimated_mesh, footprint_turn, mesh_bounds
 from fetch_tidy.scene.object_model import MeshAsset, ObjectModel, Part
 
 YCB_ENV = "FETCH_TIDY_YCB_DIR"
 LAYOUT_MUJOCO = "mujoco"
 LAYOUT_OFFICIAL = "google_16k"
+#: Triangles of the mesh a concave object's collision boxes are made from (those of the compact copy).
+DECOMPOSED_FACES = 2000
 
 
 def detect_layout(folder: Path) -> str:
@@ -175,18 +178,27 @@ def _mujoco_layout_model(
         shift = np.array([-centre[0], -centre[1], 0.0])
     visual = Part("mesh", pos=_tuple3(vpos + shift), quat=tuple(vquat), mesh=name)
     if ctype == "mesh":
-        collision = Part("mesh", pos=visual.pos, quat=visual.quat, mesh=name)
+        collision = _mesh_collision(info, mesh, visual, cache_dir)
     else:
-        collision = Part(ctype, csize, _tuple3(cpos + shift))
+        collision = (Part(ctype, csize, _tuple3(cpos + shift)),)
     tex = downscaled_texture(texture, texture_size, cache_dir)
     return ObjectModel(
         info=info,
         source="ycb",
         mass=mass,
         visual=(visual,),
-        collision=(collision,),
+        collision=collision,
         meshes={name: MeshAsset(mesh, tex)},
     )
+
+
+def _mesh_collision(info: ObjectInfo, mesh: Path, visual: Part, cache_dir: Path) -> tuple[Part, ...]:
+    """What a mesh-shaped object collides as: its convex hull, or boxes for a concave object."""
+    if info.concave:
+        # From the mesh decimated as the shipped compact copy's: the full-size set and the
+        # compact copy then give the same boxes.
+        return box_parts(decimated_mesh(mesh, DECOMPOSED_FACES, cache_dir), visual.pos, visual.quat, cache_dir)
+    return (Part("mesh", pos=visual.pos, quat=visual.quat, mesh=visual.mesh),)
 
 
 def _official_layout_model(folder: Path, name: str, cache_dir: Path, texture_size: int) -> ObjectModel:
@@ -204,17 +216,19 @@ def _official_layout_model(folder: Path, name: str, cache_dir: Path, texture_siz
         quat, vpos, centre = _squared(mesh, cache_dir, name, np.array([0.0, 0.0, -float(lo[2])]), lo, hi)
         visual = Part("mesh", pos=_tuple3(vpos - [centre[0], centre[1], 0.0]), quat=tuple(quat), mesh=name)
     if info.shape == "cylinder":
-        collision = Part("cylinder", (float(max(half[0], half[1])), float(half[2])), (0.0, 0.0, float(half[2])))
+        collision: tuple[Part, ...] = (
+            Part("cylinder", (float(max(half[0], half[1])), float(half[2])), (0.0, 0.0, float(half[2]))),
+        )
     elif info.shape == "box":
-        collision = Part("box", (float(half[0]), float(half[1]), float(half[2])), (0.0, 0.0, float(half[2])))
+        collision = (Part("box", (float(half[0]), float(half[1]), float(half[2])), (0.0, 0.0, float(half[2]))),)
     else:
-        collision = Part("mesh", pos=visual.pos, quat=visual.quat, mesh=name)
+        collision = _mesh_collision(info, mesh, visual, cache_dir)
     tex = downscaled_texture(texture, texture_size, cache_dir)
     return ObjectModel(
         info=info,
         source="ycb",
         mass=info.mass,
         visual=(visual,),
-        collision=(collision,),
+        collision=collision,
         meshes={name: MeshAsset(mesh, tex)},
     )
