@@ -12,7 +12,7 @@ the newest releases ``pyproject.toml`` allows). For each environment and agent i
 versions from the run's own ``results.json``, copies its results into
 ``benchmarks/results/held_out/AGENT_mujocoVERSION/``, writes the table into RESULTS.md and appends the
 run to ``benchmarks/TEST_SUITE_LOG.md``: the test suite is for reporting only, and every run of
-it is logged.
+it is logged. Without ``--python`` it only rewrites the table from the runs already stored.
 """
 
 from __future__ import annotations
@@ -34,6 +34,7 @@ from fetch_tidy import atomic  # noqa: E402
 from fetch_tidy.stats import Rate  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
+STORE = HERE / "results" / "held_out"
 BARS = {"oracle_success": 0.98, "oracle_ci_low": 0.95, "placement": 0.995, "imagined_gap": 0.03, "plan_p95_s": 0.3}
 KEYS = ("mujoco", "torch", "ompl", "mink")
 
@@ -72,9 +73,63 @@ def log_run(results: dict[str, Any], when: str, rev: str) -> None:
     atomic.write_text(log, log.read_text().rstrip("\n") + "\n" + line + "\n")
 
 
+def store(agent: str, results: dict[str, Any], work: Path, when: str, rev: str) -> None:
+    """Copy a run's results into ``benchmarks/results/held_out/AGENT_mujocoV/`` with when, where and how it ran."""
+    dest = STORE / f"{agent}_mujoco{results['versions'].get('mujoco')}"
+    dest.mkdir(parents=True, exist_ok=True)
+    for name in ("results.json", "results.md", "success_vs_objects.png", "time_breakdown.png"):
+        shutil.copy(work / name, dest / name)
+    run_info = {"agent": agent, "when_utc": when, "commit": rev, "command": results["command"]}
+    atomic.write_text(dest / "run.json", json.dumps(run_info, indent=1) + "\n")
+
+
+def table(args_line: str) -> str:
+    """The RESULTS.md section, from every run stored in ``benchmarks/results/held_out``: oracle rows first."""
+    runs = []
+    for folder in sorted(STORE.glob("*_mujoco*")):
+        info = json.loads((folder / "run.json").read_text())
+        runs.append((info["agent"] != "oracle", folder.name, info, json.loads((folder / "results.json").read_text())))
+    runs.sort(key=lambda r: r[:2])
+    info = machine()
+    lines = [
+        "## Held-out execution (the `test` suite: YCB, 4-8 objects, physical grasping)",
+        "",
+        f"Command: `python benchmarks/held_out.py {args_line}`, one run per agent and environment; each row "
+        "gives the commit it ran (stored with its records in `benchmarks/results/held_out/`).  ",
+        f"Machine: {info['cpu']}, {info['cores']} cores. "
+        "Rates with their counts and 95 % Wilson intervals. Every run is in `benchmarks/TEST_SUITE_LOG.md`.",
+        "",
+        "| agent | commit | versions | episodes | arrangement success (>= 98 %, low end >= 95 %) "
+        "| object placement (>= 99.5 %) | pick success | planning p95 (<= 300 ms) | failure causes |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    oracle: dict[str, float] = {}
+    for _, _, run_info, results in runs:
+        agent = run_info["agent"]
+        s, v = results["summary"], results["versions"]
+        versions = ", ".join(f"{key} {v.get(key)}" for key in KEYS)
+        succ = s["rates"]["arrangement_success"]
+        ok = ""
+        if agent == "oracle":
+            oracle[v.get("mujoco", "")] = succ["rate"]
+            ok = mark(succ["rate"] >= BARS["oracle_success"] and succ["ci95"][0] >= BARS["oracle_ci_low"])
+        elif v.get("mujoco", "") in oracle:
+            gap = oracle[v.get("mujoco", "")] - succ["rate"]
+            ok = f"{mark(gap <= BARS['imagined_gap'])} ({-gap * 100:+.1f} points from the oracle)"
+        place = s["rates"]["object_placement"]
+        p95 = s["planning_time_p95_s"]
+        causes = ", ".join(f"{c} {n}" for c, n in s.get("failure_causes", {}).items()) or "none"
+        lines.append(
+            f"| {agent} | {run_info['commit']} | {versions} | {s['episodes']} | {rate(succ)} {ok} "
+            f"| {rate(place)} {mark(place['rate'] >= BARS['placement'])} | {rate(s['rates']['pick_success'])} "
+            f"| {p95 * 1e3:.0f} ms {mark(p95 <= BARS['plan_p95_s'])} | {causes} |"
+        )
+    return "\n".join(lines)
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--python", action="append", required=True, help="interpreter of an environment (repeat)")
+    p.add_argument("--python", action="append", default=[], help="interpreter of an environment (repeat)")
     p.add_argument("--ycb-dir", default=None)
     p.add_argument("--agents", default="oracle,imagined")
     p.add_argument("--episodes", type=int, default=200)
@@ -83,51 +138,13 @@ def main() -> None:
     args = p.parse_args()
     when = dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%d %H:%M")
     rev = commit()
-    rows = []
     for k, python in enumerate(args.python):
         for agent in args.agents.split(","):
             work = args.work / f"env{k}_{agent}"
             results = run(python, agent, args, work)
             log_run(results, when, rev)
-            rows.append((agent, results))
-            dest = HERE / "results" / "held_out" / f"{agent}_mujoco{results['versions'].get('mujoco')}"
-            dest.mkdir(parents=True, exist_ok=True)
-            for name in ("results.json", "results.md", "success_vs_objects.png", "time_breakdown.png"):
-                shutil.copy(work / name, dest / name)
-    info = machine()
-    lines = [
-        "## Held-out execution (the `test` suite: YCB, 4-8 objects, physical grasping)",
-        "",
-        f"Command: `python benchmarks/held_out.py {shlex.join(sys.argv[1:])}`  ",
-        f"Commit {rev}, {when} UTC. Machine: {info['cpu']}, {info['cores']} cores; `--workers {args.workers}`. "
-        "Rates with their counts and 95 % Wilson intervals. Every run is in `benchmarks/TEST_SUITE_LOG.md`.",
-        "",
-        "| agent | versions | episodes | arrangement success (>= 98 %, low end >= 95 %) "
-        "| object placement (>= 99.5 %) | pick success | planning p95 (<= 300 ms) | failure causes |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
-    oracle: dict[str, float] = {}
-    for agent, results in rows:
-        s, v = results["summary"], results["versions"]
-        versions = ", ".join(f"{key} {v.get(key)}" for key in KEYS)
-        if agent == "oracle":
-            oracle[v.get("mujoco", "")] = s["rates"]["arrangement_success"]["rate"]
-        ok = ""
-        succ = s["rates"]["arrangement_success"]
-        if agent == "oracle":
-            ok = mark(succ["rate"] >= BARS["oracle_success"] and succ["ci95"][0] >= BARS["oracle_ci_low"])
-        elif v.get("mujoco", "") in oracle:
-            gap = oracle[v.get("mujoco", "")] - succ["rate"]
-            ok = f"{mark(gap <= BARS['imagined_gap'])} ({gap * 100:+.1f} points from the oracle)"
-        place = s["rates"]["object_placement"]
-        p95 = s["planning_time_p95_s"]
-        causes = ", ".join(f"{c} {n}" for c, n in s.get("failure_causes", {}).items()) or "none"
-        lines.append(
-            f"| {agent} | {versions} | {s['episodes']} | {rate(succ)} {ok} "
-            f"| {rate(place)} {mark(place['rate'] >= BARS['placement'])} | {rate(s['rates']['pick_success'])} "
-            f"| {p95 * 1e3:.0f} ms {mark(p95 <= BARS['plan_p95_s'])} | {causes} |"
-        )
-    body = "\n".join(lines)
+            store(agent, results, work, when, rev)
+    body = table("--ycb-dir ../shared/ycb --python ENV/bin/python --agents AGENT --episodes 200 --workers 2")
     replace_section(HERE / "RESULTS.md", "held_out", body)
     print(body)
 

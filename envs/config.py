@@ -16,11 +16,12 @@ from fetch_tidy.scene.object_sets import OBJECT_SETS
 from fetch_tidy.scene.table import Table
 from fetch_tidy.scene.tidy import TidyStyle
 
-#: Objects the robot cannot pick with its top-down grasps, and why; they stay available
-#: through ``objects=``, but the default episodes leave them out.
+#: Objects the default episodes leave out, and why; they stay available through ``objects=``.
 HARD_OBJECTS: dict[str, str] = {
-    "002_master_chef_can": "its 10.2 cm diameter is as wide as the Fetch gripper opens (10.2 cm)",
-    "035_power_drill": "lying flat it is 18 x 19 cm and 6 cm thick: no side fits between the fingers",
+    "002_master_chef_can": "its 10.0 cm diameter leaves 0.9 mm a side between the fully open finger pads "
+    "(10.18 cm); forced grasps got it to its goal on 0 of 10 tables (RESULTS.md, 'The master chef can')",
+    "035_power_drill": "it is held by its handle and measured on its own (RESULTS.md, 'The power drill in the "
+    "draw'); the default draw stays the eight objects the shipped weights and the reported suites use",
 }
 #: Objects the default episodes draw from: every object the robot handles.
 DEFAULT_OBJECTS: tuple[str, ...] = tuple(n for n in OBJECT_NAMES if n not in HARD_OBJECTS)

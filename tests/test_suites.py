@@ -72,3 +72,5 @@ def test_the_summary_gives_every_rate_with_its_count_and_interval():
     assert rates["object_placement"]["successes"] == 4 and rates["object_placement"]["n"] == 5
     lo, hi = rates["arrangement_success"]["ci95"]
     assert (lo, hi) == pytest.approx(wilson(2, 3), abs=1e-4) and lo < 2 / 3 < hi
+    by_class = s["placement_by_class"]["004_sugar_box"]
+    assert (by_class["successes"], by_class["n"]) == (4, 5)

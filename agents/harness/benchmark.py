@@ -378,10 +378,10 @@ def summarize(episodes: list[dict[str, Any]]) -> dict[str, Any]:
             "object_placement_rate": float(np.mean([p for e in sel for p in e["placed"]])),
             "episode_wall_time_median_s": float(np.median([e["episode_wall_time_s"] for e in sel])),
         }
-    by_class: dict[str, float] = {}
+    by_class: dict[str, Rate] = {}
     for name in sorted({o for e in episodes for o in e["objects"]}):
         flags = [p for e in episodes for o, p in zip(e["objects"], e["placed"], strict=True) if o == name]
-        by_class[name] = float(np.mean(flags))
+        by_class[name] = Rate(sum(bool(f) for f in flags), len(flags))
     started = moves - sum(e.get("moves_deferred", 0) for e in episodes)
     rates = {
         "arrangement_success": Rate(sum(bool(e["success"]) for e in episodes), len(episodes)),
@@ -410,7 +410,8 @@ def summarize(episodes: list[dict[str, Any]]) -> dict[str, Any]:
         "sim_time_median_s": float(np.median([e["sim_time_s"] for e in episodes])),
         "truncated_episodes": sum(e["truncated"] for e in episodes),
         "by_object_count": by_count,
-        "placement_rate_by_class": by_class,
+        "placement_rate_by_class": {k: r.value for k, r in by_class.items()},
+        "placement_by_class": {k: r.as_dict() for k, r in by_class.items()},
         "tidy_rate": float(np.mean([e.get("tidy", False) for e in episodes])),
         "failure_causes": dict(
             Counter(_stage_name(e.get("failure_cause", "")) for e in episodes if e.get("failure_cause"))

@@ -52,10 +52,18 @@ def markdown_table(results: dict[str, Any]) -> str:
         f"{rates['tidy'] if 'tidy' in rates else 'n/a'} of episodes tidy",
         "- failure causes: " + (", ".join(f"{k} {v}" for k, v in s.get("failure_causes", {}).items()) or "none"),
         *_stage_lines(s),
-        "- placement rate by object: "
-        + ", ".join(f"{k.split('_', 1)[1]} {v:.0%}" for k, v in s["placement_rate_by_class"].items()),
+        "- placement rate by object: " + ", ".join(_by_class(s)),
     ]
     return "\n".join(lines) + "\n"
+
+
+def _by_class(s: dict[str, Any]) -> list[str]:
+    """Each object's placement rate, with its count where the summary has it (older files do not)."""
+    counted = s.get("placement_by_class", {})
+    return [
+        f"{k.split('_', 1)[1]} " + (str(Rate(counted[k]["successes"], counted[k]["n"])) if k in counted else f"{v:.0%}")
+        for k, v in s["placement_rate_by_class"].items()
+    ]
 
 
 def _rates(s: dict[str, Any]) -> dict[str, Rate]:
