@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import shlex
 import subprocess
 import sys
@@ -78,7 +79,7 @@ def main() -> None:
         "",
         f"Command: `python benchmarks/demo_seeds.py {shlex.join(sys.argv[1:])}`  ",
         f"Commit {commit()}. Machine: {info['cpu']}, {info['cores']} cores. {describe(versions())}. "
-        f"Objects: {results[0]['object_set'] if results else '-'}.",
+        f"Objects: {re.sub(r', /[^)]*', '', results[0]['object_set']) if results else '-'}.",  # no local paths
         "",
         f"Ended tidy (the judge's verdict): **{tidy}** {mark(tidy.successes == tidy.n)} (bar: every seed)",
         "",
