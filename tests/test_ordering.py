@@ -65,3 +65,19 @@ def test_no_buffer_spot_is_an_error():
     a, b = (0.45, 0.0, 0.0), (0.55, 0.0, 0.0)
     with pytest.raises(SceneError, match="buffer"):
         next_move(names, [a, b], [b, a], tiny)
+
+
+def test_a_goal_crowded_only_by_a_finished_neighbour_is_still_tried():
+    """Two gelatin boxes whose goals are 3 cm apart (the tidy gap); the first, placed 1.8 cm off
+    toward the second's goal, leaves less than the 1.5 cm clearance. It will not move again, so
+    waiting for it is pointless: the second goes anyway (the grasp and place checks judge the
+    fingers), and only a neighbour standing on the goal itself stops it."""
+    hy = 0.0455
+    goals = [(0.6, 0.0, 0.0), (0.6, 2 * hy + 0.03, 0.0)]
+    placed = (0.6, 0.018, 0.0)  # at its goal within the 2 cm tolerance
+    away = (0.45, -0.3, 0.0)
+    move = next_move([GEL, GEL], [placed, away], goals, TABLE)
+    assert move is not None and (move.index, move.to_buffer) == (1, False)
+    on_it = (0.6, 2 * hy + 0.01, 0.0)  # a finished box standing on the goal itself still stops it
+    with pytest.raises(SceneError, match="cannot be moved"):
+        next_move([GEL, GEL], [on_it, away], [on_it, goals[1]], TABLE)

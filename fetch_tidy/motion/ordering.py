@@ -125,6 +125,13 @@ def next_move(
         if spot is not None:
             return Move(j, spot, True)
     if not blockers:
+        # Only objects that will not move (at their goal) crowd the goals left. Go where none
+        # stands on the goal itself: whether the fingers fit beside them is for the grasp and
+        # place checks to say (and, if they do not, for the move loop to clear the way).
+        near = [i for i in pending if not _blocked(i, names, poses, goals, 0.0)]
+        if near:
+            i = max(near, key=lambda k: (goals[k][0], -k))
+            return Move(i, goals[i], False)
         raise SceneError("every remaining goal is taken by objects that cannot be moved")
     raise SceneError("every remaining goal is taken and no buffer spot is free on the table")
 
