@@ -19,14 +19,13 @@ import argparse
 import datetime as dt
 import json
 import shlex
-import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import machine, mark, replace_section  # noqa: E402
-from held_out import KEYS, commit, log_run, rate  # noqa: E402
+from held_out import KEYS, commit, copy_results, log_run, rate  # noqa: E402
 
 from fetch_tidy.envs.config import DEFAULT_OBJECTS  # noqa: E402
 
@@ -84,10 +83,7 @@ def main() -> None:
     print(body)
     if args.suite == "test":
         log_run(results, when, rev)
-        dest = HERE / "results" / "drill"
-        dest.mkdir(parents=True, exist_ok=True)
-        for name in ("results.json", "results.md", "success_vs_objects.png", "time_breakdown.png"):
-            shutil.copy(out / name, dest / name)
+        copy_results(out, HERE / "results" / "drill")
         replace_section(HERE / "RESULTS.md", "drill", body)
 
 

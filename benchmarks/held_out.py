@@ -73,12 +73,17 @@ def log_run(results: dict[str, Any], when: str, rev: str) -> None:
     atomic.write_text(log, log.read_text().rstrip("\n") + "\n" + line + "\n")
 
 
-def store(agent: str, results: dict[str, Any], work: Path, when: str, rev: str) -> None:
-    """Copy a run's results into ``benchmarks/results/held_out/AGENT_mujocoV/`` with when, where and how it ran."""
-    dest = STORE / f"{agent}_mujoco{results['versions'].get('mujoco')}"
+def copy_results(work: Path, dest: Path) -> None:
+    """Copy a benchmark run's results and plots (not its episode records) into ``dest``."""
     dest.mkdir(parents=True, exist_ok=True)
     for name in ("results.json", "results.md", "success_vs_objects.png", "time_breakdown.png"):
         shutil.copy(work / name, dest / name)
+
+
+def store(agent: str, results: dict[str, Any], work: Path, when: str, rev: str) -> None:
+    """Copy a run's results into ``benchmarks/results/held_out/AGENT_mujocoV/`` with when, where and how it ran."""
+    dest = STORE / f"{agent}_mujoco{results['versions'].get('mujoco')}"
+    copy_results(work, dest)
     run_info = {"agent": agent, "when_utc": when, "commit": rev, "command": results["command"]}
     atomic.write_text(dest / "run.json", json.dumps(run_info, indent=1) + "\n")
 

@@ -85,6 +85,13 @@ def buffer_spot(
     return None if best is None else best[1]
 
 
+def _farthest_goal(candidates: Sequence[int], goals: Sequence[Pose2]) -> Move:
+    """The move of the candidate whose goal is farthest from the robot: the arm then never
+    reaches over objects it has just placed."""
+    i = max(candidates, key=lambda k: (goals[k][0], -k))
+    return Move(i, goals[i], False)
+
+
 def next_move(
     names: Sequence[str],
     poses: Sequence[Pose2],
@@ -111,9 +118,7 @@ def next_move(
         return None
     free = [i for i in pending if not _blocked(i, names, poses, goals, clearance)]
     if free:
-        # Farthest goals first: the arm then never reaches over objects it has just placed.
-        i = max(free, key=lambda k: (goals[k][0], -k))
-        return Move(i, goals[i], False)
+        return _farthest_goal(free, goals)
     # A cycle: move one object that stands on a pending goal out of the way.
     blockers = [
         j
@@ -130,8 +135,7 @@ def next_move(
         # place checks to say (and, if they do not, for the move loop to clear the way).
         near = [i for i in pending if not _blocked(i, names, poses, goals, 0.0)]
         if near:
-            i = max(near, key=lambda k: (goals[k][0], -k))
-            return Move(i, goals[i], False)
+            return _farthest_goal(near, goals)
         raise SceneError("every remaining goal is taken by objects that cannot be moved")
     raise SceneError("every remaining goal is taken and no buffer spot is free on the table")
 

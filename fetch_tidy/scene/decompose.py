@@ -21,11 +21,11 @@ import json
 from collections.abc import Sequence
 from pathlib import Path
 
-import mujoco
 import numpy as np
 import numpy.typing as npt
 
 from fetch_tidy.atomic import write_bytes
+from fetch_tidy.geometry import quat_mat
 from fetch_tidy.scene.asset_cache import cache_key
 from fetch_tidy.scene.meshes import load_mesh_arrays
 from fetch_tidy.scene.object_model import Part
@@ -134,9 +134,7 @@ def box_parts(mesh: Path, pos: Sequence[float], quat: Sequence[float], cache_dir
         boxes = json.loads(out.read_text())
     else:
         verts, _, faces = load_mesh_arrays(mesh)
-        rot = np.zeros(9)
-        mujoco.mju_quat2Mat(rot, np.asarray(quat, dtype=np.float64))
-        placed = verts @ rot.reshape(3, 3).T + np.asarray(pos, dtype=np.float64)
+        placed = verts @ quat_mat(quat).T + np.asarray(pos, dtype=np.float64)
         # Rounded to 10 micrometres: the same mesh read from another copy (float32 vertices) gives the same boxes.
         boxes = [[np.round(c, 5).tolist(), np.round(h, 5).tolist()] for c, h in box_decomposition(placed, faces)]
         write_bytes(out, json.dumps(boxes).encode())
