@@ -111,14 +111,19 @@ def _loop(
     waiting: npt.NDArray[np.bool_],
     blocked: set[int],
 ) -> None:
-    """Moves until every object is at its goal, given up on, or waiting with no way to clear it."""
+    """Moves until every object is at its goal, given up on, or waiting with no way to clear it.
+
+    A refused move (nothing was free, the robot did not move) changes nothing on the table, so it
+    is not asked for again until some move has been executed: each pass without one either sets
+    another object waiting or tries a move not refused yet, so the loop always ends."""
     retry: list[int] = []  # waiting objects to try again right after a blocker was moved away
+    refused: set[tuple[int, Pose2]] = set()  # moves refused since the last executed one
     while True:
         flat = [_on_table(p) for p in observe()]
         move: Move | None = None
         while retry and move is None:
             k = retry.pop(0)
-            if not at_goal(names[k], flat[k], goals[k]):
+            if not at_goal(names[k], flat[k], goals[k]) and _key(k, goals[k]) not in refused:
                 move = Move(k, goals[k], False)
         stuck = ""
         if move is None:
@@ -130,7 +135,7 @@ def _loop(
         if move is None and waiting.any():
             # Stuck: a grasp is blocked by objects that will not move by themselves (e.g. already
             # at their goal). Take one of them to a buffer spot, then retry the blocked ones.
-            move = _clear_way(names, flat, list(goals), table, blocked, given_up, config.clearance)
+            move = _clear_way(names, flat, list(goals), table, blocked, given_up, config.clearance, refused)
             if move is not None:
                 blocked.discard(move.index)
                 retry = [int(k) for k in np.flatnonzero(waiting)]
@@ -149,7 +154,9 @@ def _loop(
         if not result.placed and not result.executed:
             waiting[move.index] = True
             blocked.update(result.blocked_by)
+            refused.add(_key(move.index, move.target))
             continue
+        refused.clear()
         if not move.to_buffer or not retry:
             waiting[:] = False
             blocked.clear()
@@ -167,15 +174,23 @@ def _clear_way(
     blocked: set[int],
     given_up: npt.NDArray[np.bool_],
     clearance: float,
+    refused: set[tuple[int, Pose2]],
 ) -> Move | None:
-    """A move of one object in the way of a blocked grasp to a buffer spot (None if none can go)."""
+    """A move of one object in the way of a blocked grasp to a buffer spot, not one of the
+    ``refused`` moves (None if none can go)."""
     for j in sorted(blocked):
         if given_up[j]:
             continue
         spot = buffer_spot(j, names, flat, goals, table, clearance)
-        if spot is not None:
+        if spot is not None and _key(j, spot) not in refused:
             return Move(j, spot, True)
     return None
+
+
+def _key(index: int, target: Sequence[float]) -> tuple[int, Pose2]:
+    """A move as a set member: its object and its target."""
+    x, y, yaw = (float(v) for v in target)
+    return index, (x, y, yaw)
 
 
 def _on_table(pose: npt.NDArray[np.float64]) -> Pose2:
