@@ -22,8 +22,9 @@ from fetch_tidy.scene.tidy import TidyStyle
 @dataclass(frozen=True)
 class GoalView:
     """What a reader may use: the imagined goal, the imaginer that made it, the camera it is seen
-    from, the geometric estimator of that camera (model shapes), the table, how many objects of
-    each class the agent saw, and the tidy style asked for."""
+    from at the goal's size (which may be larger than the imaginer's own), the geometric estimator
+    of that camera (model shapes), the table, how many objects of each class the agent saw, and
+    the tidy style asked for."""
 
     goal: Any
     imaginer: Any
@@ -64,6 +65,7 @@ class KeypointTargets:
         self._net: Any = None  # loaded on first use, kept for later episodes
 
     def read(self, view: GoalView) -> GoalTargets:
+        import cv2
         import torch
 
         from fetch_tidy.imagine.weights import SHIPPED, load_weights
@@ -72,8 +74,15 @@ class KeypointTargets:
         if self._net is None:
             root = SHIPPED if self._weights is None else Path(self._weights)
             self._net, _ = load_weights(root / "keypoints.pt", "keypoints", torch.device("cpu"))
-        estimator = KeypointEstimator(self._net, view.imaginer.segment_rgb, view.camera, view.table.height)
-        found = estimator.estimate(view.goal.tidy_rgb, view.goal.tidy_mask)
+        # The network sees images at the size it learned: a goal drawn larger is scaled down.
+        w, h = view.imaginer.size
+        rgb, mask = view.goal.tidy_rgb, view.goal.tidy_mask
+        if rgb.shape[:2] != (h, w):
+            rgb = cv2.resize(rgb, (w, h), interpolation=cv2.INTER_AREA)
+            mask = cv2.resize(mask, (w, h), interpolation=cv2.INTER_NEAREST)
+        camera = view.camera.at_size(w, h)
+        estimator = KeypointEstimator(self._net, view.imaginer.segment_rgb, camera, view.table.height)
+        found = estimator.estimate(rgb, mask)
         return targets_from_estimates(found, view.table, view.counts, view.style)
 
 

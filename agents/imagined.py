@@ -42,9 +42,11 @@ from fetch_tidy.agents.skills.tidy_loop import LoopConfig, run_moves
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.geometry import quat_yaw
 from fetch_tidy.motion.ik import ArmIK
-from fetch_tidy.perception.geometric import model_shapes
+from fetch_tidy.perception.camera import Camera
+from fetch_tidy.perception.geometric import GeometricEstimator, model_shapes
 from fetch_tidy.perception.matching import GoalTargets, assign_targets
 from fetch_tidy.perception.reader import TableReader
+from fetch_tidy.scene.builder import MAX_RENDER_SIZE
 from fetch_tidy.scene.tidy import STYLES, TidyStyle
 
 #: Goal imaginers the agent can use.
@@ -71,6 +73,9 @@ class ImaginedConfig:
         depth: read the current poses from the camera's depth image (an RGB-D camera, the
             default); False: from the silhouettes of the segmented RGB only.
         depth_size: (width, height) of the depth image.
+        goal_size: (width, height) the rule imaginer draws its goal at (a learned imaginer's goal
+            has its model's size). At the segmenter's 128x96 a flat box is some 6 pixels across, too
+            few to tell its heading from a quarter turn.
         track_gate: a fresh estimate updates a believed pose only within this distance, metres
             (farther ones are other objects, or the held one seen in the air).
         min_iou: a fresh estimate counts only when its silhouette fits its blob this well (the arm
@@ -86,6 +91,7 @@ class ImaginedConfig:
     camera: str = "top"
     depth: bool = True
     depth_size: tuple[int, int] = (512, 384)
+    goal_size: tuple[int, int] = (256, 192)
     track_gate: float = 0.08
     min_iou: float = 0.7
     loop: LoopConfig = field(default_factory=LoopConfig)
@@ -98,6 +104,8 @@ class ImaginedConfig:
             ("style", self.style, STYLES.names()),
         ):
             checks.choice(label, value, allowed)
+        checks.size("depth_size", self.depth_size, MAX_RENDER_SIZE)
+        checks.size("goal_size", self.goal_size, MAX_RENDER_SIZE)
         if self.loop.skill.grasp != "physical":
             raise ConfigError(
                 "the imagined-goal agent grasps physically: grasp='attach' welds the simulator's own "
@@ -145,7 +153,9 @@ class ImaginedGoalAgent:
             return self._imaginer
         cfg, c = self.config, robot.config
         env = {k: getattr(c, k) for k in ("object_set", "ycb_dir", "cache_dir", "texture_size", "mesh_faces", "table")}
-        request = ImaginerRequest(cfg.weights, cfg.style, env, view=cfg.camera, max_objects=c.max_objects)
+        request = ImaginerRequest(
+            cfg.weights, cfg.style, env, view=cfg.camera, size=cfg.goal_size, max_objects=c.max_objects
+        )
         self._imaginer = make_imaginer(cfg.imaginer, request)
         return self._imaginer
 
@@ -249,7 +259,7 @@ class ImaginedGoalAgent:
         if self._targets is None:
             self._targets = ESTIMATORS.get(cfg.estimator).make(cfg.weights)
         style = TidyStyle(arrangement=cfg.style)
-        view = GoalView(goal, imaginer, eyes.cam, eyes.reader.image, eyes.reader.table, counts, style)
+        view = GoalView(goal, imaginer, *self._goal_camera(goal, eyes), eyes.reader.table, counts, style)
         targets = self._targets.read(view)
         goals = assign_targets(names, initial[:, :2], targets)
         no_target = np.isnan(goals).any(axis=1)
@@ -268,6 +278,17 @@ class ImaginedGoalAgent:
             imagination_s=round(t_imagine, 3),
         )
         return goals, record
+
+    def _goal_camera(self, goal: Any, eyes: Eyes) -> tuple[Camera, GeometricEstimator]:
+        """The camera the goal is drawn from, at the goal's size, and its geometric estimator."""
+        h, w = goal.tidy_mask.shape[-2:]
+        if (w, h) == eyes.size:
+            return eyes.cam, eyes.reader.image
+        here = eyes.reader.image
+        scale = (w * h) / (eyes.size[0] * eyes.size[1])
+        areas = {c: a * scale for c, a in here.areas.items()}
+        cam = eyes.cam.at_size(w, h)
+        return cam, GeometricEstimator(cam, here.table_height, areas, here.shapes)
 
 
 def _settings(cfg: Any) -> ImaginedConfig:

@@ -97,7 +97,8 @@ def test_the_agent_tidies_a_real_table_without_the_goal_or_the_object_state(epis
 def test_its_targets_come_from_the_imagined_image_and_are_near_the_canonical_goal(episode):
     _, names, goals, _, agent = episode
     im = agent.last
-    assert im is not None and im.tidy_mask.shape == im.rgb.shape[:2]
+    # the rule imaginer draws its goal at the agent's goal size, larger than the camera image
+    assert im is not None and im.tidy_mask.shape == agent.config.goal_size[::-1] != im.rgb.shape[:2]
     for name, target in zip(im.names, im.goals, strict=True):
         same = [g for n, g in zip(names, goals, strict=True) if n == name]
         assert min(np.linalg.norm(np.asarray(g[:2]) - target[:2]) for g in same) < 0.02
@@ -124,3 +125,5 @@ def test_bad_settings_are_refused():
         ImaginedConfig(loop=LoopConfig(skill=PickPlaceConfig(grasp="attach")))
     with pytest.raises(ConfigError, match="initial_poses"):
         ImaginedConfig(initial_poses="oracle")
+    with pytest.raises(ConfigError, match="goal_size"):
+        ImaginedConfig(goal_size=(0, 96))

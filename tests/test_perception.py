@@ -48,6 +48,18 @@ def _errors(env, seed, tidy):
     return pos, yaw
 
 
+def test_a_camera_at_another_size_is_the_camera_rendered_at_that_size(env):
+    """``Camera.at_size`` gives the calibration MuJoCo's renderer has at that size: the same world
+    point lands on the same place of the picture (pixel centres scaled)."""
+    cam_id = env.scene.camera_ids["top"]
+    small = Camera.of(env.model, env.data, cam_id, 128, 96)
+    big = Camera.of(env.model, env.data, cam_id, 256, 192)
+    np.testing.assert_allclose(small.at_size(256, 192).K, big.K)
+    assert small.at_size(256, 192).size == (256, 192)
+    point = np.array([[0.7, 0.1, 0.45]])
+    np.testing.assert_allclose((small.project(point) + 0.5) * 2, big.project(point) + 0.5)
+
+
 @pytest.mark.parametrize("tidy", [False, True], ids=["messy", "tidy"])
 def test_geometric_estimator_recovers_poses_from_true_masks(env, tidy):
     pos, yaw = [], []

@@ -48,6 +48,16 @@ class Camera:
             camera_intrinsics(model, camera_id, width, height), camera_extrinsics(data, camera_id), (width, height)
         )
 
+    def at_size(self, width: int, height: int) -> Camera:
+        """The same camera rendered at ``width`` x ``height`` (the same field of view)."""
+        w, h = self.size
+        K = self.K.copy()
+        K[0, 0] *= height / h
+        K[1, 1] *= height / h
+        K[0, 2] = (K[0, 2] + 0.5) * width / w - 0.5
+        K[1, 2] = (K[1, 2] + 0.5) * height / h - 0.5
+        return Camera(K, self.T, (width, height))
+
     @cached_property
     def pixel_rays(self) -> Array:
         """(H * W, 3) camera-frame direction of every pixel (row-major), scaled to unit depth."""
