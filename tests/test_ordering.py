@@ -81,3 +81,16 @@ def test_a_goal_crowded_only_by_a_finished_neighbour_is_still_tried():
     on_it = (0.6, 2 * hy + 0.01, 0.0)  # a finished box standing on the goal itself still stops it
     with pytest.raises(SceneError, match="cannot be moved"):
         next_move([GEL, GEL], [on_it, away], [on_it, goals[1]], TABLE)
+
+
+def test_a_long_object_with_no_room_at_its_heading_is_set_aside_turned():
+    """Two sugar boxes that swap places, long sides across a table 8 cm deep (usable): no buffer
+    spot fits one at its own heading, so it is set aside turned a quarter turn."""
+    narrow = Table(center=(0.6, 0.0), half_size=(0.07, 0.5))
+    names = ["004_sugar_box", "004_sugar_box"]
+    a, b = (0.6, -0.2, math.pi / 2), (0.6, 0.2, math.pi / 2)
+    moves = plan_order(names, [a, b], [b, a], narrow)
+    assert len(moves) == 3 and moves[0].to_buffer, moves
+    turned = moves[0].target[2] - math.pi / 2
+    assert abs(abs(math.remainder(turned, math.pi)) - math.pi / 2) < 1e-9, moves[0]
+    assert not moves[1].to_buffer and not moves[2].to_buffer

@@ -17,7 +17,7 @@ import numpy as np
 
 from fetch_tidy.errors import SceneError
 from fetch_tidy.scene.catalog import object_info
-from fetch_tidy.scene.footprint import Pose2, footprint_corners, footprints_overlap
+from fetch_tidy.scene.footprint import Pose2, footprint_corners, footprints_overlap, overlaps_along
 from fetch_tidy.scene.table import Table
 
 
@@ -57,32 +57,57 @@ def buffer_spot(
 
     The spot keeps ``clearance`` plus a 2 cm margin from goals and objects, so that a move
     landing a few millimetres off still frees the goal it was meant to free, and it is at
-    least 3 cm from the object's current place (a move that changes something).
+    least 3 cm from the object's current place (a move that changes something). The object
+    keeps its heading where a spot is free; only where none is, it is turned a quarter turn, then
+    squared to the table: a long object fits along a strip where it does not fit across, and
+    a drill (19 cm square) stood at 45 degrees takes 26 cm, squared 19.
     """
+    for yaw in _headings(poses[i][2]):
+        spot = _nearest_spot(i, names, poses, goals, table, clearance, yaw, step)
+        if spot is not None:
+            return spot
+    return None
+
+
+def _headings(yaw: float) -> list[float]:
+    """The headings a buffer spot is tried at: the object's own first."""
+    out = [yaw]
+    for h in (math.remainder(yaw + math.pi / 2, 2 * math.pi), 0.0, math.pi / 2):
+        if all(abs(math.remainder(h - o, math.pi)) > 1e-6 for o in out):
+            out.append(h)
+    return out
+
+
+def _nearest_spot(
+    i: int,
+    names: Sequence[str],
+    poses: Sequence[Pose2],
+    goals: Sequence[Pose2],
+    table: Table,
+    clearance: float,
+    yaw: float,
+    step: float,
+) -> Pose2 | None:
+    """The nearest free spot for object ``i`` at heading ``yaw`` (see :func:`buffer_spot`): every
+    spot of a ``step`` grid over the work area tested at once."""
     clearance = clearance + 0.02
     x0, x1 = table.x_range
     y0, y1 = -table.work_half_width + table.center[1], table.work_half_width + table.center[1]
-    best: tuple[float, Pose2] | None = None
-    for x in np.arange(x0, x1 + 1e-9, step):
-        for y in np.arange(y0, y1 + 1e-9, step):
-            spot = (float(x), float(y), poses[i][2])
-            if not table.reachable(spot[0], spot[1]):
-                continue
-            corners = footprint_corners(names[i], spot)
-            if not table.footprint_on_table([tuple(c) for c in corners]):
-                continue
-            if any(footprints_overlap(names[i], spot, names[j], goals[j], clearance) for j in range(len(names))):
-                continue
-            if any(
-                j != i and footprints_overlap(names[i], spot, names[j], poses[j], clearance) for j in range(len(names))
-            ):
-                continue
-            d = math.hypot(spot[0] - poses[i][0], spot[1] - poses[i][1])
-            if d < 0.03:
-                continue
-            if best is None or d < best[0]:
-                best = (d, spot)
-    return None if best is None else best[1]
+    xs, ys = np.meshgrid(np.arange(x0, x1 + 1e-9, step), np.arange(y0, y1 + 1e-9, step), indexing="ij")
+    grid = np.column_stack([xs.ravel(), ys.ravel()])
+    dist = np.hypot(grid[:, 0] - poses[i][0], grid[:, 1] - poses[i][1])
+    ok = (dist >= 0.03) & np.array([table.reachable(x, y) for x, y in grid])
+    (tx0, tx1), (ty0, ty1) = table.x_range, table.y_range
+    for cx, cy in footprint_corners(names[i], (0.0, 0.0, yaw)):  # every corner on the usable top
+        ok &= (tx0 <= grid[:, 0] + cx) & (grid[:, 0] + cx <= tx1) & (ty0 <= grid[:, 1] + cy) & (grid[:, 1] + cy <= ty1)
+    for j in range(len(names)):
+        ok &= ~overlaps_along(names[i], grid, yaw, names[j], goals[j], clearance)
+        if j != i:
+            ok &= ~overlaps_along(names[i], grid, yaw, names[j], poses[j], clearance)
+    if not ok.any():
+        return None
+    m = int(np.flatnonzero(ok)[np.argmin(dist[ok])])  # the first of equals in grid order
+    return float(grid[m, 0]), float(grid[m, 1]), yaw
 
 
 def _farthest_goal(candidates: Sequence[int], goals: Sequence[Pose2]) -> Move:

@@ -45,3 +45,21 @@ def footprints_overlap(name_a: str, pose_a: Pose2, name_b: str, pose_b: Pose2, c
             if pa.max() < pb.min() or pb.max() < pa.min():
                 return False
     return True
+
+
+def overlaps_along(
+    name_a: str, spots: npt.NDArray[np.float64], yaw: float, name_b: str, pose_b: Pose2, clearance: float = 0.0
+) -> npt.NDArray[np.bool_]:
+    """:func:`footprints_overlap` of ``name_a`` at each of ``spots`` (M, 2), all at heading ``yaw``,
+    with ``name_b`` at ``pose_b``: (M,) bools, the same separating-axis test done for every spot at once."""
+    spots = np.asarray(spots, dtype=np.float64).reshape(-1, 2)
+    a = footprint_corners(name_a, (0.0, 0.0, yaw), clearance / 2)
+    b = footprint_corners(name_b, pose_b, clearance / 2)
+    apart = np.zeros(len(spots), bool)
+    for poly in (a, b):
+        for edge in np.roll(poly, -1, axis=0) - poly:
+            axis = np.array([-edge[1], edge[0]])
+            pa, pb = a @ axis, b @ axis
+            shift = spots @ axis
+            apart |= (pa.max() + shift < pb.min()) | (pb.max() < pa.min() + shift)
+    return ~apart
