@@ -62,10 +62,26 @@ def buffer_spot(
     squared to the table: a long object fits along a strip where it does not fit across, and
     a drill (19 cm square) stood at 45 degrees takes 26 cm, squared 19.
     """
+    clearance = clearance + 0.02
+    x0, x1 = table.x_range
+    y0, y1 = -table.work_half_width + table.center[1], table.work_half_width + table.center[1]
+    xs, ys = np.meshgrid(np.arange(x0, x1 + 1e-9, step), np.arange(y0, y1 + 1e-9, step), indexing="ij")
+    grid = np.column_stack([xs.ravel(), ys.ravel()])  # every spot of the grid is tested at once
+    dist = np.hypot(grid[:, 0] - poses[i][0], grid[:, 1] - poses[i][1])
+    near_ok = (dist >= 0.03) & np.array([table.reachable(x, y) for x, y in grid])
+    (tx0, tx1), (ty0, ty1) = table.x_range, table.y_range
     for yaw in _headings(poses[i][2]):
-        spot = _nearest_spot(i, names, poses, goals, table, clearance, yaw, step)
-        if spot is not None:
-            return spot
+        ok = near_ok.copy()
+        for cx, cy in footprint_corners(names[i], (0.0, 0.0, yaw)):  # every corner on the usable top
+            px, py = grid[:, 0] + cx, grid[:, 1] + cy
+            ok &= (tx0 <= px) & (px <= tx1) & (ty0 <= py) & (py <= ty1)
+        for j in range(len(names)):
+            ok &= ~overlaps_along(names[i], grid, yaw, names[j], goals[j], clearance)
+            if j != i:
+                ok &= ~overlaps_along(names[i], grid, yaw, names[j], poses[j], clearance)
+        if ok.any():
+            m = int(np.flatnonzero(ok)[np.argmin(dist[ok])])  # the first of equals in grid order
+            return float(grid[m, 0]), float(grid[m, 1]), yaw
     return None
 
 
@@ -76,38 +92,6 @@ def _headings(yaw: float) -> list[float]:
         if all(abs(math.remainder(h - o, math.pi)) > 1e-6 for o in out):
             out.append(h)
     return out
-
-
-def _nearest_spot(
-    i: int,
-    names: Sequence[str],
-    poses: Sequence[Pose2],
-    goals: Sequence[Pose2],
-    table: Table,
-    clearance: float,
-    yaw: float,
-    step: float,
-) -> Pose2 | None:
-    """The nearest free spot for object ``i`` at heading ``yaw`` (see :func:`buffer_spot`): every
-    spot of a ``step`` grid over the work area tested at once."""
-    clearance = clearance + 0.02
-    x0, x1 = table.x_range
-    y0, y1 = -table.work_half_width + table.center[1], table.work_half_width + table.center[1]
-    xs, ys = np.meshgrid(np.arange(x0, x1 + 1e-9, step), np.arange(y0, y1 + 1e-9, step), indexing="ij")
-    grid = np.column_stack([xs.ravel(), ys.ravel()])
-    dist = np.hypot(grid[:, 0] - poses[i][0], grid[:, 1] - poses[i][1])
-    ok = (dist >= 0.03) & np.array([table.reachable(x, y) for x, y in grid])
-    (tx0, tx1), (ty0, ty1) = table.x_range, table.y_range
-    for cx, cy in footprint_corners(names[i], (0.0, 0.0, yaw)):  # every corner on the usable top
-        ok &= (tx0 <= grid[:, 0] + cx) & (grid[:, 0] + cx <= tx1) & (ty0 <= grid[:, 1] + cy) & (grid[:, 1] + cy <= ty1)
-    for j in range(len(names)):
-        ok &= ~overlaps_along(names[i], grid, yaw, names[j], goals[j], clearance)
-        if j != i:
-            ok &= ~overlaps_along(names[i], grid, yaw, names[j], poses[j], clearance)
-    if not ok.any():
-        return None
-    m = int(np.flatnonzero(ok)[np.argmin(dist[ok])])  # the first of equals in grid order
-    return float(grid[m, 0]), float(grid[m, 1]), yaw
 
 
 def _farthest_goal(candidates: Sequence[int], goals: Sequence[Pose2]) -> Move:
