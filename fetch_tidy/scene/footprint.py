@@ -33,18 +33,9 @@ def footprint_corners(name: str, pose: Pose2, grow: float = 0.0) -> npt.NDArray[
 def footprints_overlap(name_a: str, pose_a: Pose2, name_b: str, pose_b: Pose2, clearance: float = 0.0) -> bool:
     """True when two footprints, each grown by ``clearance / 2`` (negative: shrunk), intersect.
 
-    Separating-axis test on the two convex polygons.
+    Separating-axis test on the two convex polygons (:func:`overlaps_along` at one spot).
     """
-    a = footprint_corners(name_a, pose_a, clearance / 2)
-    b = footprint_corners(name_b, pose_b, clearance / 2)
-    for poly in (a, b):
-        edges = np.roll(poly, -1, axis=0) - poly
-        for edge in edges:
-            axis = np.array([-edge[1], edge[0]])
-            pa, pb = a @ axis, b @ axis
-            if pa.max() < pb.min() or pb.max() < pa.min():
-                return False
-    return True
+    return bool(overlaps_along(name_a, np.array(pose_a[:2]), pose_a[2], name_b, pose_b, clearance)[0])
 
 
 def overlaps_along(
