@@ -20,6 +20,11 @@ from fetch_tidy.scene.catalog import object_info
 
 #: A resting object's estimate updates the belief only when at most this share of its silhouette is hidden.
 MAX_HIDDEN = 0.05
+#: A fresh estimate within the gate moves a resting object's belief only when its fit (IoU) is at
+#: most this much below the best fit of that object since a move last touched it: an object no
+#: move touched stays where it stood, and a look that fits it clearly worse than earlier looks did
+#: (the arm's edge or shadow over its blob) is no evidence that it moved.
+MAX_FIT_DROP = 0.05
 #: The held object's estimate corrects its heading only within this distance of the tracked pose, metres.
 HELD_GATE = 0.02
 
@@ -72,6 +77,8 @@ class BeliefTracker:
         self.eyes, self.names, self.counts, self.z, self.config = eyes, names, counts, z, config
         self.belief = np.array([[x, y, z, *yaw_quat(yaw)] for x, y, yaw in initial])
         self.lost = np.zeros(len(names), bool)
+        #: The best fit (IoU) of each object's estimates since a move last touched it (0: none yet).
+        self.fit = np.zeros(len(names))
         self.skill: PickPlace | None = None  # set once the skill is built (it asks for poses)
 
     def perceive(self) -> npt.NDArray[np.float64]:
@@ -80,7 +87,7 @@ class BeliefTracker:
         held = None if self.skill is None else self.skill.holding
         if held is None:
             seen = reader.read(*self.eyes.look(), self.counts)[1]
-            _update(self.belief, self.lost, self.names, seen, self.z, cfg.track_gate, cfg.min_iou)
+            _update(self.belief, self.lost, self.fit, self.names, seen, self.z, cfg.track_gate, cfg.min_iou)
             return self.belief.copy()
         # The object in the hand: where the grasp put it, turned as the camera sees it from
         # above (the top-down map keeps its footprint while it is lifted). Without depth the
@@ -102,11 +109,14 @@ class BeliefTracker:
             self.belief[result.slot] = (x, y, self.z, *yaw_quat(yaw))
         elif result.executed:
             self.lost[result.slot] = True  # it may have fallen anywhere: the next look finds it
+        if result.executed:
+            self.fit[result.slot] = 0.0  # it was moved: earlier fits say nothing of where it is now
 
 
 def _update(
     belief: npt.NDArray[np.float64],
     lost: npt.NDArray[np.bool_],
+    fit: npt.NDArray[np.float64],
     names: list[str],
     seen: list[ObjectEstimate],
     z: float,
@@ -114,14 +124,17 @@ def _update(
     min_iou: float,
 ) -> None:
     """Move believed poses to fresh estimates of their class (least summed distance); an estimate
-    farther than ``gate`` from its match updates only a lost object."""
+    farther than ``gate`` from its match, or fitting more than :data:`MAX_FIT_DROP` worse than the
+    object's best fit in ``fit`` (kept up to date here), updates only a lost object."""
     # Only objects seen whole: the arm hiding part of one leaves a fit that matches what is seen.
     est = [e for e in seen if e.iou >= min_iou and e.hidden <= MAX_HIDDEN]
     points = np.array([e.pose[:2] for e in est]).reshape(-1, 2)
     for m in match_within_classes(names, belief[:, :2], [e.name for e in est], points):
-        if m.distance <= gate or lost[m.i]:
-            x, y, yaw = est[m.j].pose
+        e = est[m.j]
+        if lost[m.i] or (m.distance <= gate and e.iou >= fit[m.i] - MAX_FIT_DROP):
+            x, y, yaw = e.pose
             belief[m.i] = (x, y, z, *yaw_quat(float(yaw)))
+            fit[m.i] = e.iou if lost[m.i] else max(fit[m.i], e.iou)
             lost[m.i] = False
 
 

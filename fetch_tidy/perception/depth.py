@@ -18,7 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from fetch_tidy.perception.camera import Camera
-from fetch_tidy.scene.catalog import SEG_FIRST_OBJECT
+from fetch_tidy.scene.catalog import SEG_FIRST_OBJECT, SEG_ROBOT
 from fetch_tidy.scene.table import Table
 
 Array = npt.NDArray[np.float64]
@@ -100,8 +100,10 @@ def class_map(
         keep &= height < limit[labels]
     gw, gh = grid.size
     # Cells the camera saw down to the table or to a resting object; the others are hidden (the
-    # arm, or an object held up, stands in the way).
-    low = np.round(grid.project(pw[(height > -0.01) & (height < RESTING_MAX)])).astype(np.int64)
+    # arm, or an object held up, stands in the way). The arm's own points never count as seen,
+    # however low it hovers: what they cover is hidden.
+    low_pts = (height > -0.01) & (height < RESTING_MAX) & (labels != SEG_ROBOT)
+    low = np.round(grid.project(pw[low_pts])).astype(np.int64)
     low = low[(low[:, 0] >= 0) & (low[:, 0] < gw) & (low[:, 1] >= 0) & (low[:, 1] < gh)]
     hits = np.zeros((gh, gw), np.uint8)
     hits[low[:, 1], low[:, 0]] = 1

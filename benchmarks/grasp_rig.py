@@ -1,0 +1,143 @@
+"""How much belief error does a grasp survive? One object alone on dev tables, grasped by the oracle
+with its believed pose shifted on purpose.
+
+Usage: ``python benchmarks/grasp_rig.py --ycb-dir ../shared/ycb --object 008_pudding_box
+[--tables 10] [--along 0,3,6,9] [--across 0,3] [--turn 0,4] [--workers 2] [--out DIR]``.
+
+The oracle knows every object's true pose; here the pose its first grasp is planned from is
+moved by ``along`` millimetres along the object's long side, ``across`` millimetres along its
+short side and turned by ``turn`` degrees (in the object's own frame), as a camera's error would
+move it. Later tries of the move see the truth again. Each setting is played on the same
+``--tables`` dev tables (the object alone, at the table's drawn pose), and the table reports
+how often the first try held the object through the lift, and how often the move ended placed,
+each with its count and a 95 % interval. Only dev seeds are used: this rig chooses grasp settings.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import math
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import numpy as np  # noqa: E402
+from common import machine  # noqa: E402
+from tqdm import tqdm  # noqa: E402
+
+from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, run_one  # noqa: E402
+from fetch_tidy.agents.skills import move_poses  # noqa: E402
+from fetch_tidy.geometry import quat_yaw, yaw_quat  # noqa: E402
+from fetch_tidy.scene.catalog import object_info  # noqa: E402
+from fetch_tidy.stats import Rate  # noqa: E402
+
+
+def _shifted_candidate(error: tuple[float, float, float]) -> Any:
+    """``MovePoses.candidate`` planning its first call from a pose moved by ``error`` (along, across, turn)."""
+    original = move_poses.MovePoses.candidate
+    calls = {"n": 0}
+
+    def candidate(self: Any, slot: int, name: str, pose: np.ndarray, target: Any) -> Any:
+        calls["n"] += 1
+        if calls["n"] > 1:
+            return original(self, slot, name, pose, target)
+        hx, hy = object_info(name).half_extents
+        along, across, turn = error
+        yaw = quat_yaw(pose[3:])
+        # The long side's direction in the object's frame: x where hx >= hy, else y.
+        axis = yaw if hx >= hy else yaw + math.pi / 2
+        c, s = math.cos(axis), math.sin(axis)
+        moved = pose.copy()
+        moved[0] += c * along - s * across
+        moved[1] += s * along + c * across
+        moved[3:] = yaw_quat(yaw + turn)
+        return original(self, slot, name, moved, target)
+
+    return candidate
+
+
+def play(job: tuple[str, str | None, int, tuple[float, float, float]]) -> dict[str, Any]:
+    name, ycb_dir, index, error = job
+    move_poses.MovePoses.candidate = _shifted_candidate(error)  # type: ignore[method-assign]
+    cfg = BenchmarkConfig(
+        agent="oracle",
+        suite="dev",
+        episodes=max(index + 1, 1),
+        objects=(1, 1),
+        object_set="ycb",
+        ycb_dir=ycb_dir,
+        object_names=(name,),
+    )
+    record = run_one(cfg, index, None)
+    moves = record.get("move_log") or [{}]
+    tries = moves[0].get("tries") or [{}]
+    first = tries[0]
+    return {
+        "error": error,
+        "index": index,
+        "first_outcome": first.get("outcome", "none"),
+        "first_reason": first.get("reason", moves[0].get("reason", "")),
+        "width_m": first.get("width_m"),
+        "placed": bool(moves[0].get("placed", False)),
+        "success": bool(record["success"]),
+    }
+
+
+def _floats(text: str) -> list[float]:
+    return [float(v) for v in text.split(",") if v.strip()]
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--ycb-dir", default=None)
+    p.add_argument("--object", required=True, help="a YCB class name, e.g. 008_pudding_box")
+    p.add_argument("--tables", type=int, default=10)
+    p.add_argument("--along", default="0,3,6,9", help="shifts along the long side, mm")
+    p.add_argument("--across", default="0", help="shifts along the short side, mm")
+    p.add_argument("--turn", default="0", help="turns, degrees")
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--out", default=None, help="folder for rig.json (default: print only)")
+    args = p.parse_args()
+    object_info(args.object)  # a clear error for an unknown class
+    errors = [
+        (a / 1000, c / 1000, math.radians(t))
+        for a, c, t in itertools.product(_floats(args.along), _floats(args.across), _floats(args.turn))
+    ]
+    jobs = [(args.object, args.ycb_dir, i, e) for e in errors for i in range(args.tables)]
+    with ProcessPoolExecutor(args.workers) as pool:
+        rows = list(tqdm(pool.map(play, jobs), total=len(jobs), desc=f"grasp rig {args.object}"))
+    lines = [
+        f"Grasp rig, {args.object} alone, {args.tables} dev tables per setting; {machine()['packages']}",
+        "",
+        "| along mm | across mm | turn deg | first try held | move placed | first-try failures |",
+        "|---|---|---|---|---|---|",
+    ]
+    for e in errors:
+        mine = [r for r in rows if tuple(r["error"]) == e]
+        held = Rate(sum(r["first_outcome"] == "placed" for r in mine), len(mine))
+        placed = Rate(sum(r["placed"] for r in mine), len(mine))
+        why: dict[str, int] = {}
+        for r in mine:
+            if r["first_outcome"] != "placed":
+                why[r["first_reason"][:40]] = why.get(r["first_reason"][:40], 0) + 1
+        lines.append(
+            f"| {e[0] * 1000:.0f} | {e[1] * 1000:.0f} | {math.degrees(e[2]):.0f} | {held} | {placed} | "
+            + (", ".join(f"{k} {v}" for k, v in why.items()) or "-")
+            + " |"
+        )
+    print("\n".join(lines))
+    if args.out:
+        from fetch_tidy.atomic import write_text
+
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        write_text(out / "rig.json", json.dumps({"object": args.object, "rows": rows}, indent=1))
+        write_text(out / "rig.md", "\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    main()
