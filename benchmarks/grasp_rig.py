@@ -2,7 +2,8 @@
 with its believed pose shifted on purpose.
 
 Usage: ``python benchmarks/grasp_rig.py --ycb-dir ../shared/ycb --object 008_pudding_box
-[--tables 10] [--along 0,3,6,9] [--across 0,3] [--turn 0,4] [--workers 2] [--out DIR]``.
+[--tables 10] [--along 0,4,8,12] [--across 0,4] [--turn 0,4,8] [--workers 2]``; the table goes
+into RESULTS.md (one section per object) and the records into ``benchmarks/results/grasp_rig/OBJECT/``.
 
 The oracle knows every object's true pose; here the pose its first grasp is planned from is
 moved by ``along`` millimetres along the object's long side, ``across`` millimetres along its
@@ -17,23 +18,25 @@ from __future__ import annotations
 
 import argparse
 import itertools
-import json
 import math
 import sys
+from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import numpy as np  # noqa: E402
-from common import machine  # noqa: E402
+from common import replace_section  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
 from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, run_one  # noqa: E402
 from fetch_tidy.agents.skills import move_poses  # noqa: E402
+from fetch_tidy.atomic import read_json, write_json  # noqa: E402
 from fetch_tidy.geometry import quat_yaw, yaw_quat  # noqa: E402
 from fetch_tidy.scene.catalog import object_info  # noqa: E402
 from fetch_tidy.stats import Rate  # noqa: E402
+from fetch_tidy.versions import describe, versions  # noqa: E402
 
 
 def _shifted_candidate(error: tuple[float, float, float]) -> Any:
@@ -91,27 +94,17 @@ def _floats(text: str) -> list[float]:
     return [float(v) for v in text.split(",") if v.strip()]
 
 
-def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--ycb-dir", default=None)
-    p.add_argument("--object", required=True, help="a YCB class name, e.g. 008_pudding_box")
-    p.add_argument("--tables", type=int, default=10)
-    p.add_argument("--along", default="0,3,6,9", help="shifts along the long side, mm")
-    p.add_argument("--across", default="0", help="shifts along the short side, mm")
-    p.add_argument("--turn", default="0", help="turns, degrees")
-    p.add_argument("--workers", type=int, default=2)
-    p.add_argument("--out", default=None, help="folder for rig.json (default: print only)")
-    args = p.parse_args()
-    object_info(args.object)  # a clear error for an unknown class
-    errors = [
-        (a / 1000, c / 1000, math.radians(t))
-        for a, c, t in itertools.product(_floats(args.along), _floats(args.across), _floats(args.turn))
-    ]
-    jobs = [(args.object, args.ycb_dir, i, e) for e in errors for i in range(args.tables)]
-    with ProcessPoolExecutor(args.workers) as pool:
-        rows = list(tqdm(pool.map(play, jobs), total=len(jobs), desc=f"grasp rig {args.object}"))
+def report(name: str, command: str, tables: int, rows: list[dict[str, Any]], packages: dict[str, str]) -> str:
+    """The RESULTS.md section of one rig run: one row per belief error."""
+    errors = sorted({tuple(r["error"]) for r in rows}, key=lambda e: (round(e[0], 6), round(e[1], 6), round(e[2], 6)))
     lines = [
-        f"Grasp rig, {args.object} alone, {args.tables} dev tables per setting; {machine()['packages']}",
+        f"## Grasp rig: {name} alone, its believed pose moved on purpose",
+        "",
+        f"Command: `{command}`  ",
+        f"{tables} dev tables per setting; {describe(packages)}.",
+        "",
+        "The oracle's first grasp is planned from a pose moved along the object's long side, along its",
+        "short side and turned; how often that first try held, and how often the move ended placed.",
         "",
         "| along mm | across mm | turn deg | first try held | move placed | first-try failures |",
         "|---|---|---|---|---|---|",
@@ -120,23 +113,45 @@ def main() -> None:
         mine = [r for r in rows if tuple(r["error"]) == e]
         held = Rate(sum(r["first_outcome"] == "placed" for r in mine), len(mine))
         placed = Rate(sum(r["placed"] for r in mine), len(mine))
-        why: dict[str, int] = {}
-        for r in mine:
-            if r["first_outcome"] != "placed":
-                why[r["first_reason"][:40]] = why.get(r["first_reason"][:40], 0) + 1
+        why = Counter(r["first_reason"] for r in mine if r["first_outcome"] != "placed")
         lines.append(
             f"| {e[0] * 1000:.0f} | {e[1] * 1000:.0f} | {math.degrees(e[2]):.0f} | {held} | {placed} | "
             + (", ".join(f"{k} {v}" for k, v in why.items()) or "-")
             + " |"
         )
-    print("\n".join(lines))
-    if args.out:
-        from fetch_tidy.atomic import write_text
+    return "\n".join(lines)
 
-        out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        write_text(out / "rig.json", json.dumps({"object": args.object, "rows": rows}, indent=1))
-        write_text(out / "rig.md", "\n".join(lines) + "\n")
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--ycb-dir", default=None)
+    p.add_argument("--object", required=True, help="a YCB class name, e.g. 008_pudding_box")
+    p.add_argument("--tables", type=int, default=10)
+    p.add_argument("--along", default="0,4,8,12", help="shifts along the long side, mm")
+    p.add_argument("--across", default="0,4", help="shifts along the short side, mm")
+    p.add_argument("--turn", default="0,4,8", help="turns, degrees")
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--report", action="store_true", help="only rewrite the RESULTS.md section from the stored run")
+    args = p.parse_args()
+    object_info(args.object)  # a clear error for an unknown class
+    here = Path(__file__).resolve().parent
+    store = here / "results" / "grasp_rig" / args.object / "rig.json"
+    if args.report:
+        run = read_json(store)
+    else:
+        errors = [
+            (a / 1000, c / 1000, math.radians(t))
+            for a, c, t in itertools.product(_floats(args.along), _floats(args.across), _floats(args.turn))
+        ]
+        jobs = [(args.object, args.ycb_dir, i, e) for e in errors for i in range(args.tables)]
+        with ProcessPoolExecutor(args.workers) as pool:
+            rows = list(tqdm(pool.map(play, jobs), total=len(jobs), desc=f"grasp rig {args.object}"))
+        command = "python benchmarks/grasp_rig.py " + " ".join(sys.argv[1:])
+        run = {"object": args.object, "command": command, "tables": args.tables, "rows": rows, "packages": versions()}
+        write_json(store, run)
+    body = report(args.object, run["command"], run["tables"], run["rows"], run["packages"])
+    print(body)
+    replace_section(here / "RESULTS.md", f"grasp-rig-{args.object}", body)
 
 
 if __name__ == "__main__":
