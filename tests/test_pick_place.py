@@ -176,3 +176,28 @@ def test_a_neighbour_that_blocks_every_grasp_is_moved_out_of_the_way_first(env):
     assert report.moves[1].slot == 1 and report.moves[1].to_buffer and report.moves[1].placed
     verdict = judge_arrangement(env.object_names, env.object_poses(), goals, env.config.table)
     assert verdict.success, (report.moves, verdict)
+
+
+def test_where_no_path_reaches_the_place_pose_the_carry_goes_to_another_arm_configuration(env):
+    """The first carry plan is made to fail: the skill solves the place pose again from the ready
+    pose (with the grasp's configuration as the seed, IK can end with a roll joint at its limit),
+    plans once more toward that configuration and places the can; the record counts it."""
+    from fetch_tidy.motion.planner import PlanResult
+
+    env.reset(seed=4, options={"objects": ["005_tomato_soup_can", "009_gelatin_box"]})
+    skill = PickPlace(ArmExecutor(SimRobot(env)), env.object_poses, env.object_names, PickPlaceConfig())
+    plan = skill.planner.plan
+    held_goals = []
+
+    def record(q_start, q_goal):
+        if skill.holding is not None:
+            held_goals.append(np.asarray(q_goal, dtype=np.float64).copy())
+            if len(held_goals) == 1:
+                return PlanResult(False, reason="no path (made to fail)")
+        return plan(q_start, q_goal)
+
+    skill.planner.plan = record  # type: ignore[method-assign]
+    report = skill.move(0, (0.62, -0.25, 0.0))
+    assert report.placed, report.reason
+    assert report.other_goals == 1 and len(held_goals) >= 2  # (then, maybe, a correction above the spot)
+    assert np.abs(held_goals[1] - held_goals[0]).max() > 0.2  # another configuration, not the same query

@@ -296,6 +296,7 @@ def _move_entry(m: Any) -> dict[str, Any]:
         ],
         "plans": len(m.plans),
         "plans_failed": sum(not p.success for p in m.plans),
+        "other_goals": m.other_goals,
     }
 
 

@@ -173,12 +173,14 @@ class MovePoses:
         hand_yaw: float,
         offset_xy: npt.NDArray[np.float64],
         height: float,
-        seed: npt.NDArray[np.float64],
+        seed: npt.NDArray[np.float64] | None,
     ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]] | str:
         """Place and pre-place joint values and the hand quaternion that set the object down at ``goal_xy``.
 
         ``offset_xy`` is the object's position in the hand's frame (turning with the hand yaw)
-        and ``height`` the grip site above the object's bottom, both as held.
+        and ``height`` the grip site above the object's bottom, both as held. IK starts from
+        ``seed`` first (the arm as it grasps: the carry then needs the least joint motion), then
+        from the ready pose turned toward the spot; ``seed`` None starts from the ready pose.
         """
         c, s_ = math.cos(hand_yaw), math.sin(hand_yaw)
         shift = np.array([c * offset_xy[0] - s_ * offset_xy[1], s_ * offset_xy[0] + c * offset_xy[1]])
@@ -186,7 +188,8 @@ class MovePoses:
             [goal_xy[0] - shift[0], goal_xy[1] - shift[1], self.table.height + height + self.config.place_drop]
         )
         pq = hand_quat(hand_yaw)
-        place = self.ik.solve_seeds(place_pos, pq, [seed, *self.seeds(goal_xy[0], goal_xy[1])])
+        seeds = self.seeds(goal_xy[0], goal_xy[1])
+        place = self.ik.solve_seeds(place_pos, pq, seeds if seed is None else [seed, *seeds])
         if not place.converged:
             return "no IK solution for the place pose"
         if not self.free(place.q, g.opening, (slot,), CONTACT_CLEARANCE):
@@ -201,9 +204,17 @@ class MovePoses:
         return "the spot above the place pose is unreachable or taken"
 
     def replan_place(
-        self, slot: int, name: str, g: Grasp, target: tuple[float, float, float], poses: npt.NDArray[np.float64]
+        self,
+        slot: int,
+        name: str,
+        g: Grasp,
+        target: tuple[float, float, float],
+        poses: npt.NDArray[np.float64],
+        from_arm: bool = True,
     ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]] | None:
-        """The place poses for the object as it is actually held (it may turn or slide as the fingers close)."""
+        """The place poses for the object as it is actually held (it may turn or slide as the fingers
+        close); IK starts from the arm as it is, or with ``from_arm`` False from the ready pose
+        (another arm configuration of the same place pose, when none can be reached from this one)."""
         held = poses[slot]
         grip, quat = self.ik.grip_pose(self.joints())
         hand = hand_yaw_of(quat)
@@ -218,7 +229,8 @@ class MovePoses:
             yaws = [wrap_angle(target[2] - turn)]
         self.checker.hold(None)  # place checks ignore the held object's slot anyway
         for yaw in yaws:
-            placed = self.place(slot, g, (target[0], target[1]), yaw, offset_xy, height, self.joints())
+            seed = self.joints() if from_arm else None
+            placed = self.place(slot, g, (target[0], target[1]), yaw, offset_xy, height, seed)
             if not isinstance(placed, str):
                 return placed
         return None

@@ -61,6 +61,8 @@ class MoveReport:
         refused: grasps and grasp + place pairs turned down while choosing, by reason (all attempts).
         tries: each grasp attempt the robot made.
         to_buffer: the target was a buffer spot, to clear the way for other objects (set by the move loop).
+        other_goals: carries planned again toward another arm configuration of the same place
+            pose, after no path was found to the first.
     """
 
     slot: int
@@ -76,6 +78,7 @@ class MoveReport:
     refused: Counter[str] = field(default_factory=Counter)
     tries: list[GraspTry] = field(default_factory=list)
     to_buffer: bool = False
+    other_goals: int = 0
 
     @property
     def attempts(self) -> int:

@@ -36,6 +36,8 @@ LIFT_ELEVATIONS = (90.0, 60.0, 45.0)
 #: A checked straight path counts collisions once it has risen this far (metres): below, a lifted
 #: object is still within the carry clearance of the table it stood on.
 _CLEAR_OF_TABLE = 0.035
+#: Another arm configuration of a place pose is tried only if some joint differs by more than this (radians).
+OTHER_GOAL_MIN_RAD = 0.2
 
 
 def _lift_vector(at: npt.NDArray[np.float64], height: float, elevation_deg: float) -> npt.NDArray[np.float64]:
@@ -364,11 +366,13 @@ class PickPlace:
         replanned = self.poses.replan_place(slot, name, g, target, poses)
         if replanned is None:  # keep the planned poses: the object may land a little off
             replanned = (plan.q_place, plan.q_preplace, plan.place_quat)
-        q_place, q_preplace, place_quat = replanned
         self._check_holding(slot, g, poses)
-        failed = self._held_check(self._transit(q_preplace, cfg.carry_speed, report), g, "transit", report)
+        carried = self._carry(slot, name, g, target, poses, replanned, report)
+        failed = self._held_check(carried is not None, g, "transit", report)
         if failed is not None:
             return failed
+        assert carried is not None
+        q_place, q_preplace, place_quat = carried
         # Look again above the spot (the object can turn in the fingers while the wrist turns) and
         # correct the hand before setting the object down.
         poses = self.perceive()
@@ -390,6 +394,33 @@ class PickPlace:
         rise = object_info(name).height + cfg.approach + FINGERTIP_BELOW_GRIP - g.grip_height
         self._line(place_pos + [0, 0, rise], place_quat, report)
         return Outcome.PLACED
+
+    def _carry(
+        self,
+        slot: int,
+        name: str,
+        g: Grasp,
+        target: tuple[float, float, float],
+        poses: npt.NDArray[np.float64],
+        planned: tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]],
+        report: MoveReport,
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]] | None:
+        """Carry the held object to the pre-place pose of ``planned`` (place, pre-place, hand
+        quaternion). Where no path is found, the place poses are solved again from the ready pose:
+        another arm configuration of the same place pose (IK from the grasp can end with a roll
+        joint at its limit, which few paths reach), planned to once. The poses carried to, or None."""
+        if self._transit(planned[1], self.config.carry_speed, report):
+            return planned
+        if not report.reason.startswith(PLANNING_FAILED):
+            return None
+        other = self.poses.replan_place(slot, name, g, target, poses, from_arm=False)
+        if other is None or np.abs(other[1] - planned[1]).max() < OTHER_GOAL_MIN_RAD:
+            return None
+        report.other_goals += 1
+        if not self._transit(other[1], self.config.carry_speed, report):
+            return None
+        report.reason = ""
+        return other
 
     def _held_check(self, moved: bool, g: Grasp, stage: str, report: MoveReport) -> Outcome | None:
         """After a motion while holding: None when it went and the object is still between the fingers,
