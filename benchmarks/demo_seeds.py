@@ -5,7 +5,8 @@ Usage: ``python benchmarks/demo_seeds.py [--seeds 20] [--workers 2] [--ycb-dir D
 Each seed runs ``fetch-tidy demo --seed S --no-video`` as a user would (the imagined-goal agent,
 the rule imaginer, 4-8 objects; without ``--ycb-dir`` the objects a fresh install gets: the
 compact copy shipped in the package), in its own process. A finished seed's result is kept in
-``--work`` and not run again. The table (every seed's objects, placed count and verdict) goes
+``--work`` with the commit it ran, and not run again at that commit (a result of another commit,
+or of a tree with local changes, is run again). The table (every seed's objects, placed count and verdict) goes
 into RESULTS.md.
 """
 
@@ -42,11 +43,13 @@ print("RESULT " + json.dumps({"seed": seed, "objects": r.objects, "success": r.s
 """
 
 
-def one(seed: int, ycb_dir: str | None, work: Path) -> dict:
-    """Run (or read back) the demo of one seed, in a fresh process."""
+def one(seed: int, ycb_dir: str | None, work: Path, rev: str) -> dict:
+    """Run (or read back, if it ran at commit ``rev``) the demo of one seed, in a fresh process."""
     path = work / f"seed{seed:03d}.json"
-    if path.exists():
-        return json.loads(path.read_text())
+    if path.exists() and "local changes" not in rev:
+        kept: dict = atomic.read_json(path)
+        if kept.get("commit") == rev:
+            return kept
     env = dict(os.environ)
     if ycb_dir is None:
         env.pop("FETCH_TIDY_YCB_DIR", None)
@@ -57,6 +60,7 @@ def one(seed: int, ycb_dir: str | None, work: Path) -> dict:
     if proc.returncode != 0 or not lines:
         raise RuntimeError(f"the demo of seed {seed} failed (exit {proc.returncode}):\n{proc.stderr[-2000:]}")
     result: dict = json.loads(lines[-1][len("RESULT ") :])
+    result["commit"] = rev
     atomic.write_text(path, json.dumps(result) + "\n")
     return result
 
@@ -69,8 +73,9 @@ def main() -> None:
     p.add_argument("--work", type=Path, default=Path("out/demo_seeds"))
     args = p.parse_args()
     args.work.mkdir(parents=True, exist_ok=True)
+    rev = commit()
     with ThreadPoolExecutor(args.workers) as pool:
-        jobs = [pool.submit(one, s, args.ycb_dir, args.work) for s in range(args.seeds)]
+        jobs = [pool.submit(one, s, args.ycb_dir, args.work, rev) for s in range(args.seeds)]
         results = [j.result() for j in tqdm(jobs, desc="demo seeds")]
     tidy = Rate(sum(r["success"] for r in results), len(results))
     info = machine()
@@ -78,7 +83,7 @@ def main() -> None:
         "## The demo on seeds 0-19 (`fetch-tidy demo --seed S`)",
         "",
         f"Command: `python benchmarks/demo_seeds.py {shlex.join(sys.argv[1:])}`  ",
-        f"Commit {commit()}. Machine: {info['cpu']}, {info['cores']} cores. {describe(versions())}. "
+        f"Commit {rev}. Machine: {info['cpu']}, {info['cores']} cores. {describe(versions())}. "
         f"Objects: {re.sub(r', /[^)]*', '', results[0]['object_set']) if results else '-'}.",  # no local paths
         "",
         f"Ended tidy (the judge's verdict): **{tidy}** {mark(tidy.successes == tidy.n)} (bar: every seed)",
