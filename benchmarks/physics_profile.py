@@ -1,0 +1,227 @@
+"""Where the physics time goes: MuJoCo's stage timers for the tidy scene, against a reference scene.
+
+Usage: ``python benchmarks/physics_profile.py --ycb-dir ../shared/ycb [--steps 400] [--seed 3]``.
+
+1. One oracle episode (YCB, 8 objects, dev suite) is run, and the simulator's full state is
+   kept at the first control step of each typical situation: **settled** (after the reset,
+   arm tucked), **arm moving** (joints moving, nothing held or touched), **grasping** (fingers
+   touching an object standing on the table) and **carrying** (an object held off the table).
+2. From each kept state the bare model is stepped ``--steps`` times with ``mj_step`` (the
+   controls as they were), with MuJoCo's timers: per-stage time per step, contacts and
+   constraint rows. gymnasium-robotics' ``fetch/pick_and_place.xml`` (the same Fetch, one box)
+   is stepped the same way from its settled start, in the same process, as the reference.
+3. The episode's wall time is split by a profiler into physics (``mj_step``), planning, IK,
+   collision checks outside planning, perception and rendering, and the rest.
+
+The tables go into RESULTS.md ("physics-profile"). Timings depend on the machine and its load:
+run it on an idle machine; the ratio to the reference, measured in one run, is what to compare.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import pstats
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import machine, replace_section  # noqa: E402
+
+from fetch_tidy import constants as C  # noqa: E402
+from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, _make_env, run_one  # noqa: E402
+from fetch_tidy.versions import describe, versions  # noqa: E402
+
+FULL = mujoco.mjtState.mjSTATE_INTEGRATION
+SITUATIONS = ("settled", "arm moving", "grasping", "carrying")
+#: MuJoCo's timers of one step, in the order they run (mjtTimer names without the prefix).
+STAGES = (
+    "POS_KINEMATICS",
+    "POS_INERTIA",
+    "POS_COLLISION",
+    "POS_MAKE",
+    "POS_PROJECT",
+    "VELOCITY",
+    "ACTUATION",
+    "CONSTRAINT",
+    "ADVANCE",
+)
+#: The parts of an episode's wall time, each the summed cumulative time of functions that never
+#: call one another: (file, function) pairs from the profile.
+PARTS = (
+    ("physics (mj_step)", (("~", "<built-in method mujoco._functions.mj_step>"),)),
+    ("planning (RRT-Connect and its collision checks)", (("planner.py", "plan"),)),
+    ("grasp and place poses (IK, checks)", (("move_poses.py", "candidate"), ("move_poses.py", "replan_place"))),
+    ("rendering the cameras", (("rendering.py", "render"),)),
+    ("reading the scene (segmentation, poses)", (("reader.py", "read"),)),
+    ("imagining the goal and reading its targets", (("imagined.py", "_aim"),)),
+)
+
+
+class Keeper:
+    """A step hook that keeps the full state at the first step of each situation."""
+
+    def __init__(self, env: Any) -> None:
+        core = env.unwrapped
+        self.m, self.d, self.scene = core.model, core.data, core.scene
+        self.table_z = core.config.table.height
+        self.states: dict[str, np.ndarray] = {"settled": self._state()}
+        m = self.m
+        self.fingers = {m.body(n).id for n in (C.GRIPPER_BODY, *C.FINGER_BODIES)}
+        self.objects = set(int(b) for b in self.scene.slot_bodies)
+
+    def _state(self) -> np.ndarray:
+        out = np.empty(mujoco.mj_stateSize(self.m, FULL))
+        mujoco.mj_getState(self.m, self.d, out, FULL)
+        return out
+
+    def situation(self) -> str | None:
+        m, d = self.m, self.d
+        z = np.array([d.xpos[b][2] for b in self.scene.slot_bodies])
+        if (z > self.table_z + 0.04).any() and (z < self.table_z + 1.0).any():
+            return "carrying"
+        for c in d.contact[: d.ncon]:
+            b1, b2 = m.geom_bodyid[c.geom1], m.geom_bodyid[c.geom2]
+            if (b1 in self.fingers and b2 in self.objects) or (b2 in self.fingers and b1 in self.objects):
+                return "grasping"
+        if np.abs(d.qvel[self.scene.dof_planning]).max() > 0.05:
+            return "arm moving"
+        return None
+
+    def __call__(self, obs: dict[str, Any], info: dict[str, Any]) -> None:
+        s = self.situation()
+        if s is not None and s not in self.states:
+            self.states[s] = self._state()
+
+
+def step_profile(m: mujoco.MjModel, d: mujoco.MjData, steps: int) -> dict[str, float]:
+    """From the state in ``d``: wall time per ``mj_step`` (microseconds), mean contacts and
+    constraint rows, and each stage's share of the step (a second pass, timed by MuJoCo's timers)."""
+    start = np.empty(mujoco.mj_stateSize(m, FULL))
+    mujoco.mj_getState(m, d, start, FULL)
+    ncon, nefc = [], []
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        mujoco.mj_step(m, d)
+        ncon.append(d.ncon)
+        nefc.append(d.nefc)
+    wall = (time.perf_counter() - t0) / steps * 1e6
+    out = {"wall_us": wall, "contacts": float(np.mean(ncon)), "constraint_rows": float(np.mean(nefc))}
+    # MuJoCo fills its timers only with a clock callback, whose calls from Python slow the step:
+    # the shares come from a second pass over the same steps, the wall time from the first.
+    mujoco.mj_setState(m, d, start, FULL)
+    for t in d.timer:
+        t.duration, t.number = 0.0, 0
+    mujoco.set_mjcb_time(lambda: time.perf_counter() * 1e3)
+    try:
+        for _ in range(steps):
+            mujoco.mj_step(m, d)
+    finally:
+        mujoco.set_mjcb_time(None)
+    timed = {stage: d.timer[getattr(mujoco.mjtTimer, f"mjTIMER_{stage}")].duration for stage in STAGES}
+    whole = d.timer[mujoco.mjtTimer.mjTIMER_STEP].duration
+    for stage, t in timed.items():
+        out[stage] = 100 * t / whole if whole else float("nan")
+    return out
+
+
+def reference(steps: int) -> dict[str, float]:
+    """The same measurement for gymnasium-robotics' Fetch pick-and-place scene, settled first."""
+    import gymnasium_robotics
+
+    xml = Path(gymnasium_robotics.__file__).parent / "envs" / "assets" / "fetch" / "pick_and_place.xml"
+    m = mujoco.MjModel.from_xml_path(str(xml))
+    d = mujoco.MjData(m)
+    for _ in range(200):
+        mujoco.mj_step(m, d)
+    return step_profile(m, d, steps)
+
+
+def episode_parts(stats: pstats.Stats, total: float) -> list[tuple[str, float]]:
+    """Seconds of the episode in each of :data:`PARTS`, from the profile's cumulative times."""
+    raw = stats.stats  # type: ignore[attr-defined]
+    out = []
+    for part, keys in PARTS:
+        out.append((part, sum(v[3] for (f, _, fn), v in raw.items() if any(k in f and fn == n for k, n in keys))))
+    out.append(("everything else (control, straight-line moves, judging)", max(0.0, total - sum(t for _, t in out))))
+    return out
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--ycb-dir", default=None)
+    p.add_argument("--steps", type=int, default=400)
+    p.add_argument("--seed", type=int, default=3, help="dev-suite episode to profile")
+    p.add_argument("--agent", choices=("oracle", "imagined"), default="oracle", help="whose episode to profile")
+    args = p.parse_args()
+    cfg = BenchmarkConfig(
+        agent=args.agent, suite="dev", episodes=1000, objects=(8, 8), object_set="ycb", ycb_dir=args.ycb_dir
+    )
+    keepers: list[Keeper] = []
+
+    def watcher(env: Any) -> Keeper:
+        keepers.append(Keeper(env))
+        return keepers[-1]
+
+    prof = cProfile.Profile()
+    t0 = time.perf_counter()
+    prof.enable()
+    record = run_one(cfg, args.seed, None, watcher=watcher)
+    prof.disable()
+    total = time.perf_counter() - t0
+    print("episode", record["success"], f"{total:.1f} s wall, {record['sim_time_s']:.1f} s simulated")
+    # The env closed with the episode; a fresh one of the same scene steps the kept states.
+    env = _make_env(cfg, render=False)
+    env.reset(seed=cfg.episode_seed(args.seed))
+    m, d = env.unwrapped.model, env.unwrapped.data
+    rows = []
+    keeper = keepers[0]
+    for name in SITUATIONS:
+        if name not in keeper.states:
+            continue
+        mujoco.mj_setState(m, d, keeper.states[name], FULL)
+        mujoco.mj_forward(m, d)
+        rows.append((f"tidy scene, {name}", step_profile(m, d, args.steps)))
+    env.close()
+    ref = reference(args.steps)
+    rows.append(("reference: gymnasium-robotics pick_and_place.xml", ref))
+    info = machine()
+    lines = [
+        "## Physics profile (`benchmarks/physics_profile.py`)",
+        "",
+        f"Command: `python benchmarks/physics_profile.py {' '.join(sys.argv[1:])}`  ",
+        f"Machine: {info['cpu']}, {info['cores']} cores. {describe(versions())}. "
+        f"Per `mj_step`, mean over {args.steps} steps from each kept state; each stage's share of the step in %.",
+        "",
+        "| scene | step (us) | speed / reference's | contacts | constraint rows | "
+        + " | ".join(s.lower().replace("_", " ") + " %" for s in STAGES)
+        + " |",
+        "|---|" + "---|" * (4 + len(STAGES)),
+    ]
+    for label, r in rows:
+        lines.append(
+            f"| {label} | {r['wall_us']:.0f} | {ref['wall_us'] / r['wall_us']:.2f} | {r['contacts']:.1f} "
+            f"| {r['constraint_rows']:.0f} | " + " | ".join(f"{r[s]:.0f}" for s in STAGES) + " |"
+        )
+    parts = episode_parts(pstats.Stats(prof), total)
+    lines += [
+        "",
+        f"Where one {args.agent} episode's wall time goes (dev episode {args.seed}, 8 objects, "
+        f"{total:.1f} s wall for {record['sim_time_s']:.1f} s simulated; profiled, which slows it):",
+        "",
+        "| part | seconds | share |",
+        "|---|---|---|",
+    ]
+    lines += [f"| {k} | {v:.1f} | {100 * v / total:.0f} % |" for k, v in parts]
+    body = "\n".join(lines)
+    replace_section(Path(__file__).resolve().parent / "RESULTS.md", "physics-profile", body)
+    print(body)
+
+
+if __name__ == "__main__":
+    main()
