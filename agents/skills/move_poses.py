@@ -34,6 +34,8 @@ if TYPE_CHECKING:
 CONTACT_CLEARANCE = 0.002
 #: Why a grasp was refused when its pose touches the table or a neighbour.
 IN_COLLISION = "grasp pose in collision"
+#: The joint values of a place and its pre-place pose, and the hand's quaternion there.
+PlacePoses = tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]
 
 
 @dataclass(frozen=True)
@@ -174,7 +176,7 @@ class MovePoses:
         offset_xy: npt.NDArray[np.float64],
         height: float,
         seed: npt.NDArray[np.float64] | None,
-    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]] | str:
+    ) -> PlacePoses | str:
         """Place and pre-place joint values and the hand quaternion that set the object down at ``goal_xy``.
 
         ``offset_xy`` is the object's position in the hand's frame (turning with the hand yaw)
@@ -211,7 +213,7 @@ class MovePoses:
         target: tuple[float, float, float],
         poses: npt.NDArray[np.float64],
         from_arm: bool = True,
-    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]] | None:
+    ) -> PlacePoses | None:
         """The place poses for the object as it is actually held (it may turn or slide as the fingers
         close); IK starts from the arm as it is, or with ``from_arm`` False from the ready pose
         (another arm configuration of the same place pose, when none can be reached from this one)."""

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 import numpy.typing as npt
@@ -12,7 +13,7 @@ import numpy.typing as npt
 from fetch_tidy import checks
 from fetch_tidy import constants as C
 from fetch_tidy.agents.skills.executor import ArmExecutor
-from fetch_tidy.agents.skills.move_poses import MovePlan, MovePoses
+from fetch_tidy.agents.skills.move_poses import MovePlan, MovePoses, PlacePoses
 from fetch_tidy.agents.skills.move_record import PLANNING_FAILED, GraspTry, MoveReport, Outcome
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.geometry import compose_pose, quat_tilt, quat_yaw, relative_pose
@@ -367,7 +368,8 @@ class PickPlace:
         if replanned is None:  # keep the planned poses: the object may land a little off
             replanned = (plan.q_place, plan.q_preplace, plan.place_quat)
         self._check_holding(slot, g, poses)
-        carried = self._carry(slot, name, g, target, poses, replanned, report)
+        other = partial(self.poses.replan_place, slot, name, g, target, poses, from_arm=False)
+        carried = self._carry(replanned, other, report)
         failed = self._held_check(carried is not None, g, "transit", report)
         if failed is not None:
             return failed
@@ -396,31 +398,24 @@ class PickPlace:
         return Outcome.PLACED
 
     def _carry(
-        self,
-        slot: int,
-        name: str,
-        g: Grasp,
-        target: tuple[float, float, float],
-        poses: npt.NDArray[np.float64],
-        planned: tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]],
-        report: MoveReport,
-    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]] | None:
+        self, planned: PlacePoses, other: Callable[[], PlacePoses | None], report: MoveReport
+    ) -> PlacePoses | None:
         """Carry the held object to the pre-place pose of ``planned`` (place, pre-place, hand
-        quaternion). Where no path is found, the place poses are solved again from the ready pose:
-        another arm configuration of the same place pose (IK from the grasp can end with a roll
-        joint at its limit, which few paths reach), planned to once. The poses carried to, or None."""
+        quaternion). Where no path is found, ``other`` gives the place poses solved again from the
+        ready pose: another arm configuration of the same place pose (IK from the grasp can end with
+        a roll joint at its limit, which few paths reach), planned to once. The poses carried to, or None."""
         if self._transit(planned[1], self.config.carry_speed, report):
             return planned
         if not report.reason.startswith(PLANNING_FAILED):
             return None
-        other = self.poses.replan_place(slot, name, g, target, poses, from_arm=False)
-        if other is None or np.abs(other[1] - planned[1]).max() < OTHER_GOAL_MIN_RAD:
+        second = other()
+        if second is None or np.abs(second[1] - planned[1]).max() < OTHER_GOAL_MIN_RAD:
             return None
         report.other_goals += 1
-        if not self._transit(other[1], self.config.carry_speed, report):
+        if not self._transit(second[1], self.config.carry_speed, report):
             return None
         report.reason = ""
-        return other
+        return second
 
     def _held_check(self, moved: bool, g: Grasp, stage: str, report: MoveReport) -> Outcome | None:
         """After a motion while holding: None when it went and the object is still between the fingers,
