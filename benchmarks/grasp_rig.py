@@ -38,10 +38,13 @@ from fetch_tidy.scene.catalog import object_info  # noqa: E402
 from fetch_tidy.stats import Rate  # noqa: E402
 from fetch_tidy.versions import describe, versions  # noqa: E402
 
+#: The unpatched method (a worker plays many jobs: each wraps this one, never the last job's wrapper).
+_CANDIDATE = move_poses.MovePoses.candidate
+
 
 def _shifted_candidate(error: tuple[float, float, float]) -> Any:
     """``MovePoses.candidate`` planning its first call from a pose moved by ``error`` (along, across, turn)."""
-    original = move_poses.MovePoses.candidate
+    original = _CANDIDATE
     calls = {"n": 0}
 
     def candidate(self: Any, slot: int, name: str, pose: np.ndarray, target: Any) -> Any:
@@ -69,7 +72,7 @@ def play(job: tuple[str, str | None, int, tuple[float, float, float]]) -> dict[s
     cfg = BenchmarkConfig(
         agent="oracle",
         suite="dev",
-        episodes=max(index + 1, 1),
+        episodes=index + 1,
         objects=(1, 1),
         object_set="ycb",
         ycb_dir=ycb_dir,
@@ -96,7 +99,7 @@ def _floats(text: str) -> list[float]:
 
 def report(name: str, command: str, tables: int, rows: list[dict[str, Any]], packages: dict[str, str]) -> str:
     """The RESULTS.md section of one rig run: one row per belief error."""
-    errors = sorted({tuple(r["error"]) for r in rows}, key=lambda e: (round(e[0], 6), round(e[1], 6), round(e[2], 6)))
+    errors = sorted({tuple(r["error"]) for r in rows})
     lines = [
         f"## Grasp rig: {name} alone, its believed pose moved on purpose",
         "",

@@ -10,8 +10,8 @@ Usage: ``python benchmarks/physics_profile.py --ycb-dir ../shared/ycb [--steps 4
    controls as they were), with MuJoCo's timers: per-stage time per step, contacts and
    constraint rows. gymnasium-robotics' ``fetch/pick_and_place.xml`` (the same Fetch, one box)
    is stepped the same way from its settled start, in the same process, as the reference.
-3. The episode's wall time is split by a profiler into physics (``mj_step``), planning, IK,
-   collision checks outside planning, perception and rendering, and the rest.
+3. The episode's wall time is split by a profiler into physics (``mj_step``), planning, the
+   grasp and place poses (IK and their checks), rendering, perception, imagination and the rest.
 
 The tables go into RESULTS.md ("physics-profile"). Timings depend on the machine and its load:
 run it on an idle machine; the ratio to the reference, measured in one run, is what to compare.

@@ -230,8 +230,8 @@ class MovePoses:
         else:
             yaws = [wrap_angle(target[2] - turn)]
         self.checker.hold(None)  # place checks ignore the held object's slot anyway
+        seed = self.joints() if from_arm else None
         for yaw in yaws:
-            seed = self.joints() if from_arm else None
             placed = self.place(slot, g, (target[0], target[1]), yaw, offset_xy, height, seed)
             if not isinstance(placed, str):
                 return placed
