@@ -21,6 +21,9 @@ OracleConfig = LoopConfig
 class OracleGoalAgent:
     """Reads the goal poses and object poses from the simulator, orders the moves, and picks and places.
 
+    Alike objects trade goals first, so that each goes to the nearest goal of its class
+    (:meth:`GroundTruth.nearest_goals`).
+
     It sees what no robot sees (true poses): an upper bound for the imagined-goal
     agent, which must get both from camera images. It acts only through the env's
     ``joint`` action space.
@@ -51,7 +54,7 @@ class OracleGoalAgent:
         skill = PickPlace(ArmExecutor(robot), truth.poses, truth.names, self.config.skill, self.seed, self._ik)
         report = EpisodeReport()
         home = robot.scene.home_qpos[robot.scene.qpos_planning]
-        run_moves(skill, truth.names, truth.poses, truth.goals, robot.config.table, self.config, home, report)
+        run_moves(skill, truth.names, truth.poses, truth.nearest_goals(), robot.config.table, self.config, home, report)
         return report
 
 

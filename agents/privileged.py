@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from fetch_tidy.judge import class_assignment
 from fetch_tidy.scene.builder import Scene
 
 Pose2 = tuple[float, float, float]
@@ -41,3 +42,11 @@ class GroundTruth:
         core = env.unwrapped
         goals = [(float(g[0]), float(g[1]), float(g[2])) for g in np.asarray(core.goal_poses)]
         return cls(list(core.object_names), core.object_poses, goals, core.scene)
+
+    def nearest_goals(self) -> list[Pose2]:
+        """The goals with alike objects' goals traded so that each class's summed distance from
+        where its objects stand now is least: alike objects are interchangeable (the judge's rule),
+        and the imagined agent assigns its targets the same way."""
+        flat = np.asarray(self.poses(), dtype=np.float64)[:, :2]
+        order = class_assignment(self.names, flat, np.asarray(self.goals)[:, :2])
+        return [self.goals[int(k)] for k in order]

@@ -30,3 +30,15 @@ def test_matches_stay_within_their_class_and_minimise_the_summed_distance():
 def test_empty_sides_match_nothing():
     assert match_within_classes([], np.zeros((0, 2)), ["a"], [[0.0, 0.0]]) == []
     assert match_within_classes(["a"], [[0.0, 0.0]], [], []) == []
+
+
+def test_the_oracle_trades_goals_between_alike_objects_only():
+    """Two soup cans whose given goals are each other's places swap them (nothing to move); the
+    gelatin box keeps its own goal though a can's would be nearer."""
+    from fetch_tidy.agents.privileged import GroundTruth
+
+    names = ["005_tomato_soup_can", "009_gelatin_box", "005_tomato_soup_can"]
+    poses = np.array([[0.5, 0.1, 0.42, 1, 0, 0, 0], [0.5, -0.1, 0.42, 1, 0, 0, 0], [0.5, -0.2, 0.42, 1, 0, 0, 0]])
+    goals = [(0.5, -0.2, 0.0), (0.7, 0.3, 0.0), (0.5, 0.1, 0.0)]
+    truth = GroundTruth(names, lambda: poses, goals, scene=None)  # type: ignore[arg-type]
+    assert truth.nearest_goals() == [goals[2], goals[1], goals[0]]

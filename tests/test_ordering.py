@@ -94,3 +94,18 @@ def test_a_long_object_with_no_room_at_its_heading_is_set_aside_turned():
     turned = moves[0].target[2] - math.pi / 2
     assert abs(abs(math.remainder(turned, math.pi)) - math.pi / 2) < 1e-9, moves[0]
     assert not moves[1].to_buffer and not moves[2].to_buffer
+
+
+def test_a_cycle_with_no_spot_clear_of_every_goal_sets_aside_on_a_pending_goal():
+    """Three cans in a row on a strip: A stands on B's and E's goals, B on A's. No spot is clear of
+    every goal (the old rule: stuck), but B's move frees A's goal entirely, so B may wait in the
+    margin of a goal still pending (its own): B aside, A home, B home, E home."""
+    strip = Table(center=(0.6, 0.0), half_size=(0.09, 0.37))
+    names = [SOUP, SOUP, SOUP]
+    poses = [(0.6, y, 0.0) for y in (0.0, 0.2, -0.24)]
+    goals = [(0.6, y, 0.0) for y in (0.2, -0.06, 0.06)]
+    moves = plan_order(names, poses, goals, strip)
+    assert [(m.index, m.to_buffer) for m in moves] == [(1, True), (0, False), (1, False), (2, False)], moves
+    aside = moves[0].target
+    assert footprints_overlap(SOUP, aside, SOUP, goals[1], 0.035)  # on B's goal's margin
+    assert not footprints_overlap(SOUP, aside, SOUP, goals[0], 0.035)  # clear of the goal it frees

@@ -52,8 +52,11 @@ def buffer_spot(
     table: Table,
     clearance: float,
     step: float = 0.02,
+    keep_clear: Sequence[int] | None = None,
 ) -> Pose2 | None:
     """A reachable spot for object ``i`` that overlaps no goal and no other object, nearest to where it stands.
+
+    ``keep_clear`` narrows "no goal" to the goals of those objects (None: every goal).
 
     The spot keeps ``clearance`` plus a 2 cm margin from goals and objects, so that a move
     landing a few millimetres off still frees the goal it was meant to free, and it is at
@@ -76,7 +79,8 @@ def buffer_spot(
             px, py = grid[:, 0] + cx, grid[:, 1] + cy
             ok &= (tx0 <= px) & (px <= tx1) & (ty0 <= py) & (py <= ty1)
         for j in range(len(names)):
-            ok &= ~overlaps_along(names[i], grid, yaw, names[j], goals[j], clearance)
+            if keep_clear is None or j in keep_clear:
+                ok &= ~overlaps_along(names[i], grid, yaw, names[j], goals[j], clearance)
             if j != i:
                 ok &= ~overlaps_along(names[i], grid, yaw, names[j], poses[j], clearance)
         if ok.any():
@@ -92,6 +96,25 @@ def _headings(yaw: float) -> list[float]:
         if all(abs(math.remainder(h - o, math.pi)) > 1e-6 for o in out):
             out.append(h)
     return out
+
+
+def _frees_one(
+    j: int,
+    covered: Sequence[int],
+    names: Sequence[str],
+    poses: Sequence[Pose2],
+    goals: Sequence[Pose2],
+    clearance: float,
+) -> bool:
+    """True when moving object ``j`` away leaves some other object's goal it covers entirely free."""
+    return any(
+        not any(
+            k not in (i, j) and footprints_overlap(names[i], goals[i], names[k], poses[k], clearance)
+            for k in range(len(names))
+        )
+        for i in covered
+        if i != j
+    )
 
 
 def _farthest_goal(candidates: Sequence[int], goals: Sequence[Pose2]) -> Move:
@@ -129,13 +152,21 @@ def next_move(
     if free:
         return _farthest_goal(free, goals)
     # A cycle: move one object that stands on a pending goal out of the way.
-    blockers = [
-        j
+    covered = {
+        j: [i for i in pending if footprints_overlap(names[i], goals[i], names[j], poses[j], clearance)]
         for j in pending
-        if any(footprints_overlap(names[i], goals[i], names[j], poses[j], clearance) for i in pending)
-    ]
+    }
+    blockers = [j for j in pending if covered[j]]
     for j in blockers:
         spot = buffer_spot(j, names, poses, goals, table, clearance)
+        if spot is not None:
+            return Move(j, spot, True)
+    # None is clear of every goal. A blocker whose move frees another's goal entirely may go to a
+    # spot clear only of that goal (and of the finished objects' goals), on a goal still pending:
+    # it moves twice, but the freed object goes to its goal next, so the move makes progress.
+    for j in [j for j in blockers if _frees_one(j, covered[j], names, poses, goals, clearance)]:
+        keep = [i for i in range(n) if finished[i] or i in covered[j]]
+        spot = buffer_spot(j, names, poses, goals, table, clearance, keep_clear=keep)
         if spot is not None:
             return Move(j, spot, True)
     if not blockers:
