@@ -6,7 +6,8 @@ Usage::
         [--object-names A,B,...] [--out benchmarks/failures/ordering]
 
 For each ``dev`` table (reset as the benchmark resets it: the same seeds, objects and goals),
-:func:`fetch_tidy.motion.ordering.plan_order` plans the whole sequence of moves as if every move
+:func:`fetch_tidy.motion.ordering.plan_order` plans the whole sequence of moves toward the goals as
+the oracle assigns them (alike objects trade goals: ``GroundTruth.nearest_goals``) as if every move
 put its object exactly at its target. A table it cannot order (every remaining goal is taken and
 no buffer spot is free) fails in any run, whatever the hand does. It writes ``ordering.md``
 (every table's objects, drills, moves and buffer moves, or why it is stuck) and, for each stuck
@@ -27,6 +28,7 @@ from tqdm import tqdm
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from fetch_tidy import atomic  # noqa: E402
 from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, _make_env  # noqa: E402
+from fetch_tidy.agents.privileged import GroundTruth  # noqa: E402
 from fetch_tidy.errors import SceneError  # noqa: E402
 from fetch_tidy.geometry import quat_yaw  # noqa: E402
 from fetch_tidy.motion.ordering import Move, next_move  # noqa: E402
@@ -103,7 +105,7 @@ def main() -> None:
         env.reset(seed=cfg.episode_seed(i))
         names = env.object_names
         poses = [(float(q[0]), float(q[1]), quat_yaw(q[3:])) for q in env.object_poses()]
-        goals = [(float(g[0]), float(g[1]), float(g[2])) for g in env.goal_poses]
+        goals = GroundTruth.of(env).nearest_goals()  # the goals as the oracle assigns them
         moves, where, error = order(names, poses, goals, table)
         drills = sum(n == "035_power_drill" for n in names)
         buffers = sum(m.to_buffer for m in moves)
