@@ -12,6 +12,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import fetch_tidy  # noqa: F401
+from fetch_tidy.constants import GRIPPER_BODY
 from fetch_tidy.envs import DmEnvAdapter, FetchTidyEnv
 from fetch_tidy.errors import ConfigError, InvalidActionError, SceneError, UnknownNameError
 
@@ -290,3 +291,22 @@ def test_allow_toppled_drops_in_any_orientation_but_keeps_objects_on_the_table(c
             tilts.append(quat_tilt(e.data.qpos[a + 3 : a + 7]))
     assert max(tilts) > 1.0  # some objects lie on their side
     e.close()
+
+
+def test_objects_at_rest_sleep_and_a_new_pose_wakes_them(env):
+    """Objects standing still sleep (MuJoCo skips them) while the arm stays awake; setting their
+    poses (``arrange``) wakes them, and they stand where they were put."""
+    env.reset(seed=0)
+    core = env.unwrapped
+    m, d = core.model, core.data
+    trees = m.body_treeid[core.scene.slot_bodies[: len(core.object_names)]]
+    hold = np.zeros(env.action_space.shape)
+    hold[:8] = d.qpos[core.scene.qpos_planning]
+    for _ in range(8):  # the objects come to rest within a few steps of the reset's settling
+        env.step(hold)
+    assert (d.tree_asleep[trees] >= 0).all(), d.tree_asleep
+    assert d.tree_asleep[m.body_treeid[m.body(GRIPPER_BODY).id]] < 0  # the arm's tree is awake
+    goals = np.asarray(core.goal_poses)
+    core.arrange(goals)
+    assert (d.tree_asleep[trees] < 0).all()
+    assert np.abs(core.object_poses()[:, :2] - goals[:, :2]).max() < 0.005

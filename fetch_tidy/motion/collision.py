@@ -42,6 +42,8 @@ class CollisionChecker:
         # MuJoCo's midphase (per-body BVH) misses contacts inside the margin that do not overlap
         # yet, i.e. exactly the near misses a clearance must see; without it checks are as fast.
         self.model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_MIDPHASE
+        # Every body is checked where it stands: nothing here sleeps (it is never stepped anyway).
+        self.model.opt.enableflags &= ~int(mujoco.mjtEnableBit.mjENBL_SLEEP)
         self.data = mujoco.MjData(self.model)
         m = self.model
         self._robot_body = np.array([m.body(b).name.startswith(C.PREFIX) for b in range(m.nbody)])

@@ -342,6 +342,10 @@ def build_scene(
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICIT
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     spec.option.impratio = 10.0
+    # Objects at rest sleep (MuJoCo's islands): no dynamics or contacts of their own until an awake
+    # body touches them, a force acts on them or their pose is set. Most of an episode the arm
+    # moves one object while the rest stand still.
+    spec.option.enableflags |= int(mujoco.mjtEnableBit.mjENBL_SLEEP)
     spec.visual.global_.offwidth = int(max_render_size[0])
     spec.visual.global_.offheight = int(max_render_size[1])
     spec.visual.quality.shadowsize = 0
