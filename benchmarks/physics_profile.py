@@ -1,15 +1,17 @@
 """Where the physics time goes: MuJoCo's stage timers for the tidy scene, against a reference scene.
 
-Usage: ``python benchmarks/physics_profile.py --ycb-dir ../shared/ycb [--steps 400] [--seed 3]``.
+Usage: ``python benchmarks/physics_profile.py --ycb-dir ../shared/ycb [--steps 400] [--warmup 50] [--seed 3]``.
 
 1. One oracle episode (YCB, 8 objects, dev suite) is run, and the simulator's full state is
    kept at the first control step of each typical situation: **settled** (after the reset,
    arm tucked), **arm moving** (joints moving, nothing held or touched), **grasping** (fingers
    touching an object standing on the table) and **carrying** (an object held off the table).
-2. From each kept state the bare model is stepped ``--steps`` times with ``mj_step`` (the
-   controls as they were), with MuJoCo's timers: per-stage time per step, contacts and
-   constraint rows. gymnasium-robotics' ``fetch/pick_and_place.xml`` (the same Fetch, one box)
-   is stepped the same way from its settled start, in the same process, as the reference.
+2. From each kept state the bare model is stepped ``--warmup`` untimed steps (setting a state
+   wakes every sleeping object; those at rest sleep again within them, as they did in the
+   episode), then ``--steps`` times with ``mj_step`` (the controls as they were), with MuJoCo's
+   timers: per-stage time per step, awake trees, contacts and constraint rows.
+   gymnasium-robotics' ``fetch/pick_and_place.xml`` (the same Fetch, one box) is stepped the
+   same way from its settled start, in the same process, as the reference.
 3. The episode's wall time is split by a profiler into physics (``mj_step``), planning, the
    grasp and place poses (IK and their checks), rendering, perception, imagination and the rest.
 
@@ -99,22 +101,34 @@ class Keeper:
             self.states[s] = self._state()
 
 
-def step_profile(m: mujoco.MjModel, d: mujoco.MjData, steps: int) -> dict[str, float]:
-    """From the state in ``d``: wall time per ``mj_step`` (microseconds), mean contacts and
-    constraint rows, and each stage's share of the step (a second pass, timed by MuJoCo's timers)."""
+def step_profile(m: mujoco.MjModel, d: mujoco.MjData, steps: int, warmup: int = 0) -> dict[str, float]:
+    """From the state in ``d``: wall time per ``mj_step`` (microseconds), mean contacts,
+    constraint rows and awake kinematic trees, and each stage's share of the step (a second
+    pass, timed by MuJoCo's timers). Each pass starts with ``warmup`` untimed steps: setting a
+    state wakes every sleeping object, and those at rest fall asleep again within them."""
     start = np.empty(mujoco.mj_stateSize(m, FULL))
     mujoco.mj_getState(m, d, start, FULL)
-    ncon, nefc = [], []
+    for _ in range(warmup):
+        mujoco.mj_step(m, d)
+    ncon, nefc, awake = [], [], []
     t0 = time.perf_counter()
     for _ in range(steps):
         mujoco.mj_step(m, d)
         ncon.append(d.ncon)
         nefc.append(d.nefc)
+        awake.append(d.ntree_awake)
     wall = (time.perf_counter() - t0) / steps * 1e6
-    out = {"wall_us": wall, "contacts": float(np.mean(ncon)), "constraint_rows": float(np.mean(nefc))}
+    out = {
+        "wall_us": wall,
+        "contacts": float(np.mean(ncon)),
+        "constraint_rows": float(np.mean(nefc)),
+        "awake_trees": float(np.mean(awake)),
+    }
     # MuJoCo fills its timers only with a clock callback, whose calls from Python slow the step:
     # the shares come from a second pass over the same steps, the wall time from the first.
     mujoco.mj_setState(m, d, start, FULL)
+    for _ in range(warmup):
+        mujoco.mj_step(m, d)
     for t in d.timer:
         t.duration, t.number = 0.0, 0
     mujoco.set_mjcb_time(lambda: time.perf_counter() * 1e3)
@@ -130,7 +144,7 @@ def step_profile(m: mujoco.MjModel, d: mujoco.MjData, steps: int) -> dict[str, f
     return out
 
 
-def reference(steps: int) -> dict[str, float]:
+def reference(steps: int, warmup: int) -> dict[str, float]:
     """The same measurement for gymnasium-robotics' Fetch pick-and-place scene, settled first."""
     import gymnasium_robotics
 
@@ -139,7 +153,7 @@ def reference(steps: int) -> dict[str, float]:
     d = mujoco.MjData(m)
     for _ in range(200):
         mujoco.mj_step(m, d)
-    return step_profile(m, d, steps)
+    return step_profile(m, d, steps, warmup)
 
 
 def episode_parts(stats: pstats.Stats, total: float) -> list[tuple[str, float]]:
@@ -156,6 +170,7 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--ycb-dir", default=None)
     p.add_argument("--steps", type=int, default=400)
+    p.add_argument("--warmup", type=int, default=50, help="untimed steps from each kept state first")
     p.add_argument("--seed", type=int, default=3, help="dev-suite episode to profile")
     p.add_argument("--agent", choices=("oracle", "imagined"), default="oracle", help="whose episode to profile")
     args = p.parse_args()
@@ -186,9 +201,9 @@ def main() -> None:
             continue
         mujoco.mj_setState(m, d, keeper.states[name], FULL)
         mujoco.mj_forward(m, d)
-        rows.append((f"tidy scene, {name}", step_profile(m, d, args.steps)))
+        rows.append((f"tidy scene, {name}", step_profile(m, d, args.steps, args.warmup)))
     env.close()
-    ref = reference(args.steps)
+    ref = reference(args.steps, args.warmup)
     rows.append(("reference: gymnasium-robotics pick_and_place.xml", ref))
     info = machine()
     lines = [
@@ -196,16 +211,19 @@ def main() -> None:
         "",
         f"Command: `python benchmarks/physics_profile.py {' '.join(sys.argv[1:])}`  ",
         f"Machine: {info['cpu']}, {info['cores']} cores. {describe(versions())}. "
-        f"Per `mj_step`, mean over {args.steps} steps from each kept state; each stage's share of the step in %.",
+        f"Per `mj_step`, mean over {args.steps} steps after {args.warmup} untimed ones from each kept "
+        "state; awake trees: the robot's and those of the objects not asleep (mean over the steps); "
+        "each stage's share of the step in %.",
         "",
-        "| scene | step (us) | speed / reference's | contacts | constraint rows | "
+        "| scene | step (us) | speed / reference's | awake trees | contacts | constraint rows | "
         + " | ".join(s.lower().replace("_", " ") + " %" for s in STAGES)
         + " |",
-        "|---|" + "---|" * (4 + len(STAGES)),
+        "|---|" + "---|" * (5 + len(STAGES)),
     ]
     for label, r in rows:
         lines.append(
-            f"| {label} | {r['wall_us']:.0f} | {ref['wall_us'] / r['wall_us']:.2f} | {r['contacts']:.1f} "
+            f"| {label} | {r['wall_us']:.0f} | {ref['wall_us'] / r['wall_us']:.2f} | {r['awake_trees']:.1f} "
+            f"| {r['contacts']:.1f} "
             f"| {r['constraint_rows']:.0f} | " + " | ".join(f"{r[s]:.0f}" for s in STAGES) + " |"
         )
     parts = episode_parts(pstats.Stats(prof), total)

@@ -56,3 +56,17 @@ def test_speed_scale_slows_down_and_bad_limits_are_rejected():
         time_parameterize(w, V, A, 0.0)
     with pytest.raises(ConfigError, match="positive"):
         time_parameterize(w, V[:3], A)
+
+
+def test_a_minimum_duration_slows_the_same_path_uniformly():
+    w = np.linspace(np.zeros(8), np.full(8, 0.05), 10)
+    fast = time_parameterize(w, V, A, stop_at_waypoints=False)
+    slow = time_parameterize(w, V, A, stop_at_waypoints=False, min_duration=3 * fast.duration)
+    assert slow.duration == pytest.approx(3 * fast.duration)
+    for f in (0.0, 0.2, 0.5, 0.9, 1.0):  # the same place at the same fraction of the time
+        np.testing.assert_allclose(slow.sample(f * slow.duration), fast.sample(f * fast.duration), atol=1e-12)
+    _, v_fast, _ = _rates(fast)
+    _, v_slow, _ = _rates(slow)
+    assert np.abs(v_slow).max() == pytest.approx(np.abs(v_fast).max() / 3, rel=0.02)
+    floor_below = time_parameterize(w, V, A, stop_at_waypoints=False, min_duration=0.5 * fast.duration)
+    assert floor_below.duration == fast.duration  # never sped up

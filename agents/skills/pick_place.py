@@ -61,8 +61,10 @@ class PickPlaceConfig:
         lift: the held object is lifted at least this far before the transit, and higher
             when needed to clear the tallest other object by 3 cm, metres.
         place_drop: the object is released this far above the table, metres.
-        speed / line_speed / carry_speed: fractions of the joint limits for free transits,
-            straight approaches, and transits while holding.
+        speed / carry_speed: fractions of the joint limits for free transits and transits
+            while holding (and the hand's last correction before a place).
+        line_mps: top speed of the grip site along straight approaches, lifts and retreats,
+            m/s; the joints stay within their full limits (the torso's 0.1 m/s among them).
         clearance: distance kept from the table and objects while planning, metres.
         carry_clearance: distance kept between a held object and the world, metres.
         carry_tilt: largest tilt of the gripper from pointing down while holding, radians.
@@ -75,7 +77,7 @@ class PickPlaceConfig:
     lift: float = 0.10
     place_drop: float = 0.004
     speed: float = 1.0
-    line_speed: float = 0.25
+    line_mps: float = 0.05
     carry_speed: float = 0.6
     clearance: float = 0.01
     carry_clearance: float = 0.025
@@ -86,10 +88,12 @@ class PickPlaceConfig:
         checks.choice("grasp", self.grasp, GRASP_MODES)
         if self.max_attempts < 1:
             raise ConfigError(f"max_attempts={self.max_attempts}; must be >= 1")
-        for name in ("speed", "line_speed", "carry_speed"):
+        for name in ("speed", "carry_speed"):
             v = getattr(self, name)
             if not 0 < v <= 1:
                 raise ConfigError(f"{name}={v}; allowed: (0, 1]")
+        if not 0 < self.line_mps <= 1:
+            raise ConfigError(f"line_mps={self.line_mps}; allowed: (0, 1] m/s")
 
 
 class PickPlace:
@@ -233,8 +237,8 @@ class PickPlace:
         ``checked``, only when every waypoint is collision-free."""
         start, _ = self.ik.grip_pose(self.executor.q)
         path, ok = self.ik.line(self.executor.q, end_pos, quat)
+        reached, _ = self.ik.grip_pose(path[-1])
         if not ok:
-            reached, _ = self.ik.grip_pose(path[-1])
             total = float(np.linalg.norm(np.asarray(end_pos) - start))
             if total <= 0 or np.linalg.norm(reached - start) < min_fraction * total or len(path) < 2:
                 report.reason = "no IK solution along a straight approach"
@@ -242,8 +246,9 @@ class PickPlace:
         if checked and not all(self.checker.is_free(q) for q in path[1:] if self._risen(q, start) > _CLEAR_OF_TABLE):
             report.reason = "the straight path is blocked"
             return False
+        slowest = float(np.linalg.norm(reached - start)) / self.config.line_mps
         self.executor.follow(
-            time_parameterize(path, self._vmax, self._amax, self.config.line_speed, stop_at_waypoints=False), 0.005
+            time_parameterize(path, self._vmax, self._amax, stop_at_waypoints=False, min_duration=slowest), 0.005
         )
         return True
 
@@ -381,7 +386,7 @@ class PickPlace:
         corrected = self.poses.replan_place(slot, name, g, target, poses)
         self._check_holding(slot, g, poses)
         if corrected is not None and np.abs(corrected[1] - ex.q).max() > 0.005:
-            if self._transit(corrected[1], cfg.line_speed, report):
+            if self._transit(corrected[1], cfg.carry_speed, report):
                 q_place, q_preplace, place_quat = corrected
             else:
                 report.reason = ""

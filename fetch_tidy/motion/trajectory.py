@@ -99,6 +99,7 @@ def time_parameterize(
     acceleration: npt.ArrayLike,
     speed_scale: float = 1.0,
     stop_at_waypoints: bool = True,
+    min_duration: float = 0.0,
 ) -> Trajectory:
     """Time ``waypoints`` ((n, dof)) within the joint velocity and acceleration limits ((dof,) each).
 
@@ -106,7 +107,8 @@ def time_parameterize(
     planner checked), all joints together. With ``stop_at_waypoints`` the arm stops
     at each waypoint (a sparse planned path); without, it goes through them with one
     speed profile (a dense path such as a straight-line approach). ``speed_scale``
-    in (0, 1] scales both limits down.
+    in (0, 1] scales both limits down. A trajectory shorter than ``min_duration`` seconds is
+    slowed to last that long (the same path and profile, uniformly slower in time).
     """
     w = np.atleast_2d(np.asarray(waypoints, dtype=np.float64))
     if not 0 < speed_scale <= 1:
@@ -121,4 +123,8 @@ def time_parameterize(
         pieces = tuple(_piece(w[k : k + 2], vmax, amax) for k in range(len(w) - 1))
     else:
         pieces = (_piece(w, vmax, amax),)
+    total = sum(p.duration for p in pieces)
+    if 0 < total < min_duration:
+        f = min_duration / total
+        pieces = tuple(_Piece(p.waypoints, p.knots, p.duration * f, p.ramp * f) for p in pieces)
     return Trajectory(w, pieces)
