@@ -2,15 +2,17 @@
 
 Usage: ``python benchmarks/episode_time.py --ycb-dir ../shared/ycb [--episodes 20]``.
 
-Runs ``--episodes`` oracle episodes of the ``dev`` suite with exactly six YCB objects, one
-worker, and writes the median and 90th-percentile wall time, the simulated time per wall
-second and where the wall time went into RESULTS.md. Run it on an idle machine: it measures
+On one core: ``taskset -c 0 python benchmarks/episode_time.py ...`` (the table says how many
+cores the run could use). Runs ``--episodes`` oracle episodes of the ``dev`` suite with
+exactly six YCB objects, one worker, and writes the median and 90th-percentile wall time, the
+simulated time per wall second and where the wall time went into RESULTS.md. Run it on an idle machine: it measures
 time, which depends on load (the outcomes do not).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -22,6 +24,7 @@ from common import machine, mark, measure_section, replace_section  # noqa: E402
 from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, run_benchmark  # noqa: E402
 
 BAR_S = 20.0
+BAR_RATIO = 20.0  # simulated seconds per wall second
 
 
 def main() -> None:
@@ -43,7 +46,8 @@ def main() -> None:
     s = results["summary"]["rates"]["arrangement_success"]
     med = float(np.median(wall))
     machine_line = (
-        f"Machine: {info['cpu']}, {info['cores']} cores, one episode at a time; mujoco "
+        f"Machine: {info['cpu']}, {info['cores']} cores ({len(os.sched_getaffinity(0))} usable by this run), "
+        f"one episode at a time; mujoco "
         f"{info['packages'].get('mujoco')}. {len(eps)} episodes of the `dev` suite with six YCB objects "
         f"(success {s['successes']}/{s['n']})."
     )
@@ -51,7 +55,12 @@ def main() -> None:
     rows = [
         ("episode wall time, median", f"{med:.1f} s {mark(med <= BAR_S)}", f"<= {BAR_S:.0f} s"),
         ("episode wall time, 90th percentile", f"{np.percentile(wall, 90):.1f} s", ""),
-        ("simulated seconds per wall second, median", f"{np.median(sim / wall):.1f}", ""),
+        ("simulated time, median", f"{np.median(sim):.1f} s", ""),
+        (
+            "simulated seconds per wall second, median",
+            f"{np.median(sim / wall):.1f} {mark(np.median(sim / wall) >= BAR_RATIO)}",
+            f">= {BAR_RATIO:.0f}",
+        ),
         ("share of wall time in env steps (physics, control) / planning", shares, ""),
     ]
     command = f"python benchmarks/episode_time.py {' '.join(sys.argv[1:])}"
