@@ -170,8 +170,7 @@ def _markdown(results: dict[str, dict[str, float]], command: str, info: dict) ->
         "## Env speed (FetchTidy-v0, 8 objects)",
         "",
         f"Command: `{command}`  ",
-        f"Machine: {info['cpu']}, {info['cores']} cores, "
-        + ", ".join(f"{k} {v}" for k, v in info["packages"].items()),
+        f"Machine: {info['cpu']}, {info['cores']} cores, " + ", ".join(f"{k} {v}" for k, v in info["packages"].items()),
         "",
         "Timings are the best of repeated runs where noted; on this shared 2-core machine single runs vary",
         "by up to a quarter. The Python-work row (physics stubbed out) is the stable measure of env overhead.",
