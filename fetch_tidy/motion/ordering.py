@@ -98,25 +98,6 @@ def _headings(yaw: float) -> list[float]:
     return out
 
 
-def _frees_one(
-    j: int,
-    covered: Sequence[int],
-    names: Sequence[str],
-    poses: Sequence[Pose2],
-    goals: Sequence[Pose2],
-    clearance: float,
-) -> bool:
-    """True when moving object ``j`` away leaves some other object's goal it covers entirely free."""
-    return any(
-        not any(
-            k not in (i, j) and footprints_overlap(names[i], goals[i], names[k], poses[k], clearance)
-            for k in range(len(names))
-        )
-        for i in covered
-        if i != j
-    )
-
-
 def _farthest_goal(candidates: Sequence[int], goals: Sequence[Pose2]) -> Move:
     """The move of the candidate whose goal is farthest from the robot: the arm then never
     reaches over objects it has just placed."""
@@ -152,10 +133,11 @@ def next_move(
     if free:
         return _farthest_goal(free, goals)
     # A cycle: move one object that stands on a pending goal out of the way.
-    covered = {
-        j: [i for i in pending if footprints_overlap(names[i], goals[i], names[j], poses[j], clearance)]
-        for j in pending
+    on_goal = {
+        i: {k for k in range(n) if footprints_overlap(names[i], goals[i], names[k], poses[k], clearance)}
+        for i in pending
     }
+    covered = {j: [i for i in pending if j in on_goal[i]] for j in pending}
     blockers = [j for j in pending if covered[j]]
     for j in blockers:
         spot = buffer_spot(j, names, poses, goals, table, clearance)
@@ -164,7 +146,7 @@ def next_move(
     # None is clear of every goal. A blocker whose move frees another's goal entirely may go to a
     # spot clear only of that goal (and of the finished objects' goals), on a goal still pending:
     # it moves twice, but the freed object goes to its goal next, so the move makes progress.
-    for j in [j for j in blockers if _frees_one(j, covered[j], names, poses, goals, clearance)]:
+    for j in [j for j in blockers if any(i != j and on_goal[i] <= {i, j} for i in covered[j])]:
         keep = [i for i in range(n) if finished[i] or i in covered[j]]
         spot = buffer_spot(j, names, poses, goals, table, clearance, keep_clear=keep)
         if spot is not None:
