@@ -41,6 +41,7 @@ from fetch_tidy.agents.skills.robot import Robot, SimRobot
 from fetch_tidy.agents.skills.tidy_loop import LoopConfig, run_moves
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.geometry import quat_yaw
+from fetch_tidy.imagine.counters import COUNTERS
 from fetch_tidy.motion.ik import ArmIK
 from fetch_tidy.perception.camera import Camera
 from fetch_tidy.perception.geometric import GeometricEstimator, model_shapes
@@ -69,6 +70,9 @@ class ImaginedConfig:
         initial_poses: ``perceived`` (camera, the default) or ``simulator`` (privileged variant).
         style: the tidy style asked for (``rows``, ``columns``; ``size`` only with ``rule``).
         weights: folder of model weights (None: the shipped ones).
+        counter: how the imaginer counts the table's objects (``components``: connected
+            components split by typical areas, what the closed loop was measured with; ``learned``:
+            the instance stage), see :mod:`fetch_tidy.imagine.counters`.
         camera: the camera it looks through (the models learned the ``top`` camera).
         depth: read the current poses from the camera's depth image (an RGB-D camera, the
             default); False: from the silhouettes of the segmented RGB only.
@@ -88,6 +92,7 @@ class ImaginedConfig:
     initial_poses: str = "perceived"
     style: str = "rows"
     weights: str | None = None
+    counter: str = "components"
     camera: str = "top"
     depth: bool = True
     depth_size: tuple[int, int] = (512, 384)
@@ -102,6 +107,7 @@ class ImaginedConfig:
             ("estimator", self.estimator, ESTIMATORS.names()),
             ("initial_poses", self.initial_poses, INITIAL_POSES),
             ("style", self.style, STYLES.names()),
+            ("counter", self.counter, COUNTERS),
         ):
             checks.choice(label, value, allowed)
         checks.size("depth_size", self.depth_size, MAX_RENDER_SIZE)
@@ -154,7 +160,13 @@ class ImaginedGoalAgent:
         cfg, c = self.config, robot.config
         env = {k: getattr(c, k) for k in ("object_set", "ycb_dir", "cache_dir", "texture_size", "mesh_faces", "table")}
         request = ImaginerRequest(
-            cfg.weights, cfg.style, env, view=cfg.camera, size=cfg.goal_size, max_objects=c.max_objects
+            cfg.weights,
+            cfg.style,
+            env,
+            view=cfg.camera,
+            size=cfg.goal_size,
+            max_objects=c.max_objects,
+            counter=cfg.counter,
         )
         self._imaginer = make_imaginer(cfg.imaginer, request)
         return self._imaginer

@@ -41,6 +41,8 @@ class ImaginerRequest:
         view: camera of the images it is given.
         size: (width, height) of the drawings; None: the size the segmenter learned.
         max_objects: most objects on a table.
+        counter: how objects are counted: ``learned`` (the instance stage) or ``components``
+            (connected components, the baseline); see :mod:`fetch_tidy.imagine.counters`.
     """
 
     weights: str | Path | None = None
@@ -49,13 +51,14 @@ class ImaginerRequest:
     view: str = "top"
     size: tuple[int, int] | None = None
     max_objects: int = 8
+    counter: str = "learned"
 
 
 @dataclass(frozen=True)
 class ImaginerEntry:
     """How to make one imaginer: ``make(request)`` returns an object with ``imagine(rgb)``, ``size``,
-    ``object_area``, ``segment_rgb(rgb)`` and ``close()``; ``styles`` are the tidy styles it can
-    imagine (None: any the env knows)."""
+    ``object_area``, ``counter``, ``can_imagine(style)``, ``segment_rgb(rgb)`` and ``close()``;
+    ``styles`` are the tidy styles it can imagine (None: any the env knows, or what its weights say)."""
 
     make: Callable[[ImaginerRequest], Any]
     styles: tuple[str, ...] | None = None
@@ -76,7 +79,7 @@ def _rule(request: ImaginerRequest) -> Any:
         if key in settings:
             settings[key] = str(settings[key])
     drawer = EnvDrawer({**settings, "control": "joint", "arm_start": "tucked"}, view=request.view)
-    imaginer = RuleImaginer(drawer, request.weights, request.style, request.max_objects)
+    imaginer = RuleImaginer(drawer, request.weights, request.style, request.max_objects, counter=request.counter)
     drawer.size = request.size or imaginer.size
     return imaginer
 
@@ -85,7 +88,7 @@ def _learned(method: str) -> Callable[[ImaginerRequest], Any]:
     def make(request: ImaginerRequest) -> Any:
         from fetch_tidy.imagine.imaginer import GoalImaginer
 
-        return GoalImaginer(method, request.weights, request.style)
+        return GoalImaginer(method, request.weights, request.style, counter=request.counter)
 
     return make
 
@@ -93,7 +96,7 @@ def _learned(method: str) -> Callable[[ImaginerRequest], Any]:
 IMAGINERS: Registry[ImaginerEntry] = Registry("imaginer", group="fetch_tidy.imaginers", check=_check)
 IMAGINERS.register("rule", ImaginerEntry(_rule))
 for _name in ("ours", "no_latent", "pix2pix", "cyclegan"):
-    IMAGINERS.register(_name, ImaginerEntry(_learned(_name), styles=("rows", "columns")))
+    IMAGINERS.register(_name, ImaginerEntry(_learned(_name)))  # its weights file says which styles it learned
 
 
 def make_imaginer(name: str, request: ImaginerRequest) -> Any:

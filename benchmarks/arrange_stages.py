@@ -35,10 +35,11 @@ from tqdm import tqdm
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import machine, replace_section, write_json  # noqa: E402
 
-from fetch_tidy.counting import count_objects  # noqa: E402
 from fetch_tidy.data.dataset import PairDataset  # noqa: E402
-from fetch_tidy.imagine.networks.models import Arranger, mask_places, object_counts, placement_planes  # noqa: E402
+from fetch_tidy.imagine.counters import COUNTERS, ObjectCounter, make_counter  # noqa: E402
+from fetch_tidy.imagine.networks.models import Arranger, placement_planes  # noqa: E402
 from fetch_tidy.imagine.networks.tensors import style_index  # noqa: E402
+from fetch_tidy.imagine.training.arrange import pair_objects  # noqa: E402
 from fetch_tidy.imagine.weights import SHIPPED, load_weights  # noqa: E402
 from fetch_tidy.scene.catalog import NUM_SEG_CLASSES, SEG_FIRST_OBJECT  # noqa: E402
 
@@ -60,7 +61,7 @@ def training_sets(roots: list[str]) -> set[tuple[int, tuple[int, ...]]]:
 
 
 def measure(
-    net: Arranger, roots: list[str], split: str, areas: dict[int, float], seen_sets: set[tuple[int, tuple[int, ...]]]
+    net: Arranger, roots: list[str], split: str, counter: ObjectCounter, seen_sets: set[tuple[int, tuple[int, ...]]]
 ) -> dict[str, Any]:
     errors: list[float] = []
     flags: dict[str, list[bool]] = {"true_places": [], "placer": [], "counted": []}
@@ -69,13 +70,14 @@ def measure(
     for root in roots:
         ds = PairDataset(root, split, views=("top",))
         view = ds.views[0]
-        style = torch.tensor([style_index(ds.tidy_style)])
+        style = torch.tensor([style_index(ds.tidy_style, net.style_names)])
         for i in tqdm(ds.pairs, desc=f"{Path(root).name}", leave=False):
             pair = ds.pair(i)
             classes = pair["classes"]
             seen.append(object_set(int(style), classes) in seen_sets)
             want = Counter((classes[classes >= 0] + SEG_FIRST_OBJECT).tolist())
-            cls, rank, xy = mask_places(pair["instance"][1, view], classes)
+            cls, rank, xy, feats = pair_objects(pair["instance"][:, view], pair["semantic"][0, view], classes)
+            where = torch.from_numpy(feats)
             mask = torch.from_numpy(pair["semantic"][0, view].astype(np.int64))[None]
             h, w = mask.shape[1:]
             img = torch.zeros(len(cls), dtype=torch.long)
@@ -83,12 +85,12 @@ def measure(
             true_xy = torch.tensor(xy, dtype=torch.float32).reshape(-1, 2)
             counts = torch.bincount(cls_t, minlength=NUM_SEG_CLASSES - SEG_FIRST_OBJECT)[None]
             with torch.no_grad():
-                placed = net.placer(img, cls_t, rank_t, counts, style)
+                placed = net.placer(img, cls_t, rank_t, counts, style, where)
                 for key, places in (("true_places", true_xy), ("placer", placed)):
                     logits = net.net(net.inputs(mask, style, placement_planes(img, cls_t, places, 1, h, w)))
-                    flags[key].append(count_objects(logits.argmax(1)[0].numpy(), areas) == want)
-                out = net(mask, style, object_counts(mask, areas)).argmax(1)[0].numpy()
-            flags["counted"].append(count_objects(out, areas) == want)
+                    flags[key].append(counter.count(logits.argmax(1)[0].numpy())[0] == want)
+                out = net(mask, style, counter.centres(mask.numpy())).argmax(1)[0].numpy()
+            flags["counted"].append(counter.count(out)[0] == want)
             scale = torch.tensor([(w - 1) / 2, (h - 1) / 2])
             errors += ((placed - true_xy) * scale).norm(dim=1).tolist()
             seen_objects += [seen[-1]] * len(cls)
@@ -115,17 +117,19 @@ def main() -> None:
     p.add_argument("--split", default="val")
     p.add_argument("--train-data", nargs="+", default=None, help="the arrangers' training data (default --data)")
     p.add_argument("--weights", type=Path, default=SHIPPED)
+    p.add_argument("--counter", default="learned", choices=COUNTERS, help="how objects are counted (default learned)")
     p.add_argument("--out", type=Path, default=Path("benchmarks/results/arrange_stages"))
     args = p.parse_args()
     torch.set_grad_enabled(False)
     _, seg_meta = load_weights(args.weights / "segment.pt", "segmenter")
     areas = {int(k): float(v) for k, v in seg_meta["object_area_px"].items()}
+    counter = make_counter(args.counter, args.weights, areas)
     seen_sets = training_sets(args.train_data or args.data)
     results: dict[str, Any] = {}
     for method, name in (("ours", "arrange.pt"), ("no_latent", "arrange_no_latent.pt")):
         net, _ = load_weights(args.weights / name, "arranger")
         assert isinstance(net, Arranger)
-        results[method] = measure(net, args.data, args.split, areas, seen_sets)
+        results[method] = measure(net, args.data, args.split, counter, seen_sets)
     command = "python " + " ".join(sys.argv)
     write_json(args.out / "results.json", {"command": command, "split": args.split, "summary": results})
     info = machine()
@@ -134,7 +138,8 @@ def main() -> None:
         "",
         f"Command: `{command}`  ",
         f"Machine: {info['cpu']}, {info['cores']} cores. Split `{args.split}` of {', '.join(args.data)}; the "
-        "segmentation is left out (true messy masks). Count consistency: the tidy mask holds exactly the "
+        f"segmentation is left out (true messy masks); objects counted by the {counter.name} counter. "
+        "Count consistency: the tidy mask holds exactly the "
         "table's objects by class and count. Seen / unseen: scenes whose object set (style, classes and "
         f"counts) occurs / does not occur in the training split of {', '.join(args.train_data or args.data)}.",
         "",

@@ -1,4 +1,4 @@
-"""Goal-imagination quality and speed: every method side by side on held-out test scenes, against the bars.
+"""Goal-imagination quality and speed: every method side by side on validation scenes, against the bars.
 
 Usage::
 
@@ -29,6 +29,7 @@ BARS = {"seg_miou": 0.90, "count_consistency": 0.95, "latency_ms": 100.0}
 #: Which evaluated methods each weights file serves, and the measure its card leads with.
 CARD_METHODS = {
     "segment.pt": (("ours",), "seg_miou"),
+    "instances.pt": (("ground_truth",), "count_consistency"),
     "arrange.pt": (("ours",), "tidy_miou"),
     "arrange_no_latent.pt": (("no_latent",), "tidy_miou"),
     "texture.pt": (("ours", "no_latent"), "psnr"),
@@ -72,7 +73,8 @@ def _data_command(root: str) -> str:
     return (
         f"fetch-tidy data generate --out {root} --pairs {g['pairs']} --views {','.join(g['views'])} --size {size} "
         f"--seed {g['seed']} --style {e.get('tidy_style', 'rows')} --objects {e['min_objects']}-{e['max_objects']} "
-        f"--ycb-dir {e.get('ycb_dir')} --workers 2"
+        f"--ycb-dir {e.get('ycb_dir')} --multisets {g.get('multisets', 'all')} --role {g.get('role', 'train')} "
+        "--workers 2"
     )
 
 
@@ -88,6 +90,8 @@ def write_card(path: Path, results: dict[str, Any], command: str) -> Path:
     train = f"fetch-tidy train {meta['stage']} --data {data} --out runs/{path.stem} --steps {meta['steps']}"
     if cfg.get("lambda_latent") == 0:
         train += " --no-latent"
+    if cfg.get("init_from"):
+        train += f" --resume-from {Path(cfg['init_from']).name}  # the weights it started from"
     size = "x".join(map(str, meta.get("size", [])))
     settings = json.dumps({k: v for k, v in cfg.items() if k not in ("steps", "checkpoint_every")})
     lines = [
@@ -102,12 +106,15 @@ def write_card(path: Path, results: dict[str, Any], command: str) -> Path:
         f"- **Size:** {path.stat().st_size / 1e6:.2f} MB (float16); network `{meta['kind']}` "
         f"`{json.dumps(meta['kwargs'])}`.",
         "",
-        "## Metrics (held-out test split: pairs 9, 19, ... of each dataset)",
+        "## Metrics (validation split: pairs 8 and 9 of every ten of each train set)",
+        "",
+        "The numbers on frozen test sets are in `benchmarks/IMAGINE_TEST_LOG.md` (one reading per model).",
         "",
         "| method | style | seg mIoU | tidy mIoU | count consistency | centroid error (px) | PSNR | SSIM |",
         "|---|---|---|---|---|---|---|---|",
     ]
-    for style, summ in [("all", results["summary"]), *results["by_style"].items()]:
+    parts = [(p["style"], p["summary"]) for p in results["by_set"].values()]
+    for style, summ in [("all", results["summary"]), *parts]:
         for m in methods:
             s = summ[m]
             seg = "-" if s["seg_miou"] is None else f"{s['seg_miou']:.3f}"
@@ -158,7 +165,7 @@ def main() -> None:
     write_json(args.out / "machine.json", {"command": command, "machine": info})
     body = "\n".join(
         [
-            "## Goal imagination (top camera, 128x96, held-out test scenes)",
+            "## Goal imagination (top camera, 128x96, validation scenes)",
             "",
             f"Command: `{command}`  ",
             f"Machine: {info['cpu']}, {info['cores']} cores, torch {info['packages']['torch']} on CPU. "

@@ -167,20 +167,31 @@ class FetchTidyEnv(gym.Env):
         for _ in range(20):
             names = self._draw_names(options)
             if self._drop(names):
+                try:  # a style that reads the scene lays out the objects where they settled
+                    goals = tidy_layout(names, cfg.table, cfg.tidy_style, at=self._settled_xy(len(names)))
+                except SceneError:
+                    continue
                 break
         else:
-            raise SceneError("could not settle a messy scene with every object upright on the table in 20 tries")
+            raise SceneError(
+                "could not settle a messy scene with every object upright on the table, and its tidy layout "
+                "within reach, in 20 tries"
+            )
         self.object_names = names
         self._pose_idx = self.scene.slot_qpos[: len(names), None] + np.arange(7)
         self._position_idx = self._pose_idx[:, :3].ravel()
         self._object_classes = np.full(cfg.max_objects, -1, np.int64)
         self._object_classes[: len(names)] = [OBJECT_NAMES.index(n) for n in names]
-        self.goal_poses = tidy_layout(names, cfg.table, cfg.tidy_style)
+        self.goal_poses = goals
         self._desired = np.zeros(3 * cfg.max_objects)
         for i, (x, y, _) in enumerate(self.goal_poses):
             self._desired[3 * i : 3 * i + 3] = (x, y, cfg.table.height)
         self._evaluate()
         return self._obs(), self._info()
+
+    def _settled_xy(self, n: int) -> npt.NDArray[np.float64]:
+        """(x, y) of the first ``n`` slots' objects as they stand."""
+        return np.array([self.data.qpos[a : a + 2] for a in self.scene.slot_qpos[:n]])
 
     def _draw_names(self, options: dict[str, Any]) -> list[str]:
         cfg = self.config

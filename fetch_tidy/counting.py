@@ -73,3 +73,21 @@ def count_objects(
         typical = (areas or {}).get(c.cls)
         out[c.cls] += objects_in(c.area, typical) if typical else 1
     return out
+
+
+def split_blob(comp: npt.NDArray[np.bool_], k: int) -> list[npt.NDArray[np.bool_]]:
+    """A blob's pixels in ``k`` clusters (k-means on pixel positions, seeded: always the same split)."""
+    ys, xs = np.nonzero(comp)
+    if k == 1 or len(xs) < 2 * k:
+        return [comp]
+    pts = np.column_stack([xs, ys]).astype(np.float32)
+    crit = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 50, 0.1)
+    cv2.setRNGSeed(0)  # the same mask always splits the same way
+    _, lab, _ = cv2.kmeans(pts, k, None, crit, 5, cv2.KMEANS_PP_CENTERS)
+    parts = []
+    for j in range(k):
+        m = np.zeros_like(comp)
+        sel = lab.ravel() == j
+        m[ys[sel], xs[sel]] = True
+        parts.append(m)
+    return parts

@@ -81,14 +81,14 @@ def write_official_fixture(
 TINY_SETTINGS = {"object_set": "proxy", "min_objects": 2, "max_objects": 4, "control": "joint", "arm_start": "tucked"}
 
 
-def _tiny_dataset(out: Path, style: str, seed: int) -> Path:
+def _tiny_dataset(out: Path, style: str, seed: int, role: str = "train") -> Path:
     import functools
 
     from fetch_tidy.data.generate import GenerateConfig, generate
     from fetch_tidy.envs import FetchTidyEnv
     from fetch_tidy.scene.tidy import TidyStyle
 
-    cfg = GenerateConfig(pairs=10, views=("top",), size=(48, 32), seed=seed, shard_size=5)
+    cfg = GenerateConfig(pairs=10, views=("top",), size=(48, 32), seed=seed, shard_size=5, role=role)
     kwargs = {**TINY_SETTINGS, "tidy_style": TidyStyle(arrangement=style)}
     generate(
         out, cfg, functools.partial(FetchTidyEnv, **kwargs), {**TINY_SETTINGS, "tidy_style": style}, progress=False

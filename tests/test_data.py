@@ -99,9 +99,8 @@ def test_a_killed_run_resumes_to_the_same_data(dataset, tmp_path):
 
 
 def test_splits_are_disjoint_and_cover_every_pair(dataset):
-    parts = {s: {i for i, _ in PairDataset(dataset, s).items} for s in ("train", "val", "test")}
-    assert not (parts["train"] & parts["val"]) and not (parts["train"] & parts["test"])
-    assert not (parts["val"] & parts["test"])
+    parts = {s: {i for i, _ in PairDataset(dataset, s).items} for s in ("train", "val")}
+    assert not parts["train"] & parts["val"]
     assert set().union(*parts.values()) == set(range(5))
     item = PairDataset(dataset, "train", views=("head",))[0]
     assert item["messy_rgb"].shape == (3, 36, 48) and item["tidy_semantic"].shape == (36, 48)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import torch
 from torch.nn import functional as F
 
+from fetch_tidy.imagine.counters import ComponentCounter
 from fetch_tidy.imagine.networks.pix2pixhd import GlobalGenerator, LocalEnhancer, MultiscaleDiscriminator
 from fetch_tidy.imagine.networks.structure import LatentDiscriminator, StructureTextureEncoder
 from fetch_tidy.imagine.training.losses import feature_matching, latent_loss_d, latent_loss_g, multiscale_gan
@@ -90,14 +91,13 @@ def test_every_inference_network_runs_forward_and_backward():
     rgb = torch.rand(2, 3, 32, 48)
     mask = _masks(7, h=32, w=48).argmax(1)
     style = torch.tensor([0, 1])
-    from fetch_tidy.imagine.networks.models import object_counts
 
     seg = Segmenter(ngf=4)
     arr = Arranger(ngf=4)
     texture = TextureRestorer(ch=16)
     nets = [
         (seg, seg(rgb), (2, C, 32, 48)),
-        (arr, arr(mask, style, object_counts(mask, {})), (2, C, 32, 48)),
+        (arr, arr(mask, style, ComponentCounter().centres(mask.numpy())), (2, C, 32, 48)),
         (texture, texture(mask, rgb), (2, 3, 32, 48)),
     ]
     for arch in ("unet", "resnet"):
@@ -122,27 +122,28 @@ def test_the_arrangement_input_carries_the_style():
     from fetch_tidy.imagine.networks.models import Arranger
 
     torch.manual_seed(0)
-    from fetch_tidy.imagine.networks.models import object_counts
-
-    torch.manual_seed(0)
     arr = Arranger(ngf=4)
     mask = _masks(8, b=1, h=32, w=48).argmax(1)
-    counts = object_counts(mask, {})
-    a, b = arr(mask, torch.tensor([0]), counts), arr(mask, torch.tensor([1]), counts)
+    found = ComponentCounter().centres(mask.numpy())
+    a, b = arr(mask, torch.tensor([0]), found), arr(mask, torch.tensor([1]), found)
     assert not torch.allclose(a, b)
 
 
 def test_objects_are_placed_one_peak_each_on_their_class_plane():
     import numpy as np
 
-    from fetch_tidy.imagine.networks.models import mask_places, object_tokens, placement_planes
+    from fetch_tidy.imagine.networks.models import object_tokens, placement_planes
+    from fetch_tidy.imagine.training.arrange import pair_objects
     from fetch_tidy.scene.catalog import SEG_FIRST_OBJECT
 
     inst = np.zeros((32, 48), np.uint8)
     inst[4:8, 10:14] = SEG_FIRST_OBJECT + 0  # class 2, rank 0, centre (11.5, 5.5)
     inst[20:24, 30:36] = SEG_FIRST_OBJECT + 2  # class 2, rank 1
     inst[10:12, 40:42] = SEG_FIRST_OBJECT + 3  # class 5
-    cls, rank, xy = mask_places(inst, [2, -1, 2, 5])
+    sem = np.zeros_like(inst)
+    sem[inst > 0] = SEG_FIRST_OBJECT + 2
+    cls, rank, xy, feats = pair_objects(np.stack([inst, inst]), sem, [2, -1, 2, 5])
+    assert feats.shape == (3, 6) and feats[:, 5].tolist() == [1.0, 1.0, 1.0]
     assert cls == [2, 2, 5] and rank == [0, 1, 0]
     px = (np.array(xy)[:, 0] + 1) * 47 / 2
     assert np.allclose(px, [11.5, 32.5, 40.5])
@@ -157,21 +158,22 @@ def test_objects_are_placed_one_peak_each_on_their_class_plane():
     assert img.tolist() == [0, 0, 0, 1] and c.tolist() == [2, 2, 5, 0] and r.tolist() == [0, 1, 0, 0]
 
 
-def test_the_arranger_needs_the_counts_and_places_every_counted_object():
+def test_the_arranger_needs_the_found_objects_and_places_every_one():
     import pytest
 
     from fetch_tidy.errors import ConfigError
-    from fetch_tidy.imagine.networks.models import Arranger, object_counts, object_tokens
+    from fetch_tidy.imagine.networks.models import Arranger, object_tokens, scene_tokens
 
     torch.manual_seed(0)
     arr = Arranger(ngf=4)
     mask = _masks(3, h=32, w=48).argmax(1)
     style = torch.tensor([0, 1])
-    with pytest.raises(ConfigError, match="give it their counts"):
+    with pytest.raises(ConfigError, match="found objects"):
         arr(mask, style)
-    counts = object_counts(mask, {})
+    found = ComponentCounter().centres(mask.numpy())
+    counts = scene_tokens(found, mask)[3]
     assert counts.shape == (2, C - 3) and counts.sum() > 0
-    y = arr(mask, style, counts)
+    y = arr(mask, style, found)
     assert y.shape == (2, C, 32, 48)
     y.mean().backward()
     assert all(p.grad is not None for n, p in arr.named_parameters() if not n.startswith("placer")), "generator"
@@ -209,3 +211,34 @@ def test_the_placer_sees_each_scene_as_a_set_of_its_own_objects():
     # No objects, no places.
     none = torch.zeros(1, 10, dtype=torch.long)
     assert placer(*object_tokens(none), none, style[:1]).shape == (0, 2)
+
+
+def test_a_placer_that_reads_the_scene_moves_objects_with_where_they_stand():
+    import pytest
+
+    from fetch_tidy.errors import ConfigError
+    from fetch_tidy.imagine.networks.models import Arranger, scene_tokens
+    from fetch_tidy.scene.catalog import SEG_FIRST_OBJECT, SEG_TABLE
+
+    torch.manual_seed(0)
+    arr = Arranger(ngf=4, reads_scene=True)
+    mask = torch.full((1, 32, 48), SEG_TABLE)
+    mask[0, 4:10, 4:10] = SEG_FIRST_OBJECT + 1
+    moved = torch.full((1, 32, 48), SEG_TABLE)
+    moved[0, 20:26, 36:42] = SEG_FIRST_OBJECT + 1
+    style = torch.tensor([3])
+    place = {}
+    for name, m in (("here", mask), ("there", moved)):
+        found = ComponentCounter().centres(m.numpy())
+        img, cls, rank, counts, where = scene_tokens(found, m)
+        assert where[:, 5].tolist() == [1.0] and where[0, 2] > 0  # present, with its area
+        with pytest.raises(ConfigError, match="instance_features"):
+            arr.placer(img, cls, rank, counts, style)
+        place[name] = arr.placer(img, cls, rank, counts, style, where)
+    torch.testing.assert_close(place["here"], place["there"])  # a fresh placer starts as one that does not read it
+    torch.nn.init.normal_(arr.placer.where.weight)
+    with torch.no_grad():
+        for name, m in (("here", mask), ("there", moved)):
+            img, cls, rank, counts, where = scene_tokens(ComponentCounter().centres(m.numpy()), m)
+            place[name] = arr.placer(img, cls, rank, counts, style, where)
+    assert not torch.allclose(place["here"], place["there"])

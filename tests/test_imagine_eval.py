@@ -8,12 +8,14 @@ from collections import Counter
 import numpy as np
 import pytest
 import torch
+from conftest import _tiny_dataset
 
 from fetch_tidy.counting import count_objects
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.imagine.evaluation.metrics import centroid_errors, confusion, miou, object_areas, psnr, ssim
 from fetch_tidy.imagine.rule_based import RuleImaginer, names_of
 from fetch_tidy.scene.catalog import OBJECT_NAMES, SEG_FIRST_OBJECT, SEG_TABLE
+from fetch_tidy.scene.tidy import ARRANGEMENTS
 
 A, B = SEG_FIRST_OBJECT, SEG_FIRST_OBJECT + 1
 
@@ -68,7 +70,7 @@ def test_the_rule_based_imaginer_draws_the_counted_objects(tmp_path):
         return np.full((32, 48), A, np.uint8), np.zeros((32, 48, 3), np.uint8)
 
     _write_weights(tmp_path, "segment.pt", "segmenter", Segmenter(ngf=4), {"ngf": 4})
-    rule = RuleImaginer(draw, weights=tmp_path, style="columns")
+    rule = RuleImaginer(draw, weights=tmp_path, style="columns", counter="components")
     torch.manual_seed(0)
     goal = rule.imagine(np.zeros((2, 32, 48, 3), np.uint8))
     assert goal.tidy_mask.shape == (2, 32, 48) and goal.tidy_rgb.shape == (2, 32, 48, 3)
@@ -89,9 +91,9 @@ def test_imaginer_input_is_checked(tmp_path):
     from fetch_tidy.imagine.networks.models import Arranger, Segmenter, TextureRestorer
 
     _write_weights(tmp_path, "segment.pt", "segmenter", Segmenter(ngf=4), {"ngf": 4})
-    _write_weights(tmp_path, "arrange.pt", "arranger", Arranger(ngf=4), {"ngf": 4})
+    _write_weights(tmp_path, "arrange.pt", "arranger", Arranger(ngf=4), {"ngf": 4, "style_names": list(ARRANGEMENTS)})
     _write_weights(tmp_path, "texture.pt", "texture", TextureRestorer(ch=16), {"ch": 16})
-    im = GoalImaginer("ours", weights=tmp_path, device="cpu")
+    im = GoalImaginer("ours", weights=tmp_path, device="cpu", counter="components")
     one = im.imagine(np.zeros((32, 48, 3), np.uint8))
     assert one.tidy_mask.shape == (32, 48) and one.tidy_rgb.shape == (32, 48, 3) and one.tidy_rgb.dtype == np.uint8
     big = im.imagine(np.zeros((3, 64, 96, 3), np.uint8))  # same aspect ratio: resized
@@ -116,6 +118,7 @@ def test_evaluate_imagine_command_writes_every_method_and_the_figures(tiny_pairs
     weights = tmp_path / "weights"
     tiny = {
         "segment": {"ngf": 4},
+        "instances": {"ngf": 4},
         "arrange": {"ngf": 4, "ndf": 4},
         "texture": {"ch": 16, "patch": 8},
         "pix2pix": {"ngf": 4},
@@ -134,11 +137,23 @@ def test_evaluate_imagine_command_writes_every_method_and_the_figures(tiny_pairs
     for m, s in res["summary"].items():
         for key in ("seg_miou", "tidy_miou", "count_consistency", "centroid_error_px", "psnr", "ssim", "latency_ms"):
             assert key in s, (m, key)
-    assert set(res["by_style"]) == {"rows", "columns"}
+    assert {p["style"] for p in res["by_set"].values()} == {"rows", "columns"}
     assert res["summary"]["ground_truth"]["tidy_miou"] == 1.0
     assert res["summary"]["pix2pix"]["seg_miou"] is None
-    assert res["summary"]["ours"]["scenes"] == 2  # one test pair in ten, two datasets
+    assert res["summary"]["ours"]["scenes"] == 4  # two val pairs in ten, two datasets
     for fig in ("fig18_rgb.png", "fig19_masks.png"):
         assert (out / fig).stat().st_size > 1000
     assert main([*args, "--imaginers", "ours,magic"]) == 2
     assert main([*args, "--methods", "ours,magic"]) == 2  # the older name of the flag
+    # The final evaluation reads only frozen test sets, once per model, and logs each reading.
+    log = tmp_path / "log.md"
+    final = [*args[:2], "--out", str(tmp_path / "final"), "--weights", str(weights), "--imaginers", "ours,rule"]
+    final += ["--latency-images", "0", "--log", str(log), "--final"]
+    test_set = _tiny_dataset(tmp_path / "test_rows", "rows", 1, role="test")
+    assert main([*final, "--data", *map(str, tiny_pairs)]) == 2  # train sets: refused
+    assert main([*final, "--data", str(test_set)]) == 0
+    text = log.read_text()
+    assert "- key: `" in text and "All test scenes (10)" in text
+    assert main([*final, "--data", str(test_set)]) == 2  # the same weights on the same set: refused
+    assert log.read_text() == text
+    assert main([*args[:2], "--out", str(tmp_path / "val"), "--data", str(test_set), "--weights", str(weights)]) == 2

@@ -160,7 +160,7 @@ def test_a_new_tidy_style_is_one_file_plus_one_registration(tmp_path):
         print(STYLES.names(), goals[:, 1].round(2).tolist(), style_index("front"))
     """)
     out = _python(plugin, code)
-    assert "('rows', 'columns', 'size', 'front') [-0.2, 0.2] 3" in out
+    assert "('rows', 'columns', 'size', 'in_place', 'front') [-0.2, 0.2] 4" in out
     # the shipped networks keep the styles they learned: asking one for the new style is a clear error
     code = "from fetch_tidy.imagine.imaginer import GoalImaginer; GoalImaginer('ours', style='front')"
     env = {**os.environ, "PYTHONPATH": str(plugin)}

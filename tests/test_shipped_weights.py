@@ -37,14 +37,16 @@ def fresh_scenes(ycb_dir, tmp_path_factory):
             "arm_start": "tucked",
         }
         factory = functools.partial(FetchTidyEnv, **settings, tidy_style=TidyStyle(arrangement=style))
-        cfg = GenerateConfig(pairs=10, views=("top",), size=tuple(meta["size"]), seed=900_000 + k, shard_size=10)
+        cfg = GenerateConfig(
+            pairs=10, views=("top",), size=tuple(meta["size"]), seed=900_000 + k, shard_size=10, role="test"
+        )
         generate(root, cfg, factory, {**settings, "tidy_style": style}, progress=False)
         roots.append(root)
     return roots
 
 
 def test_every_shipped_weights_file_loads_and_has_a_card():
-    for name in ("segment", "arrange", "arrange_no_latent", "texture", "pix2pix", "cyclegan"):
+    for name in ("segment", "instances", "arrange", "arrange_no_latent", "texture", "pix2pix", "cyclegan"):
         net, meta = load_weights(SHIPPED / f"{name}.pt")
         assert meta["steps"] > 0 and meta["size"] == [128, 96]
         card = (SHIPPED / f"{name}.md").read_text()
@@ -55,7 +57,14 @@ def test_shipped_weights_reach_their_cards_numbers(fresh_scenes, tmp_path):
     cards = json.loads((SHIPPED / "metrics.json").read_text())
     im = GoalImaginer("ours", device="cpu")
     res = evaluate(
-        fresh_scenes, tmp_path, {"ours": im}, areas=im.object_area, split="all", latency_images=0, progress=False
+        fresh_scenes,
+        tmp_path,
+        {"ours": im},
+        counter=im.counter,
+        areas=im.object_area,
+        final=True,
+        latency_images=0,
+        progress=False,
     )
     got = res["summary"]["ours"]
     assert got["scenes"] == 20

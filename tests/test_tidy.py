@@ -126,3 +126,54 @@ def test_unknown_style_is_rejected():
 
     with pytest.raises(ConfigError, match="rows, columns, size"):
         TidyStyle(arrangement="spiral")
+
+
+def test_in_place_lines_each_class_up_near_where_its_objects_stand():
+    from fetch_tidy.scene.footprint import footprints_overlap
+    from fetch_tidy.scene.tidy import reads_scene
+
+    style = TidyStyle(arrangement="in_place")
+    assert reads_scene("in_place") and not reads_scene("rows")
+    rng = np.random.default_rng(5)
+    far = 0
+    for _ in range(40):
+        names = sample_classes(rng, DEFAULT_OBJECTS, int(rng.integers(4, 9)), TABLE, style)
+        at = sample_drop_poses(rng, names, TABLE)[:, :2]
+        goals = tidy_layout(names, TABLE, style, at=at)
+        assert all(TABLE.reachable(x, y) for x, y, _ in goals)
+        for i in range(len(names)):
+            for j in range(i + 1, len(names)):
+                assert not footprints_overlap(names[i], tuple(goals[i]), names[j], tuple(goals[j]), 0.02)
+        for cls in {object_info(n).class_id for n in names}:
+            k = [i for i, n in enumerate(names) if object_info(n).class_id == cls]
+            assert np.ptp(goals[k, 0]) < 1e-9  # one line across the table
+            far = max(far, float(np.linalg.norm(goals[k, :2].mean(0) - at[k].mean(0))))
+            order = [k[i] for i in np.argsort(-at[k, 1])]
+            assert list(np.argsort(-goals[order, 1])) == list(range(len(k)))  # left to right as they stand
+    assert far < 0.45  # near their objects (the largest shift over 40 tables, made room for others)
+    # The layout moves with the objects; without positions it is laid out around the middle.
+    names = ["005_tomato_soup_can", "005_tomato_soup_can", "009_gelatin_box"]
+    left = tidy_layout(names, TABLE, style, at=[[0.55, 0.3], [0.6, 0.25], [0.7, -0.3]])
+    right = tidy_layout(names, TABLE, style, at=[[0.55, -0.3], [0.6, -0.25], [0.7, 0.3]])
+    assert left[0, 1] > 0.1 and right[0, 1] < -0.1 and left[2, 1] < -0.1 and right[2, 1] > 0.1
+    assert tidy_layout(names, TABLE, style).shape == (3, 3)
+
+
+def test_in_place_goals_follow_the_settled_scene():
+    from fetch_tidy.envs import FetchTidyEnv
+
+    env = FetchTidyEnv(object_set="proxy", tidy_style=TidyStyle(arrangement="in_place"), control="joint")
+    try:
+        env.reset(seed=3)
+        at = np.array([env.data.qpos[a : a + 2] for a in env.scene.slot_qpos[: len(env.object_names)]])
+        np.testing.assert_allclose(env.goal_poses, tidy_layout(env.object_names, TABLE, env.config.tidy_style, at))
+    finally:
+        env.close()
+
+
+def test_the_rule_imaginer_refuses_a_style_that_reads_the_scene(tmp_path):
+    from fetch_tidy.errors import ConfigError
+    from fetch_tidy.imagine.rule_based import RuleImaginer
+
+    with pytest.raises(ConfigError, match="where they stand"):
+        RuleImaginer(lambda names, style: None, weights=tmp_path, style="in_place")

@@ -14,7 +14,9 @@ from fetch_tidy.imagine.weights import load_weights
 #: Tiny widths per stage, so a run takes seconds.
 TINY = {
     "segment": {"ngf": 4},
+    "instances": {"ngf": 4},
     "arrange": {"ngf": 4, "ndf": 4},
+    "place": {"ngf": 4, "place_batch": 16},
     "texture": {"ch": 16, "patch": 8, "n_refs": 2},
     "pix2pix": {"ngf": 4},
     "cyclegan": {"ngf": 4},
@@ -36,6 +38,31 @@ def test_a_short_run_lowers_the_stage_loss(stage, tiny_pairs, tmp_path):
     assert sum(main[-5:]) / 5 < sum(main[:5]) / 5, main
     assert (tmp_path / "run" / "losses.png").stat().st_size > 1000
     assert t.seconds > 0
+
+
+def test_a_run_resumed_from_weights_starts_from_them_and_adapts_to_a_new_style(tiny_pairs, tmp_path):
+    from fetch_tidy.imagine.training.export import export_weights
+    from fetch_tidy.scene.catalog import NUM_SEG_CLASSES
+
+    rows, columns = tiny_pairs
+    _trainer("arrange", [rows], tmp_path / "base", steps=4).train(progress=False)
+    export_weights(tmp_path / "base", tmp_path / "base.pt")
+    base, meta = load_weights(tmp_path / "base.pt", "arranger")
+    assert meta["styles"] == ["rows"]
+    t = _trainer("arrange", [columns], tmp_path / "adapt", steps=30, lr=1e-3, init_from=str(tmp_path / "base.pt"))
+    key = "net.features.1.weight"
+    w0, w1 = base.state_dict()[key], t.G.state_dict()[key]
+    c = NUM_SEG_CLASSES
+    torch.testing.assert_close(w1[:, :c], w0[:, :c])  # the mask inputs as learned
+    torch.testing.assert_close(w1[:, c + 1], w0[:, c])  # columns, never learned: the learned styles' mean
+    torch.testing.assert_close(t.G.placer.cls.weight, base.placer.cls.weight)
+    t.train(progress=False)
+    ce = [r["g_ce"] for r in t.log]
+    assert sum(ce[-5:]) / 5 < sum(ce[:5]) / 5, ce  # the new style's examples lower its loss
+    with pytest.raises(ConfigError, match="not a texture weights file"):
+        _trainer("texture", [rows], tmp_path / "tex", init_from=str(tmp_path / "base.pt"))
+    with pytest.raises(ConfigError, match="no such weights file"):
+        _trainer("arrange", [rows], tmp_path / "none", init_from=str(tmp_path / "missing.pt"))
 
 
 @pytest.mark.parametrize("stage", ["arrange", "texture"])
@@ -85,7 +112,7 @@ def test_exported_weights_rebuild_the_trained_network(tiny_pairs, tmp_path):
 
 
 def test_unknown_stages_and_settings_are_refused():
-    with pytest.raises(ConfigError, match="allowed: segment, arrange"):
+    with pytest.raises(ConfigError, match="allowed: segment, instances, arrange"):
         trainer_class("gan")
     with pytest.raises(ConfigError, match="steps=0; allowed: a whole number >= 1"):
         trainer_class("segment").config_class(steps=0)

@@ -10,6 +10,7 @@ from fetch_tidy.imagine.imaginer import GoalImaginer
 from fetch_tidy.imagine.networks.models import Arranger
 from fetch_tidy.imagine.weights import LEGACY_STYLE_NAMES, SHIPPED, load_weights
 from fetch_tidy.scene.catalog import OBJECT_NAMES
+from fetch_tidy.scene.tidy import ARRANGEMENTS
 
 
 def test_shipped_styled_networks_know_the_styles_they_learned():
@@ -22,9 +23,10 @@ def test_shipped_styled_networks_know_the_styles_they_learned():
 def test_a_network_is_asked_only_for_its_own_styles(tmp_path):
     """A network that learned two styles keeps its input size whatever styles the env gains later."""
     net = Arranger(ngf=8, style_names=("rows", "columns"))
-    assert net.in_channels == Arranger(ngf=8).in_channels - 1
+    assert net.in_channels == Arranger(ngf=8).in_channels - (len(ARRANGEMENTS) - 2)
     payload = torch.load(SHIPPED / "arrange.pt", weights_only=True)
-    payload["kwargs"]["style_names"] = ["rows", "columns", "size", "spiral"]  # one more than it learned
+    learned = list(load_weights(SHIPPED / "arrange.pt", "arranger")[0].style_names)
+    payload["kwargs"]["style_names"] = [*learned, "spiral"]  # one more than it learned
     torch.save(payload, tmp_path / "arrange.pt")
     with pytest.raises(ConfigError, match="does not fit its arranger network"):
         load_weights(tmp_path / "arrange.pt", "arranger")

@@ -35,6 +35,8 @@ def _cmd_data_generate(args: argparse.Namespace) -> int:
         seed=args.seed,
         shard_size=args.shard_size,
         workers=args.workers,
+        role=args.role,
+        multisets=args.multisets,
     )
     env_kwargs: dict[str, Any] = {
         "object_set": args.object_set,
@@ -43,10 +45,12 @@ def _cmd_data_generate(args: argparse.Namespace) -> int:
         "max_objects": args.objects[1],
         "control": "joint",
         "arm_start": "tucked",
-        "tidy_style": TidyStyle(arrangement=args.style),
+        "tidy_style": TidyStyle(arrangement=args.style, gap=args.gap),
     }
     env = FetchTidyEnv(**env_kwargs)  # fails here, with its message, on bad settings
     settings = {**env_kwargs, "tidy_style": args.style, "object_set_used": env.scene.library.describe()}
+    if args.gap != TidyStyle().gap:
+        settings["tidy_gap"] = args.gap
     env.close()
     make_env = functools.partial(FetchTidyEnv, **env_kwargs)
     t0 = time.perf_counter()
@@ -55,7 +59,8 @@ def _cmd_data_generate(args: argparse.Namespace) -> int:
     rate = run["pairs_made"] / max(run["seconds"], 1e-9)
     print(
         f"{cfg.pairs} pairs in {args.out.resolve()} ({run['pairs_made']} made now, {rate:.1f} pairs/s, "
-        f"{time.perf_counter() - t0:.0f} s); views {', '.join(cfg.views)} at {cfg.size[0]}x{cfg.size[1]}"
+        f"{time.perf_counter() - t0:.0f} s); views {', '.join(cfg.views)} at {cfg.size[0]}x{cfg.size[1]}; "
+        f"role {cfg.role}, multisets {cfg.multisets}"
     )
     return 0
 
@@ -70,6 +75,7 @@ def _cmd_data_show(args: argparse.Namespace) -> int:
 
 def add_parsers(sub: Any) -> None:
     """The dataset commands."""
+    from fetch_tidy.data.protocol import MULTISETS, ROLES
     from fetch_tidy.scene.tidy import STYLES
 
     p = sub.add_parser("data", help="the paired messy/tidy scene dataset")
@@ -85,6 +91,25 @@ def add_parsers(sub: Any) -> None:
     g.add_argument("--workers", type=positive_int, default=1, help="parallel worker processes (default 1)")
     g.add_argument(
         "--style", default="rows", choices=STYLES.names(), help="tidy style of the tidy scenes (default rows)"
+    )
+    g.add_argument(
+        "--role",
+        default="train",
+        choices=ROLES,
+        help="train (learned from, chosen on: train and val splits) or test (a frozen set from its own seed "
+        "stream, read only by `evaluate imagine --final`); default train",
+    )
+    g.add_argument(
+        "--multisets",
+        default="all",
+        choices=MULTISETS,
+        help="object multisets: all, seen (never one held out of training) or unseen (only held-out ones); default all",
+    )
+    g.add_argument(
+        "--gap",
+        type=float,
+        default=0.03,
+        help="metres between neighbours of one class in the tidy scenes (default 0.03; 0 makes them touch)",
     )
     g.add_argument("--shard-size", type=positive_int, default=50, help="pairs per shard file (default 50)")
     g.set_defaults(func=_cmd_data_generate)

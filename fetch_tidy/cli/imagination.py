@@ -31,6 +31,12 @@ def _cmd_train(args: argparse.Namespace) -> int:
     fields = {f.name for f in dataclasses.fields(cls.config_class)}
     overrides = {k: getattr(args, k) for k in ("steps", "batch", "lr", "view", "seed", "checkpoint_every")}
     overrides = {k: v for k, v in overrides.items() if v is not None}
+    if args.resume_from is not None:
+        from fetch_tidy.imagine.weights import SHIPPED
+
+        shipped = SHIPPED / ("arrange.pt" if args.stage == "place" else f"{args.stage}.pt")  # place: the arranger's
+        path = shipped if str(args.resume_from) == "shipped" else args.resume_from
+        overrides["init_from"] = str(Path(path).resolve())
     if args.no_latent:
         if "lambda_latent" not in fields:
             raise ConfigError(f"--no-latent is an option of the arrange stage, not of {args.stage}")
@@ -59,7 +65,6 @@ def _cmd_imagine(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from fetch_tidy.agents.imaginers import ImaginerRequest, make_imaginer
-    from fetch_tidy.counting import count_objects
     from fetch_tidy.data.sheet import colorize
     from fetch_tidy.envs import FetchTidyEnv
     from fetch_tidy.imagine.rule_based import names_of
@@ -99,7 +104,7 @@ def _cmd_imagine(args: argparse.Namespace) -> int:
     strip = np.concatenate([rgb, colorize(goal.semantic_mask), colorize(goal.tidy_mask), goal.tidy_rgb], axis=1)
     strip = cv2.resize(strip, (strip.shape[1] * 3, strip.shape[0] * 3), interpolation=cv2.INTER_NEAREST)
     write_image(args.out, strip)
-    imagined = Counter(names_of(count_objects(goal.tidy_mask, imaginer.object_area), 99))
+    imagined = Counter(names_of(imaginer.counter.count(goal.tidy_mask)[0], 99))
     print(f"on the table: {', '.join(f'{n} x{k}' for n, k in sorted(truth.items()))}")
     listed = ", ".join(f"{n} x{k}" for n, k in sorted(imagined.items()))
     print(f"imagined ({args.imaginer}, {args.style}, {ms:.0f} ms): {listed}")
@@ -125,24 +130,36 @@ def _cmd_evaluate_imagine(args: argparse.Namespace) -> int:
     unknown = [m for m in names if m not in IMAGINERS.names()]
     if unknown or not names:
         raise ConfigError(f"--imaginers {args.imaginers!r}; allowed: {', '.join(IMAGINERS.names())}")
-    manifest = read_manifest(args.data[0])
-    env = {k: v for k, v in manifest["env"].items() if k in ("object_set", "ycb_dir", "min_objects", "max_objects")}
+    manifests = [read_manifest(d) for d in args.data]
+    manifest = manifests[0]
+    env = {k: v for k, v in manifest["env"].items() if k in ("object_set", "ycb_dir")}
+    # The rule imaginer's drawing holds as many objects as the fullest set's tables.
+    env["min_objects"] = min(int(m["env"].get("min_objects", 1)) for m in manifests)
+    env["max_objects"] = max(int(m["env"].get("max_objects", 8)) for m in manifests)
     if args.ycb_dir is not None:
         env["ycb_dir"] = str(args.ycb_dir)
     w, h = manifest["generation"]["size"]
     request = ImaginerRequest(
-        args.weights, env=env, view=args.view, size=(int(w), int(h)), max_objects=int(env.get("max_objects", 8))
+        args.weights,
+        env=env,
+        view=args.view,
+        size=(int(w), int(h)),
+        max_objects=int(env.get("max_objects", 8)),
+        counter=args.counter,
     )
-    imaginers = {m: make_imaginer(m, request) for m in names}
     command = "fetch-tidy " + " ".join(sys.argv[1:])
-    areas = next(iter(imaginers.values())).object_area
+    reading = _final_reading(args, names) if args.final else None
+    imaginers = {m: make_imaginer(m, request) for m in names}
+    first = next(iter(imaginers.values()))
     try:
         results = evaluate(
             args.data,
             args.out,
             imaginers,
-            areas=areas,
+            counter=first.counter,
+            areas=first.object_area,
             view=args.view,
+            final=args.final,
             limit=args.limit,
             latency_images=args.latency_images,
             command=command,
@@ -150,15 +167,46 @@ def _cmd_evaluate_imagine(args: argparse.Namespace) -> int:
     finally:
         for imaginer in imaginers.values():
             imaginer.close()
-    print((args.out / "results.md").read_text())
+    table = (args.out / "results.md").read_text()
+    print(table)
     n = next(iter(results["summary"].values()))["scenes"]
-    print(f"{n} test scenes; wrote {args.out.resolve()}/results.json, results.md, fig18_rgb.png, fig19_masks.png")
+    what = "test" if args.final else "validation"
+    print(f"{n} {what} scenes; wrote {args.out.resolve()}/results.json, results.md, fig18_rgb.png, fig19_masks.png")
+    if reading is not None:
+        from fetch_tidy.imagine.evaluation.test_set import log_reading
+
+        key, weights, sets = reading
+        path = log_reading(args.log, key, command, weights, sets, table, results["versions"])
+        print(f"logged this final evaluation in {path.resolve()} (key {key})")
     return 0
+
+
+def _final_reading(args: argparse.Namespace, names: list[str]) -> tuple[str, dict[str, str], dict[str, str]]:
+    """(key, weights digests, test-set digests) of a final evaluation, refused if the log holds it already."""
+    from fetch_tidy.imagine.evaluation.test_set import (
+        FrozenTestSet,
+        check_unread,
+        reading_key,
+        set_digest,
+        weights_digests,
+    )
+    from fetch_tidy.imagine.weights import SHIPPED
+
+    if args.limit is not None:
+        raise ConfigError("--final measures every pair of each test set; leave out --limit")
+    for root in args.data:
+        FrozenTestSet(root)  # a train set is refused here, before any model is built
+    weights = weights_digests(args.weights or SHIPPED)
+    sets = {str(r): set_digest(r) for r in args.data}
+    key = reading_key(weights, list(sets.values()), names)
+    check_unread(args.log, key)
+    return key, weights, sets
 
 
 def add_parsers(sub: Any) -> None:
     """The goal-imagination commands."""
     from fetch_tidy.agents.imaginers import IMAGINERS
+    from fetch_tidy.imagine.counters import COUNTERS
 
     p = sub.add_parser("train", help="train a goal-imagination stage or baseline (resumes from --out's checkpoint)")
     tsub = p.add_subparsers(dest="stage", required=True)
@@ -177,6 +225,13 @@ def add_parsers(sub: Any) -> None:
         t.add_argument(
             "--no-latent", action="store_true", help="arrange only: the ablation without the structural loss"
         )
+        t.add_argument(
+            "--resume-from",
+            type=Path,
+            default=None,
+            help="a weights file to start from (fine-tuning, e.g. on a new tidy style: its style inputs are "
+            "added); 'shipped' for the shipped one of this stage",
+        )
         t.set_defaults(func=_cmd_train)
 
     p = sub.add_parser("imagine", help="imagine the tidy goal of a fresh messy scene (top camera) and write a PNG")
@@ -194,7 +249,7 @@ def add_parsers(sub: Any) -> None:
     p.add_argument("--out", type=out_file(".pt"), required=True, help="weights file to write, e.g. weights/arrange.pt")
     p.set_defaults(func=_cmd_export)
 
-    p = sub.add_parser("evaluate", help="measure goal imagination on a dataset's test split")
+    p = sub.add_parser("evaluate", help="measure goal imagination on val splits, or (--final) frozen test sets")
     esub = p.add_subparsers(dest="what", required=True)
     e = esub.add_parser("imagine", help="every method side by side: masks, counts, centroids, PSNR/SSIM, latency")
     e.add_argument("--data", type=Path, nargs="+", required=True, help="dataset folder(s), one per tidy style")
@@ -207,7 +262,26 @@ def add_parsers(sub: Any) -> None:
         help="comma-separated (default: all)",
     )
     e.add_argument("--view", default="top", help="camera (default top, what the models learned)")
-    e.add_argument("--limit", type=positive_int, default=None, help="test pairs per dataset (default: all)")
+    e.add_argument(
+        "--counter",
+        default="learned",
+        choices=COUNTERS,
+        help="how objects are counted, by the imaginers and in the count consistency: learned (the instance "
+        "stage) or components (connected components, the baseline, also reported beside); default learned",
+    )
+    e.add_argument("--limit", type=positive_int, default=None, help="pairs per dataset (default: all)")
+    e.add_argument(
+        "--final",
+        action="store_true",
+        help="measure on frozen test sets (data generate --role test), once per model, and log it; "
+        "without it, the val split of train sets",
+    )
+    e.add_argument(
+        "--log",
+        type=Path,
+        default=Path("benchmarks/IMAGINE_TEST_LOG.md"),
+        help="log of final evaluations (default benchmarks/IMAGINE_TEST_LOG.md)",
+    )
     e.add_argument("--latency-images", type=int, default=20, help="images timed one by one per method (default 20)")
     e.add_argument(
         "--ycb-dir", type=Path, default=None, help="YCB folder for the rule-based drawer (default: the dataset's)"

@@ -1,4 +1,9 @@
-"""A PyTorch ``Dataset`` over a paired messy/tidy dataset folder, with splits by scene."""
+"""A PyTorch ``Dataset`` over a paired messy/tidy dataset folder, with splits by scene.
+
+A ``train`` set serves its ``train`` and ``val`` splits (and ``all``); a frozen ``test`` set
+(:mod:`fetch_tidy.data.protocol`) is refused here: only the final evaluation's reader,
+:class:`fetch_tidy.imagine.evaluation.test_set.FrozenTestSet`, opens one.
+"""
 
 from __future__ import annotations
 
@@ -10,19 +15,17 @@ import torch
 from torch.utils.data import Dataset
 
 from fetch_tidy import checks
+from fetch_tidy.data.protocol import split_of
 from fetch_tidy.data.shards import read_manifest, read_shard
 from fetch_tidy.errors import ConfigError
 
-SPLITS = ("train", "val", "test", "all")
+#: Splits of a ``train`` set.
+SPLITS = ("train", "val", "all")
 
 
-def split_of(index: int) -> str:
-    """Split of pair ``index``: pairs 8 and 9 of every ten are val and test, the rest train.
-
-    Splits are by scene: a pair (its messy scene and its tidy twin) is in exactly one split.
-    """
-    r = index % 10
-    return "val" if r == 8 else "test" if r == 9 else "train"
+def role_of(manifest: dict[str, Any]) -> str:
+    """A dataset's role (:data:`fetch_tidy.data.protocol.ROLES`) from its manifest."""
+    return str(manifest["generation"].get("role", "train"))
 
 
 class PairDataset(Dataset):
@@ -35,14 +38,34 @@ class PairDataset(Dataset):
 
     Args:
         root: dataset folder.
-        split: ``train``, ``val``, ``test`` or ``all``.
+        split: ``train``, ``val`` or ``all``.
         views: view names to serve (default: all of the dataset's).
+
+    Raises:
+        ConfigError: ``root`` is a frozen test set, or ``split`` is ``test`` (a test set is a
+            dataset of its own, made with ``--role test``).
     """
 
+    #: Whether this reader opens frozen test sets (only the final evaluation's reader does).
+    reads_test_sets = False
+
     def __init__(self, root: str | Path, split: str = "train", views: tuple[str, ...] | None = None) -> None:
-        checks.choice("split", split, SPLITS)
+        if split == "test" and not self.reads_test_sets:
+            raise ConfigError(
+                "split 'test': a dataset's test scenes are a set of their own (fetch-tidy data generate --role "
+                "test), read only by `fetch-tidy evaluate imagine --final`; choose train, val or all"
+            )
         self.root = Path(root)
         self.manifest = read_manifest(self.root)
+        self.role = role_of(self.manifest)
+        if self.role == "test" and not self.reads_test_sets:
+            raise ConfigError(
+                f"{root} is a frozen test set: training and model selection never read it; measure on the val "
+                "split of a train set, and on this set only with `fetch-tidy evaluate imagine --final`"
+            )
+        if self.role == "test":
+            split = "all"
+        checks.choice("split", split, SPLITS)
         gen = self.manifest["generation"]
         if not self.manifest.get("complete"):
             raise ConfigError(f"{root} is incomplete; rerun the same `fetch-tidy data generate` command to finish it")

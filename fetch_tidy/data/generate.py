@@ -3,7 +3,10 @@
 The generator gets an env factory from its caller (the command line passes one that builds
 ``FetchTidy-v0``), so this library module does not depend on the env package. Pair ``i``
 of a run with seed ``S`` is drawn from seed ``(S, i)`` alone: shards can be made in any
-order, by any worker, and a resumed run makes the same data as an uninterrupted one.
+order, by any worker, and a resumed run makes the same data as an uninterrupted one. A set's
+role and the object multisets it may hold (:mod:`fetch_tidy.data.protocol`) choose the seed
+stream and which draws it keeps: a draw whose multiset the set may not hold is drawn again from
+``(S, i, k)``, ``k = 1, 2, ...``.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ from tqdm import tqdm
 
 from fetch_tidy import checks
 from fetch_tidy import constants as C
+from fetch_tidy.data.protocol import MAX_DRAWS, MULTISETS, ROLES, admits, pair_seed
 from fetch_tidy.data.shards import FORMAT_VERSION, intact_shard, read_manifest, shard_path, write_manifest, write_shard
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.rendering import camera_extrinsics, camera_intrinsics
@@ -48,6 +52,9 @@ class GenerateConfig:
         seed: base seed; pair ``i`` comes from ``(seed, i)``.
         shard_size: pairs per shard file.
         workers: parallel worker processes.
+        role: ``train`` (learned from, chosen on) or ``test`` (frozen; its own seed stream).
+        multisets: object multisets the set holds: ``all``, ``seen`` (never a held-out one: what a
+            training set of the protocol holds) or ``unseen`` (only held-out ones).
     """
 
     pairs: int
@@ -56,6 +63,8 @@ class GenerateConfig:
     seed: int = 0
     shard_size: int = 50
     workers: int = 1
+    role: str = "train"
+    multisets: str = "all"
 
     def __post_init__(self) -> None:
         if self.pairs < 1:
@@ -68,15 +77,17 @@ class GenerateConfig:
             raise ConfigError(f"size={self.size}; need (width, height) from 8 to 1920")
         if self.shard_size < 1 or self.workers < 1:
             raise ConfigError("shard_size and workers must be >= 1")
+        checks.choice("role", self.role, ROLES)
+        checks.choice("multisets", self.multisets, MULTISETS)
 
     @property
     def n_shards(self) -> int:
         """Number of shard files."""
         return -(-self.pairs // self.shard_size)
 
-    def pair_seed(self, index: int) -> int:
-        """Env seed of pair ``index``."""
-        return int(np.random.SeedSequence([self.seed, index]).generate_state(1)[0])
+    def pair_seed(self, index: int, draw: int = 0) -> int:
+        """Env seed of draw ``draw`` of pair ``index`` (:func:`fetch_tidy.data.protocol.pair_seed`)."""
+        return pair_seed(self.seed, index, self.role, draw)
 
 
 def _render_scene(env: Any, views: Sequence[str], size: tuple[int, int]) -> dict[str, np.ndarray]:
@@ -113,7 +124,16 @@ def _pose_matrix(pose: np.ndarray) -> np.ndarray:
 
 def make_pair(env: Any, cfg: GenerateConfig, index: int) -> dict[str, np.ndarray]:
     """Pair ``index``: the messy scene of its seed and the same objects placed by the tidy rule, rendered."""
-    env.reset(seed=cfg.pair_seed(index))
+    for draw in range(MAX_DRAWS):
+        seed = cfg.pair_seed(index, draw)
+        env.reset(seed=seed)
+        if admits(cfg.multisets, env.object_names):
+            break
+    else:
+        raise ConfigError(
+            f"pair {index}: no object multiset in {MAX_DRAWS} draws is one a {cfg.multisets!r} set may hold with "
+            "these objects and counts; widen --objects or the object set"
+        )
     messy = _render_scene(env, cfg.views, cfg.size)
     env.arrange(env.goal_poses)
     tidy = _render_scene(env, cfg.views, cfg.size)
@@ -135,7 +155,7 @@ def make_pair(env: Any, cfg: GenerateConfig, index: int) -> dict[str, np.ndarray
         n_objects=np.array(n),
         intrinsics=messy["intrinsics"],
         pair_index=np.array(index),
-        seed=np.array(cfg.pair_seed(index), dtype=np.int64),
+        seed=np.array(seed, dtype=np.int64),
     )
     return pair
 

@@ -24,7 +24,7 @@ import numpy.typing as npt
 import torch
 
 from fetch_tidy.errors import ConfigError
-from fetch_tidy.imagine.networks.models import object_counts
+from fetch_tidy.imagine.counters import ObjectCounter, make_counter
 from fetch_tidy.imagine.networks.tensors import style_index
 from fetch_tidy.imagine.weights import SHIPPED, load_weights
 
@@ -79,17 +79,23 @@ def as_batch(rgb: npt.ArrayLike, size: tuple[int, int]) -> tuple[npt.NDArray[np.
 
 class SegmentingImaginer:
     """What every imaginer here shares: the segmenter of a weights folder (with the image size it
-    learned and the typical object areas counting uses), a default style, a device, and turning
-    the user's images into a batch tensor and the result back.
+    learned and the typical object areas), the object counter, a default style, a device, and
+    turning the user's images into a batch tensor and the result back.
 
     Args:
         weights: folder of weights files (default: the shipped ones).
         style: default tidy style.
         device: torch device (default: a GPU when present, else the CPU).
+        counter: how objects are counted (:data:`~fetch_tidy.imagine.counters.COUNTERS`):
+            ``learned``, the instance stage (``instances.pt``), or ``components``.
     """
 
     def __init__(
-        self, weights: str | Path | None = None, style: str = "rows", device: str | torch.device | None = None
+        self,
+        weights: str | Path | None = None,
+        style: str = "rows",
+        device: str | torch.device | None = None,
+        counter: str = "learned",
     ) -> None:
         style_index(style)
         self.style = style
@@ -98,9 +104,14 @@ class SegmentingImaginer:
         self.segmenter, meta = load_weights(self.root / "segment.pt", "segmenter", self.device)
         self.size: tuple[int, int] = tuple(meta.get("size", (128, 96)))
         self.object_area: dict[int, float] = dict(meta.get("object_area_px") or {})
+        self.counter: ObjectCounter = make_counter(counter, self.root, self.object_area)
 
     def close(self) -> None:
         """Free what the imaginer holds beyond its networks (nothing here; the rule imaginer's drawing)."""
+
+    def can_imagine(self, style: str) -> bool:
+        """Whether this imaginer can imagine tidy style ``style``."""
+        raise NotImplementedError
 
     def segment(self, rgb: torch.Tensor) -> torch.Tensor:
         """(B, 3, H, W) [0, 1] images -> (B, H, W) class ids."""
@@ -135,6 +146,7 @@ class GoalImaginer(SegmentingImaginer):
         style: default tidy style (``rows``, ``columns`` or ``size``; the shipped models learned
             ``rows`` and ``columns``).
         device: torch device (default: a GPU when present, else the CPU).
+        counter: how the input's objects are counted (see :class:`SegmentingImaginer`).
     """
 
     def __init__(
@@ -143,10 +155,11 @@ class GoalImaginer(SegmentingImaginer):
         weights: str | Path | None = None,
         style: str = "rows",
         device: str | torch.device | None = None,
+        counter: str = "learned",
     ) -> None:
         if method not in METHODS:
             raise ConfigError(f"method {method!r}; allowed: {', '.join(METHODS)} (the rule-based one is RuleImaginer)")
-        super().__init__(weights, style, device)
+        super().__init__(weights, style, device, counter)
         self.method = method
         root = self.root
         files = METHODS[method]
@@ -161,6 +174,9 @@ class GoalImaginer(SegmentingImaginer):
         self.styles: tuple[str, ...] = tuple(styled.style_names)
         style_index(style, self.styles)
 
+    def can_imagine(self, style: str) -> bool:
+        return style in self.styles
+
     @torch.no_grad()
     def imagine(self, rgb: npt.ArrayLike, style: str | None = None) -> ImaginedGoal:
         """Imagine the tidy goal of one image (H, W, 3) or a batch (B, H, W, 3), uint8 RGB."""
@@ -169,7 +185,7 @@ class GoalImaginer(SegmentingImaginer):
         sty = torch.full((len(batch),), index, dtype=torch.long, device=self.device)
         seg = self.segment(x)
         if self.method in ("ours", "no_latent"):
-            tidy_mask = self.arranger(seg, sty, object_counts(seg, self.object_area)).argmax(1)
+            tidy_mask = self.arranger(seg, sty, self.counter.centres(seg.cpu().numpy())).argmax(1)
             tidy_rgb = self.texture(tidy_mask, x)
         else:
             tidy_rgb = self.translator(x, sty)

@@ -1,9 +1,9 @@
 """The rule-based imaginer: segment, count objects per class, apply the tidy rule, draw the result.
 
 It shows what learning adds and where it loses: with a correct count it gives the tidy rule's
-scene exactly, and it cannot imagine any arrangement but the rule's. Counting is the
-segmentation's connected components per class (:func:`~fetch_tidy.counting.count_objects`):
-two touching objects of one class count as one. Drawing is done by a ``draw`` callable, e.g. a
+scene exactly, and it cannot imagine any arrangement but the rule's. Counting is the imaginer's
+counter (:mod:`fetch_tidy.imagine.counters`: the learned instance stage, or connected components
+as the baseline). Drawing is done by a ``draw`` callable, e.g. a
 renderer of the scene with those objects at their tidy spots (the command line uses the env's).
 """
 
@@ -16,9 +16,10 @@ import numpy as np
 import numpy.typing as npt
 import torch
 
-from fetch_tidy.counting import count_objects
+from fetch_tidy.errors import ConfigError
 from fetch_tidy.imagine.imaginer import ImaginedGoal, SegmentingImaginer
 from fetch_tidy.scene.catalog import OBJECT_NAMES, SEG_FIRST_OBJECT
+from fetch_tidy.scene.tidy import STYLES, reads_scene
 
 #: draw(object names, tidy style) -> (semantic mask (H, W) uint8, RGB (H, W, 3) uint8) of the tidy scene.
 Drawer = Callable[[list[str], str], tuple[npt.NDArray[np.uint8], npt.NDArray[np.uint8]]]
@@ -38,6 +39,8 @@ class RuleImaginer(SegmentingImaginer):
         weights: folder holding ``segment.pt`` (default: the shipped weights).
         style: default tidy style.
         max_objects: most objects a scene can hold (extra counted objects are dropped).
+        device: torch device (default: a GPU when present, else the CPU).
+        counter: how objects are counted (see :class:`~fetch_tidy.imagine.imaginer.SegmentingImaginer`).
     """
 
     method = "rule"
@@ -49,8 +52,10 @@ class RuleImaginer(SegmentingImaginer):
         style: str = "rows",
         max_objects: int = 8,
         device: str | torch.device | None = None,
+        counter: str = "learned",
     ) -> None:
-        super().__init__(weights, style, device)
+        _no_scene_style(style)
+        super().__init__(weights, style, device, counter)
         self.draw = draw
         self.max_objects = max_objects
 
@@ -60,15 +65,19 @@ class RuleImaginer(SegmentingImaginer):
         if close is not None:
             close()
 
+    def can_imagine(self, style: str) -> bool:
+        return style in STYLES.names() and not reads_scene(style)
+
     @torch.no_grad()
     def imagine(self, rgb: npt.ArrayLike, style: str | None = None) -> ImaginedGoal:
         """Imagine the tidy goal of one image or a batch (see :meth:`GoalImaginer.imagine`)."""
+        _no_scene_style(style or self.style)
         batch, x, single = self._inputs(rgb)
         seg = self.segment(x).to(torch.uint8).cpu().numpy()
         masks: list[npt.NDArray[np.uint8]] = []
         rgbs: list[npt.NDArray[np.uint8]] = []
-        for s in seg:
-            names = names_of(count_objects(s, self.object_area), self.max_objects)
+        for s, counted in zip(seg, self.counter.count(seg), strict=True):
+            names = names_of(counted, self.max_objects)
             if names:
                 m, im = self.draw(names, style or self.style)
             else:  # nothing recognised: the table stays as it is
@@ -77,4 +86,14 @@ class RuleImaginer(SegmentingImaginer):
             rgbs.append(im)
         return self._result(
             ImaginedGoal(seg, np.stack(masks).astype(np.uint8), np.stack(rgbs).astype(np.uint8)), single
+        )
+
+
+def _no_scene_style(style: str) -> None:
+    """The rule imaginer counts objects, not where they stand: a style that reads the scene is refused."""
+    if style in STYLES.names() and reads_scene(style):
+        styles = ", ".join(n for n in STYLES.names() if not reads_scene(n))
+        raise ConfigError(
+            f"tidy style={style!r} lays objects out by where they stand, which the rule imaginer does not read "
+            f"(it counts them); it draws {styles}"
         )

@@ -23,7 +23,7 @@ import numpy.typing as npt
 from scipy.optimize import minimize
 from scipy.spatial import ConvexHull
 
-from fetch_tidy.counting import components, objects_in
+from fetch_tidy.counting import components, objects_in, split_blob
 from fetch_tidy.perception.camera import View
 from fetch_tidy.scene.builder import Scene
 from fetch_tidy.scene.catalog import OBJECT_NAMES, SEG_FIRST_OBJECT, object_info
@@ -265,21 +265,3 @@ def _soft_iou(coverage: Array, target: npt.NDArray[np.bool_], seen: npt.NDArray[
 def _simplex(x: Array) -> Array:
     steps = np.diag([0.01, 0.01, 0.15])
     return np.vstack([x, x + steps])
-
-
-def split_blob(comp: npt.NDArray[np.bool_], k: int) -> list[npt.NDArray[np.bool_]]:
-    """A blob's pixels in ``k`` clusters (k-means on pixel positions, seeded: always the same split)."""
-    ys, xs = np.nonzero(comp)
-    if k == 1 or len(xs) < 2 * k:
-        return [comp]
-    pts = np.column_stack([xs, ys]).astype(np.float32)
-    crit = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 50, 0.1)
-    cv2.setRNGSeed(0)  # the same mask always splits the same way
-    _, lab, _ = cv2.kmeans(pts, k, None, crit, 5, cv2.KMEANS_PP_CENTERS)
-    parts = []
-    for j in range(k):
-        m = np.zeros_like(comp)
-        sel = lab.ravel() == j
-        m[ys[sel], xs[sel]] = True
-        parts.append(m)
-    return parts

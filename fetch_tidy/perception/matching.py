@@ -23,7 +23,8 @@ import numpy as np
 import numpy.typing as npt
 
 from fetch_tidy.assignment import match_within_classes
-from fetch_tidy.perception.geometric import Blob, GeometricEstimator, ObjectEstimate, split_blob, with_counts
+from fetch_tidy.counting import split_blob
+from fetch_tidy.perception.geometric import Blob, GeometricEstimator, ObjectEstimate, with_counts
 from fetch_tidy.scene.catalog import object_info
 from fetch_tidy.scene.footprint import footprints_overlap
 from fetch_tidy.scene.table import Table

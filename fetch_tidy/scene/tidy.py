@@ -12,16 +12,22 @@ reachable band.
 
 The other styles (``TidyStyle.arrangement``): ``columns``, the same class groups in lines
 running front to back (along x), side by side from left to right; ``size``, every object in
-rows as above but sorted by footprint, largest first, whatever its class.
+rows as above but sorted by footprint, largest first, whatever its class; ``in_place``, each
+class's group as one straight line across the table (along y) centred as near as there is room
+to where its objects stand now, its objects in the left-to-right order they stand in (the
+shortest carries): the one built-in style whose layout depends on where the objects are.
 
 Styles are a registry (:data:`STYLES`): a style is a function ``(names, table, style) -> (n, 3)``
 goals, registered by name here or from another package under the entry-point group
-``fetch_tidy.styles``. The learned imaginers' weights files store the styles they were trained
-with, so a new style never breaks a shipped file.
+``fetch_tidy.styles``. A style whose layout depends on where the objects stand takes a keyword
+``at`` too: their current (x, y), (n, 2), or None where the layout is only checked to fit (the
+scene sampler); :func:`reads_scene` tells such styles apart. The learned imaginers' weights files store the styles
+they were trained with, so a new style never breaks a shipped file.
 """
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -36,10 +42,15 @@ from fetch_tidy.scene.catalog import object_info
 from fetch_tidy.scene.table import Table
 
 #: The built-in tidy styles, by name (every style, plugins included: :data:`STYLES`).
-ARRANGEMENTS = ("rows", "columns", "size")
+ARRANGEMENTS = ("rows", "columns", "size", "in_place")
 
-#: A tidy style's layout: goal (x, y, yaw) of each object of ``names`` on ``table``, in their order.
-Layout = Callable[[Sequence[str], Table, "TidyStyle"], npt.NDArray[np.float64]]
+#: Where a scene's objects stand now, (n, 2) x and y (or None where a layout is only checked to fit).
+Positions = npt.NDArray[np.float64] | None
+#: A tidy style's layout: goal (x, y, yaw) of each object of ``names`` on ``table``, in their order
+#: (a style that reads the scene also takes ``at=``: :data:`Positions`).
+Layout = Callable[..., npt.NDArray[np.float64]]
+#: Grid step (m) of the places ``in_place`` tries for a group.
+PLACE_STEP = 0.01
 
 
 @dataclass(frozen=True)
@@ -65,9 +76,13 @@ def oriented_extents(name: str) -> tuple[float, float, float]:
     return 0.0, 2 * hx, 2 * hy
 
 
-def tidy_layout(names: Sequence[str], table: Table, style: TidyStyle | None = None) -> npt.NDArray[np.float64]:
+def tidy_layout(
+    names: Sequence[str], table: Table, style: TidyStyle | None = None, at: npt.ArrayLike | None = None
+) -> npt.NDArray[np.float64]:
     """Goal (x, y, yaw) of every object, in the order of ``names``; metres and radians (``style``
-    default: ``TidyStyle()``, rows).
+    default: ``TidyStyle()``, rows). ``at``: where the objects stand now, (n, 2) x and y, for the
+    styles that read it (``in_place``; without it such a style lays the groups out around the
+    middle of the reachable area, which checks that they fit).
 
     Raises:
         SceneError: the objects do not fit in the reachable part of the table.
@@ -75,7 +90,14 @@ def tidy_layout(names: Sequence[str], table: Table, style: TidyStyle | None = No
     style = TidyStyle() if style is None else style
     if not names:
         return np.zeros((0, 3))
-    out = np.asarray(STYLES.get(style.arrangement)(names, table, style), dtype=np.float64).reshape(len(names), 3)
+    here = None
+    if at is not None:
+        here = np.asarray(at, dtype=np.float64)
+        if here.shape != (len(names), 2) or not np.isfinite(here).all():
+            raise ConfigError(f"at: need finite (x, y) of each of the {len(names)} objects; got shape {here.shape}")
+    layout = STYLES.get(style.arrangement)
+    goals = layout(names, table, style, at=here) if reads_scene(style.arrangement) else layout(names, table, style)
+    out = np.asarray(goals, dtype=np.float64).reshape(len(names), 3)
     for k, (gx, gy, _) in enumerate(out):
         if not table.reachable(gx, gy):
             raise SceneError(f"tidy spot of {names[k]} at ({gx:.2f}, {gy:.2f}) is out of reach; fewer objects fit")
@@ -141,10 +163,76 @@ def by_size(names: Sequence[str], table: Table, style: TidyStyle) -> npt.NDArray
     return _in_rows(names, table, style, order, groups, {(a, b): style.gap for a in groups for b in groups})
 
 
+def in_place(names: Sequence[str], table: Table, style: TidyStyle, at: Positions = None) -> npt.NDArray[np.float64]:
+    """Each class's group as a line across the table, as near as there is room to where its objects stand.
+
+    Groups are placed one by one, the largest first: each at the point of a :data:`PLACE_STEP`
+    grid nearest its objects' centroid (``at``; without it, the middle of the reachable area) where
+    every object of it is within reach and the group keeps ``group_gap`` from the groups placed
+    before it. Within its line a group keeps its objects' left-to-right order.
+    """
+    n = len(names)
+    here = np.asarray(at, dtype=np.float64) if at is not None else None
+    x_near, x_far = _band(table)
+    middle = np.array([(x_near + x_far) / 2, table.center[1]])
+    classes = sorted({object_info(nm).class_id for nm in names})
+    blocks = []
+    for cid in classes:
+        members = [k for k in range(n) if object_info(names[k]).class_id == cid]
+        if here is not None:  # left (high y) first, as a line lays its first object at the high end
+            members.sort(key=lambda k: -here[k, 1])
+        along, across = _lines(names, members, [0] * n, {}, style, 2 * table.work_half_width, x_far - x_near, 0.0, 0.0)
+        off = np.array([[across[k], along[k]] for k in members])  # (x, y) of each member in its block
+        ext = np.array([oriented_extents(names[k])[1:] for k in members])
+        lo, hi = (off - ext / 2).min(0), (off + ext / 2).max(0)
+        target = here[members].mean(0) if here is not None else middle
+        blocks.append((members, off, lo, hi, target))
+    blocks.sort(key=lambda b: (-float(np.prod(b[3] - b[2])), object_info(names[b[0][0]]).class_id))
+    xs = np.arange(table.x_range[0], table.x_range[1] + 1e-9, PLACE_STEP)
+    ys = np.arange(-table.work_half_width, table.work_half_width + 1e-9, PLACE_STEP) + table.center[1]
+    grid = np.stack(np.meshgrid(xs, ys, indexing="ij"), -1).reshape(-1, 2)
+    placed: list[tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]] = []
+    out = np.zeros((n, 3))
+    yaws = _yaws(names)
+    half_gap = style.group_gap / 2
+    for members, off, lo, hi, target in blocks:
+        ok = np.ones(len(grid), bool)
+        for o in off:
+            ok &= _reachable(table, grid + o)
+        for plo, phi in placed:  # the grown boxes may not overlap
+            ok &= ~np.all((grid + lo - half_gap < phi + half_gap) & (grid + hi + half_gap > plo - half_gap), 1)
+        if not ok.any():
+            short = object_info(names[members[0]]).label
+            raise SceneError(f"in_place: no room left within reach for the {len(members)} {short} object(s)")
+        best = grid[ok][np.argmin(np.linalg.norm(grid[ok] - target, axis=1))]
+        placed.append((best + lo, best + hi))
+        for k, o in zip(members, off, strict=True):
+            out[k] = (*(best + o), yaws[k])
+    return out
+
+
+def _reachable(table: Table, xy: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
+    """:meth:`Table.reachable` of many points (M, 2) at once."""
+    r = np.hypot(xy[:, 0] - table.reach_center[0], xy[:, 1] - table.reach_center[1])
+    x0, x1 = table.x_range
+    return (
+        (table.reach[0] <= r)
+        & (r <= table.reach[1])
+        & (np.abs(xy[:, 1] - table.center[1]) <= table.work_half_width)
+        & (x0 <= xy[:, 0])
+        & (xy[:, 0] <= x1)
+    )
+
+
 #: Tidy styles by name: the built-ins, then plugins (entry-point group ``fetch_tidy.styles``).
 STYLES: Registry[Layout] = Registry("tidy style", group="fetch_tidy.styles")
-for _name, _layout in zip(ARRANGEMENTS, (rows, columns, by_size), strict=True):
+for _name, _layout in zip(ARRANGEMENTS, (rows, columns, by_size, in_place), strict=True):
     STYLES.register(_name, _layout)
+
+
+def reads_scene(arrangement: str) -> bool:
+    """Whether the layout of style ``arrangement`` depends on where the objects stand (it takes ``at``)."""
+    return "at" in inspect.signature(STYLES.get(arrangement)).parameters
 
 
 def _area(name: str) -> float:

@@ -1,4 +1,5 @@
-"""Side-by-side evaluation of goal imaginers on the held-out test split of one or more datasets.
+"""Side-by-side evaluation of goal imaginers on the validation split of train sets, or (``final``)
+on frozen test sets (:mod:`fetch_tidy.imagine.evaluation.test_set`).
 
 Per method (see :func:`evaluate`): ``seg_miou`` (segmentation of the messy image; ``None`` for
 methods that do not segment it), ``tidy_miou`` (imagined tidy mask vs ground truth),
@@ -24,11 +25,12 @@ import torch
 from tqdm import tqdm
 
 from fetch_tidy.atomic import write_image, write_json, write_text
-from fetch_tidy.counting import count_objects
 from fetch_tidy.data.dataset import PairDataset
 from fetch_tidy.data.sheet import colorize
 from fetch_tidy.errors import ConfigError
+from fetch_tidy.imagine.counters import ComponentCounter, ObjectCounter
 from fetch_tidy.imagine.evaluation.metrics import centroid_errors, confusion, miou, psnr, ssim
+from fetch_tidy.imagine.evaluation.test_set import FrozenTestSet
 from fetch_tidy.imagine.imaginer import ImaginedGoal
 from fetch_tidy.scene.catalog import SEG_FIRST_OBJECT
 from fetch_tidy.versions import versions
@@ -38,17 +40,22 @@ NO_SEGMENTATION = ("pix2pix", "cyclegan")
 
 
 class Imaginer(Protocol):
-    """What :func:`evaluate` runs: ``imagine(rgb batch, style) -> ImaginedGoal``."""
+    """What :func:`evaluate` runs: ``imagine(rgb batch, style) -> ImaginedGoal``, on the sets whose
+    style it ``can_imagine``."""
 
     def imagine(self, rgb: npt.ArrayLike, style: str | None = None) -> ImaginedGoal: ...
 
+    def can_imagine(self, style: str) -> bool: ...
+
 
 class _Tally:
-    def __init__(self, areas: Mapping[int, float]) -> None:
-        self.areas = areas
+    def __init__(self, counter: ObjectCounter, baseline: ObjectCounter) -> None:
+        self.counter = counter
+        self.baseline = baseline
         self.seg = np.zeros((1, 1), np.int64)
         self.tidy = np.zeros((1, 1), np.int64)
         self.consistent: list[bool] = []
+        self.consistent_baseline: list[bool] = []
         self.centroid: list[float] = []
         self.psnr: list[float] = []
         self.ssim: list[float] = []
@@ -56,8 +63,11 @@ class _Tally:
     def add(self, goal: ImaginedGoal, gt: Mapping[str, Any]) -> None:
         self.seg = self.seg + confusion(goal.semantic_mask, gt["messy_semantic"])
         self.tidy = self.tidy + confusion(goal.tidy_mask, gt["tidy_semantic"])
-        for mask, want, gmask in zip(goal.tidy_mask, gt["counts"], gt["tidy_semantic"], strict=True):
-            self.consistent.append(count_objects(mask, self.areas) == want)
+        counted, by_baseline = self.counter.count(goal.tidy_mask), self.baseline.count(goal.tidy_mask)
+        for got, base, want in zip(counted, by_baseline, gt["counts"], strict=True):
+            self.consistent.append(got == want)
+            self.consistent_baseline.append(base == want)
+        for mask, gmask in zip(goal.tidy_mask, gt["tidy_semantic"], strict=True):
             self.centroid += centroid_errors(mask, gmask)
         pred = torch.from_numpy(goal.tidy_rgb).permute(0, 3, 1, 2).float() / 255
         ref = torch.from_numpy(gt["tidy_rgb"]).permute(0, 3, 1, 2).float() / 255
@@ -69,6 +79,7 @@ class _Tally:
             "seg_miou": miou(self.seg) if segments else None,
             "tidy_miou": miou(self.tidy),
             "count_consistency": float(np.mean(self.consistent)),
+            "count_consistency_components": float(np.mean(self.consistent_baseline)),
             "centroid_error_px": float(np.mean(self.centroid)) if self.centroid else None,
             "psnr": float(np.mean(self.psnr)),
             "ssim": float(np.mean(self.ssim)),
@@ -101,23 +112,28 @@ def evaluate(
     roots: Sequence[str | Path],
     out: str | Path,
     imaginers: Mapping[str, Imaginer],
+    counter: ObjectCounter | None = None,
     areas: Mapping[int, float] | None = None,
     view: str = "top",
-    split: str = "test",
+    final: bool = False,
     limit: int | None = None,
     latency_images: int = 20,
     figure_rows: int = 4,
     command: str = "",
     progress: bool = True,
 ) -> dict[str, Any]:
-    """Run every imaginer on the test split of each dataset in ``roots``; write ``results.json``,
-    ``results.md`` and the figures (``fig18_rgb.png``, ``fig19_masks.png``) into ``out``.
+    """Run every imaginer on the val split of each train set in ``roots``, or (``final``) on every
+    pair of each frozen test set; write ``results.json``, ``results.md`` and the figures
+    (``fig18_rgb.png``, ``fig19_masks.png``) into ``out``.
 
     Args:
         roots: dataset folders (each with its tidy style in its manifest).
         imaginers: method name -> imaginer.
-        areas: typical object area per class id (px), for counting (the segmenter's weights carry one).
-        split: the split to measure on (``test``; ``all`` for a dataset of fresh scenes).
+        counter: counts the objects of every imagined (and true) tidy mask (default: connected
+            components split by ``areas``); ``count_consistency`` is by it.
+        areas: typical object area per class id (px): the connected-components baseline
+            (``count_consistency_components``; the segmenter's weights carry the table).
+        final: measure on frozen test sets (each dataset must be one) rather than val splits.
         limit: pairs per dataset (default: all of the split).
         latency_images: images timed one by one per method.
         figure_rows: scenes per style in the figures.
@@ -127,26 +143,29 @@ def evaluate(
     outdir = Path(out)
     outdir.mkdir(parents=True, exist_ok=True)
     methods = [*imaginers, "ground_truth"]
-    totals = {m: _Tally(areas or {}) for m in methods}
-    by_style: dict[str, dict[str, Any]] = {}
+    baseline = ComponentCounter(areas)
+    judge = counter if counter is not None else baseline
+    totals = {m: _Tally(judge, baseline) for m in methods}
+    by_set: dict[str, dict[str, Any]] = {}
     figures: list[dict[str, Any]] = []
     first_rgb: npt.NDArray[np.uint8] | None = None
     for root in roots:
-        ds = PairDataset(root, split)
+        ds = FrozenTestSet(root) if final else PairDataset(root, "val")
         views = list(ds.manifest["generation"]["views"])
         if view not in views:
             raise ConfigError(f"view {view!r} is not in {root}; it has {', '.join(views)}")
         style = ds.tidy_style
-        tallies = {m: _Tally(areas or {}) for m in methods}
+        able = {m: im for m, im in imaginers.items() if im.can_imagine(style)}
+        tallies = {m: _Tally(judge, baseline) for m in [*able, "ground_truth"]}
         batches = _batches(ds, views.index(view), limit, 32)
         bar = tqdm(batches, desc=f"evaluate {Path(root).name} ({style})", disable=not progress)
         for bi, b in enumerate(bar):
-            goals = {m: im.imagine(b["messy_rgb"], style) for m, im in imaginers.items()}
+            goals = {m: im.imagine(b["messy_rgb"], style) for m, im in able.items()}
             goals["ground_truth"] = _ground_truth(b)
             for m, g in goals.items():
                 tallies[m].add(g, b)
                 totals[m].add(g, b)
-            if bi == 0:
+            if bi == 0 and len(able) == len(imaginers):  # the figures show sets every method imagines
                 k = min(figure_rows, len(b["messy_rgb"]))
                 figures.append(
                     {
@@ -156,21 +175,34 @@ def evaluate(
                         "k": k,
                     }
                 )
-                if first_rgb is None:
-                    first_rgb = b["messy_rgb"]
-        by_style[style] = {m: tallies[m].summary(m not in NO_SEGMENTATION) for m in methods}
+            if first_rgb is None:
+                first_rgb = b["messy_rgb"]
+        gen, env = ds.manifest["generation"], ds.manifest["env"]
+        by_set[Path(root).name] = {
+            "style": style,
+            "role": ds.role,
+            "multisets": gen.get("multisets", "all"),
+            "objects": f"{env.get('min_objects')}-{env.get('max_objects')}",
+            "summary": {m: tallies[m].summary(m not in NO_SEGMENTATION) for m in tallies},
+        }
+    split = "test" if final else "val"
     if first_rgb is None:
         raise ConfigError(f"the {split} splits are empty")
     latency = {m: _latency(im, first_rgb, latency_images) for m, im in imaginers.items()}
-    summary = {m: {**totals[m].summary(m not in NO_SEGMENTATION), "latency_ms": latency.get(m)} for m in methods}
+    summary = {
+        m: {**totals[m].summary(m not in NO_SEGMENTATION), "latency_ms": latency.get(m)}
+        for m in methods
+        if totals[m].consistent  # a method that could imagine none of the sets' styles has no row
+    }
     results = {
         "summary": summary,
-        "by_style": by_style,
+        "by_set": by_set,
         "settings": {
             "data": [str(r) for r in roots],
             "view": view,
             "split": split,
             "object_area_px": dict(areas or {}),
+            "counter": judge.name,
             "limit": limit,
             "latency_images": latency_images,
         },
@@ -180,7 +212,8 @@ def evaluate(
     }
     write_json(outdir / "results.json", results)
     write_text(outdir / "results.md", results_table(results))
-    _figures(figures, outdir)
+    if figures:
+        _figures(figures, outdir)
     return results
 
 
@@ -204,25 +237,28 @@ def _fmt(v: Any, pct: bool = False) -> str:
 
 
 def results_table(results: Mapping[str, Any]) -> str:
-    """Markdown tables of a results dict: all styles, then each style."""
+    """Markdown tables of a results dict: all sets, then each set (its style, multisets and object counts)."""
     head = (
-        "| method | seg mIoU | tidy mIoU | count consistency | centroid error (px) | PSNR (dB) | SSIM "
-        "| latency (ms) |\n"
-        "|---|---|---|---|---|---|---|---|\n"
+        "| method | seg mIoU | tidy mIoU | count consistency | (components) | centroid error (px) | PSNR (dB) "
+        "| SSIM | latency (ms) |\n"
+        "|---|---|---|---|---|---|---|---|---|\n"
     )
 
     def rows(summary: Mapping[str, Any]) -> str:
         return "".join(
             f"| {m} | {_fmt(s['seg_miou'])} | {_fmt(s['tidy_miou'])} | {_fmt(s['count_consistency'], True)} | "
+            f"{_fmt(s.get('count_consistency_components'), True)} | "
             f"{_fmt(s['centroid_error_px'])} | {_fmt(s['psnr'])} | {_fmt(s['ssim'])} | {_fmt(s.get('latency_ms'))} |\n"
             for m, s in summary.items()
         )
 
     n = next(iter(results["summary"].values()))["scenes"]
-    text = f"All test scenes ({n}):\n\n" + head + rows(results["summary"])
-    for style, summary in results["by_style"].items():
-        k = next(iter(summary.values()))["scenes"]
-        text += f"\nStyle `{style}` ({k} scenes):\n\n" + head + rows(summary)
+    what = "test" if results["settings"]["split"] == "test" else "validation"
+    text = f"All {what} scenes ({n}):\n\n" + head + rows(results["summary"])
+    for name, part in results["by_set"].items():
+        k = next(iter(part["summary"].values()))["scenes"]
+        about = f"style {part['style']}, multisets {part['multisets']}, {part['objects']} objects"
+        text += f"\nSet `{name}` ({about}; {k} scenes):\n\n" + head + rows(part["summary"])
     return text
 
 

@@ -5,7 +5,7 @@ its weights) so that a weights file alone rebuilds it.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import torch
@@ -13,7 +13,6 @@ from torch import nn
 from torch.nn import functional as F
 
 from fetch_tidy import checks
-from fetch_tidy.counting import count_objects
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.imagine.networks.pix2pixhd import GlobalGenerator
 from fetch_tidy.imagine.networks.swapping import StructureEncoder, SwapGenerator, TextureEncoder
@@ -38,17 +37,6 @@ def coord_planes(b: int, h: int, w: int, device: torch.device | None = None) -> 
 MAX_COUNT = 8
 
 
-def object_counts(masks: torch.Tensor, areas: Mapping[int, float]) -> torch.Tensor:
-    """(B, n object classes) objects per class in semantic masks (B, H, W), counted as the rule-based
-    imaginer and the evaluation count them (:func:`~fetch_tidy.counting.count_objects`:
-    connected components, merged neighbours split by ``areas``), at most :data:`MAX_COUNT`."""
-    out = torch.zeros(len(masks), NUM_SEG_CLASSES - SEG_FIRST_OBJECT, dtype=torch.long)
-    for i, m in enumerate(masks.cpu().numpy()):
-        for cls, n in count_objects(m, areas).items():
-            out[i, cls - SEG_FIRST_OBJECT] = min(n, MAX_COUNT)
-    return out.to(masks.device)
-
-
 def object_tokens(counts: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """One token per counted object of (B, n classes) counts: (image index, class index, rank within
     its class), each (T,), class by class in catalogue order."""
@@ -66,27 +54,38 @@ def object_tokens(counts: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, tor
     )
 
 
-def mask_places(instance: Any, classes: Any) -> tuple[list[int], list[int], list[tuple[float, float]]]:
-    """(class index, rank within class, place) of every object visible in an instance mask (H, W):
-    its pixels' centroid in the image coordinates of :func:`coord_planes`. ``classes[j]`` is the
-    class index of slot ``j`` (instance id ``SEG_FIRST_OBJECT + j``; -1 for an empty slot); a
-    class's objects are ranked in slot order, the order the tidy rule lines them up in."""
-    h, w = instance.shape
-    cls_out: list[int] = []
-    rank_out: list[int] = []
-    xy: list[tuple[float, float]] = []
-    seen: dict[int, int] = {}
-    for j, c in enumerate(int(v) for v in classes):
-        if c < 0:
-            continue
-        ys, xs = (instance == SEG_FIRST_OBJECT + j).nonzero()
-        rank = seen.get(c, 0)
-        seen[c] = rank + 1
-        if len(xs):
-            cls_out.append(c)
-            rank_out.append(rank)
-            xy.append((2 * float(xs.mean()) / (w - 1) - 1, 2 * float(ys.mean()) / (h - 1) - 1))
-    return cls_out, rank_out, xy
+#: Features of an object token that say where it stands in the messy image and how big it looks:
+#: centre x, y (the image coordinates of :func:`coord_planes`), area (share of the image, x100),
+#: width and height (shares of the image's), and 1 (0 for an object the messy image does not show).
+SCENE_FEATURES = 6
+
+
+def instance_features(mask: Any, centres: Sequence[tuple[int, float, float]]) -> Any:
+    """(T, :data:`SCENE_FEATURES`) features of the objects found in a semantic mask (H, W) at
+    ``centres`` ((class id, x, y) pixels, as a counter finds them): each class's pixels go to the
+    nearest centre of that class, and each object's share gives its area and extent."""
+    import numpy as np
+
+    h, w = mask.shape
+    out = np.zeros((len(centres), SCENE_FEATURES), np.float32)
+    by_class: dict[int, list[int]] = {}
+    for t, (c, _, _) in enumerate(centres):
+        by_class.setdefault(c, []).append(t)
+    for c, ts in by_class.items():
+        ys, xs = (mask == c).nonzero()
+        pts = np.array([(centres[t][1], centres[t][2]) for t in ts])
+        dist = (xs[:, None] - pts[None, :, 0]) ** 2 + (ys[:, None] - pts[None, :, 1]) ** 2
+        owner = np.argmin(dist, 1) if len(xs) else np.zeros(0, np.int64)
+        for k, t in enumerate(ts):
+            mine = owner == k
+            x, y = pts[k]
+            out[t, :2] = (2 * x / (w - 1) - 1, 2 * y / (h - 1) - 1)
+            if mine.any():
+                out[t, 2] = 100 * mine.sum() / (h * w)
+                out[t, 3] = (xs[mine].max() - xs[mine].min() + 1) / w
+                out[t, 4] = (ys[mine].max() - ys[mine].min() + 1) / h
+            out[t, 5] = 1.0
+    return out
 
 
 def placement_planes(
@@ -115,17 +114,26 @@ class Placer(nn.Module):
     """Object-level arrangement: where each object goes in the tidy image.
 
     One token per object: its class, its rank within its class, and the scene (its object counts
-    and the tidy style). Where an object goes in a tidy layout depends on which other objects
-    come before it in its line and how wide they are, so the tokens of one scene attend to each
-    other (a transformer encoder over the scene's objects, as a set model) before a head gives
-    each object's place (x, y) in the image coordinates of :func:`coord_planes`. Every object the
-    input holds gets exactly one place.
+    and the tidy style); with ``reads_scene``, also where the object stands and how big it looks
+    (:func:`instance_features`), so that a style whose layout depends on where objects are (e.g.
+    ``in_place``) can be learned. Where an object goes in a tidy layout depends on which other
+    objects come before it in its line and how wide they are, so the tokens of one scene attend to
+    each other (a transformer encoder over the scene's objects, as a set model) before a head
+    gives each object's place (x, y) in the image coordinates of :func:`coord_planes`. Every
+    object the input holds gets exactly one place.
     """
 
-    def __init__(self, width: int = 128, layers: int = 3, heads: int = 4, n_styles: int = N_STYLES) -> None:
+    def __init__(
+        self, width: int = 128, layers: int = 3, heads: int = 4, n_styles: int = N_STYLES, reads_scene: bool = False
+    ) -> None:
         super().__init__()
         n_obj = NUM_SEG_CLASSES - SEG_FIRST_OBJECT
         self.n_styles = n_styles
+        self.reads_scene = reads_scene
+        if reads_scene:  # starts at zero: a placer that did not read the scene keeps its places
+            self.where = nn.Linear(SCENE_FEATURES, width)
+            nn.init.zeros_(self.where.weight)
+            nn.init.zeros_(self.where.bias)
         self.cls = nn.Embedding(n_obj, width)
         self.rank = nn.Embedding(MAX_COUNT, width)
         self.scene = nn.Linear(n_obj * (MAX_COUNT + 2) + n_styles, width)
@@ -134,9 +142,17 @@ class Placer(nn.Module):
         self.head = nn.Sequential(nn.Linear(width, width), nn.ReLU(True), nn.Linear(width, 2))
 
     def forward(
-        self, img: torch.Tensor, cls: torch.Tensor, rank: torch.Tensor, counts: torch.Tensor, style: torch.Tensor
+        self,
+        img: torch.Tensor,
+        cls: torch.Tensor,
+        rank: torch.Tensor,
+        counts: torch.Tensor,
+        style: torch.Tensor,
+        where: torch.Tensor | None = None,
     ) -> torch.Tensor:
-        """(T, 2) places of the tokens (:func:`object_tokens`) of scenes with ``counts`` and ``style``."""
+        """(T, 2) places of the tokens (:func:`object_tokens`) of scenes with ``counts`` and ``style``;
+        ``where`` (T, :data:`SCENE_FEATURES`): the tokens' :func:`instance_features` (read only by a
+        placer that reads the scene)."""
         b = counts.shape[0]
         if len(img) == 0:
             return torch.zeros(0, 2, device=counts.device)
@@ -154,6 +170,10 @@ class Placer(nn.Module):
         seq = torch.zeros(b, int(slot.max()) + 1, self.cls.embedding_dim, device=counts.device)
         pad = torch.ones(seq.shape[:2], dtype=torch.bool, device=counts.device)
         token = self.cls(cls) + self.rank(rank.clamp(0, MAX_COUNT - 1)) + self.scene(scene)[img]
+        if self.reads_scene:
+            if where is None:
+                raise ConfigError("this placer reads the scene: give it the objects' instance_features")
+            token = token + self.where(where)
         seq = seq.index_put((img, slot), token)
         pad[img, slot] = False
         out = self.head(self.encoder(seq, src_key_padding_mask=pad)[img, slot])
@@ -180,7 +200,7 @@ class Arranger(nn.Module):
     coordinates. How many objects of each class there are decides the tidy layout everywhere, and
     a convolutional generator does not count reliably (it adds and drops objects, the thesis's
     failure). So, as pix2pixHD gives its generator instance information beside the semantic labels,
-    the arranger counts the input's objects (:func:`object_counts`, given with the mask), the placer
+    the input's objects are counted (:func:`object_counts`, given with the mask), the placer
     puts each counted object somewhere in the tidy image, and the generator gets the places as one
     plane per class (:func:`placement_planes`) and draws the tidy mask around them. Batch norm by
     default rather than pix2pixHD's instance norm: instance norm removes, per image, how much of
@@ -195,9 +215,11 @@ class Arranger(nn.Module):
         global_context: bool = True,
         norm: str = "batch",
         style_names: Sequence[str] = ARRANGEMENTS,
+        reads_scene: bool = False,
     ) -> None:
         super().__init__()
         c = NUM_SEG_CLASSES
+        self.reads_scene = reads_scene
         #: The tidy styles of its style input, in the order of their indices.
         self.style_names = tuple(style_names)
         #: Channels of the generator's input (the condition its discriminators see, too).
@@ -205,7 +227,7 @@ class Arranger(nn.Module):
         self.net = GlobalGenerator(
             self.in_channels, c, ngf=ngf, n_down=n_down, n_blocks=n_blocks, global_context=global_context, norm=norm
         )
-        self.placer = Placer(n_styles=len(self.style_names))
+        self.placer = Placer(n_styles=len(self.style_names), reads_scene=reads_scene)
 
     def inputs(self, mask: torch.Tensor, style: torch.Tensor, places: torch.Tensor) -> torch.Tensor:
         """The generator's input tensor (also the condition its discriminators see); ``places`` is
@@ -215,18 +237,94 @@ class Arranger(nn.Module):
         parts = [one_hot(mask), planes, coord_planes(b, h, w, mask.device), places]
         return torch.cat(parts, 1)
 
-    def place(self, counts: torch.Tensor, style: torch.Tensor, h: int, w: int) -> torch.Tensor:
-        """The placement map of scenes with ``counts`` (B, n classes) objects, as the placer puts them."""
-        img, cls, rank = object_tokens(counts)
-        xy = self.placer(img, cls, rank, counts, style)
-        return placement_planes(img, cls, xy, len(counts), h, w)
+    def place(self, found: Found, mask: torch.Tensor, style: torch.Tensor) -> torch.Tensor:
+        """The placement map of the objects ``found`` in ``mask`` (B, H, W), as the placer puts them."""
+        img, cls, rank, counts, where = scene_tokens(found, mask)
+        xy = self.placer(img, cls, rank, counts, style, where)
+        return placement_planes(img, cls, xy, len(mask), *mask.shape[1:])
 
-    def forward(self, mask: torch.Tensor, style: torch.Tensor, counts: torch.Tensor | None = None) -> torch.Tensor:
-        if counts is None:
-            raise ConfigError("the arranger places the input's objects: give it their counts (object_counts)")
-        out = self.net(self.inputs(mask, style, self.place(counts, style, *mask.shape[1:])))
+    def forward(self, mask: torch.Tensor, style: torch.Tensor, found: Found | None = None) -> torch.Tensor:
+        """Tidy-mask logits of messy masks whose objects are ``found`` (a counter's centres)."""
+        if found is None or len(found) != len(mask):
+            raise ConfigError("the arranger places the input's objects: give it each mask's found objects (centres)")
+        out = self.net(self.inputs(mask, style, self.place(found, mask, style)))
         assert isinstance(out, torch.Tensor)
         return out
+
+
+#: The objects found in each image of a batch: (class id, x, y) pixels each (a counter's ``centres``).
+Found = Sequence[Sequence[tuple[int, float, float]]]
+
+
+def scene_tokens(
+    found: Found, mask: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    """(image index, class index, rank within class, per-scene counts (B, n classes), scene
+    features (T, :data:`SCENE_FEATURES`)) of the objects found in masks (B, H, W): at most
+    :data:`MAX_COUNT` of a class a scene, ranked in the order found."""
+    import numpy as np
+
+    n_obj = NUM_SEG_CLASSES - SEG_FIRST_OBJECT
+    counts = torch.zeros(len(found), n_obj, dtype=torch.long)
+    img: list[int] = []
+    cls: list[int] = []
+    rank: list[int] = []
+    feats = []
+    masks = mask.cpu().numpy()
+    for i, objs in enumerate(found):
+        kept = []
+        for c, x, y in objs:
+            k = c - SEG_FIRST_OBJECT
+            if 0 <= k < n_obj and counts[i, k] < MAX_COUNT:
+                img.append(i)
+                cls.append(k)
+                rank.append(int(counts[i, k]))
+                counts[i, k] += 1
+                kept.append((c, x, y))
+        feats.append(instance_features(masks[i], kept))
+    dev = mask.device
+    where = torch.from_numpy(np.concatenate(feats) if feats else np.zeros((0, SCENE_FEATURES), np.float32))
+    return (
+        torch.tensor(img, dtype=torch.long, device=dev),
+        torch.tensor(cls, dtype=torch.long, device=dev),
+        torch.tensor(rank, dtype=torch.long, device=dev),
+        counts.to(dev),
+        where.to(dev),
+    )
+
+
+class InstanceNet(nn.Module):
+    """Semantic mask (B, H, W) -> object-centre heatmap logits (B, n object classes, H, W).
+
+    A CenterNet-style instance stage: one heatmap per object class, peaking at the centre of each
+    object of that class (the centroid of its visible pixels), so objects of one class that touch
+    in the image, one blob to connected components, are told apart by their shape. It reads the
+    mask alone (with the pixel coordinates: perspective changes an object's size across the
+    image), so the same network counts a segmented messy image, an imagined tidy mask or a true one.
+    """
+
+    def __init__(self, ngf: int = 8, depth: int = 3) -> None:
+        super().__init__()
+        self.net = UNet(NUM_SEG_CLASSES + 2, NUM_SEG_CLASSES - SEG_FIRST_OBJECT, ngf=ngf, depth=depth)
+        assert self.net.head.bias is not None
+        nn.init.constant_(self.net.head.bias, -2.19)  # CenterNet's prior: a pixel is a centre with p = 0.1
+
+    def forward(self, mask: torch.Tensor) -> torch.Tensor:
+        b, h, w = mask.shape
+        out = self.net(torch.cat([one_hot(mask), coord_planes(b, h, w, mask.device)], 1))
+        assert isinstance(out, torch.Tensor)
+        return out
+
+
+def heatmap_peaks(logits: torch.Tensor, threshold: float = 0.5) -> list[list[tuple[int, float, float]]]:
+    """Object centres of heatmap logits (B, n classes, H, W): per image, (class id, x, y) pixels of
+    every local maximum (3x3) whose probability is at least ``threshold``."""
+    prob = torch.sigmoid(logits)
+    peak = (prob == F.max_pool2d(prob, 3, stride=1, padding=1)) & (prob >= threshold)
+    out: list[list[tuple[int, float, float]]] = [[] for _ in range(len(logits))]
+    for i, c, y, x in peak.nonzero().tolist():
+        out[i].append((SEG_FIRST_OBJECT + c, float(x), float(y)))
+    return out
 
 
 class TextureRestorer(nn.Module):
@@ -307,6 +405,7 @@ for _kind, _cls in (
     ("texture", TextureRestorer),
     ("translator", Translator),
     ("keypoints", KeypointNet),
+    ("instances", InstanceNet),
 ):
     NETWORKS.register(_kind, _cls)
 

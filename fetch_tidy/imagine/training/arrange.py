@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
@@ -33,7 +33,13 @@ from torch.nn import functional as F
 
 from fetch_tidy import checks
 from fetch_tidy.errors import ConfigError
-from fetch_tidy.imagine.networks.models import MAX_COUNT, Arranger, mask_places, placement_planes
+from fetch_tidy.imagine.networks.models import (
+    MAX_COUNT,
+    SCENE_FEATURES,
+    Arranger,
+    instance_features,
+    placement_planes,
+)
 from fetch_tidy.imagine.networks.pix2pixhd import NORMS, MultiscaleDiscriminator
 from fetch_tidy.imagine.networks.structure import LatentDiscriminator, StructureTextureEncoder
 from fetch_tidy.imagine.networks.tensors import one_hot
@@ -61,6 +67,7 @@ class ArrangeTrainConfig(TrainConfig):
     place_decay_steps: int = 2000
     place_jitter_px: float = 1.0
     object_weight: float = 5.0
+    reads_scene: bool = True
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -90,9 +97,9 @@ class ArrangeTrainer(StageTrainer):
 
     stage = "arrange"
     config_class = ArrangeTrainConfig
-    nets = ("G", "D", "E", "Dec", "DL")
-    opts = ("opt_g", "opt_d", "opt_e", "opt_p")
-    curves = ("g_ce", "g_gan", "g_fm", "g_latent", "place", "d", "d_latent", "autoencoder")
+    nets: ClassVar[tuple[str, ...]] = ("G", "D", "E", "Dec", "DL")
+    opts: ClassVar[tuple[str, ...]] = ("opt_g", "opt_d", "opt_e", "opt_p")
+    curves: ClassVar[tuple[str, ...]] = ("g_ce", "g_gan", "g_fm", "g_latent", "place", "d", "d_latent", "autoencoder")
     inference_net = "G"
     model_kind = "arranger"
 
@@ -103,6 +110,7 @@ class ArrangeTrainer(StageTrainer):
             "global_context": cfg.global_context,
             "norm": cfg.norm,
             "style_names": list(STYLES.names()),
+            "reads_scene": cfg.reads_scene,
         }
 
     def build(self) -> None:
@@ -121,37 +129,61 @@ class ArrangeTrainer(StageTrainer):
         # Object pixels are a few percent of a mask: weigh them up in the supervised term.
         self.ce_weight = torch.ones(c)
         self.ce_weight[SEG_FIRST_OBJECT:] = cfg.object_weight
-        # Where each object lies in the tidy image (the placer's targets and the generator's
-        # placement input in training), per (dataset part, pair index).
-        self.places = self._tidy_places()
+        # Each object's place in the tidy image (the placer's targets and the generator's placement
+        # input in training) and where it stands in the messy one, per (dataset part, pair index).
+        self.places = self._pair_objects()
         self.place_keys = sorted(self.places)
 
-    def _tidy_places(self) -> dict[tuple[int, int], tuple[list[int], list[int], list[tuple[float, float]]]]:
+    def adapt(self, state: dict[str, torch.Tensor], payload: dict[str, Any]) -> dict[str, torch.Tensor]:
+        """Fit a shipped arranger to this run's styles: the style inputs of a style it learned (one of
+        its training data's) keep their weights; any other style's start as the mean of the learned ones."""
+        from fetch_tidy.imagine.weights import LEGACY_STYLE_NAMES
+
+        old = list(payload["kwargs"].get("style_names") or LEGACY_STYLE_NAMES)
+        learned = set(payload.get("styles") or old) & set(old)
+        new = list(self.G.style_names)
+        c, n_obj = NUM_SEG_CLASSES, NUM_SEG_CLASSES - SEG_FIRST_OBJECT
+        out = dict(state)
+        # The generator's first convolution: style planes are input channels c .. c + n_styles.
+        key = next(k for k in state if k.endswith(".weight") and state[k].dim() == 4)
+        out[key] = _expand(state[key], 1, c, old, new, learned)
+        # The placer's scene input: counts (n_obj * (MAX_COUNT + 2)), then the style one-hot.
+        at = n_obj * (MAX_COUNT + 2)
+        out["placer.scene.weight"] = _expand(state["placer.scene.weight"], 1, at, old, new, learned)
+        return out
+
+    def new_parameters(self, payload: dict[str, Any]) -> tuple[str, ...]:
+        return ("placer.where.",) if self.G.reads_scene else ()
+
+    def _pair_objects(self) -> dict[tuple[int, int], tuple[list[int], list[int], list[tuple[float, float]], Any]]:
         out = {}
         for part, ds in enumerate(self.data.parts):
             v = ds.views[0]
             for i in ds.pairs:
                 pair = ds.pair(i)
-                out[(part, i)] = mask_places(pair["instance"][1, v], pair["classes"])
+                out[(part, i)] = pair_objects(pair["instance"][:, v], pair["semantic"][0, v], pair["classes"])
         return out
 
     def _tokens(
         self, keys: list[tuple[int, int]]
-    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
-        """(image index, class, rank, true place, per-scene counts) of the objects of some pairs."""
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(image index, class, rank, true place, per-scene counts, scene features) of the objects of some pairs."""
         n_obj = NUM_SEG_CLASSES - SEG_FIRST_OBJECT
-        img, cls, rank, xy = [], [], [], []
+        img, cls, rank, xy, where = [], [], [], [], []
         counts = torch.zeros(len(keys), n_obj, dtype=torch.long)
         for k, key in enumerate(keys):
-            c, r, p = self.places[key]
+            c, r, p, f = self.places[key]
             img += [k] * len(c)
             cls += c
             rank += r
             xy += p
+            where.append(f)
             for ci in c:
                 counts[k, ci] += 1
         img_t, cls_t, rank_t = (torch.tensor(v, dtype=torch.long) for v in (img, cls, rank))
-        return img_t, cls_t, rank_t, torch.tensor(xy, dtype=torch.float32).reshape(-1, 2), counts.clamp(0, MAX_COUNT)
+        xy_t = torch.tensor(xy, dtype=torch.float32).reshape(-1, 2)
+        where_t = torch.from_numpy(np.concatenate(where)) if where else torch.zeros(0, SCENE_FEATURES)
+        return img_t, cls_t, rank_t, xy_t, counts.clamp(0, MAX_COUNT), where_t
 
     def _train_placer(self) -> torch.Tensor:
         """``place_updates`` placer updates, each on ``place_batch`` pairs drawn from ``(seed, step)``;
@@ -168,9 +200,9 @@ class ArrangeTrainer(StageTrainer):
         for u in range(cfg.place_updates):
             rng = np.random.default_rng([cfg.seed, self.step, 2, u])
             drawn = [keys[int(i)] for i in rng.integers(0, len(keys), cfg.place_batch)]
-            img, cls, rank, xy, counts = self._tokens(drawn)
+            img, cls, rank, xy, counts, where = self._tokens(drawn)
             style = torch.tensor([self.data.styles[part] for part, _ in drawn])
-            loss = F.mse_loss(self.G.placer(img, cls, rank, counts, style), xy)
+            loss = F.mse_loss(self.G.placer(img, cls, rank, counts, style, where), xy)
             self.opt_p.zero_grad()
             loss.backward()
             self.opt_p.step()
@@ -180,7 +212,8 @@ class ArrangeTrainer(StageTrainer):
         """Placement map of the batch's true places, slightly jittered (the generator's input)."""
         cfg = self.cfg
         assert isinstance(cfg, ArrangeTrainConfig)
-        img, cls, rank, xy, counts = self._tokens(list(zip(b["part"].tolist(), b["pair_index"].tolist(), strict=True)))
+        keys = list(zip(b["part"].tolist(), b["pair_index"].tolist(), strict=True))
+        img, cls, rank, xy, counts, _ = self._tokens(keys)
         scale = torch.tensor([2 / (w - 1), 2 / (h - 1)])
         jittered = xy + torch.randn_like(xy) * cfg.place_jitter_px * scale
         return placement_planes(img, cls, jittered, len(counts), h, w)
@@ -228,3 +261,80 @@ class ArrangeTrainer(StageTrainer):
         losses = {"g_gan": g_gan, "g_fm": g_fm, "g_latent": g_lat, "g_ce": g_ce, "place": place_loss}
         losses.update(d=d_loss, d_latent=dl_loss, autoencoder=rec)
         return self.record(losses)
+
+
+def pair_objects(
+    instance: Any, messy_semantic: Any, classes: Any
+) -> tuple[list[int], list[int], list[tuple[float, float]], Any]:
+    """(class index, rank within class, tidy place, messy-scene features) of every object of a pair
+    that its tidy image (``instance[1]``) shows, in slot order (the order the tidy rules line a
+    class up in). The features (:func:`~fetch_tidy.imagine.networks.models.instance_features`)
+    are read from the messy masks at the object's true messy centre, as a counter finds it at
+    inference; an object the messy image does not show has zeros (its "present" feature 0)."""
+    h, w = instance.shape[1:]
+    cls: list[int] = []
+    rank: list[int] = []
+    xy: list[tuple[float, float]] = []
+    messy: list[tuple[int, float, float] | None] = []
+    seen: dict[int, int] = {}
+    for j, c in enumerate(int(v) for v in classes):
+        if c < 0:
+            continue
+        r = seen.get(c, 0)
+        seen[c] = r + 1
+        ys, xs = (instance[1] == SEG_FIRST_OBJECT + j).nonzero()
+        if not len(xs):
+            continue
+        cls.append(c)
+        rank.append(r)
+        xy.append((2 * float(xs.mean()) / (w - 1) - 1, 2 * float(ys.mean()) / (h - 1) - 1))
+        my, mx = (instance[0] == SEG_FIRST_OBJECT + j).nonzero()
+        messy.append((SEG_FIRST_OBJECT + c, float(mx.mean()), float(my.mean())) if len(mx) else None)
+    shown = [m for m in messy if m is not None]
+    feats = instance_features(messy_semantic, shown)
+    out = np.zeros((len(cls), SCENE_FEATURES), np.float32)
+    rows = [t for t, m in enumerate(messy) if m is not None]
+    out[rows] = feats
+    return cls, rank, xy, out
+
+
+def _expand(w: torch.Tensor, dim: int, at: int, old: list[str], new: list[str], learned: set[str]) -> torch.Tensor:
+    """``w`` with the style slices (along ``dim``, from ``at``) of styles ``old`` rearranged for
+    ``new``: a ``learned`` style keeps its slice, any other gets the learned ones' mean."""
+    parts = w.split([at, len(old), w.shape[dim] - at - len(old)], dim)
+    slices = {n: parts[1].narrow(dim, old.index(n), 1) for n in old if n in learned}
+    mean = torch.cat(list(slices.values()), dim).mean(dim, keepdim=True)
+    return torch.cat([parts[0], *[slices.get(n, mean) for n in new], parts[2]], dim)
+
+
+@dataclass(frozen=True)
+class PlaceTrainConfig(ArrangeTrainConfig):
+    """Placer-only settings: the placer's updates a step (the generator is left as it is)."""
+
+    place_updates: int = 8
+    place_decay_steps: int = 3000
+
+
+class PlaceTrainer(ArrangeTrainer):
+    """Trains only the placer of an arranger (``--resume-from`` an arranger's weights; the generator,
+    which draws the tidy mask around given places, is kept as it is). Where objects go is learned
+    from tokens alone, so many more placer updates fit in a minute than arranger steps: what a
+    style whose layout is harder to place (``in_place``) needs."""
+
+    stage = "place"
+    config_class = PlaceTrainConfig
+    nets = ("G",)
+    opts = ("opt_p",)
+    curves = ("place",)
+
+    def build(self) -> None:
+        cfg = self.cfg
+        assert isinstance(cfg, PlaceTrainConfig)
+        self.G = Arranger(**self.model_kwargs(cfg))
+        self.opt_p = torch.optim.Adam(self.G.placer.parameters(), lr=cfg.place_lr)
+        self.places = self._pair_objects()
+        self.place_keys = sorted(self.places)
+
+    def train_step(self) -> dict[str, float]:
+        self._seed_step()
+        return self.record({"place": self._train_placer()})

@@ -40,10 +40,16 @@ def _check(entry: object) -> None:
 STAGES: Registry[Stage] = Registry("stage", group="fetch_tidy.stages", check=_check)
 for _name, _trainer, _help in (
     ("segment", "segment:SegmentTrainer", "messy RGB -> semantic mask (U-Net, cross-entropy)"),
+    ("instances", "instances:InstancesTrainer", "semantic mask -> object-centre heatmaps (CenterNet-style counting)"),
     (
         "arrange",
         "arrange:ArrangeTrainer",
         "messy mask -> tidy mask (pix2pixHD + structural loss; --no-latent is the ablation)",
+    ),
+    (
+        "place",
+        "arrange:PlaceTrainer",
+        "the arranger's placer alone (--resume-from an arranger; its generator is kept)",
     ),
     ("texture", "texture:TextureTrainer", "tidy mask + messy RGB -> tidy RGB (swapping autoencoder + co-occurrence D)"),
     ("pix2pix", "baselines:Pix2PixTrainer", "baseline: messy RGB -> tidy RGB directly (U-Net + PatchGAN)"),

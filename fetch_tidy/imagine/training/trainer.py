@@ -42,6 +42,8 @@ class TrainConfig:
     view: str = DEFAULT_VIEW
     seed: int = 0
     checkpoint_every: int = 250
+    #: A weights file whose network the run starts from (fine-tuning; ``train --resume-from``).
+    init_from: str | None = None
 
     def __post_init__(self) -> None:
         for name in ("steps", "batch", "checkpoint_every"):
@@ -58,12 +60,14 @@ class StyledPairs:
     and ``part`` (which folder it came from).
     """
 
-    def __init__(self, roots: Sequence[str | Path], split: str, view: str) -> None:
+    def __init__(
+        self, roots: Sequence[str | Path], split: str, view: str, keys: tuple[str, ...] = ("rgb", "semantic")
+    ) -> None:
         if not roots:
             raise ConfigError("no dataset folder given (--data DIR [DIR ...])")
         self.parts = [PairDataset(r, split, views=(view,)) for r in roots]
         for p in self.parts:
-            p.preload(("rgb", "semantic"))
+            p.preload(keys)
         self.styles = [style_index(p.tidy_style) for p in self.parts]
         self.offsets = np.cumsum([0] + [len(p) for p in self.parts])
         if self.offsets[-1] == 0:
@@ -107,6 +111,8 @@ class StageTrainer:
     #: :data:`fetch_tidy.imagine.networks.models.NETWORKS`).
     inference_net: ClassVar[str] = ""
     model_kind: ClassVar[str] = ""
+    #: The arrays of each pair the stage reads (kept in memory).
+    data_keys: ClassVar[tuple[str, ...]] = ("rgb", "semantic")
 
     def __init__(self, data: str | Path | Sequence[str | Path], out: str | Path, cfg: TrainConfig) -> None:
         if not isinstance(cfg, self.config_class):
@@ -114,7 +120,7 @@ class StageTrainer:
         self.cfg = cfg
         self.out = Path(out)
         roots = [data] if isinstance(data, str | Path) else list(data)
-        self.data = StyledPairs(roots, "train", cfg.view)
+        self.data = StyledPairs(roots, "train", cfg.view, self.data_keys)
         self.data_roots = [str(r) for r in roots]
         torch.manual_seed(cfg.seed)
         self.build()
@@ -123,6 +129,40 @@ class StageTrainer:
         self.log: list[dict[str, float]] = []
         if (self.out / CHECKPOINT).exists():
             self._load()
+        elif cfg.init_from:
+            self._init_from(Path(cfg.init_from))
+
+    def _init_from(self, path: Path) -> None:
+        """Start the inference network from a weights file of this stage's kind (:meth:`adapt`
+        fits it to this run's network; what this network adds keeps its fresh start)."""
+        from fetch_tidy.imagine.weights import FORMAT
+
+        if not path.exists():
+            raise ConfigError(f"--resume-from {path}: no such weights file")
+        payload = read_checkpoint(path)
+        if payload.get("format") != FORMAT or payload.get("kind") != self.model_kind:
+            raise ConfigError(
+                f"--resume-from {path}: not a {self.model_kind} weights file (fetch-tidy export writes them)"
+            )
+        state = {k: v.float() if v.is_floating_point() else v for k, v in payload["state_dict"].items()}
+        net = self.inference_module()
+        state = self.adapt(state, payload)
+        missing, unexpected = net.load_state_dict(state, strict=False)
+        allowed = self.new_parameters(payload)
+        bad = [k for k in missing if not any(k.startswith(a) for a in allowed)]
+        if unexpected or bad:
+            raise ConfigError(
+                f"--resume-from {path}: its network does not fit this run's (missing {bad[:3]}, "
+                f"unexpected {unexpected[:3]}); train with the settings it was made with"
+            )
+
+    def adapt(self, state: dict[str, torch.Tensor], payload: dict[str, Any]) -> dict[str, torch.Tensor]:
+        """A weights file's state fitted to this run's network (default: as it is)."""
+        return state
+
+    def new_parameters(self, payload: dict[str, Any]) -> tuple[str, ...]:
+        """Prefixes of parameters this run's network may have beyond a weights file's (default: none)."""
+        return ()
 
     # ----------------------------------------------------------- to override
     def build(self) -> None:
