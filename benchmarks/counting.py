@@ -69,7 +69,8 @@ def main() -> None:
         f"Command: `{command}`  ",
         f"Machine: {info['cpu']}, {info['cores']} cores. A scene counts as right when the count, per class, is "
         "exactly the table's objects. Val split (pairs 8 and 9 of every ten) of train sets; 95 % Wilson intervals. "
-        + ", ".join(f"{k} {info['packages'].get(k)}" for k in ("mujoco", "torch", "ompl", "mink")) + ".",
+        + ", ".join(f"{k} {info['packages'].get(k)}" for k in ("mujoco", "torch", "ompl", "mink"))
+        + ".",
         "",
         "| set | style | tidy gap (m) | objects | counter | messy masks | tidy masks |",
         "|---|---|---|---|---|---|---|",

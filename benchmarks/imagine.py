@@ -74,7 +74,8 @@ def _data_command(root: str) -> str:
         f"fetch-tidy data generate --out {root} --pairs {g['pairs']} --views {','.join(g['views'])} --size {size} "
         f"--seed {g['seed']} --style {e.get('tidy_style', 'rows')} --objects {e['min_objects']}-{e['max_objects']} "
         f"--ycb-dir {e.get('ycb_dir')} --multisets {g.get('multisets', 'all')} --role {g.get('role', 'train')} "
-        "--workers 2"
+        + (f"--gap {e['tidy_gap']} " if "tidy_gap" in e else "")
+        + "--workers 2"
     )
 
 
@@ -150,6 +151,7 @@ def main() -> None:
     p.add_argument("--latency-images", type=int, default=50)
     p.add_argument("--out", type=Path, default=Path("benchmarks/results/imagine"))
     p.add_argument("--cards", action="store_true", help="write a model card beside each weights file")
+    p.add_argument("--card-files", default=None, help="with --cards: only these weights files, comma-separated")
     args = p.parse_args()
     argv = ["evaluate", "imagine", "--data", *args.data, "--out", str(args.out), "--weights", str(args.weights)]
     argv += ["--latency-images", str(args.latency_images)]
@@ -182,7 +184,8 @@ def main() -> None:
     if args.cards:
         # Machine-readable card numbers: the shipped-weights test checks fresh scenes against them.
         write_json(args.weights / "metrics.json", {"command": command, **results["summary"]})
-        for name in CARD_METHODS:
+        only = args.card_files.split(",") if args.card_files else list(CARD_METHODS)
+        for name in only:
             if (args.weights / name).exists():
                 print("wrote", write_card(args.weights / name, results, command))
 

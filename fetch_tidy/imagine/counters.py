@@ -92,9 +92,7 @@ class LearnedCounter(_FromCentres):
 
     name = "learned"
 
-    def __init__(
-        self, path: str | Path, threshold: float = PEAK_THRESHOLD, device: str | torch.device = "cpu"
-    ) -> None:
+    def __init__(self, path: str | Path, threshold: float = PEAK_THRESHOLD, device: str | torch.device = "cpu") -> None:
         from fetch_tidy.imagine.weights import load_weights
 
         self.net, self.meta = load_weights(path, "instances", device)
