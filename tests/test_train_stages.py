@@ -131,3 +131,18 @@ def test_the_structural_loss_changes_the_arrangement_generators_update(tiny_pair
         torch.testing.assert_close(a, b)
     differ = [not torch.allclose(a, b) for a, b in zip(with_latent.G.parameters(), without.G.parameters(), strict=True)]
     assert any(differ)
+
+
+def test_balanced_draws_take_each_folder_equally_often():
+    import numpy as np
+
+    from fetch_tidy.imagine.training.trainer import StyledPairs
+
+    pairs = StyledPairs.__new__(StyledPairs)  # a small folder of 10 items beside one of 990
+    pairs.offsets = np.array([0, 10, 1000])
+    rng = np.random.default_rng(0)
+    small = (pairs.draw(rng, 4000, balanced=True) < 10).mean()
+    assert 0.45 < small < 0.55
+    assert (pairs.draw(rng, 4000) < 10).mean() < 0.03
+    drawn = pairs.draw(rng, 4000, balanced=True)
+    assert drawn.min() >= 0 and drawn.max() < 1000

@@ -31,6 +31,8 @@ def _cmd_train(args: argparse.Namespace) -> int:
     fields = {f.name for f in dataclasses.fields(cls.config_class)}
     overrides = {k: getattr(args, k) for k in ("steps", "batch", "lr", "view", "seed", "checkpoint_every")}
     overrides = {k: v for k, v in overrides.items() if v is not None}
+    if args.balance_parts:
+        overrides["balance_parts"] = True
     if args.resume_from is not None:
         from fetch_tidy.imagine.weights import SHIPPED
 
@@ -224,6 +226,11 @@ def add_parsers(sub: Any) -> None:
         t.add_argument("--checkpoint-every", type=positive_int, default=None, help="steps between checkpoints")
         t.add_argument(
             "--no-latent", action="store_true", help="arrange only: the ablation without the structural loss"
+        )
+        t.add_argument(
+            "--balance-parts",
+            action="store_true",
+            help="draw examples from the --data folders equally often (a small new-style set beside the old ones)",
         )
         t.add_argument(
             "--resume-from",

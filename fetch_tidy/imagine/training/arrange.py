@@ -199,7 +199,14 @@ class ArrangeTrainer(StageTrainer):
         loss = torch.zeros(())
         for u in range(cfg.place_updates):
             rng = np.random.default_rng([cfg.seed, self.step, 2, u])
-            drawn = [keys[int(i)] for i in rng.integers(0, len(keys), cfg.place_batch)]
+            if cfg.balance_parts:  # a folder first, then a pair in it
+                parts = [p for p in range(len(self.data.parts)) if self.data.parts[p].pairs]
+                drawn = []
+                for part in rng.choice(parts, cfg.place_batch):
+                    pairs = self.data.parts[int(part)].pairs
+                    drawn.append((int(part), pairs[int(rng.integers(0, len(pairs)))]))
+            else:
+                drawn = [keys[int(i)] for i in rng.integers(0, len(keys), cfg.place_batch)]
             img, cls, rank, xy, counts, where = self._tokens(drawn)
             style = torch.tensor([self.data.styles[part] for part, _ in drawn])
             loss = F.mse_loss(self.G.placer(img, cls, rank, counts, style, where), xy)

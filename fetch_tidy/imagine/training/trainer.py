@@ -44,6 +44,9 @@ class TrainConfig:
     checkpoint_every: int = 250
     #: A weights file whose network the run starts from (fine-tuning; ``train --resume-from``).
     init_from: str | None = None
+    #: Draw each example from a dataset folder picked uniformly, then a pair in it (a few hundred
+    #: pairs of a new style beside large sets of the old ones); False: every pair alike.
+    balance_parts: bool = False
 
     def __post_init__(self) -> None:
         for name in ("steps", "batch", "checkpoint_every"):
@@ -75,6 +78,14 @@ class StyledPairs:
 
     def __len__(self) -> int:
         return int(self.offsets[-1])
+
+    def draw(self, rng: np.random.Generator, n: int, balanced: bool = False) -> np.ndarray:
+        """``n`` item indices: uniform over every item, or (``balanced``) over the folders first."""
+        if not balanced:
+            return rng.integers(0, len(self), n)
+        sizes = np.diff(self.offsets)
+        part = rng.choice(np.flatnonzero(sizes), n)
+        return self.offsets[part] + (rng.random(n) * sizes[part]).astype(np.int64)
 
     def __getitem__(self, k: int) -> dict[str, Any]:
         part = int(np.searchsorted(self.offsets, k, side="right") - 1)
@@ -187,7 +198,7 @@ class StageTrainer:
     def batch(self, step: int, stream: int = 0) -> dict[str, torch.Tensor]:
         """The batch of ``step`` (stream ``k`` gives an independent draw, e.g. unpaired samples)."""
         rng = np.random.default_rng([self.cfg.seed, step, stream])
-        idx = rng.integers(0, len(self.data), self.cfg.batch)
+        idx = self.data.draw(rng, self.cfg.batch, self.cfg.balance_parts)
         return collate([self.data[int(i)] for i in idx])
 
     def _seed_step(self) -> None:
