@@ -36,7 +36,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
     if args.resume_from is not None:
         from fetch_tidy.imagine.weights import SHIPPED
 
-        shipped = SHIPPED / ("arrange.pt" if args.stage == "place" else f"{args.stage}.pt")  # place: the arranger's
+        shipped = SHIPPED / (cls.shipped_file or f"{args.stage}.pt")
         path = shipped if str(args.resume_from) == "shipped" else args.resume_from
         overrides["init_from"] = str(Path(path).resolve())
     if args.no_latent:

@@ -66,7 +66,7 @@ class RuleImaginer(SegmentingImaginer):
             close()
 
     def can_imagine(self, style: str) -> bool:
-        return style in STYLES.names() and not reads_scene(style)
+        return _draws(style)
 
     @torch.no_grad()
     def imagine(self, rgb: npt.ArrayLike, style: str | None = None) -> ImaginedGoal:
@@ -89,10 +89,15 @@ class RuleImaginer(SegmentingImaginer):
         )
 
 
+def _draws(style: str) -> bool:
+    """Whether the rule imaginer can draw ``style``: it counts objects, not where they stand."""
+    return style in STYLES.names() and not reads_scene(style)
+
+
 def _no_scene_style(style: str) -> None:
-    """The rule imaginer counts objects, not where they stand: a style that reads the scene is refused."""
-    if style in STYLES.names() and reads_scene(style):
-        styles = ", ".join(n for n in STYLES.names() if not reads_scene(n))
+    """Refuse a style that reads the scene (an unknown one is refused later, with the styles listed)."""
+    if style in STYLES.names() and not _draws(style):
+        styles = ", ".join(n for n in STYLES.names() if _draws(n))
         raise ConfigError(
             f"tidy style={style!r} lays objects out by where they stand, which the rule imaginer does not read "
             f"(it counts them); it draws {styles}"

@@ -27,6 +27,7 @@ they were trained with, so a new style never breaks a shipped file.
 
 from __future__ import annotations
 
+import functools
 import inspect
 import math
 from collections.abc import Callable, Sequence
@@ -232,7 +233,12 @@ for _name, _layout in zip(ARRANGEMENTS, (rows, columns, by_size, in_place), stri
 
 def reads_scene(arrangement: str) -> bool:
     """Whether the layout of style ``arrangement`` depends on where the objects stand (it takes ``at``)."""
-    return "at" in inspect.signature(STYLES.get(arrangement)).parameters
+    return _takes_at(STYLES.get(arrangement))
+
+
+@functools.cache
+def _takes_at(layout: Layout) -> bool:
+    return "at" in inspect.signature(layout).parameters
 
 
 def _area(name: str) -> float:

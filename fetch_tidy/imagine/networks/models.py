@@ -8,6 +8,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
 import torch
 from torch import nn
 from torch.nn import functional as F
@@ -64,8 +65,6 @@ def instance_features(mask: Any, centres: Sequence[tuple[int, float, float]]) ->
     """(T, :data:`SCENE_FEATURES`) features of the objects found in a semantic mask (H, W) at
     ``centres`` ((class id, x, y) pixels, as a counter finds them): each class's pixels go to the
     nearest centre of that class, and each object's share gives its area and extent."""
-    import numpy as np
-
     h, w = mask.shape
     out = np.zeros((len(centres), SCENE_FEATURES), np.float32)
     by_class: dict[int, list[int]] = {}
@@ -262,8 +261,6 @@ def scene_tokens(
     """(image index, class index, rank within class, per-scene counts (B, n classes), scene
     features (T, :data:`SCENE_FEATURES`)) of the objects found in masks (B, H, W): at most
     :data:`MAX_COUNT` of a class a scene, ranked in the order found."""
-    import numpy as np
-
     n_obj = NUM_SEG_CLASSES - SEG_FIRST_OBJECT
     counts = torch.zeros(len(found), n_obj, dtype=torch.long)
     img: list[int] = []

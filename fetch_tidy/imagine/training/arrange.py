@@ -329,6 +329,7 @@ class PlaceTrainer(ArrangeTrainer):
     style whose layout is harder to place (``in_place``) needs."""
 
     stage = "place"
+    shipped_file = "arrange.pt"  # it trains the shipped arranger's placer
     config_class = PlaceTrainConfig
     nets = ("G",)
     opts = ("opt_p",)

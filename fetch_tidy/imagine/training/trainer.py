@@ -124,6 +124,8 @@ class StageTrainer:
     model_kind: ClassVar[str] = ""
     #: The arrays of each pair the stage reads (kept in memory).
     data_keys: ClassVar[tuple[str, ...]] = ("rgb", "semantic")
+    #: The shipped weights file of the network it trains (``--resume-from shipped``; default ``<stage>.pt``).
+    shipped_file: ClassVar[str] = ""
 
     def __init__(self, data: str | Path | Sequence[str | Path], out: str | Path, cfg: TrainConfig) -> None:
         if not isinstance(cfg, self.config_class):
@@ -146,16 +148,16 @@ class StageTrainer:
     def _init_from(self, path: Path) -> None:
         """Start the inference network from a weights file of this stage's kind (:meth:`adapt`
         fits it to this run's network; what this network adds keeps its fresh start)."""
-        from fetch_tidy.imagine.weights import FORMAT
+        from fetch_tidy.imagine.weights import load_weights
 
         if not path.exists():
             raise ConfigError(f"--resume-from {path}: no such weights file")
-        payload = read_checkpoint(path)
-        if payload.get("format") != FORMAT or payload.get("kind") != self.model_kind:
+        source, payload = load_weights(path)  # checked as any weights file is
+        if payload.get("kind") != self.model_kind:
             raise ConfigError(
                 f"--resume-from {path}: not a {self.model_kind} weights file (fetch-tidy export writes them)"
             )
-        state = {k: v.float() if v.is_floating_point() else v for k, v in payload["state_dict"].items()}
+        state = source.state_dict()
         net = self.inference_module()
         state = self.adapt(state, payload)
         missing, unexpected = net.load_state_dict(state, strict=False)
