@@ -77,9 +77,9 @@ class ImaginedConfig:
         depth: read the current poses from the camera's depth image (an RGB-D camera, the
             default); False: from the silhouettes of the segmented RGB only.
         depth_size: (width, height) of the depth image.
-        goal_size: (width, height) the rule imaginer draws its goal at (a learned imaginer's goal
-            has its model's size). At the segmenter's 128x96 a flat box is some 6 pixels across, too
-            few to tell its heading from a quarter turn.
+        goal_size: (width, height) of the imagined goal's mask that targets are read from: the rule
+            imaginer draws at it, a learned one resizes its class scores to it. At the segmenter's
+            128x96 a flat box is some 6 pixels across, too few to tell its heading from a quarter turn.
         track_gate: a fresh estimate updates a believed pose only within this distance, metres
             (farther ones are other objects, or the held one seen in the air).
         min_iou: a fresh estimate counts only when its silhouette fits its blob this well (the arm

@@ -39,7 +39,8 @@ class ImaginerRequest:
         env: settings of the env whose tables it imagines (object set, YCB folder, ...); the rule
             imaginer draws with the same object models (only :data:`DRAW_SETTINGS` are read).
         view: camera of the images it is given.
-        size: (width, height) of the drawings; None: the size the segmenter learned.
+        size: (width, height) of the goal's mask (the rule imaginer draws at it; a learned one
+            resizes its class scores to it); None: the size the segmenter learned.
         max_objects: most objects on a table.
         counter: how objects are counted: ``learned`` (the instance stage) or ``components``
             (connected components, the baseline); see :mod:`fetch_tidy.imagine.counters`.
@@ -88,7 +89,7 @@ def _learned(method: str) -> Callable[[ImaginerRequest], Any]:
     def make(request: ImaginerRequest) -> Any:
         from fetch_tidy.imagine.imaginer import GoalImaginer
 
-        return GoalImaginer(method, request.weights, request.style, counter=request.counter)
+        return GoalImaginer(method, request.weights, request.style, counter=request.counter, goal_size=request.size)
 
     return make
 

@@ -3,7 +3,8 @@
 Usage::
 
     python benchmarks/held_out.py --ycb-dir ../shared/ycb --python .venv/bin/python \\
-        [--python /path/to/newest/bin/python] [--agents oracle,imagined] [--episodes 200] [--workers 2]
+        [--python /path/to/newest/bin/python] [--agents oracle,imagined] [--imaginer rule|ours]
+        [--style rows|columns|in_place] [--episodes 200] [--workers 2]
 
 Each ``--python`` is the interpreter of an environment with fetch-tidy installed (the quick
 start's ``.venv`` installs ``constraints.txt``; one made with ``FETCH_TIDY_CONSTRAINTS=`` gets
@@ -13,6 +14,9 @@ versions from the run's own ``results.json``, copies its results into
 ``benchmarks/results/held_out/AGENT_mujocoVERSION/``, writes the table into RESULTS.md and appends the
 run to ``benchmarks/TEST_SUITE_LOG.md``: the test suite is for reporting only, and every run of
 it is logged. Without ``--python`` it only rewrites the table from the runs already stored.
+``--imaginer`` (the imagined agent's goal imaginer) and ``--style`` (the tidy style asked for) are
+passed through; a run's folder and row name both, and the imagined agent's gap is taken to the
+oracle of the same versions and style.
 """
 
 from __future__ import annotations
@@ -43,6 +47,7 @@ def run(python: str, agent: str, args: argparse.Namespace, out: Path) -> dict[st
     """Run (or resume) one agent on the test suite in the environment of ``python``; its results."""
     cmd = [python, "-m", "fetch_tidy.cli", "benchmark", "--agent", agent, "--suite", "test"]
     cmd += ["--episodes", str(args.episodes), "--objects", "4-8", "--object-set", "ycb", "--workers", str(args.workers)]
+    cmd += ["--style", args.style] + (["--imaginer", args.imaginer] if agent == "imagined" else [])
     cmd += ["--out", str(out)] + (["--ycb-dir", args.ycb_dir] if args.ycb_dir else [])
     subprocess.run(cmd, check=True)
     results: dict[str, Any] = json.loads((out / "results.json").read_text())
@@ -80,11 +85,20 @@ def copy_results(work: Path, dest: Path) -> None:
         shutil.copy(work / name, dest / name)
 
 
-def store(agent: str, results: dict[str, Any], work: Path, when: str, rev: str) -> None:
-    """Copy a run's results into ``benchmarks/results/held_out/AGENT_mujocoV/`` with when, where and how it ran."""
-    dest = STORE / f"{agent}_mujoco{results['versions'].get('mujoco')}"
+def label(agent: str, imaginer: str, style: str) -> str:
+    """A run's name: the agent (with its imaginer, for the imagined agent) and, past rows, the style."""
+    name = agent if agent != "imagined" or imaginer == "rule" else f"{agent}:{imaginer}"
+    return name if style == "rows" else f"{name}, {style}"
+
+
+def store(agent: str, args: argparse.Namespace, results: dict[str, Any], work: Path, when: str, rev: str) -> None:
+    """Copy a run's results into ``benchmarks/results/held_out/NAME_mujocoV/`` with when, where and how it ran."""
+    imaginer = args.imaginer if agent == "imagined" else "none"
+    name = label(agent, imaginer, args.style).replace(":", "_").replace(", ", "_")
+    dest = STORE / f"{name}_mujoco{results['versions'].get('mujoco')}"
     copy_results(work, dest)
-    run_info = {"agent": agent, "when_utc": when, "commit": rev, "command": results["command"]}
+    run_info = {"agent": agent, "imaginer": imaginer, "style": args.style, "when_utc": when, "commit": rev}
+    run_info["command"] = results["command"]
     atomic.write_text(dest / "run.json", json.dumps(run_info, indent=1) + "\n")
 
 
@@ -104,28 +118,30 @@ def table(args_line: str) -> str:
         f"Machine: {info['cpu']}, {info['cores']} cores. "
         "Rates with their counts and 95 % Wilson intervals. Every run is in `benchmarks/TEST_SUITE_LOG.md`.",
         "",
-        "| agent | commit | versions | episodes | arrangement success (>= 98 %, low end >= 95 %) "
+        "| agent (imaginer, style) | commit | versions | episodes | arrangement success (>= 98 %, low end >= 95 %) "
         "| object placement (>= 99.5 %) | pick success | planning p95 (<= 300 ms) | failure causes |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
-    oracle: dict[str, float] = {}
+    oracle: dict[tuple[str, str], float] = {}
     for _, _, run_info, results in runs:
         agent = run_info["agent"]
+        style = run_info.get("style", "rows")  # runs stored before styles were passed through ran rows
         s, v = results["summary"], results["versions"]
+        key = (v.get("mujoco", ""), style)
         versions = ", ".join(f"{key} {v.get(key)}" for key in KEYS)
         succ = s["rates"]["arrangement_success"]
         ok = ""
         if agent == "oracle":
-            oracle[v.get("mujoco", "")] = succ["rate"]
+            oracle[key] = succ["rate"]
             ok = mark(succ["rate"] >= BARS["oracle_success"] and succ["ci95"][0] >= BARS["oracle_ci_low"])
-        elif v.get("mujoco", "") in oracle:
-            gap = oracle[v.get("mujoco", "")] - succ["rate"]
+        elif key in oracle:
+            gap = oracle[key] - succ["rate"]
             ok = f"{mark(gap <= BARS['imagined_gap'])} ({-gap * 100:+.1f} points from the oracle)"
         place = s["rates"]["object_placement"]
         p95 = s["planning_time_p95_s"]
         causes = ", ".join(f"{c} {n}" for c, n in s.get("failure_causes", {}).items()) or "none"
         lines.append(
-            f"| {agent} | {run_info['commit']} | {versions} | {s['episodes']} | {rate(succ)} {ok} "
+            f"| {label(agent, run_info.get('imaginer', 'rule'), style)} | {run_info['commit']} | {versions} | {s['episodes']} | {rate(succ)} {ok} "
             f"| {rate(place)} {mark(place['rate'] >= BARS['placement'])} | {rate(s['rates']['pick_success'])} "
             f"| {p95 * 1e3:.0f} ms {mark(p95 <= BARS['plan_p95_s'])} | {causes} |"
         )
@@ -137,6 +153,8 @@ def main() -> None:
     p.add_argument("--python", action="append", default=[], help="interpreter of an environment (repeat)")
     p.add_argument("--ycb-dir", default=None)
     p.add_argument("--agents", default="oracle,imagined")
+    p.add_argument("--imaginer", default="rule", help="the imagined agent's goal imaginer (default rule)")
+    p.add_argument("--style", default="rows", help="tidy style asked for (default rows)")
     p.add_argument("--episodes", type=int, default=200)
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--work", type=Path, default=Path("out/held_out"))
@@ -145,11 +163,14 @@ def main() -> None:
     rev = commit()
     for k, python in enumerate(args.python):
         for agent in args.agents.split(","):
-            work = args.work / f"env{k}_{agent}"
+            work = args.work / f"env{k}_{agent}_{args.imaginer}_{args.style}"
             results = run(python, agent, args, work)
             log_run(results, when, rev)
-            store(agent, results, work, when, rev)
-    body = table("--ycb-dir ../shared/ycb --python ENV/bin/python --agents AGENT --episodes 200 --workers 2")
+            store(agent, args, results, work, when, rev)
+    body = table(
+        "--ycb-dir ../shared/ycb --python ENV/bin/python --agents AGENT [--imaginer I] [--style S] "
+        "--episodes 200 --workers 2"
+    )
     replace_section(HERE / "RESULTS.md", "held_out", body)
     print(body)
 

@@ -71,6 +71,15 @@ def test_cli_tidy_runs_one_episode_and_reports(capsys):
     assert code == (0 if out.splitlines()[1].startswith("tidy") else 1)
 
 
+def test_cli_tidy_passes_the_imaginer_and_style_to_the_agent(capsys):
+    # The shipped learned imaginer never learned in_place: the agent made with it says so.
+    assert main(["tidy", "--agent", "imagined", "--imaginer", "ours", "--style", "in_place", "--no-video"]) == 2
+    assert "style='in_place'; allowed: rows, columns" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["tidy", "--imaginer", "psychic"])
+    assert "invalid choice" in capsys.readouterr().err
+
+
 def test_bad_benchmark_settings_fail_before_any_episode(tmp_path):
     with pytest.raises(UnknownNameError, match="known objects"):
         BenchmarkConfig(object_names=("bogus",))

@@ -10,11 +10,14 @@ from __future__ import annotations
 import functools
 import json
 
+import numpy as np
 import pytest
 
 from fetch_tidy.data.generate import GenerateConfig, generate
 from fetch_tidy.envs import FetchTidyEnv
+from fetch_tidy.errors import ConfigError
 from fetch_tidy.imagine.evaluation.evaluate import evaluate
+from fetch_tidy.imagine.evaluation.test_set import FrozenTestSet
 from fetch_tidy.imagine.imaginer import GoalImaginer
 from fetch_tidy.imagine.weights import SHIPPED, load_weights
 from fetch_tidy.scene.tidy import TidyStyle
@@ -70,6 +73,20 @@ def test_shipped_weights_reach_their_cards_numbers(fresh_scenes, tmp_path):
     assert got["scenes"] == 20
     for key, tol in TOLERANCE.items():
         assert got[key] >= cards["ours"][key] - tol, (key, got[key], cards["ours"][key])
+
+
+def test_a_goal_asked_for_at_a_larger_size_is_the_same_goal_with_finer_edges(fresh_scenes):
+    rgb = FrozenTestSet(fresh_scenes[0]).pair(0)["rgb"][0, 0]
+    small = GoalImaginer("ours", device="cpu").imagine(rgb)
+    large = GoalImaginer("ours", device="cpu", goal_size=(256, 192)).imagine(rgb)
+    assert small.tidy_mask.shape == (96, 128) and large.tidy_mask.shape == (192, 256)
+    assert large.tidy_rgb.shape == small.tidy_rgb.shape  # only the mask is resized
+    # Each model pixel is four goal pixels; they agree with it wherever it is not on an edge.
+    agree = (large.tidy_mask.reshape(96, 2, 128, 2) == small.tidy_mask[:, None, :, None]).mean()
+    assert agree > 0.95
+    assert set(np.unique(large.tidy_mask)) == set(np.unique(small.tidy_mask))
+    with pytest.raises(ConfigError, match="goal_size"):
+        GoalImaginer("ours", device="cpu", goal_size=(0, 96))
 
 
 def test_imagine_command_writes_the_strip(ycb_dir, tmp_path):

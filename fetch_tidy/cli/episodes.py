@@ -171,6 +171,8 @@ def _cmd_tidy(args: argparse.Namespace) -> int:
         object_set=args.object_set,
         ycb_dir=None if args.ycb_dir is None else str(args.ycb_dir),
         grasp=args.grasp,
+        style=args.style,
+        imaginer=args.imaginer,
     )
     t0 = time.perf_counter()
     video = None if args.no_video else str(args.out)
@@ -212,6 +214,7 @@ def add_parsers(sub: Any) -> None:
     env_args(p)
     p.add_argument("--agent", default="oracle", choices=AGENTS.names(), help="agent (default oracle)")
     p.add_argument("--grasp", default="physical", choices=GRASP_MODES, help="grasping (default physical friction)")
+    imagined_args(p)
     p.add_argument("--out", type=MP4, default="out/tidy.mp4", help="MP4 to write (default out/tidy.mp4)")
     p.add_argument("--no-video", action="store_true", help="do not render (faster)")
     p.set_defaults(func=_cmd_tidy)

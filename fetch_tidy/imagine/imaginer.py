@@ -22,11 +22,14 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 import torch
+from torch.nn import functional as F
 
+from fetch_tidy import checks
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.imagine.counters import ObjectCounter, make_counter
 from fetch_tidy.imagine.networks.tensors import style_index
 from fetch_tidy.imagine.weights import SHIPPED, load_weights
+from fetch_tidy.scene.builder import MAX_RENDER_SIZE
 
 #: Learned methods and the weights files each needs (beside ``segment.pt``).
 METHODS: dict[str, tuple[str, ...]] = {
@@ -147,6 +150,11 @@ class GoalImaginer(SegmentingImaginer):
             ``rows`` and ``columns``).
         device: torch device (default: a GPU when present, else the CPU).
         counter: how the input's objects are counted (see :class:`SegmentingImaginer`).
+        goal_size: (width, height) of the tidy mask it gives: the class scores are resized
+            (bilinear) to it before each pixel's class is picked, so that a reader of the goal sees
+            edges between the model's pixels (at 128x96 a flat box is some 6 pixels across, too few
+            to tell its heading from a quarter turn); None: the model's size. The semantic mask
+            and the tidy RGB stay at the model's size.
     """
 
     def __init__(
@@ -156,11 +164,15 @@ class GoalImaginer(SegmentingImaginer):
         style: str = "rows",
         device: str | torch.device | None = None,
         counter: str = "learned",
+        goal_size: tuple[int, int] | None = None,
     ) -> None:
         if method not in METHODS:
             raise ConfigError(f"method {method!r}; allowed: {', '.join(METHODS)} (the rule-based one is RuleImaginer)")
         super().__init__(weights, style, device, counter)
         self.method = method
+        if goal_size is not None:
+            goal_size = checks.size("goal_size", goal_size, MAX_RENDER_SIZE)
+        self.goal_size = goal_size
         root = self.root
         files = METHODS[method]
         if method in ("ours", "no_latent"):
@@ -185,11 +197,16 @@ class GoalImaginer(SegmentingImaginer):
         sty = torch.full((len(batch),), index, dtype=torch.long, device=self.device)
         seg = self.segment(x)
         if self.method in ("ours", "no_latent"):
-            tidy_mask = self.arranger(seg, sty, self.counter.centres(seg.cpu().numpy())).argmax(1)
+            scores = self.arranger(seg, sty, self.counter.centres(seg.cpu().numpy()))
+            tidy_mask = scores.argmax(1)
             tidy_rgb = self.texture(tidy_mask, x)
         else:
             tidy_rgb = self.translator(x, sty)
-            tidy_mask = self.segment(tidy_rgb)
+            scores = self.segmenter(tidy_rgb)
+            tidy_mask = scores.argmax(1)
+        if self.goal_size is not None and self.goal_size != self.size:
+            w, h = self.goal_size
+            tidy_mask = F.interpolate(scores, size=(h, w), mode="bilinear", align_corners=False).argmax(1)
         out = ImaginedGoal(
             seg.to(torch.uint8).cpu().numpy(),
             tidy_mask.to(torch.uint8).cpu().numpy(),
