@@ -141,7 +141,8 @@ def table(args_line: str) -> str:
         p95 = s["planning_time_p95_s"]
         causes = ", ".join(f"{c} {n}" for c, n in s.get("failure_causes", {}).items()) or "none"
         lines.append(
-            f"| {label(agent, run_info.get('imaginer', 'rule'), style)} | {run_info['commit']} | {versions} | {s['episodes']} | {rate(succ)} {ok} "
+            f"| {label(agent, run_info.get('imaginer', 'rule'), style)} | {run_info['commit']} | {versions} "
+            f"| {s['episodes']} | {rate(succ)} {ok} "
             f"| {rate(place)} {mark(place['rate'] >= BARS['placement'])} | {rate(s['rates']['pick_success'])} "
             f"| {p95 * 1e3:.0f} ms {mark(p95 <= BARS['plan_p95_s'])} | {causes} |"
         )

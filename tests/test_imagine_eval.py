@@ -143,6 +143,13 @@ def test_evaluate_imagine_command_writes_every_method_and_the_figures(tiny_pairs
     assert res["summary"]["ours"]["scenes"] == 4  # two val pairs in ten, two datasets
     for fig in ("fig18_rgb.png", "fig19_masks.png"):
         assert (out / fig).stat().st_size > 1000
+    read = ["evaluate", "imagine", "--data", *map(str, tiny_pairs), "--out", str(tmp_path / "read")]
+    read += ["--weights", str(weights), "--imaginers", "ours", "--read-goals"]
+    assert main([*read, "--latency-images", "0"]) == 0
+    got = json.loads((tmp_path / "read" / "results.json").read_text())["summary"]
+    for m in ("ours", "ground_truth"):
+        assert 0.0 <= got[m]["goal_tidy"] <= 1.0 and 0.0 <= got[m]["goal_at_canonical"] <= 1.0
+    assert res["summary"]["ours"]["goal_tidy"] is None  # not read unless asked
     assert main([*args, "--imaginers", "ours,magic"]) == 2
     assert main([*args, "--methods", "ours,magic"]) == 2  # the older name of the flag
     # The final evaluation reads only frozen test sets, once per model, and logs each reading.

@@ -89,6 +89,31 @@ def test_a_goal_asked_for_at_a_larger_size_is_the_same_goal_with_finer_edges(fre
         GoalImaginer("ours", device="cpu", goal_size=(0, 96))
 
 
+def test_goals_read_as_the_robot_reads_them_tell_a_tidy_table_from_a_messy_one(fresh_scenes, ycb_dir):
+    from fetch_tidy.imagine.evaluation.goal_reading import GoalReading
+    from fetch_tidy.perception.geometric import model_shapes
+
+    env = FetchTidyEnv(ycb_dir=str(ycb_dir), max_objects=8)
+    shapes = model_shapes(env.scene)
+    env.close()
+    _, meta = load_weights(SHIPPED / "segment.pt")
+    areas = {int(k): float(v) for k, v in meta["object_area_px"].items()}
+    tidy, at_goal, messy_tidy, messy_at_goal = [], [], [], []
+    for root in fresh_scenes:
+        ds = FrozenTestSet(root)
+        reading = GoalReading(shapes, areas, tuple(meta["size"]), ds.tidy_style)
+        for i in ds.pairs:
+            p = ds.pair(i)
+            for k, (a, b) in ((1, (tidy, at_goal)), (0, (messy_tidy, messy_at_goal))):
+                camera = (p["intrinsics"][0], p["extrinsics"][k, 0])
+                verdict = reading.judge(p["semantic"][k, 0], p["classes"], p["poses"][1], *camera)
+                a.append(verdict[0])
+                b.append(verdict[1])
+    # The true tidy masks read as tidy tables at their own poses; the messy ones as neither.
+    assert np.mean(tidy) >= 0.9 and np.mean(at_goal) >= 0.85, (np.mean(tidy), np.mean(at_goal))
+    assert np.mean(messy_tidy) <= 0.2 and not any(messy_at_goal)
+
+
 def test_imagine_command_writes_the_strip(ycb_dir, tmp_path):
     from fetch_tidy.cli import main
 

@@ -151,6 +151,7 @@ def _cmd_evaluate_imagine(args: argparse.Namespace) -> int:
     )
     command = "fetch-tidy " + " ".join(sys.argv[1:])
     reading = _final_reading(args, names) if args.final else None
+    shapes = _object_models(env) if args.read_goals else None
     imaginers = {m: make_imaginer(m, request) for m in names}
     first = next(iter(imaginers.values()))
     try:
@@ -165,6 +166,7 @@ def _cmd_evaluate_imagine(args: argparse.Namespace) -> int:
             limit=args.limit,
             latency_images=args.latency_images,
             command=command,
+            shapes=shapes,
         )
     finally:
         for imaginer in imaginers.values():
@@ -181,6 +183,18 @@ def _cmd_evaluate_imagine(args: argparse.Namespace) -> int:
         path = log_reading(args.log, key, command, weights, sets, table, results["versions"])
         print(f"logged this final evaluation in {path.resolve()} (key {key})")
     return 0
+
+
+def _object_models(env_settings: dict[str, Any]) -> dict[str, Any]:
+    """The object models (hull points per class) of the datasets' object set, as the robot knows them."""
+    from fetch_tidy.envs import FetchTidyEnv
+    from fetch_tidy.perception.geometric import model_shapes
+
+    env = FetchTidyEnv(**env_settings)
+    try:
+        return model_shapes(env.scene)
+    finally:
+        env.close()
 
 
 def _final_reading(args: argparse.Namespace, names: list[str]) -> tuple[str, dict[str, str], dict[str, str]]:
@@ -290,6 +304,12 @@ def add_parsers(sub: Any) -> None:
         help="log of final evaluations (default benchmarks/IMAGINE_TEST_LOG.md)",
     )
     e.add_argument("--latency-images", type=int, default=20, help="images timed one by one per method (default 20)")
+    e.add_argument(
+        "--read-goals",
+        action="store_true",
+        help="also read each imagined goal as the robot does and judge it: tidy by the rule-free judge, "
+        "and at the true tidy poses (some 0.1-0.5 s a scene)",
+    )
     e.add_argument(
         "--ycb-dir", type=Path, default=None, help="YCB folder for the rule-based drawer (default: the dataset's)"
     )

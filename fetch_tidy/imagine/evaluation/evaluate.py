@@ -6,8 +6,11 @@ methods that do not segment it), ``tidy_miou`` (imagined tidy mask vs ground tru
 ``count_consistency`` (share of scenes whose imagined tidy mask holds exactly the input's objects
 by class and count), ``centroid_error_px`` (mean distance of matched object centroids, imagined
 vs ground-truth tidy mask), ``psnr`` and ``ssim`` (tidy RGB vs ground truth) and ``latency_ms``
-(median time of one image's imagination, batch 1). The ``ground_truth`` row applies the same
-measures to the ground-truth tidy images: the ceiling the counting can reach.
+(median time of one image's imagination, batch 1); with the object models (``shapes``), also
+``goal_tidy`` and ``goal_at_canonical``: the goal read as the robot reads it, judged by the
+rule-free judge and held to the true tidy poses (:mod:`~fetch_tidy.imagine.evaluation.goal_reading`).
+The ``ground_truth`` row applies the same measures to the ground-truth tidy images: the ceiling the
+counting (and the reading) can reach.
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ from fetch_tidy.data.dataset import PairDataset
 from fetch_tidy.data.sheet import colorize
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.imagine.counters import ComponentCounter, ObjectCounter
+from fetch_tidy.imagine.evaluation.goal_reading import GoalReading
 from fetch_tidy.imagine.evaluation.metrics import centroid_errors, confusion, miou, psnr, ssim
 from fetch_tidy.imagine.evaluation.test_set import FrozenTestSet
 from fetch_tidy.imagine.imaginer import ImaginedGoal
@@ -59,8 +63,14 @@ class _Tally:
         self.centroid: list[float] = []
         self.psnr: list[float] = []
         self.ssim: list[float] = []
+        self.goal_tidy: list[bool] = []
+        self.goal_at_canonical: list[bool] = []
 
-    def add(self, goal: ImaginedGoal, gt: Mapping[str, Any]) -> None:
+    def add(self, goal: ImaginedGoal, gt: Mapping[str, Any], judged: list[tuple[bool, bool]] | None = None) -> None:
+        """Tally a batch's goals; ``judged``: (goal_tidy, goal_at_canonical) of each (:class:`GoalReading`)."""
+        for tidy, at_canonical in judged or []:
+            self.goal_tidy.append(tidy)
+            self.goal_at_canonical.append(at_canonical)
         self.seg = self.seg + confusion(goal.semantic_mask, gt["messy_semantic"])
         self.tidy = self.tidy + confusion(goal.tidy_mask, gt["tidy_semantic"])
         counted, by_baseline = self.counter.count(goal.tidy_mask), self.baseline.count(goal.tidy_mask)
@@ -83,6 +93,8 @@ class _Tally:
             "centroid_error_px": float(np.mean(self.centroid)) if self.centroid else None,
             "psnr": float(np.mean(self.psnr)),
             "ssim": float(np.mean(self.ssim)),
+            "goal_tidy": float(np.mean(self.goal_tidy)) if self.goal_tidy else None,
+            "goal_at_canonical": float(np.mean(self.goal_at_canonical)) if self.goal_at_canonical else None,
             "scenes": len(self.consistent),
         }
 
@@ -103,6 +115,10 @@ def _batches(ds: PairDataset, view: int, limit: int | None, size: int) -> list[d
             "tidy_semantic": np.stack([p["semantic"][1, view] for p in items]),
             "counts": [Counter((p["classes"][p["classes"] >= 0] + SEG_FIRST_OBJECT).tolist()) for p in items],
             "pair_index": [int(p["pair_index"]) for p in items],
+            "classes": [p["classes"] for p in items],
+            "tidy_poses": [p["poses"][1] for p in items],
+            "K": items[0]["intrinsics"][view] if items else None,
+            "T": [p["extrinsics"][1, view] for p in items],
         }
         out.append(b)
     return out
@@ -121,6 +137,7 @@ def evaluate(
     figure_rows: int = 4,
     command: str = "",
     progress: bool = True,
+    shapes: Mapping[str, npt.NDArray[np.float64]] | None = None,
 ) -> dict[str, Any]:
     """Run every imaginer on the val split of each train set in ``roots``, or (``final``) on every
     pair of each frozen test set; write ``results.json``, ``results.md`` and the figures
@@ -137,6 +154,9 @@ def evaluate(
         limit: pairs per dataset (default: all of the split).
         latency_images: images timed one by one per method.
         figure_rows: scenes per style in the figures.
+        shapes: the object models (:func:`~fetch_tidy.perception.geometric.model_shapes` of the
+            sets' object set): read every goal as the robot does and judge it (``goal_tidy``,
+            ``goal_at_canonical``); None: not read (reading costs some 0.1 s a scene).
     """
     if not imaginers:
         raise ConfigError("no method to evaluate")
@@ -158,13 +178,16 @@ def evaluate(
         able = {m: im for m, im in imaginers.items() if im.can_imagine(style)}
         tallies = {m: _Tally(judge, baseline) for m in [*able, "ground_truth"]}
         batches = _batches(ds, views.index(view), limit, 32)
+        gen_size = ds.manifest["generation"]["size"]
+        reading = None if shapes is None else GoalReading(shapes, areas or {}, gen_size, style)
         bar = tqdm(batches, desc=f"evaluate {Path(root).name} ({style})", disable=not progress)
         for bi, b in enumerate(bar):
             goals = {m: im.imagine(b["messy_rgb"], style) for m, im in able.items()}
             goals["ground_truth"] = _ground_truth(b)
             for m, g in goals.items():
-                tallies[m].add(g, b)
-                totals[m].add(g, b)
+                judged = None if reading is None else _judge(reading, g, b)
+                tallies[m].add(g, b, judged)
+                totals[m].add(g, b, judged)
             if bi == 0 and len(able) == len(imaginers):  # the figures show sets every method imagines
                 k = min(figure_rows, len(b["messy_rgb"]))
                 figures.append(
@@ -217,6 +240,14 @@ def evaluate(
     return results
 
 
+def _judge(reading: GoalReading, goal: ImaginedGoal, gt: Mapping[str, Any]) -> list[tuple[bool, bool]]:
+    """(goal_tidy, goal_at_canonical) of each scene of a batch."""
+    return [
+        reading.judge(mask, gt["classes"][k], gt["tidy_poses"][k], gt["K"], gt["T"][k])
+        for k, mask in enumerate(goal.tidy_mask)
+    ]
+
+
 def _latency(im: Imaginer, rgb: npt.NDArray[np.uint8], n: int) -> float | None:
     if n < 1:
         return None
@@ -239,16 +270,17 @@ def _fmt(v: Any, pct: bool = False) -> str:
 def results_table(results: Mapping[str, Any]) -> str:
     """Markdown tables of a results dict: all sets, then each set (its style, multisets and object counts)."""
     head = (
-        "| method | seg mIoU | tidy mIoU | count consistency | (components) | centroid error (px) | PSNR (dB) "
-        "| SSIM | latency (ms) |\n"
-        "|---|---|---|---|---|---|---|---|---|\n"
+        "| method | seg mIoU | tidy mIoU | count consistency | (components) | goal tidy (rule-free) "
+        "| goal at the canonical poses | centroid error (px) | PSNR (dB) | SSIM | latency (ms) |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|\n"
     )
 
     def rows(summary: Mapping[str, Any]) -> str:
         return "".join(
             f"| {m} | {_fmt(s['seg_miou'])} | {_fmt(s['tidy_miou'])} | {_fmt(s['count_consistency'], True)} | "
-            f"{_fmt(s.get('count_consistency_components'), True)} | "
-            f"{_fmt(s['centroid_error_px'])} | {_fmt(s['psnr'])} | {_fmt(s['ssim'])} | {_fmt(s.get('latency_ms'))} |\n"
+            f"{_fmt(s.get('count_consistency_components'), True)} | {_fmt(s.get('goal_tidy'), True)} | "
+            f"{_fmt(s.get('goal_at_canonical'), True)} | {_fmt(s['centroid_error_px'])} | {_fmt(s['psnr'])} | "
+            f"{_fmt(s['ssim'])} | {_fmt(s.get('latency_ms'))} |\n"
             for m, s in summary.items()
         )
 
