@@ -27,6 +27,21 @@ def test_canonical_layouts_of_every_grouped_style_are_tidy(style):
     assert v.tidy, v.reasons
 
 
+# in_place is left out: a group stands where its objects are, so a table of many lone objects
+# stands in more lines than the judge allows (8 % of its validation layouts).
+@pytest.mark.parametrize("style", ["rows", "columns", "size"])
+def test_every_ordered_style_lays_random_tables_out_tidy(style):
+    from fetch_tidy.envs.config import DEFAULT_OBJECTS
+    from fetch_tidy.scene.messy import sample_classes
+
+    rng = np.random.default_rng(5)
+    tidy_style = TidyStyle(arrangement=style)
+    for _ in range(60):
+        names = sample_classes(rng, DEFAULT_OBJECTS, int(rng.integers(4, 9)), TABLE, tidy_style)
+        v = judge_tidiness(names, _poses(tidy_layout(names, TABLE, tidy_style)), TABLE)
+        assert v.tidy, (names, v.reasons)
+
+
 def test_a_layout_no_rule_makes_but_grouped_and_in_lines_is_tidy():
     # The groups in reverse catalogue order and shifted 5 cm: not the env's goal, still tidy.
     goals = tidy_layout(NAMES, TABLE)

@@ -12,7 +12,8 @@ reachable band.
 
 The other styles (``TidyStyle.arrangement``): ``columns``, the same class groups in lines
 running front to back (along x), side by side from left to right; ``size``, every object in
-rows as above but sorted by footprint, largest first, whatever its class; ``in_place``, each
+rows as above but sorted by footprint, largest first, whatever its class (a class's objects
+kept together in a row when they fit), with plain gaps; ``in_place``, each
 class's group as one straight line across the table (along y) centred as near as there is room
 to where its objects stand now, its objects in the left-to-right order they stand in (the
 shortest carries): the one built-in style whose layout depends on where the objects are.
@@ -158,10 +159,12 @@ def columns(names: Sequence[str], table: Table, style: TidyStyle) -> npt.NDArray
 
 
 def by_size(names: Sequence[str], table: Table, style: TidyStyle) -> npt.NDArray[np.float64]:
-    """Every object in rows, sorted by footprint, largest first, whatever its class."""
+    """Every object in rows, sorted by footprint, largest first, whatever its class; objects of one
+    class (of one size) stay together in a row when they fit, with plain gaps between all."""
     order = sorted(range(len(names)), key=lambda k: (-_area(names[k]), object_info(names[k]).class_id, k))
-    groups = list(range(len(names)))  # every object its own group, with plain gaps between all
-    return _in_rows(names, table, style, order, groups, {(a, b): style.gap for a in groups for b in groups})
+    groups = [object_info(n).class_id for n in names]
+    every = range(len(names))
+    return _in_rows(names, table, style, order, groups, {(a, b): style.gap for a in every for b in every})
 
 
 def in_place(names: Sequence[str], table: Table, style: TidyStyle, at: Positions = None) -> npt.NDArray[np.float64]:
