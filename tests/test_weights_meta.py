@@ -14,10 +14,14 @@ from fetch_tidy.scene.tidy import ARRANGEMENTS
 
 
 def test_shipped_styled_networks_know_the_styles_they_learned():
-    for kind, file in (("arranger", "arrange.pt"), ("translator", "pix2pix.pt")):
-        net, _ = load_weights(SHIPPED / file, kind)
-        assert net.style_names == LEGACY_STYLE_NAMES
-    assert GoalImaginer("ours").styles == LEGACY_STYLE_NAMES
+    net, _ = load_weights(SHIPPED / "arrange.pt", "arranger")
+    assert net.style_names == LEGACY_STYLE_NAMES  # trained when the env knew three styles
+    for method in ("ours", "pix2pix"):
+        imaginer = GoalImaginer(method)
+        assert imaginer.styles == ("rows", "columns")  # asked only for the styles its data held
+        assert not imaginer.can_imagine("size") and not imaginer.can_imagine("in_place")
+    with pytest.raises(ConfigError, match="allowed: rows, columns"):
+        GoalImaginer("pix2pix", style="size")
 
 
 def test_a_network_is_asked_only_for_its_own_styles(tmp_path):

@@ -146,7 +146,7 @@ class GoalImaginer(SegmentingImaginer):
     Args:
         method: one of :data:`METHODS`.
         weights: folder of weights files (default: the shipped ones).
-        style: default tidy style (``rows``, ``columns`` or ``size``; the shipped models learned
+        style: default tidy style, one its weights learned (``styles``; the shipped ones learned
             ``rows`` and ``columns``).
         device: torch device (default: a GPU when present, else the CPU).
         counter: how the input's objects are counted (see :class:`SegmentingImaginer`).
@@ -176,14 +176,18 @@ class GoalImaginer(SegmentingImaginer):
         root = self.root
         files = METHODS[method]
         if method in ("ours", "no_latent"):
-            self.arranger, _ = load_weights(root / files[0], "arranger", self.device)
+            self.arranger, styled_meta = load_weights(root / files[0], "arranger", self.device)
             self.texture, _ = load_weights(root / files[1], "texture", self.device)
             styled: Any = self.arranger
         else:
-            self.translator, _ = load_weights(root / files[0], "translator", self.device)
+            self.translator, styled_meta = load_weights(root / files[0], "translator", self.device)
             styled = self.translator
-        #: The tidy styles the network learned to be asked for (its weights file says which).
-        self.styles: tuple[str, ...] = tuple(styled.style_names)
+        #: The style inputs of the network, in the order of their indices.
+        self.style_inputs: tuple[str, ...] = tuple(styled.style_names)
+        learned = set(styled_meta.get("styles") or self.style_inputs)
+        #: The tidy styles it can be asked for: those its training data held (a network has an input
+        #: for every style the env knew when it was trained, learned or not).
+        self.styles: tuple[str, ...] = tuple(s for s in self.style_inputs if s in learned)
         style_index(style, self.styles)
 
     def can_imagine(self, style: str) -> bool:
@@ -193,7 +197,8 @@ class GoalImaginer(SegmentingImaginer):
     def imagine(self, rgb: npt.ArrayLike, style: str | None = None) -> ImaginedGoal:
         """Imagine the tidy goal of one image (H, W, 3) or a batch (B, H, W, 3), uint8 RGB."""
         batch, x, single = self._inputs(rgb)
-        index = style_index(style or self.style, self.styles)
+        style_index(style or self.style, self.styles)  # refuses a style it did not learn
+        index = style_index(style or self.style, self.style_inputs)
         sty = torch.full((len(batch),), index, dtype=torch.long, device=self.device)
         seg = self.segment(x)
         if self.method in ("ours", "no_latent"):
