@@ -29,7 +29,6 @@ from fetch_tidy.errors import ConfigError
 from fetch_tidy.imagine.counters import ObjectCounter, make_counter
 from fetch_tidy.imagine.networks.tensors import style_index
 from fetch_tidy.imagine.weights import SHIPPED, load_weights
-from fetch_tidy.scene.builder import MAX_RENDER_SIZE
 
 #: Learned methods and the weights files each needs (beside ``segment.pt``).
 METHODS: dict[str, tuple[str, ...]] = {
@@ -140,6 +139,10 @@ class SegmentingImaginer:
         return goal
 
 
+#: Largest goal size a learned imaginer gives, as a multiple of its model's image size (per side).
+MAX_GOAL_SCALE = 16
+
+
 class GoalImaginer(SegmentingImaginer):
     """Imagines the tidy table from a camera image with a learned method.
 
@@ -171,7 +174,8 @@ class GoalImaginer(SegmentingImaginer):
         super().__init__(weights, style, device, counter)
         self.method = method
         if goal_size is not None:
-            goal_size = checks.size("goal_size", goal_size, MAX_RENDER_SIZE)
+            most = (MAX_GOAL_SCALE * self.size[0], MAX_GOAL_SCALE * self.size[1])
+            goal_size = checks.size("goal_size", goal_size, most)
         self.goal_size = goal_size
         root = self.root
         files = METHODS[method]
