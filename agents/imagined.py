@@ -296,11 +296,7 @@ class ImaginedGoalAgent:
         h, w = goal.tidy_mask.shape[-2:]
         if (w, h) == eyes.size:
             return eyes.cam, eyes.reader.image
-        here = eyes.reader.image
-        scale = (w * h) / (eyes.size[0] * eyes.size[1])
-        areas = {c: a * scale for c, a in here.areas.items()}
-        cam = eyes.cam.at_size(w, h)
-        return cam, GeometricEstimator(cam, here.table_height, areas, here.shapes)
+        return eyes.cam.at_size(w, h), eyes.reader.image.at_size(w, h)
 
 
 def _settings(cfg: Any) -> ImaginedConfig:

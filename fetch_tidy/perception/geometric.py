@@ -24,7 +24,7 @@ from scipy.optimize import minimize
 from scipy.spatial import ConvexHull
 
 from fetch_tidy.counting import components, objects_in, split_blob
-from fetch_tidy.perception.camera import View
+from fetch_tidy.perception.camera import Camera, View
 from fetch_tidy.scene.builder import Scene
 from fetch_tidy.scene.catalog import OBJECT_NAMES, SEG_FIRST_OBJECT, object_info
 
@@ -111,6 +111,18 @@ class GeometricEstimator:
     areas: Mapping[int, float] = field(default_factory=dict)
     shapes: Mapping[str, Array] = field(default_factory=dict)
     min_area: int = 6
+
+    def at_size(self, width: int, height: int) -> GeometricEstimator:
+        """The same estimator for the same camera rendered at ``width`` x ``height`` (its typical
+        areas scaled with the image); ``cam`` must be a :class:`~fetch_tidy.perception.camera.Camera`."""
+        cam = self.cam
+        assert isinstance(cam, Camera), "only a camera view can be resized"
+        w, h = cam.size
+        if (width, height) == (w, h):
+            return self
+        scale = (width * height) / (w * h)
+        areas = {c: a * scale for c, a in self.areas.items()}
+        return GeometricEstimator(cam.at_size(width, height), self.table_height, areas, self.shapes, self.min_area)
 
     def points(self, name: str, pose: npt.ArrayLike) -> Array:
         """World points (N, 3) of the object ``name`` standing at ``pose`` (x, y, yaw) on the table."""

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from fetch_tidy.geometry import yaw_quat
 from fetch_tidy.judge import judge_arrangement
 from fetch_tidy.perception.camera import Camera
 from fetch_tidy.perception.geometric import GeometricEstimator
@@ -76,21 +77,12 @@ class GoalReading:
         truth = np.asarray(poses, dtype=np.float64)[keep]
         h, w = mask.shape
         cam = Camera(np.asarray(K, np.float64), np.asarray(T, np.float64), self.size)
-        scale = (w * h) / (self.size[0] * self.size[1])
-        if (w, h) != self.size:
-            cam = cam.at_size(w, h)
-        estimator = GeometricEstimator(
-            cam, self.table.height, {c: a * scale for c, a in self.areas.items()}, self.shapes
-        )
+        estimator = GeometricEstimator(cam, self.table.height, self.areas, self.shapes).at_size(w, h)
         targets = goal_targets(mask, estimator, self.table, dict(Counter(names)), self.style)
         goals = assign_targets(names, truth[:, :2], targets)
         if np.isnan(goals).any():  # an object without a target: the goal does not tidy it
             return False, False
-        standing = np.zeros((len(names), 7))
-        standing[:, :2] = goals[:, :2]
-        standing[:, 2] = self.table.height
-        standing[:, 3] = np.cos(goals[:, 2] / 2)
-        standing[:, 6] = np.sin(goals[:, 2] / 2)
+        standing = np.array([[x, y, self.table.height, *yaw_quat(yaw)] for x, y, yaw in goals])
         tidy = judge_tidiness(names, standing, self.table).tidy
         at_canonical = judge_arrangement(names, truth, goals, self.table).success
         return bool(tidy), bool(at_canonical)
