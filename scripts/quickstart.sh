@@ -5,7 +5,8 @@
 #   scripts/quickstart.sh test [pytest options]              # the test suite
 #
 # Installs what is missing: Debian's Mesa EGL and venv packages (apt-get, as root or
-# through sudo), a virtual environment in .venv, torch, then fetch-tidy with its extras.
+# through sudo), a virtual environment in .venv, torch, then fetch-tidy with its extras
+# (the test job adds the ray extra, which the ray backend's tests need).
 # Environment: FETCH_TIDY_VENV (default .venv), PYTHON (default python3),
 # FETCH_TIDY_TORCH (torch requirement to install when torch is missing; default torch==2.13.0),
 # FETCH_TIDY_CONSTRAINTS (pip constraints file; default constraints.txt, the tested versions; empty: none).
@@ -57,5 +58,11 @@ export MUJOCO_GL=${MUJOCO_GL:-egl}
 if [ "$job" = demo ]; then
   # Runs offline: without a YCB folder the env uses the compact copy of the objects shipped in the package.
   exec "$venv/bin/fetch-tidy" demo "$@"
+fi
+# The ray backend's tests need Ray, an optional extra that the package itself does not install.
+if ! "$venv/bin/python" -c "import ray" 2>/dev/null; then
+  echo "installing the ray extra for its tests"
+  constraints=${FETCH_TIDY_CONSTRAINTS-constraints.txt}
+  "${pip[@]}" install ${constraints:+-c "$constraints"} -e ".[ray]"
 fi
 exec "$venv/bin/python" -m pytest "$@"

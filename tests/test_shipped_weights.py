@@ -62,9 +62,7 @@ def test_shipped_weights_reach_their_cards_numbers(fresh_scenes, tmp_path):
     res = evaluate(
         fresh_scenes,
         tmp_path,
-        {"ours": im},
-        counter=im.counter,
-        areas=im.object_area,
+        lambda: {"ours": im},
         final=True,
         latency_images=0,
         progress=False,

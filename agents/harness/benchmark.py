@@ -2,9 +2,10 @@
 
 Each episode runs in a fresh worker process (with one worker too), so an
 episode's result depends only on its seed and settings, never on what ran
-before it: ``--workers K`` gives the same results as a serial run. Finished
-episodes are written one file each under ``DIR/episodes/`` as they complete;
-a rerun with the same settings skips them (an interrupted run resumes).
+before it: ``--workers K``, or a Ray cluster (``backend="ray"``), gives the same
+results as a serial run. The driver writes each finished episode, one file
+each under ``DIR/episodes/``, as it completes; a rerun with the same settings
+skips them (an interrupted run resumes, on either backend).
 """
 
 from __future__ import annotations
@@ -12,7 +13,8 @@ from __future__ import annotations
 import dataclasses
 import json
 import logging
-import multiprocessing as mp
+import tempfile
+import time
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -28,8 +30,9 @@ from fetch_tidy.agents.harness.progress import watch
 from fetch_tidy.agents.harness.suites import MAX_EPISODES, suite
 from fetch_tidy.agents.registry import AGENTS
 from fetch_tidy.agents.skills.robot import StepHook
-from fetch_tidy.atomic import read_json, write_json
+from fetch_tidy.atomic import read_json, write_bytes, write_json
 from fetch_tidy.errors import ConfigError, StateFileError
+from fetch_tidy.parallel import BackendConfig, Resources
 from fetch_tidy.scene.catalog import validate_names
 from fetch_tidy.stats import Rate
 from fetch_tidy.versions import versions
@@ -51,7 +54,10 @@ class BenchmarkConfig:
         object_set: ``auto``, ``ycb`` or ``proxy``.
         ycb_dir: YCB folder (None: ``$FETCH_TIDY_YCB_DIR`` or the download cache).
         grasp: ``physical`` (friction) or ``attach`` (weld while held).
-        workers: parallel worker processes.
+        workers: parallel worker processes (local backend; None: 1), or the CPUs of the local Ray
+            instance the ray backend starts (None: all of this machine's).
+        backend: where episodes run: ``local`` or ``ray`` (:mod:`fetch_tidy.parallel`).
+        address: ray only: the cluster to join (None: this machine's Ray instance, started if none).
         videos: how many episodes (the first ones) to film as MP4.
         video_episodes: further episode indices to film.
         planner: OMPL planner name.
@@ -69,7 +75,7 @@ class BenchmarkConfig:
     object_set: str = "auto"
     ycb_dir: str | None = None
     grasp: str = "physical"
-    workers: int = 1
+    workers: int | None = None
     videos: int = 0
     video_episodes: tuple[int, ...] = ()
     planner: str = "RRTConnect"
@@ -80,6 +86,8 @@ class BenchmarkConfig:
     initial_poses: str = "perceived"
     depth: bool = True
     suite: str | None = None
+    backend: str = "local"
+    address: str | None = None
 
     def __post_init__(self) -> None:
         if self.suite is not None:
@@ -91,8 +99,9 @@ class BenchmarkConfig:
             object.__setattr__(self, "seed", named.base_seed)
         checks.choice("agent", self.agent, AGENTS.names())
         self.agent_config()  # bad variants fail here, with their message
-        if self.episodes < 1 or self.workers < 1 or self.videos < 0:
-            raise ConfigError("episodes and workers must be >= 1, videos >= 0")
+        if self.episodes < 1 or self.videos < 0:
+            raise ConfigError("episodes must be >= 1, videos >= 0")
+        self.backend_config()  # a bad backend, worker count or address fails here
         bad = [i for i in self.video_episodes if not 0 <= i < self.episodes]
         if bad:
             raise ConfigError(f"video episodes {bad}; allowed: 0 to {self.episodes - 1}")
@@ -106,6 +115,10 @@ class BenchmarkConfig:
         """The agent's settings (e.g. an ``OracleConfig`` or an ``ImaginedConfig``), from its registry entry."""
         return AGENTS.get(self.agent).settings(self)
 
+    def backend_config(self) -> BackendConfig:
+        """Where the episodes run."""
+        return BackendConfig(self.backend, self.workers, self.address)
+
     def label(self) -> str:
         """A short name of the agent variant, e.g. ``imagined (rule, geometric, depth)``."""
         return AGENTS.get(self.agent).label(self)
@@ -117,7 +130,7 @@ class BenchmarkConfig:
     def key(self) -> dict[str, Any]:
         """The settings that decide results (a resumed run must match them)."""
         d = dataclasses.asdict(self)
-        for k in ("workers", "videos", "video_episodes", "episodes"):
+        for k in ("workers", "videos", "video_episodes", "episodes", "backend", "address"):
             d.pop(k)
         result: dict[str, Any] = json.loads(json.dumps(d))  # as stored: tuples become lists
         return result
@@ -300,11 +313,17 @@ def _move_entry(m: Any) -> dict[str, Any]:
     }
 
 
-def _worker(job: tuple[BenchmarkConfig, int, str | None, str]) -> dict[str, Any]:
-    cfg, index, video, out_file = job
-    record = run_one(cfg, index, video)
-    write_json(out_file, record, indent=None)  # atomic: a record is either complete or absent
-    return record
+def _episode_task(job: tuple[BenchmarkConfig, int, str | None]) -> tuple[dict[str, Any], bytes | None]:
+    """Run one episode; its record and its MP4's bytes (filmed into a scratch file where the task runs:
+    the driver, which may be on another machine, writes both)."""
+    cfg, index, video = job
+    if video is None:
+        return run_one(cfg, index, None), None
+    with tempfile.TemporaryDirectory(prefix="fetch-tidy-film-") as scratch:
+        film = Path(scratch) / Path(video).name
+        record = run_one(cfg, index, str(film))
+        record["video"] = video
+        return record, film.read_bytes()
 
 
 def run_benchmark(cfg: BenchmarkConfig, out: str | Path, progress: bool = True) -> dict[str, Any]:
@@ -322,7 +341,7 @@ def run_benchmark(cfg: BenchmarkConfig, out: str | Path, progress: bool = True) 
             raise ConfigError(f"{out} holds a run with other settings ({key_file}); choose another --out or delete it")
     write_json(key_file, cfg.key())
     records: dict[int, dict[str, Any]] = {}
-    jobs = []
+    jobs: list[tuple[BenchmarkConfig, int, str | None]] = []
     for i in range(cfg.episodes):
         f = ep_dir / f"ep{i:04d}.json"
         if f.exists():
@@ -333,23 +352,33 @@ def run_benchmark(cfg: BenchmarkConfig, out: str | Path, progress: bool = True) 
                 log.warning("%s; running that episode again", exc)
         filmed = i < cfg.videos or i in cfg.video_episodes
         video = str(out / "videos" / f"ep{i:04d}_seed{cfg.episode_seed(i)}.mp4") if filmed else None
-        jobs.append((cfg, i, video, str(f)))
+        jobs.append((cfg, i, video))
     if records:
         log.info("resuming: %d of %d episodes already done", len(records), cfg.episodes)
-    if jobs:
-        ctx = mp.get_context("spawn")
-        with ctx.Pool(min(cfg.workers, len(jobs)), maxtasksperchild=1) as pool:
-            bar = tqdm(
-                total=cfg.episodes, initial=len(records), desc=f"{cfg.agent} {cfg.object_set}", disable=not progress
-            )
-            for rec in pool.imap_unordered(_worker, jobs):
-                records[rec["index"]] = rec
-                bar.update(1)
-                bar.set_postfix(success=f"{np.mean([r['success'] for r in records.values()]):.0%}")
-            bar.close()
+    t_start = time.perf_counter()
+    with cfg.backend_config().make() as backend:
+        ran_on = backend.describe()
+        t0 = time.perf_counter()
+        bar = tqdm(total=cfg.episodes, initial=len(records), desc=f"{cfg.agent} {cfg.object_set}", disable=not progress)
+        # Each episode in a process of its own: its result depends on its seed alone.
+        for _, (rec, mp4) in backend.run(_episode_task, jobs, Resources(cpus=1), fresh_process=True):
+            if mp4 is not None:
+                write_bytes(rec["video"], mp4)
+            write_json(ep_dir / f"ep{rec['index']:04d}.json", rec, indent=None)  # atomic: complete or absent
+            records[rec["index"]] = rec
+            bar.update(1)
+            bar.set_postfix(success=f"{np.mean([r['success'] for r in records.values()]):.0%}")
+        bar.close()
+        wall = time.perf_counter() - t0
     episodes = [records[i] for i in range(cfg.episodes)]
     results = {
         "settings": dataclasses.asdict(cfg),
+        "run": {
+            **ran_on,
+            "episodes_run": len(jobs),
+            "startup_s": round(t0 - t_start, 2),
+            "wall_time_s": round(wall, 2),
+        },
         "versions": versions(),
         "summary": summarize(episodes),
         "episodes": episodes,

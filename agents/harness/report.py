@@ -12,6 +12,13 @@ from fetch_tidy.stats import Rate
 from fetch_tidy.versions import describe
 
 
+def _ran_on(run: dict[str, Any]) -> str:
+    """Where the last run's episodes ran, e.g. ``Ran on: ray (2 nodes, 32 CPUs), 10 episodes in 412 s.``"""
+    where = f"{run['backend']} ({run['nodes']} node{'s' if run['nodes'] != 1 else ''}, {run['cpus']:g} CPUs"
+    where += f", {run['workers']} workers)" if "workers" in run else ")"
+    return f"Ran on: {where}, {run['episodes_run']} episodes in {run['wall_time_s']:.0f} s."
+
+
 def markdown_table(results: dict[str, Any]) -> str:
     """Per-object-count rows and a total row of the main metrics."""
     s = results["summary"]
@@ -22,6 +29,7 @@ def markdown_table(results: dict[str, Any]) -> str:
         f"{cfg['objects'][0]}-{cfg['objects'][1]} objects.",
         "",
         f"Versions: {describe(results['versions'])}." if "versions" in results else "Versions: not recorded.",
+        *(["", _ran_on(results["run"])] if "run" in results else []),
         "",
         "| objects | episodes | arrangement success | object placement | episode wall time (median) |",
         "|---|---|---|---|---|",

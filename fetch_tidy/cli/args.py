@@ -137,3 +137,28 @@ def videos_arg(text: str) -> tuple[int, tuple[int, ...]]:
     if count < 0:
         raise argparse.ArgumentTypeError(f"videos {text!r}; expected a count K >= 0 or episode indices I,J,...")
     return count, ()
+
+
+def backend_args(p: argparse.ArgumentParser, unit: str) -> None:
+    """``--backend``, ``--address`` and ``--workers``: where a job's ``unit``s (episodes, shards, chunks) run."""
+    from fetch_tidy.parallel import BACKENDS
+
+    p.add_argument(
+        "--backend",
+        default="local",
+        choices=BACKENDS.names(),
+        help=f"where {unit} run: local worker processes (default) or a Ray cluster (pip install 'fetch-tidy[ray]')",
+    )
+    p.add_argument(
+        "--address",
+        default=None,
+        help="--backend ray: the cluster to join (HOST:PORT, ray://HOST:PORT or auto); default: the Ray instance "
+        "started on this machine, else a new local one",
+    )
+    p.add_argument(
+        "--workers",
+        type=positive_int,
+        default=None,
+        help="local: parallel worker processes (default 1); ray without --address: CPUs of the local Ray instance "
+        "(default: all of this machine's)",
+    )

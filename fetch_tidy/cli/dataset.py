@@ -9,6 +9,7 @@ from typing import Any
 
 from fetch_tidy.cli.args import (
     IMAGE,
+    backend_args,
     object_args,
     object_range,
     out_dir,
@@ -37,6 +38,8 @@ def _cmd_data_generate(args: argparse.Namespace) -> int:
         workers=args.workers,
         role=args.role,
         multisets=args.multisets,
+        backend=args.backend,
+        address=args.address,
     )
     env_kwargs: dict[str, Any] = {
         "object_set": args.object_set,
@@ -60,9 +63,13 @@ def _cmd_data_generate(args: argparse.Namespace) -> int:
     print(
         f"{cfg.pairs} pairs in {args.out.resolve()} ({run['pairs_made']} made now, {rate:.1f} pairs/s, "
         f"{time.perf_counter() - t0:.0f} s); views {', '.join(cfg.views)} at {cfg.size[0]}x{cfg.size[1]}; "
-        f"role {cfg.role}, multisets {cfg.multisets}"
+        f"role {cfg.role}, multisets {cfg.multisets}; on {_ran_on(run)}"
     )
     return 0
+
+
+def _ran_on(run: dict[str, Any]) -> str:
+    return f"{run['backend']} ({run['nodes']} node{'s' if run['nodes'] != 1 else ''}, {run['cpus']:g} CPUs)"
 
 
 def _cmd_data_show(args: argparse.Namespace) -> int:
@@ -88,7 +95,7 @@ def add_parsers(sub: Any) -> None:
     g.add_argument("--seed", type=seed_arg, default=0, help="base seed (default 0)")
     object_args(g)
     g.add_argument("--objects", type=object_range, default=(4, 8), help="objects per scene, MIN-MAX (default 4-8)")
-    g.add_argument("--workers", type=positive_int, default=1, help="parallel worker processes (default 1)")
+    backend_args(g, "shards")
     g.add_argument(
         "--style", default="rows", choices=STYLES.names(), help="tidy style of the tidy scenes (default rows)"
     )

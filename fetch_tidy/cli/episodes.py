@@ -10,6 +10,7 @@ from typing import Any
 from fetch_tidy.cli.args import (
     MP4,
     YCB_DIR_HELP,
+    backend_args,
     count_kwargs,
     env_args,
     imagined_args,
@@ -99,6 +100,8 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
         ycb_dir=None if args.ycb_dir is None else str(args.ycb_dir),
         grasp=args.grasp,
         workers=args.workers,
+        backend=args.backend,
+        address=args.address,
         videos=args.videos[0],
         video_episodes=args.videos[1],
         planner=args.planner,
@@ -234,7 +237,7 @@ def add_parsers(sub: Any) -> None:
     p.add_argument("--object-names", default=None, help="comma-separated classes to draw from (default: env default)")
     p.add_argument("--grasp", default="physical", choices=GRASP_MODES, help="grasping (default physical friction)")
     p.add_argument("--planner", default="RRTConnect", choices=PLANNERS.names(), help="OMPL planner")
-    p.add_argument("--workers", type=positive_int, default=1, help="parallel worker processes (default 1)")
+    backend_args(p, "episodes")
     p.add_argument(
         "--videos",
         type=videos_arg,

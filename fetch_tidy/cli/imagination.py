@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import functools
 import sys
 import time
 from pathlib import Path
@@ -11,6 +12,7 @@ from typing import Any
 from fetch_tidy.atomic import write_image
 from fetch_tidy.cli.args import (
     IMAGE,
+    backend_args,
     count_kwargs,
     env_args,
     out_dir,
@@ -124,9 +126,10 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
 
 def _cmd_evaluate_imagine(args: argparse.Namespace) -> int:
-    from fetch_tidy.agents.imaginers import IMAGINERS, ImaginerRequest, make_imaginer
+    from fetch_tidy.agents.imaginers import IMAGINERS, ImaginerRequest
     from fetch_tidy.data.shards import read_manifest
     from fetch_tidy.imagine.evaluation.evaluate import evaluate
+    from fetch_tidy.parallel import BackendConfig
 
     names = [m for m in args.imaginers.split(",") if m]
     unknown = [m for m in names if m not in IMAGINERS.names()]
@@ -152,25 +155,19 @@ def _cmd_evaluate_imagine(args: argparse.Namespace) -> int:
     command = "fetch-tidy " + " ".join(sys.argv[1:])
     reading = _final_reading(args, names) if args.final else None
     shapes = _object_models(env) if args.read_goals else None
-    imaginers = {m: make_imaginer(m, request) for m in names}
-    first = next(iter(imaginers.values()))
-    try:
-        results = evaluate(
-            args.data,
-            args.out,
-            imaginers,
-            counter=first.counter,
-            areas=first.object_area,
-            view=args.view,
-            final=args.final,
-            limit=args.limit,
-            latency_images=args.latency_images,
-            command=command,
-            shapes=shapes,
-        )
-    finally:
-        for imaginer in imaginers.values():
-            imaginer.close()
+    backend = BackendConfig(args.backend, args.workers, args.address)
+    results = evaluate(
+        args.data,
+        args.out,
+        functools.partial(build_imaginers, tuple(names), request),
+        view=args.view,
+        final=args.final,
+        limit=args.limit,
+        latency_images=args.latency_images,
+        command=command,
+        shapes=shapes,
+        backend=backend,
+    )
     table = (args.out / "results.md").read_text()
     print(table)
     n = next(iter(results["summary"].values()))["scenes"]
@@ -183,6 +180,14 @@ def _cmd_evaluate_imagine(args: argparse.Namespace) -> int:
         path = log_reading(args.log, key, command, weights, sets, table, results["versions"])
         print(f"logged this final evaluation in {path.resolve()} (key {key})")
     return 0
+
+
+def build_imaginers(names: tuple[str, ...], request: Any) -> dict[str, Any]:
+    """The imaginers ``names``, each made for ``request`` (an ``ImaginerRequest``): what every process
+    that scores a chunk of ``evaluate imagine`` builds."""
+    from fetch_tidy.agents.imaginers import make_imaginer
+
+    return {m: make_imaginer(m, request) for m in names}
 
 
 def _object_models(env_settings: dict[str, Any]) -> dict[str, Any]:
@@ -313,4 +318,5 @@ def add_parsers(sub: Any) -> None:
     e.add_argument(
         "--ycb-dir", type=Path, default=None, help="YCB folder for the rule-based drawer (default: the dataset's)"
     )
+    backend_args(e, "chunks of 64 scenes")
     e.set_defaults(func=_cmd_evaluate_imagine)

@@ -6,13 +6,13 @@ of a run with seed ``S`` is drawn from seed ``(S, i)`` alone: shards can be made
 order, by any worker, and a resumed run makes the same data as an uninterrupted one. A set's
 role and the object multisets it may hold (:mod:`fetch_tidy.data.protocol`) choose the seed
 stream and which draws it keeps: a draw whose multiset the set may not hold is drawn again from
-``(S, i, k)``, ``k = 1, 2, ...``.
+``(S, i, k)``, ``k = 1, 2, ...``. A shard is made by a task of a backend (:mod:`fetch_tidy.parallel`:
+local processes or a Ray cluster) and written, with the manifest, by the driver as it arrives.
 """
 
 from __future__ import annotations
 
 import logging
-import multiprocessing as mp
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
@@ -29,6 +29,7 @@ from fetch_tidy import constants as C
 from fetch_tidy.data.protocol import MAX_DRAWS, MULTISETS, ROLES, admits, pair_seed
 from fetch_tidy.data.shards import FORMAT_VERSION, intact_shard, read_manifest, shard_path, write_manifest, write_shard
 from fetch_tidy.errors import ConfigError
+from fetch_tidy.parallel import BackendConfig, Resources
 from fetch_tidy.rendering import camera_extrinsics, camera_intrinsics
 from fetch_tidy.scene.catalog import object_info
 from fetch_tidy.versions import versions
@@ -51,10 +52,13 @@ class GenerateConfig:
         size: (width, height) of every image.
         seed: base seed; pair ``i`` comes from ``(seed, i)``.
         shard_size: pairs per shard file.
-        workers: parallel worker processes.
+        workers: parallel worker processes (local backend; None: 1), or the CPUs of the local Ray
+            instance the ray backend starts (None: all of this machine's).
         role: ``train`` (learned from, chosen on) or ``test`` (frozen; its own seed stream).
         multisets: object multisets the set holds: ``all``, ``seen`` (never a held-out one: what a
             training set of the protocol holds) or ``unseen`` (only held-out ones).
+        backend: where shards are made: ``local`` or ``ray``.
+        address: ray only: the cluster to join (None: this machine's Ray instance, started if none).
     """
 
     pairs: int
@@ -62,9 +66,11 @@ class GenerateConfig:
     size: tuple[int, int] = TRAINING_SIZE
     seed: int = 0
     shard_size: int = 50
-    workers: int = 1
+    workers: int | None = None
     role: str = "train"
     multisets: str = "all"
+    backend: str = "local"
+    address: str | None = None
 
     def __post_init__(self) -> None:
         if self.pairs < 1:
@@ -75,10 +81,15 @@ class GenerateConfig:
             checks.choice("view", v, C.CAMERAS)
         if len(self.size) != 2 or min(self.size) < 8 or max(self.size) > 1920:
             raise ConfigError(f"size={self.size}; need (width, height) from 8 to 1920")
-        if self.shard_size < 1 or self.workers < 1:
-            raise ConfigError("shard_size and workers must be >= 1")
+        if self.shard_size < 1:
+            raise ConfigError(f"shard_size={self.shard_size}; need at least 1")
+        self.backend_config()  # a bad backend, worker count or address fails here
         checks.choice("role", self.role, ROLES)
         checks.choice("multisets", self.multisets, MULTISETS)
+
+    def backend_config(self) -> BackendConfig:
+        """Where the shards are made."""
+        return BackendConfig(self.backend, self.workers, self.address)
 
     @property
     def n_shards(self) -> int:
@@ -160,9 +171,13 @@ def make_pair(env: Any, cfg: GenerateConfig, index: int) -> dict[str, np.ndarray
     return pair
 
 
-def _make_shard(job: tuple[Callable[[], Any], GenerateConfig, str, int]) -> tuple[int, int, str]:
-    """Make and write one shard; (index, pairs, SHA-256)."""
-    make_env, cfg, out, shard = job
+#: Settings of a run that do not change what it makes (left out of the manifest: a run may resume another's).
+EXECUTION = ("workers", "backend", "address")
+
+
+def _make_shard(job: tuple[Callable[[], Any], GenerateConfig, int]) -> tuple[int, dict[str, np.ndarray]]:
+    """Make one shard's pairs; (shard index, arrays). The driver writes it."""
+    make_env, cfg, shard = job
     env = make_env()
     try:
         lo, hi = shard * cfg.shard_size, min(cfg.pairs, (shard + 1) * cfg.shard_size)
@@ -171,7 +186,7 @@ def _make_shard(job: tuple[Callable[[], Any], GenerateConfig, str, int]) -> tupl
         env.close()
     arrays = {k: np.stack([p[k] for p in pairs]) for k in pairs[0] if k != "intrinsics"}
     arrays["intrinsics"] = pairs[0]["intrinsics"]
-    return shard, hi - lo, write_shard(Path(out), shard, arrays)
+    return shard, arrays
 
 
 def generate(
@@ -200,7 +215,7 @@ def generate(
         raise ConfigError(f"cannot write the dataset to {root}: {exc.strerror or exc}") from None
     params = {
         "format_version": FORMAT_VERSION,
-        "generation": {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(cfg).items() if k != "workers"},
+        "generation": {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(cfg).items() if k not in EXECUTION},
         "env": env_settings,
     }
     hashes = _intact_shards(root, params, cfg.n_shards)
@@ -216,27 +231,19 @@ def generate(
     done_pairs = cfg.pairs - sum(min(cfg.pairs, (i + 1) * cfg.shard_size) - i * cfg.shard_size for i in todo)
     t0 = time.perf_counter()
     bar = tqdm(total=cfg.pairs, initial=done_pairs, unit="pair", desc="pairs", disable=not progress)
-    jobs = [(make_env, cfg, str(root), i) for i in todo]
-
-    def finished(result: tuple[int, int, str]) -> None:
-        shard, n, digest = result
-        hashes[str(shard)] = digest
-        manifest["shard_sha256"] = dict(sorted(hashes.items(), key=lambda kv: int(kv[0])))
-        write_manifest(root, manifest)
-        bar.update(n)
-
-    if cfg.workers == 1 or len(jobs) <= 1:
-        for job in jobs:
-            finished(_make_shard(job))
-    else:
-        with mp.get_context("spawn").Pool(min(cfg.workers, len(jobs))) as pool:
-            for result in pool.imap_unordered(_make_shard, jobs):
-                finished(result)
+    jobs = [(make_env, cfg, i) for i in todo]
+    with cfg.backend_config().make() as backend:
+        ran_on = backend.describe()
+        for _, (shard, arrays) in backend.run(_make_shard, jobs, Resources(cpus=1)):
+            hashes[str(shard)] = write_shard(root, shard, arrays)  # atomic
+            manifest["shard_sha256"] = dict(sorted(hashes.items(), key=lambda kv: int(kv[0])))
+            write_manifest(root, manifest)
+            bar.update(len(arrays["pair_index"]))
     bar.close()
     made = cfg.pairs - done_pairs
     manifest.update(
         complete=True,
-        last_run={"pairs_made": made, "seconds": round(time.perf_counter() - t0, 2)},
+        last_run={"pairs_made": made, "seconds": round(time.perf_counter() - t0, 2), **ran_on},
     )
     write_manifest(root, manifest)
     return manifest

@@ -16,8 +16,10 @@ counting (and the reading) can reach.
 from __future__ import annotations
 
 import time
+import uuid
 from collections import Counter
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -36,6 +38,7 @@ from fetch_tidy.imagine.evaluation.goal_reading import GoalReading
 from fetch_tidy.imagine.evaluation.metrics import centroid_errors, confusion, miou, psnr, ssim
 from fetch_tidy.imagine.evaluation.test_set import FrozenTestSet
 from fetch_tidy.imagine.imaginer import ImaginedGoal
+from fetch_tidy.parallel import BackendConfig, Resources
 from fetch_tidy.scene.catalog import SEG_FIRST_OBJECT
 from fetch_tidy.versions import versions
 
@@ -45,17 +48,31 @@ NO_SEGMENTATION = ("pix2pix", "cyclegan")
 
 class Imaginer(Protocol):
     """What :func:`evaluate` runs: ``imagine(rgb batch, style) -> ImaginedGoal``, on the sets whose
-    style it ``can_imagine``."""
+    style it ``can_imagine``; its ``counter`` and ``object_area`` count the objects of every goal."""
+
+    counter: ObjectCounter
+    object_area: Mapping[int, float]
 
     def imagine(self, rgb: npt.ArrayLike, style: str | None = None) -> ImaginedGoal: ...
 
     def can_imagine(self, style: str) -> bool: ...
 
+    def close(self) -> None: ...
+
+
+#: Builds the imaginers to evaluate, by method name, in whichever process scores a chunk; picklable
+#: (a module-level function or a ``functools.partial`` of one) for the ray backend.
+ImaginerFactory = Callable[[], Mapping[str, Imaginer]]
+
+#: Scenes per evaluation task (a multiple of the batch, so every backend imagines the same batches).
+CHUNK_SCENES = 64
+BATCH = 32
+
 
 class _Tally:
-    def __init__(self, counter: ObjectCounter, baseline: ObjectCounter) -> None:
-        self.counter = counter
-        self.baseline = baseline
+    """The scores of one method over some scenes; tallies of chunks merge (in chunk order) into a set's."""
+
+    def __init__(self) -> None:
         self.seg = np.zeros((1, 1), np.int64)
         self.tidy = np.zeros((1, 1), np.int64)
         self.consistent: list[bool] = []
@@ -66,14 +83,22 @@ class _Tally:
         self.goal_tidy: list[bool] = []
         self.goal_at_canonical: list[bool] = []
 
-    def add(self, goal: ImaginedGoal, gt: Mapping[str, Any], judged: list[tuple[bool, bool]] | None = None) -> None:
-        """Tally a batch's goals; ``judged``: (goal_tidy, goal_at_canonical) of each (:class:`GoalReading`)."""
+    def add(
+        self,
+        goal: ImaginedGoal,
+        gt: Mapping[str, Any],
+        counters: tuple[ObjectCounter, ObjectCounter],
+        judged: list[tuple[bool, bool]] | None = None,
+    ) -> None:
+        """Tally a batch's goals, counted by ``counters`` (the judge's, the components baseline);
+        ``judged``: (goal_tidy, goal_at_canonical) of each (:class:`GoalReading`)."""
+        counter, baseline = counters
         for tidy, at_canonical in judged or []:
             self.goal_tidy.append(tidy)
             self.goal_at_canonical.append(at_canonical)
-        self.seg = self.seg + confusion(goal.semantic_mask, gt["messy_semantic"])
-        self.tidy = self.tidy + confusion(goal.tidy_mask, gt["tidy_semantic"])
-        counted, by_baseline = self.counter.count(goal.tidy_mask), self.baseline.count(goal.tidy_mask)
+        self.seg = _add_confusion(self.seg, confusion(goal.semantic_mask, gt["messy_semantic"]))
+        self.tidy = _add_confusion(self.tidy, confusion(goal.tidy_mask, gt["tidy_semantic"]))
+        counted, by_baseline = counter.count(goal.tidy_mask), baseline.count(goal.tidy_mask)
         for got, base, want in zip(counted, by_baseline, gt["counts"], strict=True):
             self.consistent.append(got == want)
             self.consistent_baseline.append(base == want)
@@ -83,6 +108,13 @@ class _Tally:
         ref = torch.from_numpy(gt["tidy_rgb"]).permute(0, 3, 1, 2).float() / 255
         self.psnr += psnr(pred, ref).tolist()
         self.ssim += ssim(pred, ref).tolist()
+
+    def merge(self, other: _Tally) -> None:
+        """Append ``other``'s scenes (those of a later chunk)."""
+        self.seg = _add_confusion(self.seg, other.seg)
+        self.tidy = _add_confusion(self.tidy, other.tidy)
+        for key in ("consistent", "consistent_baseline", "centroid", "psnr", "ssim", "goal_tidy", "goal_at_canonical"):
+            getattr(self, key).extend(getattr(other, key))
 
     def summary(self, segments: bool) -> dict[str, Any]:
         return {
@@ -99,37 +131,120 @@ class _Tally:
         }
 
 
+def _add_confusion(a: npt.NDArray[np.int64], b: npt.NDArray[np.int64]) -> npt.NDArray[np.int64]:
+    """Sum of two confusion matrices of possibly different sizes (classes seen so far)."""
+    n = max(a.shape[0], b.shape[0])
+    out = np.zeros((n, n), np.int64)
+    out[: a.shape[0], : a.shape[1]] += a
+    out[: b.shape[0], : b.shape[1]] += b
+    return out
+
+
 def _ground_truth(gt: Mapping[str, Any]) -> ImaginedGoal:
     return ImaginedGoal(gt["messy_semantic"], gt["tidy_semantic"], gt["tidy_rgb"])
 
 
-def _batches(ds: PairDataset, view: int, limit: int | None, size: int) -> list[dict[str, Any]]:
-    pairs = ds.pairs[:limit]
-    out = []
-    for lo in range(0, len(pairs), size):
-        items = [ds.pair(i) for i in pairs[lo : lo + size]]
-        b: dict[str, Any] = {
-            "messy_rgb": np.stack([p["rgb"][0, view] for p in items]),
-            "tidy_rgb": np.stack([p["rgb"][1, view] for p in items]),
-            "messy_semantic": np.stack([p["semantic"][0, view] for p in items]),
-            "tidy_semantic": np.stack([p["semantic"][1, view] for p in items]),
-            "counts": [Counter((p["classes"][p["classes"] >= 0] + SEG_FIRST_OBJECT).tolist()) for p in items],
-            "pair_index": [int(p["pair_index"]) for p in items],
-            "classes": [p["classes"] for p in items],
-            "tidy_poses": [p["poses"][1] for p in items],
-            "K": items[0]["intrinsics"][view] if items else None,
-            "T": [p["extrinsics"][1, view] for p in items],
-        }
-        out.append(b)
-    return out
+def _open(root: str | Path, final: bool) -> PairDataset:
+    return FrozenTestSet(root) if final else PairDataset(root, "val")
+
+
+def _batch(ds: PairDataset, view: int, indices: Sequence[int]) -> dict[str, Any]:
+    items = [ds.pair(i) for i in indices]
+    return {
+        "messy_rgb": np.stack([p["rgb"][0, view] for p in items]),
+        "tidy_rgb": np.stack([p["rgb"][1, view] for p in items]),
+        "messy_semantic": np.stack([p["semantic"][0, view] for p in items]),
+        "tidy_semantic": np.stack([p["semantic"][1, view] for p in items]),
+        "counts": [Counter((p["classes"][p["classes"] >= 0] + SEG_FIRST_OBJECT).tolist()) for p in items],
+        "pair_index": [int(p["pair_index"]) for p in items],
+        "classes": [p["classes"] for p in items],
+        "tidy_poses": [p["poses"][1] for p in items],
+        "K": items[0]["intrinsics"][view] if items else None,
+        "T": [p["extrinsics"][1, view] for p in items],
+    }
+
+
+@dataclass(frozen=True)
+class _Job:
+    """What one evaluation task does: score the scenes ``lo:hi`` of one set, or (``latency``) time
+    each method on the first scenes of ``root``. ``token`` names the run's imaginers (a process
+    that scores several chunks of one run builds them once)."""
+
+    token: str
+    imaginers: ImaginerFactory
+    root: str
+    final: bool
+    view: str
+    lo: int = 0
+    hi: int = 0
+    shapes: Mapping[str, npt.NDArray[np.float64]] | None = None
+    figure_rows: int = 0
+    latency: int = 0
+    torch_threads: int = 1
+
+
+_BUILT: dict[str, Mapping[str, Imaginer]] = {}
+
+
+def _imaginers(job: _Job) -> Mapping[str, Imaginer]:
+    """The run's imaginers in this process, built on first use (one run's at a time)."""
+    if job.token not in _BUILT:
+        _release()
+        _BUILT[job.token] = job.imaginers()
+    return _BUILT[job.token]
+
+
+def _release() -> None:
+    for built in _BUILT.values():
+        for im in built.values():
+            im.close()
+    _BUILT.clear()
+
+
+def _evaluation_task(job: _Job) -> dict[str, Any]:
+    """Score one chunk (tallies per method, the figure scenes of a set's first chunk), or time the methods."""
+    torch.set_num_threads(job.torch_threads)  # the same arithmetic in every process that scores a run
+    imaginers = _imaginers(job)
+    if not imaginers:
+        raise ConfigError("no method to evaluate")
+    ds = _open(job.root, job.final)
+    views = list(ds.manifest["generation"]["views"])
+    view = views.index(job.view)
+    if job.latency:
+        rgb = _batch(ds, view, ds.pairs[:BATCH])["messy_rgb"]
+        return {"latency": {m: _latency(im, rgb, job.latency) for m, im in imaginers.items()}}
+    style = ds.tidy_style
+    able = {m: im for m, im in imaginers.items() if im.can_imagine(style)}
+    first = next(iter(imaginers.values()))
+    counters = (first.counter, ComponentCounter(first.object_area))
+    reading = None
+    if job.shapes is not None:
+        reading = GoalReading(job.shapes, first.object_area or {}, ds.manifest["generation"]["size"], style)
+    tallies = {m: _Tally() for m in [*able, "ground_truth"]}
+    figure = None
+    for lo in range(job.lo, job.hi, BATCH):
+        b = _batch(ds, view, ds.pairs[lo : min(job.hi, lo + BATCH)])
+        goals = {m: im.imagine(b["messy_rgb"], style) for m, im in able.items()}
+        goals["ground_truth"] = _ground_truth(b)
+        for m, g in goals.items():
+            tallies[m].add(g, b, counters, None if reading is None else _judge(reading, g, b))
+        if lo == 0 and job.figure_rows and len(able) == len(imaginers):  # the figures show sets every method imagines
+            k = min(job.figure_rows, len(b["messy_rgb"]))
+            keys = ("messy_rgb", "tidy_rgb", "messy_semantic", "tidy_semantic")
+            figure = {"style": style, "gt": {key: b[key][:k] for key in keys}, "goals": goals, "k": k}
+    return {
+        "tallies": tallies,
+        "figure": figure,
+        "methods": list(imaginers),
+        "counter": counters[0].name,
+        "areas": dict(first.object_area or {}),
+    }
 
 
 def evaluate(
     roots: Sequence[str | Path],
     out: str | Path,
-    imaginers: Mapping[str, Imaginer],
-    counter: ObjectCounter | None = None,
-    areas: Mapping[int, float] | None = None,
+    imaginers: ImaginerFactory,
     view: str = "top",
     final: bool = False,
     limit: int | None = None,
@@ -138,18 +253,21 @@ def evaluate(
     command: str = "",
     progress: bool = True,
     shapes: Mapping[str, npt.NDArray[np.float64]] | None = None,
+    backend: BackendConfig | None = None,
 ) -> dict[str, Any]:
     """Run every imaginer on the val split of each train set in ``roots``, or (``final``) on every
     pair of each frozen test set; write ``results.json``, ``results.md`` and the figures
     (``fig18_rgb.png``, ``fig19_masks.png``) into ``out``.
 
+    The scenes are scored in chunks of :data:`CHUNK_SCENES`, one task each on ``backend``
+    (default: in this process); every backend gives the same results.
+
     Args:
         roots: dataset folders (each with its tidy style in its manifest).
-        imaginers: method name -> imaginer.
-        counter: counts the objects of every imagined (and true) tidy mask (default: connected
-            components split by ``areas``); ``count_consistency`` is by it.
-        areas: typical object area per class id (px): the connected-components baseline
-            (``count_consistency_components``; the segmenter's weights carry the table).
+        imaginers: builds the methods, by name (each process that scores chunks builds them once).
+            The first method's ``counter`` counts the objects of every imagined (and true) tidy
+            mask (``count_consistency``), and connected components split by its ``object_area``
+            give the baseline (``count_consistency_components``).
         final: measure on frozen test sets (each dataset must be one) rather than val splits.
         limit: pairs per dataset (default: all of the split).
         latency_images: images timed one by one per method.
@@ -157,65 +275,66 @@ def evaluate(
         shapes: the object models (:func:`~fetch_tidy.perception.geometric.model_shapes` of the
             sets' object set): read every goal as the robot does and judge it (``goal_tidy``,
             ``goal_at_canonical``); None: not read (reading costs some 0.1 s a scene).
+        backend: where the chunks are scored (:mod:`fetch_tidy.parallel`); None: this process.
     """
-    if not imaginers:
-        raise ConfigError("no method to evaluate")
     outdir = Path(out)
     outdir.mkdir(parents=True, exist_ok=True)
-    methods = [*imaginers, "ground_truth"]
-    baseline = ComponentCounter(areas)
-    judge = counter if counter is not None else baseline
-    totals = {m: _Tally(judge, baseline) for m in methods}
-    by_set: dict[str, dict[str, Any]] = {}
-    figures: list[dict[str, Any]] = []
-    first_rgb: npt.NDArray[np.uint8] | None = None
+    token = uuid.uuid4().hex
+    threads = torch.get_num_threads()
+    base = _Job(token, imaginers, "", final, view, shapes=shapes, figure_rows=figure_rows, torch_threads=threads)
+    jobs: list[_Job] = []
+    sets: list[tuple[str, PairDataset, list[int]]] = []
     for root in roots:
-        ds = FrozenTestSet(root) if final else PairDataset(root, "val")
+        ds = _open(root, final)
         views = list(ds.manifest["generation"]["views"])
         if view not in views:
             raise ConfigError(f"view {view!r} is not in {root}; it has {', '.join(views)}")
-        style = ds.tidy_style
-        able = {m: im for m, im in imaginers.items() if im.can_imagine(style)}
-        tallies = {m: _Tally(judge, baseline) for m in [*able, "ground_truth"]}
-        batches = _batches(ds, views.index(view), limit, 32)
-        gen_size = ds.manifest["generation"]["size"]
-        reading = None if shapes is None else GoalReading(shapes, areas or {}, gen_size, style)
-        bar = tqdm(batches, desc=f"evaluate {Path(root).name} ({style})", disable=not progress)
-        for bi, b in enumerate(bar):
-            goals = {m: im.imagine(b["messy_rgb"], style) for m, im in able.items()}
-            goals["ground_truth"] = _ground_truth(b)
-            for m, g in goals.items():
-                judged = None if reading is None else _judge(reading, g, b)
-                tallies[m].add(g, b, judged)
-                totals[m].add(g, b, judged)
-            if bi == 0 and len(able) == len(imaginers):  # the figures show sets every method imagines
-                k = min(figure_rows, len(b["messy_rgb"]))
-                figures.append(
-                    {
-                        "style": style,
-                        "gt": {key: b[key][:k] for key in ("messy_rgb", "tidy_rgb", "messy_semantic", "tidy_semantic")},
-                        "goals": {m: g for m, g in goals.items()},
-                        "k": k,
-                    }
-                )
-            if first_rgb is None:
-                first_rgb = b["messy_rgb"]
+        n = len(ds.pairs[:limit])
+        first = len(jobs)
+        jobs += [replace(base, root=str(root), lo=lo, hi=min(n, lo + CHUNK_SCENES)) for lo in range(0, n, CHUNK_SCENES)]
+        sets.append((str(root), ds, list(range(first, len(jobs)))))
+    split = "test" if final else "val"
+    if not jobs:
+        raise ConfigError(f"the {split} splits are empty")
+    if latency_images > 0:
+        jobs.append(replace(base, root=str(roots[0]), latency=latency_images, shapes=None))
+    scenes = sum(j.hi - j.lo for j in jobs)
+    done: dict[int, dict[str, Any]] = {}
+    with (backend or BackendConfig("local")).make() as runner:
+        ran_on = runner.describe()
+        bar = tqdm(total=scenes, unit="scene", desc=f"evaluate ({split})", disable=not progress)
+        try:
+            for i, result in runner.run(_evaluation_task, jobs, Resources(cpus=threads)):
+                done[i] = result
+                bar.update(jobs[i].hi - jobs[i].lo)
+        finally:
+            bar.close()
+            _release()
+    totals: dict[str, _Tally] = {}
+    by_set: dict[str, dict[str, Any]] = {}
+    figures: list[dict[str, Any]] = []
+    for root, ds, chunk_ids in sets:
+        tallies: dict[str, _Tally] = {}
+        for i in chunk_ids:  # in chunk order: the same lists, so the same means, on every backend
+            for m, t in done[i]["tallies"].items():
+                tallies.setdefault(m, _Tally()).merge(t)
+                totals.setdefault(m, _Tally()).merge(t)
+            if done[i]["figure"] is not None:
+                figures.append(done[i]["figure"])
         gen, env = ds.manifest["generation"], ds.manifest["env"]
         by_set[Path(root).name] = {
-            "style": style,
+            "style": ds.tidy_style,
             "role": ds.role,
             "multisets": gen.get("multisets", "all"),
             "objects": f"{env.get('min_objects')}-{env.get('max_objects')}",
             "summary": {m: tallies[m].summary(m not in NO_SEGMENTATION) for m in tallies},
         }
-    split = "test" if final else "val"
-    if first_rgb is None:
-        raise ConfigError(f"the {split} splits are empty")
-    latency = {m: _latency(im, first_rgb, latency_images) for m, im in imaginers.items()}
+    latency = done[len(jobs) - 1]["latency"] if latency_images > 0 else {}
+    methods = [*done[0]["methods"], "ground_truth"]
     summary = {
         m: {**totals[m].summary(m not in NO_SEGMENTATION), "latency_ms": latency.get(m)}
         for m in methods
-        if totals[m].consistent  # a method that could imagine none of the sets' styles has no row
+        if m in totals  # a method that could imagine none of the sets' styles has no row
     }
     results = {
         "summary": summary,
@@ -224,13 +343,14 @@ def evaluate(
             "data": [str(r) for r in roots],
             "view": view,
             "split": split,
-            "object_area_px": dict(areas or {}),
-            "counter": judge.name,
+            "object_area_px": done[0]["areas"],
+            "counter": done[0]["counter"],
             "limit": limit,
             "latency_images": latency_images,
         },
         "command": command,
-        "torch_threads": torch.get_num_threads(),
+        "torch_threads": threads,
+        "run": ran_on,
         "versions": versions(),
     }
     write_json(outdir / "results.json", results)

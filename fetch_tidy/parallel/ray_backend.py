@@ -1,0 +1,121 @@
+"""The ``ray`` backend: one Ray task per job on a Ray cluster, retried when its worker process dies.
+
+Ray is an optional extra (``pip install 'fetch-tidy[ray]'``), imported only when this backend is
+chosen. The driver joins the cluster at ``address`` (or the instance ``ray start`` left on this
+machine, or starts one), submits every task with the resources it asks for and yields each result
+as it arrives; a task whose worker dies (killed, out of memory, node lost) is run again, up to
+``retries`` times, while an error raised by the task itself stops the job with that error.
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any
+
+from fetch_tidy.errors import ConfigError
+from fetch_tidy.parallel import Backend, BackendConfig, Resources
+
+#: Environment variables the tasks see as the driver does (object folders, rendering, caches).
+FORWARDED_ENV = ("MUJOCO_GL", "PYOPENGL_PLATFORM")
+
+
+def _ray() -> Any:
+    try:
+        import ray
+    except ImportError:
+        raise ConfigError(
+            "--backend ray needs Ray, which is not installed: pip install 'fetch-tidy[ray]' (or use --backend local)"
+        ) from None
+    return ray
+
+
+def _call(fn: Callable[[Any], Any], job: Any) -> Any:
+    return fn(job)
+
+
+def _forwarded_env() -> dict[str, str]:
+    return {k: v for k, v in os.environ.items() if k in FORWARDED_ENV or k.startswith("FETCH_TIDY_")}
+
+
+def _reachable(address: str | None, timeout: float = 5.0) -> None:
+    """A ``host:port`` address must answer (Ray itself would wait for it for minutes)."""
+    if address is None or address == "auto" or "://" in address:
+        return
+    host, sep, port = address.rpartition(":")
+    if not sep or not port.isdigit():
+        raise ConfigError(f"--address {address!r}; expected HOST:PORT, ray://HOST:PORT or auto")
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout).close()
+    except OSError as exc:
+        raise ConfigError(
+            f"cannot start or join Ray at {address}: nothing answers there ({exc.strerror or exc}); start the head "
+            "with `ray start --head` and give its address"
+        ) from None
+
+
+class RayBackend(Backend):
+    """Runs tasks on a Ray cluster (see the module's notes)."""
+
+    name = "ray"
+
+    def __init__(self, cfg: BackendConfig) -> None:
+        ray = _ray()
+        self.cfg = cfg
+        self._owns = not ray.is_initialized()
+        if self._owns:
+            kwargs: dict[str, Any] = {
+                "address": cfg.address,
+                "include_dashboard": False,
+                "log_to_driver": False,
+                "runtime_env": {"env_vars": _forwarded_env()},
+            }
+            if cfg.workers is not None:
+                kwargs["num_cpus"] = cfg.workers
+            _reachable(cfg.address)
+            try:
+                ray.init(**kwargs)
+            except (ConnectionError, ValueError, RuntimeError) as exc:
+                where = cfg.address or "this machine's Ray instance"
+                raise ConfigError(f"cannot start or join Ray at {where}: {exc}") from None
+
+    def _run(
+        self, fn: Callable[[Any], Any], jobs: Sequence[Any], resources: Resources, fresh_process: bool
+    ) -> Iterator[tuple[int, Any]]:
+        ray = _ray()
+        task = ray.remote(
+            num_cpus=resources.cpus,
+            num_gpus=resources.gpus,
+            max_retries=self.cfg.retries,
+            retry_exceptions=False,
+            max_calls=1 if fresh_process else 0,
+        )(_call).options(name=getattr(fn, "__name__", "task"))  # workers show it: `ray::_make_shard`
+        fn_ref = ray.put(fn)
+        index = {task.remote(fn_ref, job): i for i, job in enumerate(jobs)}
+        pending = list(index)
+        try:
+            while pending:
+                done, pending = ray.wait(pending, num_returns=1)
+                for ref in done:
+                    yield index[ref], ray.get(ref)
+        finally:
+            for ref in pending:  # the driver stopped early (an error, Ctrl-C): stop what is still queued
+                ray.cancel(ref, force=True)
+
+    def describe(self) -> dict[str, Any]:
+        ray = _ray()
+        nodes = [n for n in ray.nodes() if n.get("Alive")]
+        res = ray.cluster_resources()
+        return {
+            "backend": self.name,
+            "address": self.cfg.address or "local",
+            "nodes": len(nodes),
+            "cpus": res.get("CPU", 0.0),
+            "gpus": res.get("GPU", 0.0),
+        }
+
+    def close(self) -> None:
+        if self._owns:
+            _ray().shutdown()
+            self._owns = False
