@@ -59,3 +59,22 @@ def test_the_package_and_its_commands_do_not_import_ray():
         "assert 'ray' not in sys.modules, 'ray imported'"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_without_an_address_ray_joins_a_live_local_instance_and_passes_over_a_stale_one(monkeypatch, tmp_path):
+    import socket
+
+    from fetch_tidy.parallel.ray_backend import _local_instance
+
+    monkeypatch.delenv("RAY_ADDRESS", raising=False)
+    monkeypatch.setenv("RAY_TMPDIR", str(tmp_path))
+    assert _local_instance(None) == "local"  # no instance named
+    (tmp_path / "ray").mkdir()
+    with socket.socket() as live:
+        live.bind(("127.0.0.1", 0))
+        live.listen()
+        address = f"127.0.0.1:{live.getsockname()[1]}"
+        (tmp_path / "ray" / "ray_current_cluster").write_text(address)
+        assert _local_instance(None) == address
+        assert _local_instance(2) == "local"  # given a CPU count: a new instance of that many
+    assert _local_instance(None) == "local"  # the named instance is gone

@@ -44,10 +44,11 @@ class BackendConfig:
     Attributes:
         name: a name of :data:`BACKENDS` (``local`` or ``ray``).
         workers: local: worker processes (1: tasks run in the calling process unless they need a
-            fresh one each). ray: CPUs of the local Ray instance it starts (None: all of this
-            machine's); not allowed with ``address``, whose cluster has its own.
+            fresh one each). ray: start a local Ray instance of this many CPUs; not allowed with
+            ``address``, whose cluster has its own.
         address: ray only: the cluster to join (``host:port``, ``ray://host:port`` or ``auto``);
-            None: join the Ray instance started on this machine (``ray start``), else start one.
+            None: the live Ray instance ``ray start`` left on this machine, else a new local one
+            with all of this machine's CPUs (or ``workers``, which always starts a new one).
         retries: ray only: how often a task whose worker process died is run again.
     """
 

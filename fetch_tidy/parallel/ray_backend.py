@@ -12,6 +12,7 @@ from __future__ import annotations
 import os
 import socket
 from collections.abc import Callable, Iterator, Sequence
+from pathlib import Path
 from typing import Any
 
 from fetch_tidy.errors import ConfigError
@@ -39,9 +40,29 @@ def _forwarded_env() -> dict[str, str]:
     return {k: v for k, v in os.environ.items() if k in FORWARDED_ENV or k.startswith("FETCH_TIDY_")}
 
 
+def _local_instance(workers: int | None) -> str:
+    """Where to run without an address: a live instance that ``ray start`` left on this machine
+    (``RAY_ADDRESS``, else the one Ray's temporary folder names), or ``local``, a new instance of
+    ``workers`` CPUs. A named instance that no longer answers is passed over (Ray itself would wait
+    on it); with ``workers`` given a new instance is always started, of that many CPUs."""
+    if workers is not None:
+        return "local"
+    named = os.environ.get("RAY_ADDRESS")
+    if not named:
+        try:
+            named = (Path(os.environ.get("RAY_TMPDIR", "/tmp")) / "ray" / "ray_current_cluster").read_text().strip()
+        except OSError:
+            return "local"
+    try:
+        _reachable(named, timeout=2.0)
+    except ConfigError:
+        return "local"
+    return named
+
+
 def _reachable(address: str | None, timeout: float = 5.0) -> None:
     """A ``host:port`` address must answer (Ray itself would wait for it for minutes)."""
-    if address is None or address == "auto" or "://" in address:
+    if address is None or address in ("auto", "local") or "://" in address:
         return
     host, sep, port = address.rpartition(":")
     if not sep or not port.isdigit():
@@ -65,19 +86,17 @@ class RayBackend(Backend):
         self.cfg = cfg
         self._owns = not ray.is_initialized()
         if self._owns:
-            kwargs: dict[str, Any] = {
-                "address": cfg.address,
-                "include_dashboard": False,
-                "log_to_driver": False,
-                "runtime_env": {"env_vars": _forwarded_env()},
-            }
-            if cfg.workers is not None:
+            address = cfg.address or _local_instance(cfg.workers)
+            kwargs: dict[str, Any] = {"address": address, "include_dashboard": False, "log_to_driver": False}
+            if address == "local":  # its workers inherit this process's environment
                 kwargs["num_cpus"] = cfg.workers
-            _reachable(cfg.address)
+            else:  # another's workers get the variables the tasks read (a third slower to start)
+                kwargs["runtime_env"] = {"env_vars": _forwarded_env()}
+            _reachable(address)
             try:
                 ray.init(**kwargs)
             except (ConnectionError, ValueError, RuntimeError) as exc:
-                where = cfg.address or "this machine's Ray instance"
+                where = cfg.address or "a local Ray instance"
                 raise ConfigError(f"cannot start or join Ray at {where}: {exc}") from None
 
     def _run(
