@@ -171,4 +171,5 @@ def test_the_evaluation_on_ray_gives_the_local_tables(cluster, tmp_path):
     local, on_ray = (json.loads((tmp_path / k / "results.json").read_text()) for k in ("local", "ray"))
     assert on_ray["summary"] == local["summary"] and on_ray["by_set"] == local["by_set"]
     assert on_ray["run"]["backend"] == "ray" and local["run"]["backend"] == "local"
+    assert on_ray["run"]["tasks"] == 2 and on_ray["run"]["wall_time_s"] > 0  # one chunk per set (no timing)
     assert (tmp_path / "ray" / "results.md").read_text() == (tmp_path / "local" / "results.md").read_text()

@@ -302,6 +302,7 @@ def evaluate(
     done: dict[int, dict[str, Any]] = {}
     with (backend or BackendConfig("local")).make() as runner:
         ran_on = runner.describe()
+        t0 = time.perf_counter()
         bar = tqdm(total=scenes, unit="scene", desc=f"evaluate ({split})", disable=not progress)
         try:
             for i, result in runner.run(_evaluation_task, jobs, Resources(cpus=threads)):
@@ -310,6 +311,7 @@ def evaluate(
         finally:
             bar.close()
             _release()
+        ran_on.update(tasks=len(jobs), wall_time_s=round(time.perf_counter() - t0, 2))
     totals: dict[str, _Tally] = {}
     by_set: dict[str, dict[str, Any]] = {}
     figures: list[dict[str, Any]] = []
