@@ -173,3 +173,15 @@ def test_the_evaluation_on_ray_gives_the_local_tables(cluster, tmp_path):
     assert on_ray["run"]["backend"] == "ray" and local["run"]["backend"] == "local"
     assert on_ray["run"]["tasks"] == 2 and on_ray["run"]["wall_time_s"] > 0  # one chunk per set (no timing)
     assert (tmp_path / "ray" / "results.md").read_text() == (tmp_path / "local" / "results.md").read_text()
+
+
+@pytest.mark.slow
+def test_a_task_no_node_can_hold_is_refused_instead_of_waiting(cluster):
+    from fetch_tidy.parallel import Resources
+
+    with BackendConfig("ray", address=cluster).make() as backend:
+        assert dict(backend.run(abs, [-3], Resources(cpus=1))) == {0: 3}
+        with pytest.raises(ConfigError, match="needs 3 CPUs and 0 GPUs on one node"):
+            list(backend.run(abs, [-3], Resources(cpus=3)))
+        with pytest.raises(ConfigError, match="1 GPUs"):
+            list(backend.run(abs, [-3], Resources(cpus=1, gpus=1)))

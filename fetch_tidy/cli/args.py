@@ -41,6 +41,16 @@ def positive_float(text: str) -> float:
     return v
 
 
+def non_negative_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        v = math.nan
+    if not (math.isfinite(v) and v >= 0):
+        raise argparse.ArgumentTypeError(f"{text!r}; expected a finite number >= 0")
+    return v
+
+
 def writable(path: Path) -> Path:
     """``path`` if it can be written: its nearest existing folder is a folder we may write into."""
     probe = path.expanduser().absolute()

@@ -15,6 +15,7 @@ from fetch_tidy.cli.args import (
     backend_args,
     count_kwargs,
     env_args,
+    non_negative_float,
     out_dir,
     out_file,
     positive_float,
@@ -167,6 +168,7 @@ def _cmd_evaluate_imagine(args: argparse.Namespace) -> int:
         command=command,
         shapes=shapes,
         backend=backend,
+        gpus_per_task=args.gpus_per_task,
     )
     table = (args.out / "results.md").read_text()
     print(table)
@@ -319,4 +321,10 @@ def add_parsers(sub: Any) -> None:
         "--ycb-dir", type=Path, default=None, help="YCB folder for the rule-based drawer (default: the dataset's)"
     )
     backend_args(e, "chunks of 64 scenes")
+    e.add_argument(
+        "--gpus-per-task",
+        type=non_negative_float,
+        default=0.0,
+        help="GPUs each chunk asks Ray for (default 0: CPU); a learned imaginer runs on a GPU its task sees",
+    )
     e.set_defaults(func=_cmd_evaluate_imagine)

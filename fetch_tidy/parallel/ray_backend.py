@@ -76,6 +76,18 @@ def _reachable(address: str | None, timeout: float = 5.0) -> None:
         ) from None
 
 
+def _check_fits(ray: Any, resources: Resources) -> None:
+    """A task no node can hold would wait forever: refuse it with what the cluster has."""
+    nodes = [n.get("Resources", {}) for n in ray.nodes() if n.get("Alive")]
+    if any(r.get("CPU", 0) >= resources.cpus and r.get("GPU", 0) >= resources.gpus for r in nodes):
+        return
+    have = ", ".join(f"{r.get('CPU', 0):g} CPUs and {r.get('GPU', 0):g} GPUs" for r in nodes) or "no live node"
+    raise ConfigError(
+        f"each task needs {resources.cpus:g} CPUs and {resources.gpus:g} GPUs on one node, but the cluster's nodes "
+        f"have {have}; add such a node, or ask for less (--workers, --gpus-per-task, torch threads)"
+    )
+
+
 class RayBackend(Backend):
     """Runs tasks on a Ray cluster (see the module's notes)."""
 
@@ -103,6 +115,7 @@ class RayBackend(Backend):
         self, fn: Callable[[Any], Any], jobs: Sequence[Any], resources: Resources, fresh_process: bool
     ) -> Iterator[tuple[int, Any]]:
         ray = _ray()
+        _check_fits(ray, resources)
         task = ray.remote(
             num_cpus=resources.cpus,
             num_gpus=resources.gpus,

@@ -254,6 +254,7 @@ def evaluate(
     progress: bool = True,
     shapes: Mapping[str, npt.NDArray[np.float64]] | None = None,
     backend: BackendConfig | None = None,
+    gpus_per_task: float = 0.0,
 ) -> dict[str, Any]:
     """Run every imaginer on the val split of each train set in ``roots``, or (``final``) on every
     pair of each frozen test set; write ``results.json``, ``results.md`` and the figures
@@ -276,6 +277,8 @@ def evaluate(
             sets' object set): read every goal as the robot does and judge it (``goal_tidy``,
             ``goal_at_canonical``); None: not read (reading costs some 0.1 s a scene).
         backend: where the chunks are scored (:mod:`fetch_tidy.parallel`); None: this process.
+        gpus_per_task: GPUs each task asks the backend for (ray: it sees only those, and a learned
+            imaginer runs on a GPU it sees); results match across backends on one kind of device.
     """
     outdir = Path(out)
     outdir.mkdir(parents=True, exist_ok=True)
@@ -305,7 +308,7 @@ def evaluate(
         t0 = time.perf_counter()
         bar = tqdm(total=scenes, unit="scene", desc=f"evaluate ({split})", disable=not progress)
         try:
-            for i, result in runner.run(_evaluation_task, jobs, Resources(cpus=threads)):
+            for i, result in runner.run(_evaluation_task, jobs, Resources(cpus=threads, gpus=gpus_per_task)):
                 done[i] = result
                 bar.update(jobs[i].hi - jobs[i].lo)
         finally:
