@@ -24,10 +24,9 @@ from typing import Any
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import machine, mark, measure_section, replace_section, write_json  # noqa: E402
 
-from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, run_benchmark  # noqa: E402
+from fetch_tidy.agents.harness.benchmark import TIMING_KEYS, BenchmarkConfig, run_benchmark  # noqa: E402
 from fetch_tidy.versions import describe  # noqa: E402
 
-TIMING_KEYS = ("planning_times_s", "planning_wall_time_s", "step_wall_time_s", "episode_wall_time_s", "video")
 BAR = 1.8
 
 

@@ -6,11 +6,9 @@ import json
 
 import pytest
 
-from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, run_benchmark
+from fetch_tidy.agents.harness.benchmark import TIMING_KEYS, BenchmarkConfig, run_benchmark
 from fetch_tidy.cli import main
 from fetch_tidy.errors import ConfigError, ObjectSetError, UnknownNameError
-
-TIMING_KEYS = ("planning_times_s", "planning_wall_time_s", "step_wall_time_s", "episode_wall_time_s", "video")
 
 
 def _strip(records):

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, run_benchmark
+from fetch_tidy.agents.harness.benchmark import TIMING_KEYS, BenchmarkConfig, run_benchmark
 from fetch_tidy.data.generate import GenerateConfig, generate
 from fetch_tidy.data.shards import read_manifest, shard_path
 from fetch_tidy.envs import FetchTidyEnv
@@ -27,7 +27,6 @@ from fetch_tidy.parallel import BackendConfig
 ray = pytest.importorskip("ray", reason="the ray backend's tests need Ray: pip install 'fetch-tidy[ray]'")
 
 SETTINGS = {"object_set": "proxy", "min_objects": 2, "max_objects": 3, "control": "joint", "arm_start": "tucked"}
-TIMING_KEYS = ("planning_times_s", "planning_wall_time_s", "step_wall_time_s", "episode_wall_time_s", "video")
 SUMMARY_TIMES = ("planning_time_median_s", "planning_time_p95_s", "episode_wall_time_median_s", "by_object_count")
 
 

@@ -39,6 +39,9 @@ from fetch_tidy.versions import versions
 
 log = logging.getLogger(__name__)
 
+#: Fields of an episode record that are timings (or a path) and differ between runs of one command.
+TIMING_KEYS = ("planning_times_s", "planning_wall_time_s", "step_wall_time_s", "episode_wall_time_s", "video")
+
 
 @dataclass(frozen=True)
 class BenchmarkConfig:
