@@ -74,11 +74,14 @@ class KeypointTargets:
         if self._net is None:
             root = SHIPPED if self._weights is None else Path(self._weights)
             self._net, _ = load_weights(root / "keypoints.pt", "keypoints", torch.device("cpu"))
-        # The network sees images at the size it learned: a goal drawn larger is scaled down.
+        # The network sees images at the size it learned: a goal drawn larger is scaled down. The
+        # RGB and the mask are scaled each on its own: a learned imaginer gives its mask at the
+        # agent's goal size and its RGB at the model's.
         w, h = view.imaginer.size
         rgb, mask = view.goal.tidy_rgb, view.goal.tidy_mask
         if rgb.shape[:2] != (h, w):
             rgb = cv2.resize(rgb, (w, h), interpolation=cv2.INTER_AREA)
+        if mask.shape[:2] != (h, w):
             mask = cv2.resize(mask, (w, h), interpolation=cv2.INTER_NEAREST)
         camera = view.camera.at_size(w, h)
         estimator = KeypointEstimator(self._net, view.imaginer.segment_rgb, camera, view.table.height)

@@ -119,3 +119,38 @@ def test_imagine_command_writes_the_strip(ycb_dir, tmp_path):
     code = main(["imagine", "--ycb-dir", str(ycb_dir), "--seed", "5", "--out", str(out)])
     assert code in (0, 1)  # 1: the imagined counts differ from the table's (reported, not an error)
     assert out.stat().st_size > 2000
+
+
+def test_the_dope_style_reader_reads_a_goal_whose_mask_is_larger_than_its_rgb(fresh_scenes):
+    """A learned imaginer gives its mask at the agent's goal size and its RGB at the model's; the
+    DOPE-style reader scales each to the network's size, so it reads the same targets as from the
+    goal at the model's size, near the true tidy poses."""
+    from collections import Counter
+
+    from fetch_tidy.agents.estimators import ESTIMATORS, GoalView
+    from fetch_tidy.perception.camera import Camera
+    from fetch_tidy.scene.catalog import OBJECT_NAMES
+    from fetch_tidy.scene.table import Table
+
+    ds = FrozenTestSet(fresh_scenes[0])
+    p = ds.pair(0)
+    names = [OBJECT_NAMES[int(c)] for c in p["classes"] if c >= 0]
+    truth = p["poses"][1][p["classes"] >= 0][:, :2]
+    K, T = (np.asarray(a, np.float64) for a in (p["intrinsics"][0], p["extrinsics"][1, 0]))
+    camera = Camera(K, T, (128, 96))
+    reader = ESTIMATORS.get("dope").make(None)
+    read = []
+    for size in (None, (256, 192)):
+        imaginer = GoalImaginer("ours", device="cpu", goal_size=size)
+        goal = imaginer.imagine(p["rgb"][0, 0])
+        h, w = goal.tidy_mask.shape
+        view = GoalView(goal, imaginer, camera.at_size(w, h), None, Table(), dict(Counter(names)), TidyStyle())
+        targets = reader.read(view)
+        assert sorted(targets.names) == sorted(names)
+        read.append(targets)
+    for name in set(names):
+        small = np.sort(read[0].poses[[n == name for n in read[0].names], :2], 0)
+        large = np.sort(read[1].poses[[n == name for n in read[1].names], :2], 0)
+        near = np.sort(truth[[n == name for n in names]], 0)
+        assert np.abs(large - small).max() < 0.02, name
+        assert np.abs(large - near).max() < 0.05, name
