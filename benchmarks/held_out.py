@@ -4,7 +4,7 @@ Usage::
 
     python benchmarks/held_out.py --ycb-dir ../shared/ycb --python .venv/bin/python \\
         [--python /path/to/newest/bin/python] [--agents oracle,imagined] [--imaginer rule|ours]
-        [--style rows|columns|in_place] [--episodes 200] [--workers 2]
+        [--style rows|columns|in_place] [--estimator geometric|dope] [--episodes 200] [--workers 2]
 
 Each ``--python`` is the interpreter of an environment with fetch-tidy installed (the quick
 start's ``.venv`` installs ``constraints.txt``; one made with ``FETCH_TIDY_CONSTRAINTS=`` gets
@@ -14,9 +14,10 @@ versions from the run's own ``results.json``, copies its results into
 ``benchmarks/results/held_out/AGENT_mujocoVERSION/``, writes the table into RESULTS.md and appends the
 run to ``benchmarks/TEST_SUITE_LOG.md``: the test suite is for reporting only, and every run of
 it is logged. Without ``--python`` it only rewrites the table from the runs already stored.
-``--imaginer`` (the imagined agent's goal imaginer) and ``--style`` (the tidy style asked for) are
-passed through; a run's folder and row name both, and the imagined agent's gap is taken to the
-oracle of the same versions and style.
+``--imaginer`` (the imagined agent's goal imaginer), ``--estimator`` (how it reads its targets off
+the imagined goal; ``dope``: the thesis's full path, the DOPE-style network on the imagined RGB) and
+``--style`` (the tidy style asked for) are passed through; a run's folder and row name them, and
+the imagined agent's gap is taken to the oracle of the same versions and style.
 """
 
 from __future__ import annotations
@@ -47,7 +48,8 @@ def run(python: str, agent: str, args: argparse.Namespace, out: Path) -> dict[st
     """Run (or resume) one agent on the test suite in the environment of ``python``; its results."""
     cmd = [python, "-m", "fetch_tidy.cli", "benchmark", "--agent", agent, "--suite", "test"]
     cmd += ["--episodes", str(args.episodes), "--objects", "4-8", "--object-set", "ycb", "--workers", str(args.workers)]
-    cmd += ["--style", args.style] + (["--imaginer", args.imaginer] if agent == "imagined" else [])
+    cmd += ["--style", args.style]
+    cmd += ["--imaginer", args.imaginer, "--estimator", args.estimator] if agent == "imagined" else []
     cmd += ["--out", str(out)] + (["--ycb-dir", args.ycb_dir] if args.ycb_dir else [])
     subprocess.run(cmd, check=True)
     results: dict[str, Any] = json.loads((out / "results.json").read_text())
@@ -85,19 +87,23 @@ def copy_results(work: Path, dest: Path) -> None:
         shutil.copy(work / name, dest / name)
 
 
-def label(agent: str, imaginer: str, style: str) -> str:
-    """A run's name: the agent (with its imaginer, for the imagined agent) and, past rows, the style."""
+def label(agent: str, imaginer: str, style: str, estimator: str = "geometric") -> str:
+    """A run's name: the agent (with its imaginer, for the imagined agent, and its estimator past the
+    geometric one) and, past rows, the style."""
     name = agent if agent != "imagined" or imaginer == "rule" else f"{agent}:{imaginer}"
+    name = name if agent != "imagined" or estimator == "geometric" else f"{name}+{estimator}"
     return name if style == "rows" else f"{name}, {style}"
 
 
 def store(agent: str, args: argparse.Namespace, results: dict[str, Any], work: Path, when: str, rev: str) -> None:
     """Copy a run's results into ``benchmarks/results/held_out/NAME_mujocoV/`` with when, where and how it ran."""
     imaginer = args.imaginer if agent == "imagined" else "none"
-    name = label(agent, imaginer, args.style).replace(":", "_").replace(", ", "_")
+    estimator = args.estimator if agent == "imagined" else "none"
+    name = label(agent, imaginer, args.style, estimator).replace(":", "_").replace(", ", "_").replace("+", "_")
     dest = STORE / f"{name}_mujoco{results['versions'].get('mujoco')}"
     copy_results(work, dest)
-    run_info = {"agent": agent, "imaginer": imaginer, "style": args.style, "when_utc": when, "commit": rev}
+    run_info = {"agent": agent, "imaginer": imaginer, "estimator": estimator, "style": args.style}
+    run_info |= {"when_utc": when, "commit": rev}
     run_info["command"] = results["command"]
     atomic.write_text(dest / "run.json", json.dumps(run_info, indent=1) + "\n")
 
@@ -141,7 +147,8 @@ def table(args_line: str) -> str:
         p95 = s["planning_time_p95_s"]
         causes = ", ".join(f"{c} {n}" for c, n in s.get("failure_causes", {}).items()) or "none"
         lines.append(
-            f"| {label(agent, run_info.get('imaginer', 'rule'), style)} | {run_info['commit']} | {versions} "
+            f"| {label(agent, run_info.get('imaginer', 'rule'), style, run_info.get('estimator', 'geometric'))} "
+            f"| {run_info['commit']} | {versions} "
             f"| {s['episodes']} | {rate(succ)} {ok} "
             f"| {rate(place)} {mark(place['rate'] >= BARS['placement'])} | {rate(s['rates']['pick_success'])} "
             f"| {p95 * 1e3:.0f} ms {mark(p95 <= BARS['plan_p95_s'])} | {causes} |"
@@ -156,6 +163,7 @@ def main() -> None:
     p.add_argument("--agents", default="oracle,imagined")
     p.add_argument("--imaginer", default="rule", help="the imagined agent's goal imaginer (default rule)")
     p.add_argument("--style", default="rows", help="tidy style asked for (default rows)")
+    p.add_argument("--estimator", default="geometric", help="the imagined agent's target reader (default geometric)")
     p.add_argument("--episodes", type=int, default=200)
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--work", type=Path, default=Path("out/held_out"))
@@ -164,12 +172,13 @@ def main() -> None:
     rev = commit()
     for k, python in enumerate(args.python):
         for agent in args.agents.split(","):
-            work = args.work / f"env{k}_{agent}_{args.imaginer}_{args.style}"
+            reader = "" if args.estimator == "geometric" else f"_{args.estimator}"
+            work = args.work / f"env{k}_{agent}_{args.imaginer}{reader}_{args.style}"
             results = run(python, agent, args, work)
             log_run(results, when, rev)
             store(agent, args, results, work, when, rev)
     body = table(
-        "--ycb-dir ../shared/ycb --python ENV/bin/python --agents AGENT [--imaginer I] [--style S] "
+        "--ycb-dir ../shared/ycb --python ENV/bin/python --agents AGENT [--imaginer I] [--estimator E] [--style S] "
         "--episodes 200 --workers 2"
     )
     replace_section(HERE / "RESULTS.md", "held_out", body)
