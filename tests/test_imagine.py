@@ -242,3 +242,35 @@ def test_a_placer_that_reads_the_scene_moves_objects_with_where_they_stand():
             img, cls, rank, counts, where = scene_tokens(ComponentCounter().centres(m.numpy()), m)
             place[name] = arr.placer(img, cls, rank, counts, style, where)
     assert not torch.allclose(place["here"], place["there"])
+
+
+def test_a_line_order_placer_counts_what_comes_before_each_object_in_its_styles_order():
+    from fetch_tidy.imagine.networks.models import KEY_SCALE, MAX_COUNT, Placer, object_tokens
+    from fetch_tidy.scene.catalog import OBJECT_NAMES
+    from fetch_tidy.scene.tidy import oriented_extents
+
+    torch.manual_seed(0)
+    plain, ordered = Placer(width=32, layers=2), Placer(width=32, layers=2, line_order=True)
+    ordered.load_state_dict(plain.state_dict(), strict=False)
+    counts = torch.tensor([[2, 0, 1, 0, 0, 0, 0, 0, 0, 1]])
+    img, cls, rank = object_tokens(counts)
+    style = torch.tensor([0])
+    # The order's features start at zero weight: a placer given a line order keeps its places.
+    torch.testing.assert_close(ordered(img, cls, rank, counts, style), plain(img, cls, rank, counts, style))
+    # The keys learn: the features carry gradients to them.
+    ordered.order_features(img, cls, rank, style)[:, 1].sum().backward()
+    assert ordered.key.weight.grad is not None and ordered.key.weight.grad[[0, 2, 9]].abs().min() > 1e-3
+    # The order is hard (the features are exact counts and lengths): class 9 first, then class 2,
+    # then class 0's two in rank order.
+    with torch.no_grad():
+        ordered.key.weight[[9, 2, 0], 0] = torch.tensor([-1.0, 0.0, 1.0]) / KEY_SCALE
+    f = ordered.order_features(img, cls, rank, style)
+    length = [10 * oriented_extents(OBJECT_NAMES[c])[2] for c in cls.tolist()]  # tokens: 0, 0, 2, 9
+    torch.testing.assert_close(f[:, 0] * MAX_COUNT, torch.tensor([2.0, 3.0, 1.0, 0.0]))
+    torch.testing.assert_close(
+        f[:, 1], torch.tensor([length[3] + length[2], length[3] + length[2] + length[0], length[3], 0.0])
+    )
+    torch.testing.assert_close(f[:, 2], torch.full((4,), sum(length)))
+    # Another style has keys of its own: its order is not rows'.
+    f_other = ordered.order_features(img, cls, rank, torch.tensor([2]))
+    assert not torch.allclose(f_other[:, 0], f[:, 0])

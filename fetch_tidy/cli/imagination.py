@@ -42,6 +42,12 @@ def _cmd_train(args: argparse.Namespace) -> int:
         shipped = SHIPPED / (cls.shipped_file or f"{args.stage}.pt")
         path = shipped if str(args.resume_from) == "shipped" else args.resume_from
         overrides["init_from"] = str(Path(path).resolve())
+    if args.fresh_placer:
+        if "fresh_placer" not in fields:
+            raise ConfigError(f"--fresh-placer is an option of the arrange and place stages, not of {args.stage}")
+        if args.resume_from is None:
+            raise ConfigError("--fresh-placer keeps the generator of --resume-from: give it (e.g. shipped)")
+        overrides["fresh_placer"] = True
     if args.no_latent:
         if "lambda_latent" not in fields:
             raise ConfigError(f"--no-latent is an option of the arrange stage, not of {args.stage}")
@@ -247,6 +253,11 @@ def add_parsers(sub: Any) -> None:
         t.add_argument("--checkpoint-every", type=positive_int, default=None, help="steps between checkpoints")
         t.add_argument(
             "--no-latent", action="store_true", help="arrange only: the ablation without the structural loss"
+        )
+        t.add_argument(
+            "--fresh-placer",
+            action="store_true",
+            help="arrange and place: a new placer (this version's settings) in front of --resume-from's generator",
         )
         t.add_argument(
             "--balance-parts",

@@ -20,8 +20,8 @@ from fetch_tidy.imagine.networks.swapping import StructureEncoder, SwapGenerator
 from fetch_tidy.imagine.networks.tensors import one_hot, style_planes, to_signed, to_unit
 from fetch_tidy.imagine.networks.unet import UNet
 from fetch_tidy.registry import Registry
-from fetch_tidy.scene.catalog import NUM_SEG_CLASSES, SEG_FIRST_OBJECT
-from fetch_tidy.scene.tidy import ARRANGEMENTS
+from fetch_tidy.scene.catalog import NUM_SEG_CLASSES, OBJECT_NAMES, SEG_FIRST_OBJECT
+from fetch_tidy.scene.tidy import ARRANGEMENTS, oriented_extents
 
 #: Style inputs of a network trained on every style the env knows (training builds its networks so).
 N_STYLES = len(ARRANGEMENTS)
@@ -59,6 +59,14 @@ def object_tokens(counts: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, tor
 #: centre x, y (the image coordinates of :func:`coord_planes`), area (share of the image, x100),
 #: width and height (shares of the image's), and 1 (0 for an object the messy image does not show).
 SCENE_FEATURES = 6
+
+
+#: Features of an object token under its style's line order (:meth:`Placer.line_order`): how many
+#: of its scene's objects come before it (/ :data:`MAX_COUNT`), their total length along a line, the
+#: scene's total length and its own (decimetres, from the object catalogue).
+ORDER_FEATURES = 4
+#: Scale of the line order's keys (a key moves this much faster than its weight under Adam's steps).
+KEY_SCALE = 10.0
 
 
 def instance_features(mask: Any, centres: Sequence[tuple[int, float, float]]) -> Any:
@@ -120,15 +128,37 @@ class Placer(nn.Module):
     each other (a transformer encoder over the scene's objects, as a set model) before a head
     gives each object's place (x, y) in the image coordinates of :func:`coord_planes`. Every
     object the input holds gets exactly one place.
+
+    With ``line_order``, each style also learns an order key per class, and each token is told
+    (:meth:`order_features`) how many of its scene's objects come before it in that order and how
+    long they are along a line: the sort in front of a line layout, as a learned step. A
+    style that lines objects up in another order (``size``) then learns one key per class rather
+    than every layout, and a token's place follows from lengths that add up the same way for
+    more objects than training showed.
     """
 
     def __init__(
-        self, width: int = 128, layers: int = 3, heads: int = 4, n_styles: int = N_STYLES, reads_scene: bool = False
+        self,
+        width: int = 128,
+        layers: int = 3,
+        heads: int = 4,
+        n_styles: int = N_STYLES,
+        reads_scene: bool = False,
+        line_order: bool = False,
     ) -> None:
         super().__init__()
         n_obj = NUM_SEG_CLASSES - SEG_FIRST_OBJECT
         self.n_styles = n_styles
         self.reads_scene = reads_scene
+        self.line_order = line_order
+        if line_order:  # keys start equal (no order yet); the features' weights at zero
+            self.key = nn.Embedding(n_styles * n_obj, 1)
+            nn.init.zeros_(self.key.weight)
+            self.ordered = nn.Linear(ORDER_FEATURES, width)
+            nn.init.zeros_(self.ordered.weight)
+            nn.init.zeros_(self.ordered.bias)
+            lengths = [10 * oriented_extents(name)[2] for name in OBJECT_NAMES[:n_obj]]
+            self.register_buffer("length", torch.tensor(lengths, dtype=torch.float32))
         if reads_scene:  # starts at zero: a placer that did not read the scene keeps its places
             self.where = nn.Linear(SCENE_FEATURES, width)
             nn.init.zeros_(self.where.weight)
@@ -173,11 +203,34 @@ class Placer(nn.Module):
             if where is None:
                 raise ConfigError("this placer reads the scene: give it the objects' instance_features")
             token = token + self.where(where)
+        if self.line_order:
+            token = token + self.ordered(self.order_features(img, cls, rank, style))
         seq = seq.index_put((img, slot), token)
         pad[img, slot] = False
         out = self.head(self.encoder(seq, src_key_padding_mask=pad)[img, slot])
         assert isinstance(out, torch.Tensor)
         return out
+
+    def order_features(
+        self, img: torch.Tensor, cls: torch.Tensor, rank: torch.Tensor, style: torch.Tensor
+    ) -> torch.Tensor:
+        """(T, :data:`ORDER_FEATURES`) features of tokens under their scene's style's line order.
+
+        Object ``j`` comes before object ``i`` of its scene when the style's key of its class is
+        lower (half when they are equal); one class's objects come in rank order. The order is
+        hard, and its gradient that of ``sigmoid(key_i - key_j)`` (a straight-through estimate),
+        so the keys learn while the features stay exact counts and lengths."""
+        key = KEY_SCALE * self.key(style[img] * self.cls.num_embeddings + cls)[:, 0]
+        same_scene = (img[:, None] == img[None, :]).float()
+        diff = key[:, None] - key[None, :]
+        soft = torch.sigmoid(diff)
+        before = (diff > 0).float() + 0.5 * (diff == 0).float() + soft - soft.detach()
+        in_rank = (rank[None, :] < rank[:, None]).float()
+        before = torch.where(cls[:, None] == cls[None, :], in_rank, before) * same_scene
+        lengths = self.length
+        assert isinstance(lengths, torch.Tensor)
+        length = lengths[cls]
+        return torch.stack([before.sum(1) / MAX_COUNT, before @ length, same_scene @ length, length], 1)
 
 
 class Segmenter(nn.Module):
@@ -215,6 +268,7 @@ class Arranger(nn.Module):
         norm: str = "batch",
         style_names: Sequence[str] = ARRANGEMENTS,
         reads_scene: bool = False,
+        line_order: bool = False,
     ) -> None:
         super().__init__()
         c = NUM_SEG_CLASSES
@@ -226,7 +280,7 @@ class Arranger(nn.Module):
         self.net = GlobalGenerator(
             self.in_channels, c, ngf=ngf, n_down=n_down, n_blocks=n_blocks, global_context=global_context, norm=norm
         )
-        self.placer = Placer(n_styles=len(self.style_names), reads_scene=reads_scene)
+        self.placer = Placer(n_styles=len(self.style_names), reads_scene=reads_scene, line_order=line_order)
 
     def inputs(self, mask: torch.Tensor, style: torch.Tensor, places: torch.Tensor) -> torch.Tensor:
         """The generator's input tensor (also the condition its discriminators see); ``places`` is

@@ -51,7 +51,12 @@ from fetch_tidy.scene.tidy import STYLES
 
 @dataclass(frozen=True)
 class ArrangeTrainConfig(TrainConfig):
-    """Arrangement settings: loss weights (thesis lambda1 = lambda_fm, lambda2 = lambda_latent) and widths."""
+    """Arrangement settings: loss weights (thesis lambda1 = lambda_fm, lambda2 = lambda_latent) and widths.
+
+    ``line_order``: the placer learns an order key per style and class (see
+    :class:`~fetch_tidy.imagine.networks.models.Placer`). ``fresh_placer``: with ``init_from``, the
+    placer starts anew and only the generator comes from the file (a placer of other settings, e.g.
+    with a line order, then learns from the start)."""
 
     lr: float = 5e-4
     lambda_fm: float = 10.0
@@ -68,6 +73,8 @@ class ArrangeTrainConfig(TrainConfig):
     place_jitter_px: float = 1.0
     object_weight: float = 5.0
     reads_scene: bool = True
+    line_order: bool = True
+    fresh_placer: bool = False
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -111,6 +118,7 @@ class ArrangeTrainer(StageTrainer):
             "norm": cfg.norm,
             "style_names": list(STYLES.names()),
             "reads_scene": cfg.reads_scene,
+            "line_order": cfg.line_order,
         }
 
     def build(self) -> None:
@@ -150,10 +158,23 @@ class ArrangeTrainer(StageTrainer):
         # The placer's scene input: counts (n_obj * (MAX_COUNT + 2)), then the style one-hot.
         at = n_obj * (MAX_COUNT + 2)
         out["placer.scene.weight"] = _expand(state["placer.scene.weight"], 1, at, old, new, learned)
+        if (
+            "placer.key.weight" in state
+        ):  # the line order's keys, a class-long block per style: a new style has none yet
+            keys = state["placer.key.weight"].reshape(len(old), n_obj)
+            blocks = [keys[old.index(n)] if n in learned else torch.zeros(n_obj) for n in new]
+            out["placer.key.weight"] = torch.stack(blocks).reshape(-1, 1)
+        assert isinstance(self.cfg, ArrangeTrainConfig)
+        if self.cfg.fresh_placer:  # only the generator comes from the file
+            out = {k: v for k, v in out.items() if not k.startswith("placer.")}
         return out
 
     def new_parameters(self, payload: dict[str, Any]) -> tuple[str, ...]:
-        return ("placer.where.",) if self.G.reads_scene else ()
+        assert isinstance(self.cfg, ArrangeTrainConfig)
+        if self.cfg.fresh_placer:
+            return ("placer.",)
+        new = ("placer.where.",) if self.G.reads_scene else ()
+        return new + (("placer.key.", "placer.ordered.", "placer.length") if self.G.placer.line_order else ())
 
     def _pair_objects(self) -> dict[tuple[int, int], tuple[list[int], list[int], list[tuple[float, float]], Any]]:
         out = {}
