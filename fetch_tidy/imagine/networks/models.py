@@ -220,17 +220,27 @@ class Placer(nn.Module):
         lower (half when they are equal); one class's objects come in rank order. The order is
         hard, and its gradient that of ``sigmoid(key_i - key_j)`` (a straight-through estimate),
         so the keys learn while the features stay exact counts and lengths."""
-        key = KEY_SCALE * self.key(style[img] * self.cls.num_embeddings + cls)[:, 0]
-        same_scene = (img[:, None] == img[None, :]).float()
-        diff = key[:, None] - key[None, :]
-        soft = torch.sigmoid(diff)
-        before = (diff > 0).float() + 0.5 * (diff == 0).float() + soft - soft.detach()
-        in_rank = (rank[None, :] < rank[:, None]).float()
-        before = torch.where(cls[:, None] == cls[None, :], in_rank, before) * same_scene
+        b = int(img.max()) + 1 if len(img) else 0
+        of_img = F.one_hot(img, b)
+        slot = (of_img.cumsum(0) * of_img).sum(1) - 1
+        n = int(slot.max()) + 1 if len(img) else 0
+
+        def padded(v: torch.Tensor, fill: float) -> torch.Tensor:  # (B, N): each scene's tokens by slot
+            return torch.full((b, n), fill, dtype=v.dtype, device=v.device).index_put((img, slot), v)
+
         lengths = self.length
         assert isinstance(lengths, torch.Tensor)
-        length = lengths[cls]
-        return torch.stack([before.sum(1) / MAX_COUNT, before @ length, same_scene @ length, length], 1)
+        key = padded(KEY_SCALE * self.key(style[img] * self.cls.num_embeddings + cls)[:, 0], 0.0)
+        klass, order, length = padded(cls, -1), padded(rank, 0), padded(lengths[cls], 0.0)
+        diff = key[:, :, None] - key[:, None, :]  # (B, N, N): token i of a scene against its token j
+        soft = torch.sigmoid(diff)
+        before = (diff > 0).float() + 0.5 * (diff == 0).float() + soft - soft.detach()
+        in_rank = (order[:, None, :] < order[:, :, None]).float()
+        before = torch.where(klass[:, :, None] == klass[:, None, :], in_rank, before)
+        before = before * (klass >= 0).float()[:, None, :]  # padding comes before nothing
+        total = length.sum(1, keepdim=True).expand(-1, n)
+        feats = torch.stack([before.sum(2) / MAX_COUNT, (before * length[:, None, :]).sum(2), total, length], 2)
+        return feats[img, slot]
 
 
 class Segmenter(nn.Module):
