@@ -40,6 +40,14 @@ def _cases(tmp_path: Path, blocked: Path, dataset: Path) -> list[tuple[list[str]
         (["render", "--out", str(tmp_path / "e.avi")], "unknown file type '.avi'; allowed: .mp4"),
         (["data", "show", str(dataset), "--out", str(tmp_path / "s.gif")], "allowed: .png, .jpg, .jpeg"),
         (["train", "segment", "--data", str(dataset), "--out", str(tmp_path / "r"), "--lr", "nan"], "'nan'"),
+        (
+            ["train", "segment", "--data", str(dataset), "--out", str(tmp_path / "r"), "--line-order"],
+            "--line-order is an option of the arrange and place stages",
+        ),
+        (
+            ["train", "arrange", "--data", str(dataset), "--out", str(tmp_path / "r"), "--fresh-placer"],
+            "--fresh-placer keeps the generator of --resume-from",
+        ),
         (["assets", "ycb", "--out", str(tmp_path / "y"), "--objects", ""], "no objects given"),
         (["imagine", "--weights", str(tmp_path / "nowhere")], "does not exist"),
     ]

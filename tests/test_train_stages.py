@@ -60,7 +60,14 @@ def test_a_run_resumed_from_weights_starts_from_them_and_adapts_to_a_new_style(t
     ce = [r["g_ce"] for r in t.log]
     assert sum(ce[-5:]) / 5 < sum(ce[:5]) / 5, ce  # the new style's examples lower its loss
     # A fresh placer: the generator from the file, the placer (with a line order) learns anew.
-    fresh = _trainer("arrange", [columns], tmp_path / "fresh", init_from=str(tmp_path / "base.pt"), fresh_placer=True)
+    fresh = _trainer(
+        "arrange",
+        [columns],
+        tmp_path / "fresh",
+        init_from=str(tmp_path / "base.pt"),
+        fresh_placer=True,
+        line_order=True,
+    )
     torch.testing.assert_close(fresh.G.state_dict()[key][:, :c], w0[:, :c])
     assert not torch.allclose(fresh.G.placer.cls.weight, base.placer.cls.weight)
     assert fresh.G.placer.line_order and not fresh.G.placer.key.weight.any()  # no order yet

@@ -42,12 +42,14 @@ def _cmd_train(args: argparse.Namespace) -> int:
         shipped = SHIPPED / (cls.shipped_file or f"{args.stage}.pt")
         path = shipped if str(args.resume_from) == "shipped" else args.resume_from
         overrides["init_from"] = str(Path(path).resolve())
-    if args.fresh_placer:
-        if "fresh_placer" not in fields:
-            raise ConfigError(f"--fresh-placer is an option of the arrange and place stages, not of {args.stage}")
-        if args.resume_from is None:
-            raise ConfigError("--fresh-placer keeps the generator of --resume-from: give it (e.g. shipped)")
-        overrides["fresh_placer"] = True
+    for flag in ("fresh_placer", "line_order"):
+        if getattr(args, flag):
+            if flag not in fields:
+                name = "--" + flag.replace("_", "-")
+                raise ConfigError(f"{name} is an option of the arrange and place stages, not of {args.stage}")
+            overrides[flag] = True
+    if args.fresh_placer and args.resume_from is None:
+        raise ConfigError("--fresh-placer keeps the generator of --resume-from: give it (e.g. shipped)")
     if args.no_latent:
         if "lambda_latent" not in fields:
             raise ConfigError(f"--no-latent is an option of the arrange stage, not of {args.stage}")
@@ -258,6 +260,12 @@ def add_parsers(sub: Any) -> None:
             "--fresh-placer",
             action="store_true",
             help="arrange and place: a new placer (this version's settings) in front of --resume-from's generator",
+        )
+        t.add_argument(
+            "--line-order",
+            action="store_true",
+            help="arrange and place: a placer that learns an order key per style and class (with --fresh-placer "
+            "when resuming from a placer without one)",
         )
         t.add_argument(
             "--balance-parts",

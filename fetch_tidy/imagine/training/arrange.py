@@ -54,9 +54,10 @@ class ArrangeTrainConfig(TrainConfig):
     """Arrangement settings: loss weights (thesis lambda1 = lambda_fm, lambda2 = lambda_latent) and widths.
 
     ``line_order``: the placer learns an order key per style and class (see
-    :class:`~fetch_tidy.imagine.networks.models.Placer`). ``fresh_placer``: with ``init_from``, the
-    placer starts anew and only the generator comes from the file (a placer of other settings, e.g.
-    with a line order, then learns from the start)."""
+    :class:`~fetch_tidy.imagine.networks.models.Placer`; off by default: on the validation split it
+    helped a held-out style and hurt counts past the trained range). ``fresh_placer``: with
+    ``init_from``, the placer starts anew and only the generator comes from the file (a placer of
+    other settings, e.g. with a line order, then learns from the start)."""
 
     lr: float = 5e-4
     lambda_fm: float = 10.0
@@ -73,7 +74,7 @@ class ArrangeTrainConfig(TrainConfig):
     place_jitter_px: float = 1.0
     object_weight: float = 5.0
     reads_scene: bool = True
-    line_order: bool = True
+    line_order: bool = False
     fresh_placer: bool = False
 
     def __post_init__(self) -> None:
