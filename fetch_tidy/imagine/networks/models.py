@@ -117,6 +117,12 @@ def placement_planes(
     return out
 
 
+def _slots(img: torch.Tensor, b: int) -> torch.Tensor:
+    """Each token's slot in its scene's sequence, of tokens of ``b`` scenes in any order."""
+    of_img = F.one_hot(img, b)
+    return (of_img.cumsum(0) * of_img).sum(1) - 1
+
+
 class Placer(nn.Module):
     """Object-level arrangement: where each object goes in the tidy image.
 
@@ -193,9 +199,7 @@ class Placer(nn.Module):
             ],
             1,
         )
-        # Each token's slot in its scene's sequence (tokens may come in any order).
-        of_img = F.one_hot(img, b)
-        slot = (of_img.cumsum(0) * of_img).sum(1) - 1
+        slot = _slots(img, b)
         seq = torch.zeros(b, int(slot.max()) + 1, self.cls.embedding_dim, device=counts.device)
         pad = torch.ones(seq.shape[:2], dtype=torch.bool, device=counts.device)
         token = self.cls(cls) + self.rank(rank.clamp(0, MAX_COUNT - 1)) + self.scene(scene)[img]
@@ -221,8 +225,7 @@ class Placer(nn.Module):
         hard, and its gradient that of ``sigmoid(key_i - key_j)`` (a straight-through estimate),
         so the keys learn while the features stay exact counts and lengths."""
         b = int(img.max()) + 1 if len(img) else 0
-        of_img = F.one_hot(img, b)
-        slot = (of_img.cumsum(0) * of_img).sum(1) - 1
+        slot = _slots(img, b)
         n = int(slot.max()) + 1 if len(img) else 0
 
         def padded(v: torch.Tensor, fill: float) -> torch.Tensor:  # (B, N): each scene's tokens by slot

@@ -159,9 +159,8 @@ class ArrangeTrainer(StageTrainer):
         # The placer's scene input: counts (n_obj * (MAX_COUNT + 2)), then the style one-hot.
         at = n_obj * (MAX_COUNT + 2)
         out["placer.scene.weight"] = _expand(state["placer.scene.weight"], 1, at, old, new, learned)
-        if (
-            "placer.key.weight" in state
-        ):  # the line order's keys, a class-long block per style: a new style has none yet
+        # The line order's keys, a class-long block per style: a style the file never learned has none yet.
+        if "placer.key.weight" in state:
             keys = state["placer.key.weight"].reshape(len(old), n_obj)
             blocks = [keys[old.index(n)] if n in learned else torch.zeros(n_obj) for n in new]
             out["placer.key.weight"] = torch.stack(blocks).reshape(-1, 1)
