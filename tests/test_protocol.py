@@ -4,11 +4,13 @@ evaluation; object multisets held out of training by a fixed rule."""
 from __future__ import annotations
 
 import functools
+import shlex
 
 import pytest
 
+from fetch_tidy.cli import main
 from fetch_tidy.data.dataset import PairDataset
-from fetch_tidy.data.generate import GenerateConfig, generate
+from fetch_tidy.data.generate import GenerateConfig, generate, remake_command
 from fetch_tidy.data.protocol import HELD_OUT_ONE_IN, held_out, multiset_key, pair_seed, split_of
 from fetch_tidy.data.shards import read_shard
 from fetch_tidy.envs import FetchTidyEnv
@@ -87,8 +89,26 @@ def test_a_final_reading_is_logged_and_not_repeated(test_set, tmp_path):
         {"t": set_digest(test_set)},
         "| m | 1 |",
         {"torch": "x"},
+        [remake_command(test_set)],
     )
     assert "- key: `abc`" in log.read_text() and "| m | 1 |" in log.read_text()
+    assert f"  - `{remake_command(test_set)}`" in log.read_text()
     with pytest.raises(ConfigError, match="once"):
         check_unread(log, "abc")
     check_unread(log, "abd")
+
+
+def test_the_logged_command_remakes_a_test_set_with_its_digest(test_set, tmp_path):
+    """A lost test set is rebuilt from the command its final reading logged, and its digest shows it
+    is the same set; a set made with another seed is not."""
+    cmd = remake_command(test_set)
+    assert "--role test" in cmd and "--multisets unseen" in cmd and "--object-set proxy" in cmd
+    again = tmp_path / "again"
+    argv = shlex.split(cmd.replace(f"--out {test_set}", f"--out {again}"))
+    assert argv[:3] == ["fetch-tidy", "data", "generate"]
+    assert main(argv[1:]) == 0
+    assert set_digest(again) == set_digest(test_set)
+    other = tmp_path / "other"
+    reseeded = cmd.replace(f"--out {test_set}", f"--out {other}").replace("--seed 3", "--seed 4")
+    assert main(shlex.split(reseeded)[1:]) == 0
+    assert set_digest(other) != set_digest(test_set)

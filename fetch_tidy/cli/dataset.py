@@ -73,10 +73,11 @@ def _ran_on(run: dict[str, Any]) -> str:
 
 
 def _cmd_data_show(args: argparse.Namespace) -> int:
+    from fetch_tidy.data.generate import remake_command
     from fetch_tidy.data.sheet import contact_sheet
 
     path = contact_sheet(args.dir, args.out, pairs=args.pairs, view=args.view)
-    print(f"wrote {path.resolve()}")
+    print(f"wrote {path.resolve()}; the set was made with:\n  {remake_command(args.dir)}")
     return 0
 
 

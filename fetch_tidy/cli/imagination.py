@@ -184,10 +184,12 @@ def _cmd_evaluate_imagine(args: argparse.Namespace) -> int:
     what = "test" if args.final else "validation"
     print(f"{n} {what} scenes; wrote {args.out.resolve()}/results.json, results.md, fig18_rgb.png, fig19_masks.png")
     if reading is not None:
+        from fetch_tidy.data.generate import remake_command
         from fetch_tidy.imagine.evaluation.test_set import log_reading
 
         key, weights, sets = reading
-        path = log_reading(args.log, key, command, weights, sets, table, results["versions"])
+        made = [remake_command(r) for r in sets]
+        path = log_reading(args.log, key, command, weights, sets, table, results["versions"], made)
         print(f"logged this final evaluation in {path.resolve()} (key {key})")
     return 0
 

@@ -32,6 +32,7 @@ from fetch_tidy.errors import ConfigError
 from fetch_tidy.parallel import BackendConfig, Resources
 from fetch_tidy.rendering import camera_extrinsics, camera_intrinsics
 from fetch_tidy.scene.catalog import object_info
+from fetch_tidy.scene.tidy import TidyStyle
 from fetch_tidy.versions import versions
 
 log = logging.getLogger(__name__)
@@ -247,6 +248,30 @@ def generate(
     )
     write_manifest(root, manifest)
     return manifest
+
+
+def remake_command(root: str | Path) -> str:
+    """The ``fetch-tidy data generate`` command that makes the dataset ``root`` again, pair for pair
+    (its shards, and so its digests, the same on the versions its manifest records), read from its
+    manifest: what a log of the set gives so that anyone can rebuild and check it."""
+    m = read_manifest(Path(root))
+    gen, env = m["generation"], m.get("env", {})
+    width, height = gen["size"]
+    parts = [
+        f"fetch-tidy data generate --out {root} --pairs {gen['pairs']} --views {','.join(gen['views'])}",
+        f"--size {width}x{height} --seed {gen['seed']}",
+        f"--objects {env['min_objects']}-{env['max_objects']}",
+        f"--style {env.get('tidy_style', TidyStyle().arrangement)} --role {gen.get('role', 'train')}",
+        f"--multisets {gen.get('multisets', 'all')}",
+    ]
+    if "tidy_gap" in env:
+        parts.append(f"--gap {env['tidy_gap']}")
+    if env.get("object_set", "auto") != "auto":
+        parts.append(f"--object-set {env['object_set']}")
+    if env.get("ycb_dir"):
+        parts.append(f"--ycb-dir {env['ycb_dir']}")
+    parts.append(f"--shard-size {gen['shard_size']}")
+    return " ".join(parts)
 
 
 def _intact_shards(root: Path, params: dict[str, Any], n_shards: int) -> dict[str, str]:

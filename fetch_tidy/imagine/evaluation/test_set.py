@@ -4,9 +4,10 @@ A test set (``fetch-tidy data generate --role test``) measures a model once it i
 never chooses anything. :class:`~fetch_tidy.data.dataset.PairDataset` (what training and model
 selection read) refuses it; :class:`FrozenTestSet`, used only by the final evaluation
 (``fetch-tidy evaluate imagine --final``), opens it. Each final evaluation is logged
-(:func:`log_reading`): date, commit, the digests of the weights files and of the test sets, and
-the numbers. The same weights are measured on the same test sets once: a second reading is refused
-while the log holds the first (delete its entry, in the open, to measure again).
+(:func:`log_reading`): date, commit, the digests of the weights files and of the test sets, the
+commands that make the sets again, and the numbers. The same weights are measured on the same
+test sets once: a second reading is refused while the log holds the first (delete its entry, in
+the open, to measure again).
 """
 
 from __future__ import annotations
@@ -86,8 +87,11 @@ def log_reading(
     sets: Mapping[str, str],
     table: str,
     versions: Mapping[str, Any],
+    made: Sequence[str] = (),
 ) -> Path:
-    """Append one final evaluation to ``log`` (rewritten atomically); return its path."""
+    """Append one final evaluation to ``log`` (rewritten atomically); return its path. ``made``: the
+    commands that make the test sets again (:func:`~fetch_tidy.data.generate.remake_command`), so a
+    lost set can be rebuilt and checked against its digest."""
     path = Path(log)
     old = (
         path.read_text()
@@ -105,6 +109,8 @@ def log_reading(
         f"- command: `{command}`",
         "- weights: " + ", ".join(f"{n} `{d[:12]}`" for n, d in weights.items()),
         "- test sets: " + ", ".join(f"{r} `{d[:12]}`" for r, d in sets.items()),
+        *(["- made with (rerun one to rebuild a lost set; its digest above checks it):"] if made else []),
+        *(f"  - `{c}`" for c in made),
         "- versions: " + ", ".join(f"{k} {v}" for k, v in versions.items() if k in ("mujoco", "torch", "ompl", "mink")),
         "",
         table.strip(),
