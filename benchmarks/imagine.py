@@ -22,7 +22,7 @@ from common import machine, mark, replace_section, write_json  # noqa: E402
 
 from fetch_tidy import atomic  # noqa: E402
 from fetch_tidy.cli import main as cli  # noqa: E402
-from fetch_tidy.data.shards import read_manifest  # noqa: E402
+from fetch_tidy.data.generate import remake_command  # noqa: E402
 from fetch_tidy.imagine.weights import SHIPPED, load_weights  # noqa: E402
 
 BARS = {"seg_miou": 0.90, "count_consistency": 0.95, "latency_ms": 100.0}
@@ -64,19 +64,6 @@ def bars_table(summary: dict[str, Any]) -> list[str]:
     lat = ours["latency_ms"]
     rows.append(("ours: latency per image, CPU", f"{lat:.0f} ms {mark(lat <= BARS['latency_ms'])}", "<= 100 ms"))
     return ["| measure | value | bar |", "|---|---|---|", *[f"| {a} | {b} | {c} |" for a, b, c in rows]]
-
-
-def _data_command(root: str) -> str:
-    m = read_manifest(root)
-    g, e = m["generation"], m["env"]
-    size = "x".join(map(str, g["size"]))
-    return (
-        f"fetch-tidy data generate --out {root} --pairs {g['pairs']} --views {','.join(g['views'])} --size {size} "
-        f"--seed {g['seed']} --style {e.get('tidy_style', 'rows')} --objects {e['min_objects']}-{e['max_objects']} "
-        f"--ycb-dir {e.get('ycb_dir')} --multisets {g.get('multisets', 'all')} --role {g.get('role', 'train')} "
-        + (f"--gap {e['tidy_gap']} " if "tidy_gap" in e else "")
-        + "--workers 2"
-    )
 
 
 def write_card(path: Path, results: dict[str, Any], command: str) -> Path:
@@ -131,7 +118,7 @@ def write_card(path: Path, results: dict[str, Any], command: str) -> Path:
         "## Reproduce",
         "",
         "```bash",
-        *[_data_command(r) for r in meta["data"]],
+        *[remake_command(r) for r in meta["data"]],
         train,
         f"fetch-tidy export runs/{path.stem} --out {path.name}",
         "```",
