@@ -88,7 +88,7 @@ def write_card(path: Path, results: dict[str, Any], command: str) -> Path:
         f"- **Data:** {', '.join(meta['data'])} (tidy styles {', '.join(meta.get('styles', []))}; "
         f"training split, pairs 0-7 of every ten), view `{meta.get('view')}`, {size} px.",
         f"- **Training:** {meta['steps']} steps, batch {cfg['batch']}, lr {cfg['lr']}, seed {cfg['seed']}; "
-        f"wall time {minutes} on 2 CPU cores (1 torch thread; two runs shared the machine).",
+        f"wall time {minutes} on 2 CPU cores.",
         f"- **Settings:** `{settings}`",
         *([f"- **Note:** {meta['note']}."] if meta.get("note") else []),
         f"- **Size:** {path.stat().st_size / 1e6:.2f} MB (float16); network `{meta['kind']}` "
