@@ -4,8 +4,9 @@ Usage: ``python benchmarks/arrange_stages.py --data data/rows data/columns [--sp
 
 On the true messy masks of a split (the segmentation left out), for each shipped arranger:
 
-* **placer error**: distance (px) from each object's place, as the placer puts it given the
-  table's true counts, to its place in the true tidy image (the centroid of its pixels);
+* **placer error**: distance (px) from each object's place, as the arranger puts it given the
+  table's true counts (its line packing for a style it is fitted to, else its placer), to its
+  place in the true tidy image (the centroid of its pixels);
 * **count consistency with the true places**: share of scenes whose generated tidy mask holds
   exactly the table's objects when the generator gets the true places (the generator alone);
 * **count consistency with the placer's places**: the same with the placer's places from the
@@ -85,7 +86,7 @@ def measure(
             true_xy = torch.tensor(xy, dtype=torch.float32).reshape(-1, 2)
             counts = torch.bincount(cls_t, minlength=NUM_SEG_CLASSES - SEG_FIRST_OBJECT)[None]
             with torch.no_grad():
-                placed = net.placer(img, cls_t, rank_t, counts, style, where)
+                placed = net.places(img, cls_t, rank_t, counts, style, where=where)
                 for key, places in (("true_places", true_xy), ("placer", placed)):
                     logits = net.net(net.inputs(mask, style, placement_planes(img, cls_t, places, 1, h, w)))
                     flags[key].append(counter.count(logits.argmax(1)[0].numpy())[0] == want)

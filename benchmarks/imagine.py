@@ -66,6 +66,20 @@ def bars_table(summary: dict[str, Any]) -> list[str]:
     return ["| measure | value | bar |", "|---|---|---|", *[f"| {a} | {b} | {c} |" for a, b, c in rows]]
 
 
+def _started_from(src: dict[str, Any]) -> str:
+    """The card line of the weights a run started from, and of those they started from, to the first."""
+    steps = []
+    while src:
+        minutes = f", {src['seconds'] / 60:.0f} min" if src.get("seconds") else ""
+        note = f": {src['note']}" if src.get("note") else ""
+        steps.append(
+            f"`{src['file']}` (stage {src['stage']}, {src['steps']} steps{minutes}, on "
+            f"{', '.join(src.get('data', []))}){note}"
+        )
+        src = src.get("started_from") or {}
+    return "- **Started from:** " + "; which started from ".join(steps) + "."
+
+
 def write_card(path: Path, results: dict[str, Any], command: str) -> Path:
     """A model card (markdown) beside the weights file ``path``."""
     _, meta = load_weights(path)
@@ -91,6 +105,7 @@ def write_card(path: Path, results: dict[str, Any], command: str) -> Path:
         f"wall time {minutes} on 2 CPU cores.",
         f"- **Settings:** `{settings}`",
         *([f"- **Note:** {meta['note']}."] if meta.get("note") else []),
+        *([_started_from(meta["started_from"])] if meta.get("started_from") else []),
         f"- **Size:** {path.stat().st_size / 1e6:.2f} MB (float16); network `{meta['kind']}` "
         f"`{json.dumps(meta['kwargs'])}`.",
         "",

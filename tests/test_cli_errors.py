@@ -42,7 +42,7 @@ def _cases(tmp_path: Path, blocked: Path, dataset: Path) -> list[tuple[list[str]
         (["train", "segment", "--data", str(dataset), "--out", str(tmp_path / "r"), "--lr", "nan"], "'nan'"),
         (
             ["train", "segment", "--data", str(dataset), "--out", str(tmp_path / "r"), "--line-order"],
-            "--line-order is an option of the arrange and place stages",
+            "--line-order is an option of the arrange, place and pack stages",
         ),
         (
             ["train", "arrange", "--data", str(dataset), "--out", str(tmp_path / "r"), "--fresh-placer"],

@@ -17,6 +17,7 @@ TINY = {
     "instances": {"ngf": 4},
     "arrange": {"ngf": 4, "ndf": 4},
     "place": {"ngf": 4, "place_batch": 16},
+    "pack": {"ngf": 4},
     "texture": {"ch": 16, "patch": 8, "n_refs": 2},
     "pix2pix": {"ngf": 4},
     "cyclegan": {"ngf": 4},
@@ -30,7 +31,7 @@ def _trainer(stage, data, out, **kw):
     return cls(data, out, cls.config_class(**{**base, **kw}))
 
 
-@pytest.mark.parametrize("stage", STAGES.names())
+@pytest.mark.parametrize("stage", [s for s in STAGES.names() if s != "pack"])  # pack fits, no loss
 def test_a_short_run_lowers_the_stage_loss(stage, tiny_pairs, tmp_path):
     t = _trainer(stage, tiny_pairs, tmp_path / "run", steps=30)
     t.train(progress=False)
@@ -75,6 +76,33 @@ def test_a_run_resumed_from_weights_starts_from_them_and_adapts_to_a_new_style(t
         _trainer("texture", [rows], tmp_path / "tex", init_from=str(tmp_path / "base.pt"))
     with pytest.raises(ConfigError, match="no such weights file"):
         _trainer("arrange", [rows], tmp_path / "none", init_from=str(tmp_path / "missing.pt"))
+
+
+def test_the_pack_stage_fits_a_line_packing_and_keeps_the_rest(tiny_pairs, tmp_path):
+    rows, columns = tiny_pairs
+    _trainer("arrange", [rows, columns], tmp_path / "base", steps=2).train(progress=False)
+    export_weights(tmp_path / "base", tmp_path / "base.pt")
+    base, base_meta = load_weights(tmp_path / "base.pt", "arranger")
+    t = _trainer("pack", [rows, columns], tmp_path / "pack", steps=1, init_from=str(tmp_path / "base.pt"))
+    t.train(progress=False)
+    # Ten tiny pairs a style: columns' fit holds on its kept-out pairs, rows' (three objects) does not.
+    assert t.G.packing is not None and t.G.packing.fitted.tolist() == [False, True, False, False]
+    assert t.log[-1]["packed"] == 1.0
+    # The placer and generator as the run started them from the file (a style it never learned
+    # starts as the learned ones' mean), unchanged by the step.
+    for name, v in t.adapt(base.state_dict(), base_meta).items():
+        torch.testing.assert_close(t.G.state_dict()[name], v)
+    export_weights(tmp_path / "pack", tmp_path / "packed.pt")
+    packed, meta = load_weights(tmp_path / "packed.pt", "arranger")
+    assert meta["started_from"]["file"] == "base.pt" and meta["started_from"]["steps"] == 2
+    torch.testing.assert_close(packed.packing.spacing, t.G.packing.spacing)  # the fitted numbers, not rounded
+    # An arrange run from the packed file keeps the fitted styles' numbers and fits none anew.
+    again = _trainer(
+        "arrange", [rows], tmp_path / "again", steps=1, packing=True, init_from=str(tmp_path / "packed.pt")
+    )
+    torch.testing.assert_close(again.G.packing.key, t.G.packing.key)
+    with pytest.raises(ConfigError, match="cannot run without it"):
+        _trainer("pack", [rows], tmp_path / "off", packing=False)
 
 
 @pytest.mark.parametrize("stage", ["arrange", "texture"])

@@ -7,21 +7,28 @@ import torch
 
 from fetch_tidy.errors import ConfigError, WeightsError
 from fetch_tidy.imagine.imaginer import GoalImaginer
-from fetch_tidy.imagine.networks.models import Arranger
+from fetch_tidy.imagine.networks.models import Arranger, Translator
 from fetch_tidy.imagine.weights import LEGACY_STYLE_NAMES, SHIPPED, load_weights
 from fetch_tidy.scene.catalog import OBJECT_NAMES
 from fetch_tidy.scene.tidy import ARRANGEMENTS
 
 
-def test_shipped_styled_networks_know_the_styles_they_learned():
+def test_shipped_styled_networks_know_the_styles_they_learned(tmp_path):
     net, _ = load_weights(SHIPPED / "arrange.pt", "arranger")
-    assert net.style_names == LEGACY_STYLE_NAMES  # trained when the env knew three styles
-    for method in ("ours", "pix2pix"):
-        imaginer = GoalImaginer(method)
-        assert imaginer.styles == ("rows", "columns")  # asked only for the styles its data held
-        assert not imaginer.can_imagine("size") and not imaginer.can_imagine("in_place")
+    assert net.style_names == ARRANGEMENTS  # a style input for every style the env knows
+    ours, pix2pix = GoalImaginer("ours"), GoalImaginer("pix2pix")
+    assert ours.styles == ("rows", "columns", "size")  # asked only for the styles its data held
+    assert pix2pix.styles == ("rows", "columns")
+    assert not ours.can_imagine("in_place") and not pix2pix.can_imagine("size")
     with pytest.raises(ConfigError, match="allowed: rows, columns"):
         GoalImaginer("pix2pix", style="size")
+    # A file from before the env knew in_place names no styles: it has the three of then.
+    payload = torch.load(SHIPPED / "pix2pix.pt", weights_only=True)
+    payload["kwargs"].pop("style_names")
+    old = Translator(style_names=LEGACY_STYLE_NAMES, **payload["kwargs"])
+    payload["state_dict"] = old.state_dict()
+    torch.save(payload, tmp_path / "pix2pix.pt")
+    assert load_weights(tmp_path / "pix2pix.pt", "translator")[0].style_names == LEGACY_STYLE_NAMES
 
 
 def test_a_network_is_asked_only_for_its_own_styles(tmp_path):

@@ -42,11 +42,11 @@ def _cmd_train(args: argparse.Namespace) -> int:
         shipped = SHIPPED / (cls.shipped_file or f"{args.stage}.pt")
         path = shipped if str(args.resume_from) == "shipped" else args.resume_from
         overrides["init_from"] = str(Path(path).resolve())
-    for flag in ("fresh_placer", "line_order"):
+    for flag in ("fresh_placer", "line_order", "packing"):
         if getattr(args, flag):
             if flag not in fields:
                 name = "--" + flag.replace("_", "-")
-                raise ConfigError(f"{name} is an option of the arrange and place stages, not of {args.stage}")
+                raise ConfigError(f"{name} is an option of the arrange, place and pack stages, not of {args.stage}")
             overrides[flag] = True
     if args.fresh_placer and args.resume_from is None:
         raise ConfigError("--fresh-placer keeps the generator of --resume-from: give it (e.g. shipped)")
@@ -268,6 +268,12 @@ def add_parsers(sub: Any) -> None:
             action="store_true",
             help="arrange and place: a placer that learns an order key per style and class (with --fresh-placer "
             "when resuming from a placer without one)",
+        )
+        t.add_argument(
+            "--packing",
+            action="store_true",
+            help="arrange and place: the arranger also fits a line packing to each line style of --data "
+            "(places that hold for any object count; the pack stage fits it alone)",
         )
         t.add_argument(
             "--balance-parts",

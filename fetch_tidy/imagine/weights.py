@@ -55,7 +55,7 @@ def load_weights(
         kwargs.setdefault("style_names", list(LEGACY_STYLE_NAMES))
     net = build_model(payload["kind"], kwargs)
     try:
-        net.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in payload["state_dict"].items()})
+        net.load_state_dict({k: v.float() if v.dtype == torch.float16 else v for k, v in payload["state_dict"].items()})
     except RuntimeError as exc:
         raise ConfigError(f"{path} does not fit its {payload['kind']} network: {str(exc).splitlines()[0]}") from None
     net.eval().to(device)

@@ -15,6 +15,7 @@ from torch.nn import functional as F
 
 from fetch_tidy import checks
 from fetch_tidy.errors import ConfigError
+from fetch_tidy.imagine.networks.packing import LinePacking
 from fetch_tidy.imagine.networks.pix2pixhd import GlobalGenerator
 from fetch_tidy.imagine.networks.swapping import StructureEncoder, SwapGenerator, TextureEncoder
 from fetch_tidy.imagine.networks.tensors import one_hot, style_planes, to_signed, to_unit
@@ -270,6 +271,10 @@ class Arranger(nn.Module):
     plane per class (:func:`placement_planes`) and draws the tidy mask around them. Batch norm by
     default rather than pix2pixHD's instance norm: instance norm removes, per image, how much of
     each class there is.
+
+    With ``packing``, a :class:`~fetch_tidy.imagine.networks.packing.LinePacking` gives the places
+    of the styles it was fitted to (line styles; they then extrapolate in count) and the placer
+    those of the others.
     """
 
     def __init__(
@@ -282,6 +287,7 @@ class Arranger(nn.Module):
         style_names: Sequence[str] = ARRANGEMENTS,
         reads_scene: bool = False,
         line_order: bool = False,
+        packing: bool = False,
     ) -> None:
         super().__init__()
         c = NUM_SEG_CLASSES
@@ -294,6 +300,7 @@ class Arranger(nn.Module):
             self.in_channels, c, ngf=ngf, n_down=n_down, n_blocks=n_blocks, global_context=global_context, norm=norm
         )
         self.placer = Placer(n_styles=len(self.style_names), reads_scene=reads_scene, line_order=line_order)
+        self.packing = LinePacking(len(self.style_names)) if packing else None
 
     def inputs(self, mask: torch.Tensor, style: torch.Tensor, places: torch.Tensor) -> torch.Tensor:
         """The generator's input tensor (also the condition its discriminators see); ``places`` is
@@ -303,10 +310,22 @@ class Arranger(nn.Module):
         parts = [one_hot(mask), planes, coord_planes(b, h, w, mask.device), places]
         return torch.cat(parts, 1)
 
+    def places(self, *tokens: torch.Tensor, where: torch.Tensor | None = None) -> torch.Tensor:
+        """(T, 2) places of object ``tokens`` (image index, class, rank, counts, style: what
+        :meth:`Placer.forward` takes, with its ``where``): the line packing's for a style it is
+        fitted to, the placer's for any other."""
+        img, cls, rank, _, style = tokens
+        xy = self.placer(*tokens, where)
+        if self.packing is not None:
+            packed, has = self.packing(img, cls, rank, style)
+            xy = torch.where(has[:, None], packed, xy)
+        assert isinstance(xy, torch.Tensor)
+        return xy
+
     def place(self, found: Found, mask: torch.Tensor, style: torch.Tensor) -> torch.Tensor:
         """The placement map of the objects ``found`` in ``mask`` (B, H, W), as the placer puts them."""
         img, cls, rank, counts, where = scene_tokens(found, mask)
-        xy = self.placer(img, cls, rank, counts, style, where)
+        xy = self.places(img, cls, rank, counts, style, where=where)
         return placement_planes(img, cls, xy, len(mask), *mask.shape[1:])
 
     def forward(self, mask: torch.Tensor, style: torch.Tensor, found: Found | None = None) -> torch.Tensor:

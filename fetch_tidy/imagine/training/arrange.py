@@ -30,6 +30,7 @@ import numpy as np
 import torch
 from torch import nn
 from torch.nn import functional as F
+from tqdm import tqdm
 
 from fetch_tidy import checks
 from fetch_tidy.errors import ConfigError
@@ -40,10 +41,12 @@ from fetch_tidy.imagine.networks.models import (
     instance_features,
     placement_planes,
 )
+from fetch_tidy.imagine.networks.packing import PER_STYLE
 from fetch_tidy.imagine.networks.pix2pixhd import NORMS, MultiscaleDiscriminator
 from fetch_tidy.imagine.networks.structure import LatentDiscriminator, StructureTextureEncoder
 from fetch_tidy.imagine.networks.tensors import one_hot
 from fetch_tidy.imagine.training.losses import feature_matching, latent_loss_d, latent_loss_g, multiscale_gan
+from fetch_tidy.imagine.training.packing import PackFit, fit_style
 from fetch_tidy.imagine.training.trainer import StageTrainer, TrainConfig
 from fetch_tidy.scene.catalog import NUM_SEG_CLASSES, SEG_FIRST_OBJECT
 from fetch_tidy.scene.tidy import STYLES
@@ -57,7 +60,10 @@ class ArrangeTrainConfig(TrainConfig):
     :class:`~fetch_tidy.imagine.networks.models.Placer`; off by default: on the validation split it
     helped a held-out style and hurt counts past the trained range). ``fresh_placer``: with
     ``init_from``, the placer starts anew and only the generator comes from the file (a placer of
-    other settings, e.g. with a line order, then learns from the start)."""
+    other settings, e.g. with a line order, then learns from the start). ``packing``: the arranger
+    also has a :class:`~fetch_tidy.imagine.networks.packing.LinePacking`, fitted at the run's first
+    step to each of its data's styles it has no fit for (:func:`fit_style`); a style the packing
+    does not explain keeps the placer's places."""
 
     lr: float = 5e-4
     lambda_fm: float = 10.0
@@ -76,6 +82,7 @@ class ArrangeTrainConfig(TrainConfig):
     reads_scene: bool = True
     line_order: bool = False
     fresh_placer: bool = False
+    packing: bool = False
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -110,6 +117,7 @@ class ArrangeTrainer(StageTrainer):
     curves: ClassVar[tuple[str, ...]] = ("g_ce", "g_gan", "g_fm", "g_latent", "place", "d", "d_latent", "autoencoder")
     inference_net = "G"
     model_kind = "arranger"
+    _packing_tried = False  # the line packing is fitted at a run's first step (on resume too)
 
     @staticmethod
     def model_kwargs(cfg: Any) -> dict[str, Any]:
@@ -120,6 +128,7 @@ class ArrangeTrainer(StageTrainer):
             "style_names": list(STYLES.names()),
             "reads_scene": cfg.reads_scene,
             "line_order": cfg.line_order,
+            "packing": cfg.packing,
         }
 
     def build(self) -> None:
@@ -165,6 +174,12 @@ class ArrangeTrainer(StageTrainer):
             blocks = [keys[old.index(n)] if n in learned else torch.zeros(n_obj) for n in new]
             out["placer.key.weight"] = torch.stack(blocks).reshape(-1, 1)
         assert isinstance(self.cfg, ArrangeTrainConfig)
+        if "packing.fitted" in state:  # a style's fitted numbers go with its name
+            fitted = state["packing.fitted"]
+            for name in PER_STYLE:
+                v = state[f"packing.{name}"]
+                rows = [v[old.index(n)] if n in old and fitted[old.index(n)] else torch.zeros_like(v[0]) for n in new]
+                out[f"packing.{name}"] = torch.stack(rows)
         if self.cfg.fresh_placer:  # only the generator comes from the file
             out = {k: v for k, v in out.items() if not k.startswith("placer.")}
         return out
@@ -173,7 +188,8 @@ class ArrangeTrainer(StageTrainer):
         assert isinstance(self.cfg, ArrangeTrainConfig)
         if self.cfg.fresh_placer:
             return ("placer.",)
-        new = ("placer.where.",) if self.G.reads_scene else ()
+        new: tuple[str, ...] = ("placer.where.",) if self.G.reads_scene else ()
+        new += ("packing.",) if self.G.packing is not None else ()
         return new + (("placer.key.", "placer.ordered.", "placer.length") if self.G.placer.line_order else ())
 
     def _pair_objects(self) -> dict[tuple[int, int], tuple[list[int], list[int], list[tuple[float, float]], Any]]:
@@ -236,6 +252,48 @@ class ArrangeTrainer(StageTrainer):
             self.opt_p.step()
         return loss.detach()
 
+    def _fit_packing(self) -> None:
+        """Fit the arranger's line packing to each style of the data it has no fit for, from the
+        pairs of every folder of that style (once: a fitted style is kept, on resume too), printing
+        how well each fit holds on kept-out pairs."""
+        packing = self.G.packing
+        if packing is None or self._packing_tried:
+            return
+        self._packing_tried = True
+        by_style: dict[int, list[int]] = {}
+        for part, ds in enumerate(self.data.parts):
+            if ds.pairs:
+                by_style.setdefault(self.data.styles[part], []).append(part)
+        for s, parts in by_style.items():
+            if bool(packing.fitted[s]):
+                continue
+            ds = self.data.parts[parts[0]]
+            first = ds.pair(ds.pairs[0])
+            v = ds.views[0]
+            K = torch.as_tensor(first["intrinsics"][v], dtype=torch.float64)
+            T = torch.as_tensor(first["extrinsics"][1, v], dtype=torch.float64)
+            camera = K @ T[:3]
+            h, w = first["semantic"].shape[-2:]
+            if packing.image_size.any():
+                same = (int(packing.image_size[0]), int(packing.image_size[1])) == (w, h)
+                if not same or not torch.allclose(packing.camera, camera, atol=1e-4):
+                    raise ConfigError(
+                        f"{ds.root}: its top camera or image size is not the one the arranger's line packing "
+                        "was fitted with; one arranger packs for one camera"
+                    )
+            examples = [self.places[(part, i)][:3] for part in parts for i in self.data.parts[part].pairs]
+            fit, report = fit_style(examples, camera, (w, h), PackFit(seed=self.cfg.seed))
+            name = self.G.style_names[s]
+            verdict = "packed" if report["accepted"] else "left to the placer"
+            tqdm.write(
+                f"line packing of {name}: {verdict}; {100 * report['share_within']:.1f} % of "
+                f"{report['objects']:.0f} kept-out objects within 3 px (median {report['median_px']:.2f} px)"
+            )
+            if report["accepted"]:
+                packing.camera.copy_(camera)
+                packing.image_size.copy_(torch.tensor([w, h]))
+                packing.set_style(s, fit)
+
     def _placement(self, b: dict[str, torch.Tensor], h: int, w: int) -> torch.Tensor:
         """Placement map of the batch's true places, slightly jittered (the generator's input)."""
         cfg = self.cfg
@@ -250,6 +308,7 @@ class ArrangeTrainer(StageTrainer):
         cfg = self.cfg
         assert isinstance(cfg, ArrangeTrainConfig)
         self._seed_step()
+        self._fit_packing()
         b = self.batch(self.step)
         messy_ids, tidy_ids = b["messy_semantic"], b["tidy_semantic"]
         messy, tidy = one_hot(messy_ids), one_hot(tidy_ids)
@@ -370,4 +429,40 @@ class PlaceTrainer(ArrangeTrainer):
 
     def train_step(self) -> dict[str, float]:
         self._seed_step()
+        self._fit_packing()
         return self.record({"place": self._train_placer()})
+
+
+@dataclass(frozen=True)
+class PackTrainConfig(ArrangeTrainConfig):
+    """Packing-only settings: one step, which fits the line packing of each style of the data."""
+
+    steps: int = 1
+    packing: bool = True
+
+
+class PackTrainer(ArrangeTrainer):
+    """Fits only the line packing of an arranger (``--resume-from`` an arranger's weights; its
+    placer and generator are kept as they are): the numbers of each line style of the data,
+    learned from its example pairs in about a minute a style."""
+
+    stage = "pack"
+    shipped_file = "arrange.pt"
+    config_class = PackTrainConfig
+    nets = ("G",)
+    opts = ()
+    curves = ("packed",)
+
+    def build(self) -> None:
+        cfg = self.cfg
+        assert isinstance(cfg, PackTrainConfig)
+        if not cfg.packing:
+            raise ConfigError("the pack stage fits the line packing: it cannot run without it")
+        self.G = Arranger(**self.model_kwargs(cfg))
+        self.places = self._pair_objects()
+        self.place_keys = sorted(self.places)
+
+    def train_step(self) -> dict[str, float]:
+        self._fit_packing()
+        assert self.G.packing is not None
+        return self.record({"packed": self.G.packing.fitted.sum().float()})

@@ -1,8 +1,10 @@
 """Export a training run's inference network as a weights file (the training side of the weights files).
 
 A weights file (``*.pt``) holds the network's kind and settings (a styled network's ``style_names``
-among them), the object classes it learned, its state in float16, and where it came from
-(stage, training settings, data, steps, wall time). :func:`fetch_tidy.imagine.weights.load_weights`
+among them), the object classes it learned, its float32 state in float16 (float64 tensors, such
+as a line packing's fitted numbers, as they are), and where it came from (stage, training
+settings, data, steps, wall time; for a run that started from another weights file, that file's
+own story under ``started_from``). :func:`fetch_tidy.imagine.weights.load_weights`
 reads it.
 """
 
@@ -38,7 +40,7 @@ def export_weights(run: str | Path, out: str | Path, **meta: Any) -> Path:
         "kind": cls.model_kind,
         "kwargs": kwargs,
         "classes": list(OBJECT_NAMES),
-        "state_dict": {k: v.half() if v.is_floating_point() else v for k, v in net_state.items()},
+        "state_dict": {k: v.half() if v.dtype == torch.float32 else v for k, v in net_state.items()},
         "stage": cls.stage,
         "config": state["config"],
         "data": state.get("data", []),
@@ -47,6 +49,12 @@ def export_weights(run: str | Path, out: str | Path, **meta: Any) -> Path:
         "seconds": state.get("seconds"),
         **meta,
     }
+    origin = state["config"].get("init_from")
+    if origin and Path(origin).exists():  # a run that started from weights keeps their story
+        from fetch_tidy.imagine.weights import load_weights
+
+        _, source = load_weights(origin)
+        payload["started_from"] = {"file": Path(origin).name, **source}
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(out) as tmp:

@@ -51,6 +51,11 @@ for _name, _trainer, _help in (
         "arrange:PlaceTrainer",
         "the arranger's placer alone (--resume-from an arranger; its generator is kept)",
     ),
+    (
+        "pack",
+        "arrange:PackTrainer",
+        "the arranger's line packing alone (--resume-from an arranger): each line style's numbers, fitted",
+    ),
     ("texture", "texture:TextureTrainer", "tidy mask + messy RGB -> tidy RGB (swapping autoencoder + co-occurrence D)"),
     ("pix2pix", "baselines:Pix2PixTrainer", "baseline: messy RGB -> tidy RGB directly (U-Net + PatchGAN)"),
     ("cyclegan", "baselines:CycleGANTrainer", "baseline: messy <-> tidy RGB, unpaired (CycleGAN)"),

@@ -1,0 +1,194 @@
+"""Line packing: where each object goes in a tidy image, for styles that put objects in lines.
+
+A line style is a few numbers: which way the lines run on the table and which way they stack, an
+order of the classes along them, the gap between two objects of one class, between two classes
+and between two lines, how long a line may be, where the block is centred, and how high on an
+object the camera sees its middle. Given those, every object's place follows from the objects'
+known sizes (the object catalogue): lines are filled in order, a class kept together in a line
+when it fits, a new line started where the next object does not fit; each line is centred and
+the block of lines too; the table point goes to the image through the calibrated top camera.
+
+Unlike a network's places, these extrapolate in count by construction: ten objects are packed as
+four are. The numbers are learned from example pairs of a style
+(:func:`~fetch_tidy.imagine.training.packing.fit_packing`); a style they do not explain (the
+layout of ``in_place`` depends on where objects stand) is left to the arranger's
+:class:`~fetch_tidy.imagine.networks.models.Placer`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import numpy.typing as npt
+import torch
+from torch import nn
+
+from fetch_tidy.scene.catalog import NUM_SEG_CLASSES, OBJECT_NAMES, SEG_FIRST_OBJECT, object_info
+from fetch_tidy.scene.table import Table
+from fetch_tidy.scene.tidy import oriented_extents
+
+N_OBJ = NUM_SEG_CLASSES - SEG_FIRST_OBJECT
+#: Each class's length along a line and depth across it, and its height (metres, the catalogue's).
+LENGTH = np.array([oriented_extents(n)[2] for n in OBJECT_NAMES[:N_OBJ]])
+DEPTH = np.array([oriented_extents(n)[1] for n in OBJECT_NAMES[:N_OBJ]])
+HEIGHT = np.array([object_info(n).height for n in OBJECT_NAMES[:N_OBJ]])
+#: The numbers :class:`LinePacking` holds per style (first dimension: the style).
+PER_STYLE = ("fitted", "key", "angle", "sign", "spacing", "centre", "lift", "width")
+#: Coefficients of a token's place in its style's frame: along = c0 + c1 gap + c2 group gap;
+#: across = c3 + c4 line gap (metres; :func:`line_coefficients`).
+N_COEF = 5
+
+
+def line_coefficients(
+    cls: Sequence[int], rank: Sequence[int], key: npt.ArrayLike, gap: float, group_gap: float, width: float
+) -> npt.NDArray[np.float64]:
+    """(T, :data:`N_COEF`) coefficients of the places of one scene's objects (class indices ``cls``,
+    ranks within their class ``rank``) packed into lines at most ``width`` long, classes in the
+    order of ``key`` (lowest first), one class's objects in rank order. Along a line, the first
+    object is at the high end; the first line is at the low end across."""
+    n = len(cls)
+    keys = np.asarray(key, dtype=np.float64)
+    order = sorted(range(n), key=lambda k: (keys[cls[k]], cls[k], rank[k]))
+    lines: list[list[int]] = [[]]
+    used, i = 0.0, 0
+    while i < n:
+        group = [k for k in order[i:] if cls[k] == cls[order[i]]]
+        group_w = LENGTH[cls[group[0]]] * len(group) + gap * (len(group) - 1)
+        for k in group:
+            w = LENGTH[cls[k]]
+            last = lines[-1][-1] if lines[-1] else None
+            need = w + ((gap if cls[last] == cls[k] else group_gap) if last is not None else 0.0)
+            keeps_group = k == group[0] and used + need - w + group_w > width and group_w <= width
+            if last is not None and (used + need > width or keeps_group):
+                lines.append([])
+                used, need = 0.0, w
+            lines[-1].append(k)
+            used += need
+        i += len(group)
+    out = np.zeros((n, N_COEF))
+    depths = np.array([DEPTH[[cls[k] for k in line]].max() for line in lines])
+    before = np.concatenate([[0.0], np.cumsum(depths)[:-1]])
+    for li, line in enumerate(lines):
+        same = [cls[a] == cls[b] for a, b in zip(line, line[1:], strict=False)]
+        half = sum(LENGTH[cls[k]] for k in line) / 2
+        n_same, n_other = sum(same), len(same) - sum(same)
+        passed, same_before, other_before = 0.0, 0, 0
+        for j, k in enumerate(line):
+            out[k] = (
+                half - passed - LENGTH[cls[k]] / 2,
+                n_same / 2 - same_before,
+                n_other / 2 - other_before,
+                -depths.sum() / 2 + before[li] + depths[li] / 2,
+                li - (len(lines) - 1) / 2,
+            )
+            passed += LENGTH[cls[k]]
+            if j < len(same):
+                same_before += same[j]
+                other_before += 1 - same[j]
+    return out
+
+
+def frame_axes(angle: torch.Tensor, sign: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """(..., 2) table directions along the lines and across them (the way they stack)."""
+    along = torch.stack([torch.cos(angle), torch.sin(angle)], -1)
+    across = sign[..., None] * torch.stack([-torch.sin(angle), torch.cos(angle)], -1)
+    return along, across
+
+
+def project_places(
+    coef: torch.Tensor,
+    cls: torch.Tensor,
+    angle: torch.Tensor,
+    sign: torch.Tensor,
+    spacing: torch.Tensor,
+    centre: torch.Tensor,
+    lift: torch.Tensor,
+    camera: torch.Tensor,
+    size: tuple[int, int],
+) -> torch.Tensor:
+    """(T, 2) image places (the coordinates of :func:`~fetch_tidy.imagine.networks.models.coord_planes`)
+    of tokens with line coefficients ``coef`` (T, :data:`N_COEF`) under their style's frame
+    (``angle``, ``sign``: (T,)), ``spacing`` (T, 3: gap, group gap, line gap), ``centre`` (T, 2),
+    ``lift`` (T,: the share of its height at which an object's middle is seen); ``camera`` (3, 4)
+    maps a world point to pixels, for images of ``size`` (width, height)."""
+    along, across = frame_axes(angle, sign)
+    a = coef[:, 0] + coef[:, 1] * spacing[:, 0] + coef[:, 2] * spacing[:, 1]
+    c = coef[:, 3] + coef[:, 4] * spacing[:, 2]
+    xy = centre + a[:, None] * along + c[:, None] * across
+    z = Table().height + lift * torch.as_tensor(HEIGHT, dtype=xy.dtype)[cls]
+    uvw = torch.cat([xy, z[:, None], torch.ones_like(z)[:, None]], 1) @ camera.to(xy.dtype).T
+    px = uvw[:, :2] / uvw[:, 2:3]
+    w, h = size
+    return torch.stack([2 * px[:, 0] / (w - 1) - 1, 2 * px[:, 1] / (h - 1) - 1], 1)
+
+
+class LinePacking(nn.Module):
+    """The learned numbers of each line style (buffers: they are fitted, not trained by gradient
+    steps of the arranger) and the places they give. A style not ``fitted`` gives none."""
+
+    fitted: torch.Tensor
+    key: torch.Tensor
+    angle: torch.Tensor
+    sign: torch.Tensor
+    spacing: torch.Tensor
+    centre: torch.Tensor
+    lift: torch.Tensor
+    width: torch.Tensor
+    camera: torch.Tensor
+    image_size: torch.Tensor
+
+    def __init__(self, n_styles: int) -> None:
+        super().__init__()
+        self.register_buffer("fitted", torch.zeros(n_styles, dtype=torch.bool))
+        self.register_buffer("key", torch.zeros(n_styles, N_OBJ, dtype=torch.float64))
+        self.register_buffer("angle", torch.zeros(n_styles, dtype=torch.float64))
+        self.register_buffer("sign", torch.ones(n_styles, dtype=torch.float64))
+        self.register_buffer("spacing", torch.zeros(n_styles, 3, dtype=torch.float64))
+        self.register_buffer("centre", torch.zeros(n_styles, 2, dtype=torch.float64))
+        self.register_buffer("lift", torch.zeros(n_styles, dtype=torch.float64))
+        self.register_buffer("width", torch.zeros(n_styles, dtype=torch.float64))
+        self.register_buffer("camera", torch.zeros(3, 4, dtype=torch.float64))
+        self.register_buffer("image_size", torch.zeros(2, dtype=torch.long))
+
+    def set_style(self, s: int, fit: dict[str, npt.ArrayLike]) -> None:
+        """Store style ``s``'s fitted numbers (the keys of :func:`~fetch_tidy.imagine.training.packing.fit_style`)."""
+        with torch.no_grad():
+            for name in PER_STYLE[1:]:
+                getattr(self, name)[s] = torch.as_tensor(np.asarray(fit[name]), dtype=torch.float64)
+            self.fitted[s] = True
+
+    def forward(
+        self, img: torch.Tensor, cls: torch.Tensor, rank: torch.Tensor, style: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """((T, 2) places, (T,) whether each has one: its scene's style is fitted) of the tokens
+        (image index, class index, rank within class) of scenes of tidy ``style`` (B,)."""
+        out = torch.zeros(len(img), 2, dtype=torch.float64)
+        has = self.fitted[style[img]] if len(img) else torch.zeros(0, dtype=torch.bool)
+        if not bool(has.any()):
+            return out.float().to(img.device), has
+        coef = torch.zeros(len(img), N_COEF, dtype=torch.float64)
+        imgs, clss, ranks = img.tolist(), cls.tolist(), rank.tolist()
+        for i in sorted({imgs[t] for t in range(len(imgs)) if has[t]}):
+            s = int(style[i])
+            ts = [t for t in range(len(imgs)) if imgs[t] == i]
+            gap, group_gap, _ = self.spacing[s].tolist()
+            found = line_coefficients(
+                [clss[t] for t in ts], [ranks[t] for t in ts], self.key[s].numpy(), gap, group_gap, float(self.width[s])
+            )
+            coef[ts] = torch.from_numpy(found)
+        st = style[img]
+        size = (int(self.image_size[0]), int(self.image_size[1]))
+        places = project_places(
+            coef,
+            cls,
+            self.angle[st],
+            self.sign[st],
+            self.spacing[st],
+            self.centre[st],
+            self.lift[st],
+            self.camera,
+            size,
+        )
+        out[has] = places[has]
+        return out.float().to(img.device), has

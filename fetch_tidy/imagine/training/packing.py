@@ -1,0 +1,213 @@
+"""Fitting a line style's numbers (:class:`~fetch_tidy.imagine.networks.packing.LinePacking`) to example pairs.
+
+For one style, from the objects of its pairs (class, rank within class, place in the tidy image):
+
+* the frame (which way lines run and stack): each of the eight axis-aligned frames is fitted
+  briefly and the one that explains the examples best is kept, then fitted in full;
+* the class order: a ranking (Bradley-Terry) of which class comes first, from the examples' true
+  places seen in that frame (a lower line first, then the higher end of a line);
+* the gaps, the block's centre and the lift: Adam on the places' squared pixel error, clipped
+  at 2 px so that an object whose line breaks wrongly while the numbers are off does not pull them;
+* the line length: a grid search (the breaks are not differentiable), every ``search_every`` steps
+  and at the end.
+
+A fifth of the pairs is kept out; the style is packed only when its fit places at least
+``min_share`` of their objects within ``tolerance_px`` of their true places (a style the packing
+cannot explain, e.g. ``in_place``, is left to the placer).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import torch
+from torch.nn import functional as F
+
+from fetch_tidy.imagine.networks.packing import HEIGHT, N_OBJ, frame_axes, line_coefficients, project_places
+from fetch_tidy.scene.table import Table
+
+#: One example scene: class indices, ranks within class, true places (image coordinates in [-1, 1]).
+Example = tuple[Sequence[int], Sequence[int], Sequence[tuple[float, float]]]
+#: The eight axis-aligned frames tried: (angle of the lines on the table, side they stack to).
+FRAMES = [(a * math.pi / 2, s) for a in range(4) for s in (1.0, -1.0)]
+
+
+@dataclass(frozen=True)
+class PackFit:
+    """Settings of a fit: steps of the brief fit of each frame and of the full one, Adam's rate,
+    the line-length grid (metres) and how often it is searched, and the acceptance bar."""
+
+    brief_steps: int = 60
+    steps: int = 400
+    lr: float = 1e-3
+    batch: int = 128
+    widths: tuple[float, float, float] = (0.2, 1.5, 0.01)
+    search_every: int = 50
+    tolerance_px: float = 3.0
+    min_share: float = 0.95
+    seed: int = 0
+
+
+class _Fit:
+    """The numbers of one style while they are fitted."""
+
+    def __init__(self, frame: tuple[float, float], centre: npt.NDArray[np.float64]) -> None:
+        self.angle = torch.tensor(frame[0], dtype=torch.float64)
+        self.sign = torch.tensor(frame[1], dtype=torch.float64)
+        self.key = np.zeros(N_OBJ)
+        # gap, group gap, line gap (m), centre x, y (m), lift (share of height)
+        self.p = torch.tensor([0.03, 0.03, 0.05, *centre, 0.5], dtype=torch.float64, requires_grad=True)
+        self.width = 0.8
+
+    def result(self) -> dict[str, Any]:
+        p = self.p.detach().numpy()
+        return {
+            "key": self.key.copy(),
+            "angle": float(self.angle),
+            "sign": float(self.sign),
+            "spacing": p[:3].copy(),
+            "centre": p[3:5].copy(),
+            "lift": float(p[5]),
+            "width": self.width,
+        }
+
+
+class _Fitter:
+    def __init__(self, examples: Sequence[Example], camera: torch.Tensor, size: tuple[int, int], cfg: PackFit) -> None:
+        self.camera, self.size, self.cfg = camera.to(torch.float64), size, cfg
+        self.examples = list(examples)
+        self.true = [torch.tensor(np.asarray(xy, dtype=np.float64).reshape(-1, 2)) for _, _, xy in self.examples]
+        self.scale = torch.tensor([(size[0] - 1) / 2, (size[1] - 1) / 2], dtype=torch.float64)
+
+    def places(self, fit: _Fit, idx: Sequence[int]) -> torch.Tensor:
+        gap, group_gap = (float(v) for v in fit.p[:2].detach())
+        coef = np.concatenate(
+            [
+                line_coefficients(self.examples[i][0], self.examples[i][1], fit.key, gap, group_gap, fit.width)
+                for i in idx
+            ]
+        )
+        cls = torch.tensor([c for i in idx for c in self.examples[i][0]], dtype=torch.long)
+        n = len(cls)
+        p = fit.p
+        return project_places(
+            torch.from_numpy(coef),
+            cls,
+            fit.angle.expand(n),
+            fit.sign.expand(n),
+            p[:3].expand(n, 3),
+            p[3:5].expand(n, 2),
+            p[5].expand(n),
+            self.camera,
+            self.size,
+        )
+
+    def errors(self, fit: _Fit, idx: Sequence[int]) -> npt.NDArray[np.float64]:
+        """Pixel distance of every object of examples ``idx`` from its true place."""
+        with torch.no_grad():
+            pred = self.places(fit, idx)
+        true = torch.cat([self.true[i] for i in idx])
+        return ((pred - true) * self.scale).norm(dim=1).numpy()
+
+    def back_project(self, xy: torch.Tensor, z: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """Table (x, y) seen at image places ``xy`` (N, 2) on planes of height ``z`` (N,)."""
+        cam = self.camera.numpy()
+        px = (xy.numpy() + 1) * self.scale.numpy()
+        out = np.zeros((len(px), 2))
+        for k, ((u, v), zk) in enumerate(zip(px, z, strict=True)):
+            a = np.stack([cam[:, 0], cam[:, 1], -np.array([u, v, 1.0])], 1)
+            out[k] = np.linalg.solve(a, -(cam[:, 2] * zk + cam[:, 3]))[:2]
+        return out
+
+    def fit_keys(self, fit: _Fit, idx: Sequence[int]) -> None:
+        """The class order: which class the examples put first, seen in the fit's frame."""
+        along, across = (v.numpy() for v in frame_axes(fit.angle, fit.sign))
+        lift = float(fit.p[5].detach())
+        first = []
+        for i in idx:
+            cls = list(self.examples[i][0])
+            pts = self.back_project(self.true[i], Table().height + lift * HEIGHT[cls])
+            a, c = pts @ along, pts @ across
+            order = np.argsort(c)
+            line = np.zeros(len(c), int)
+            line[order] = np.concatenate([[0], np.cumsum(np.diff(c[order]) > 0.03)])
+            for j in range(len(cls)):
+                for k in range(len(cls)):
+                    if cls[j] != cls[k] and (line[j] < line[k] or (line[j] == line[k] and a[j] > a[k])):
+                        first.append((cls[j], cls[k]))
+        if not first:
+            fit.key = np.zeros(N_OBJ)
+            return
+        pairs = torch.tensor(first)
+        key = torch.zeros(N_OBJ, dtype=torch.float64, requires_grad=True)
+        opt = torch.optim.Adam([key], lr=0.1)
+        for _ in range(300):
+            loss = F.softplus(key[pairs[:, 0]] - key[pairs[:, 1]]).mean() + 1e-3 * (key**2).sum()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+        fit.key = key.detach().numpy()
+
+    def search_width(self, fit: _Fit, idx: Sequence[int]) -> None:
+        lo, hi, step = self.cfg.widths
+        best = (math.inf, fit.width)
+        for w in np.arange(lo, hi + 1e-9, step):
+            fit.width = float(w)
+            best = min(best, (float(np.minimum(self.errors(fit, idx), 2.0).mean()), float(w)))
+        fit.width = best[1]
+
+    def run(self, fit: _Fit, idx: Sequence[int], steps: int) -> _Fit:
+        cfg = self.cfg
+        rng = np.random.default_rng(cfg.seed)
+        probe = list(rng.choice(idx, min(200, len(idx)), replace=False))
+        opt = torch.optim.Adam([fit.p], lr=cfg.lr)
+        for s in range(steps):
+            for group in opt.param_groups:
+                group["lr"] = cfg.lr * (0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * s / steps)))
+            if s % cfg.search_every == 0:
+                self.fit_keys(fit, idx[:500])
+                self.search_width(fit, probe)
+            batch = [idx[int(k)] for k in rng.integers(len(idx), size=cfg.batch)]
+            err = ((self.places(fit, batch) - torch.cat([self.true[i] for i in batch])) * self.scale).pow(2).sum(1)
+            loss = err.clamp(max=4.0).mean()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+        self.search_width(fit, probe)
+        return fit
+
+
+def fit_style(
+    examples: Sequence[Example], camera: torch.Tensor, size: tuple[int, int], cfg: PackFit | None = None
+) -> tuple[dict[str, Any], dict[str, float]]:
+    """(the numbers of :meth:`LinePacking.set_style`, a report: ``accepted`` (1 or 0), ``median_px``
+    and ``share_within`` on the kept-out fifth, ``objects``) of a style from its example scenes;
+    ``camera`` (3, 4) maps world points to pixels of images of ``size`` (width, height)."""
+    cfg = cfg or PackFit()
+    rng = np.random.default_rng(cfg.seed)
+    order = [int(i) for i in rng.permutation(len(examples))]
+    n_check = max(1, len(order) // 5)
+    check, train = order[:n_check], order[n_check:]
+    fitter = _Fitter(examples, camera, size, cfg)
+    all_xy = torch.cat([fitter.true[i] for i in train])
+    centre = fitter.back_project(all_xy, np.full(len(all_xy), Table().height)).mean(0)
+    tried = []
+    for frame in FRAMES:
+        fit = fitter.run(_Fit(frame, centre), train, cfg.brief_steps)
+        tried.append((float(np.minimum(fitter.errors(fit, train[:300]), 20.0).mean()), frame))
+    best = min(tried)[1]
+    fit = fitter.run(_Fit(best, centre), train, cfg.steps)
+    err = fitter.errors(fit, check)
+    share = float((err <= cfg.tolerance_px).mean())
+    report = {
+        "accepted": float(share >= cfg.min_share),
+        "median_px": float(np.median(err)),
+        "share_within": share,
+        "objects": float(len(err)),
+    }
+    return fit.result(), report
