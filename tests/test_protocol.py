@@ -90,7 +90,9 @@ def test_a_final_reading_is_logged_and_not_repeated(test_set, tmp_path):
         "| m | 1 |",
         {"torch": "x"},
         [remake_command(test_set)],
+        commit="1234abc",
     )
+    assert "commit 1234abc\n" in log.read_text()
     assert "- key: `abc`" in log.read_text() and "| m | 1 |" in log.read_text()
     assert f"  - `{remake_command(test_set)}`" in log.read_text()
     with pytest.raises(ConfigError, match="once"):

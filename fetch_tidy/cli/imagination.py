@@ -187,9 +187,9 @@ def _cmd_evaluate_imagine(args: argparse.Namespace) -> int:
         from fetch_tidy.data.generate import remake_command
         from fetch_tidy.imagine.evaluation.test_set import log_reading
 
-        key, weights, sets = reading
+        key, weights, sets, commit = reading
         made = [remake_command(r) for r in sets]
-        path = log_reading(args.log, key, command, weights, sets, table, results["versions"], made)
+        path = log_reading(args.log, key, command, weights, sets, table, results["versions"], made, commit=commit)
         print(f"logged this final evaluation in {path.resolve()} (key {key})")
     return 0
 
@@ -214,13 +214,15 @@ def _object_models(env_settings: dict[str, Any]) -> dict[str, Any]:
         env.close()
 
 
-def _final_reading(args: argparse.Namespace, names: list[str]) -> tuple[str, dict[str, str], dict[str, str]]:
-    """(key, weights digests, test-set digests) of a final evaluation, refused if the log holds it already."""
+def _final_reading(args: argparse.Namespace, names: list[str]) -> tuple[str, dict[str, str], dict[str, str], str]:
+    """(key, weights digests, test-set digests, commit) of a final evaluation, refused if the log holds
+    it already; the commit is read now, before the reading writes its results into the tree."""
     from fetch_tidy.imagine.evaluation.test_set import (
         FrozenTestSet,
         check_unread,
         reading_key,
         set_digest,
+        source_commit,
         weights_digests,
     )
     from fetch_tidy.imagine.weights import SHIPPED
@@ -233,7 +235,7 @@ def _final_reading(args: argparse.Namespace, names: list[str]) -> tuple[str, dic
     sets = {str(r): set_digest(r) for r in args.data}
     key = reading_key(weights, list(sets.values()), names)
     check_unread(args.log, key)
-    return key, weights, sets
+    return key, weights, sets, source_commit()
 
 
 def add_parsers(sub: Any) -> None:

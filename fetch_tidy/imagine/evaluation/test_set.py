@@ -68,7 +68,9 @@ def check_unread(log: str | Path, key: str) -> None:
         )
 
 
-def _commit() -> str:
+def source_commit() -> str:
+    """The checkout's commit, marked when tracked files differ from it: read it when a reading
+    starts, before the reading writes its own results into the tree."""
     try:
         out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, timeout=10)
         dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True)
@@ -88,10 +90,13 @@ def log_reading(
     table: str,
     versions: Mapping[str, Any],
     made: Sequence[str] = (),
+    *,
+    commit: str,
 ) -> Path:
     """Append one final evaluation to ``log`` (rewritten atomically); return its path. ``made``: the
     commands that make the test sets again (:func:`~fetch_tidy.data.generate.remake_command`), so a
-    lost set can be rebuilt and checked against its digest."""
+    lost set can be rebuilt and checked against its digest. ``commit``: the code measured
+    (:func:`source_commit` when the reading started)."""
     path = Path(log)
     old = (
         path.read_text()
@@ -104,7 +109,7 @@ def log_reading(
     )
     when = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     lines = [
-        f"\n## {when}, commit {_commit()}\n",
+        f"\n## {when}, commit {commit}\n",
         f"- key: `{key}`",
         f"- command: `{command}`",
         "- weights: " + ", ".join(f"{n} `{d[:12]}`" for n, d in weights.items()),
