@@ -162,3 +162,28 @@ def test_the_arranger_places_packed_styles_by_the_packing_and_others_by_its_plac
     want = _rule_places([OBJECT_NAMES[c] for c in (1, 1, 4)], "rows")
     np.testing.assert_allclose(got[:3].numpy(), want, atol=1e-5)
     torch.testing.assert_close(got[3:], placer[3:])
+
+
+def test_the_line_length_is_refined_to_break_lines_where_the_examples_do():
+    """Gaps fitted a millimetre wide break lines that end just short of the bar; the finer search of
+    the line length, counting whole scenes, moves the bar so that they break as the examples do."""
+    from fetch_tidy.imagine.training.packing import _Fit, _Fitter
+
+    rng = np.random.default_rng(5)
+    examples = _scenes(rng, 300, (4, 9), "rows")
+    numbers = _rule_numbers("rows")
+    fitter = _Fitter(examples, CAMERA, SIZE, PackFit())
+    fit = _Fit((numbers["angle"], numbers["sign"]), numbers["centre"])
+    fit.key, fit.width = numbers["key"], numbers["width"]
+    with torch.no_grad():
+        fit.p[:] = torch.tensor([0.03, 0.0615, 0.06, *numbers["centre"], LIFT], dtype=torch.float64)
+    idx = list(range(len(examples)))
+
+    def wrong() -> int:
+        ends = np.cumsum([len(c) for c, _, _ in examples])[:-1]
+        return sum(float(e.max()) > 3.0 for e in np.split(fitter.errors(fit, idx), ends))
+
+    before = wrong()
+    fitter.refine_width(fit, idx)
+    assert before > 0 and wrong() < before, (before, wrong())
+    assert numbers["width"] < fit.width <= numbers["width"] + 0.01

@@ -252,10 +252,11 @@ class ArrangeTrainer(StageTrainer):
             self.opt_p.step()
         return loss.detach()
 
-    def _fit_packing(self) -> None:
-        """Fit the arranger's line packing to each style of the data it has no fit for, from the
-        pairs of every folder of that style (once: a fitted style is kept, on resume too), printing
-        how well each fit holds on kept-out pairs."""
+    def _fit_packing(self, refit: bool = False) -> None:
+        """Fit the arranger's line packing to each style of the data it has no fit for (``refit``:
+        to every style of the data, a fit it has replaced), from the pairs of every folder of that
+        style, once a run (a style fitted is kept on resume), printing how well each fit holds on
+        kept-out pairs."""
         packing = self.G.packing
         if packing is None or self._packing_tried:
             return
@@ -265,7 +266,7 @@ class ArrangeTrainer(StageTrainer):
             if ds.pairs:
                 by_style.setdefault(self.data.styles[part], []).append(part)
         for s, parts in by_style.items():
-            if bool(packing.fitted[s]):
+            if bool(packing.fitted[s]) and not refit:
                 continue
             ds = self.data.parts[parts[0]]
             first = ds.pair(ds.pairs[0])
@@ -293,6 +294,8 @@ class ArrangeTrainer(StageTrainer):
                 packing.camera.copy_(camera)
                 packing.image_size.copy_(torch.tensor([w, h]))
                 packing.set_style(s, fit)
+            else:
+                packing.fitted[s] = False  # a refitted style the fit no longer explains
 
     def _placement(self, b: dict[str, torch.Tensor], h: int, w: int) -> torch.Tensor:
         """Placement map of the batch's true places, slightly jittered (the generator's input)."""
@@ -444,7 +447,8 @@ class PackTrainConfig(ArrangeTrainConfig):
 class PackTrainer(ArrangeTrainer):
     """Fits only the line packing of an arranger (``--resume-from`` an arranger's weights; its
     placer and generator are kept as they are): the numbers of each line style of the data,
-    learned from its example pairs in about a minute a style."""
+    learned from its example pairs in about a minute a style; a style the file had fitted is
+    fitted again (the file's other styles are kept)."""
 
     stage = "pack"
     shipped_file = "arrange.pt"
@@ -463,6 +467,6 @@ class PackTrainer(ArrangeTrainer):
         self.place_keys = sorted(self.places)
 
     def train_step(self) -> dict[str, float]:
-        self._fit_packing()
+        self._fit_packing(refit=True)
         assert self.G.packing is not None
         return self.record({"packed": self.G.packing.fitted.sum().float()})

@@ -9,7 +9,10 @@ For one style, from the objects of its pairs (class, rank within class, place in
 * the gaps, the block's centre and the lift: Adam on the places' squared pixel error, clipped
   at 2 px so that an object whose line breaks wrongly while the numbers are off does not pull them;
 * the line length: a grid search (the breaks are not differentiable), every ``search_every`` steps
-  and at the end.
+  and at the end; then a finer search around the best, over every training pair, for the length
+  that lays out the most whole scenes right (a line that ends within a few millimetres of the
+  bar breaks where the examples break it, though the fitted gaps are a fraction of a millimetre
+  off).
 
 A fifth of the pairs is kept out; the style is packed only when its fit places at least
 ``min_share`` of their objects within ``tolerance_px`` of their true places (a style the packing
@@ -40,7 +43,8 @@ FRAMES = [(a * math.pi / 2, s) for a in range(4) for s in (1.0, -1.0)]
 @dataclass(frozen=True)
 class PackFit:
     """Settings of a fit: steps of the brief fit of each frame and of the full one, Adam's rate,
-    the line-length grid (metres) and how often it is searched, and the acceptance bar."""
+    the line-length grid (metres), how often it is searched and the step of the final finer search
+    around the best, and the acceptance bar."""
 
     brief_steps: int = 60
     steps: int = 400
@@ -48,6 +52,7 @@ class PackFit:
     batch: int = 128
     widths: tuple[float, float, float] = (0.2, 1.5, 0.01)
     search_every: int = 50
+    fine_step: float = 0.0005
     tolerance_px: float = 3.0
     min_share: float = 0.95
     seed: int = 0
@@ -161,6 +166,21 @@ class _Fitter:
             best = min(best, (float(np.minimum(self.errors(fit, idx), 2.0).mean()), float(w)))
         fit.width = best[1]
 
+    def refine_width(self, fit: _Fit, idx: Sequence[int]) -> None:
+        """The line length within a grid step of the fit's that lays out the most scenes of ``idx``
+        with every object within ``tolerance_px`` (ties: the smaller mean clipped error, then the
+        length nearest the grid's)."""
+        _, _, step = self.cfg.widths
+        ends = np.cumsum([len(self.examples[i][0]) for i in idx])[:-1]
+        centre = fit.width
+        best = (math.inf, math.inf, 0.0, centre)
+        for w in np.arange(centre - step, centre + step + 1e-9, self.cfg.fine_step):
+            fit.width = float(w)
+            err = self.errors(fit, idx)
+            wrong = sum(float(e.max()) > self.cfg.tolerance_px for e in np.split(err, ends))
+            best = min(best, (wrong, float(np.minimum(err, 2.0).mean()), abs(float(w) - centre), float(w)))
+        fit.width = best[3]
+
     def run(self, fit: _Fit, idx: Sequence[int], steps: int) -> _Fit:
         cfg = self.cfg
         rng = np.random.default_rng(cfg.seed)
@@ -179,6 +199,12 @@ class _Fitter:
             loss.backward()
             opt.step()
         self.search_width(fit, probe)
+        return fit
+
+    def final(self, fit: _Fit, idx: Sequence[int]) -> _Fit:
+        """The full fit of the chosen frame, its line length refined over every pair of ``idx``."""
+        fit = self.run(fit, idx, self.cfg.steps)
+        self.refine_width(fit, idx)
         return fit
 
 
@@ -201,7 +227,7 @@ def fit_style(
         fit = fitter.run(_Fit(frame, centre), train, cfg.brief_steps)
         tried.append((float(np.minimum(fitter.errors(fit, train[:300]), 20.0).mean()), frame))
     best = min(tried)[1]
-    fit = fitter.run(_Fit(best, centre), train, cfg.steps)
+    fit = fitter.final(_Fit(best, centre), train)
     err = fitter.errors(fit, check)
     share = float((err <= cfg.tolerance_px).mean())
     report = {
