@@ -201,12 +201,6 @@ class _Fitter:
         self.search_width(fit, probe)
         return fit
 
-    def final(self, fit: _Fit, idx: Sequence[int]) -> _Fit:
-        """The full fit of the chosen frame, its line length refined over every pair of ``idx``."""
-        fit = self.run(fit, idx, self.cfg.steps)
-        self.refine_width(fit, idx)
-        return fit
-
 
 def fit_style(
     examples: Sequence[Example], camera: torch.Tensor, size: tuple[int, int], cfg: PackFit | None = None
@@ -227,7 +221,8 @@ def fit_style(
         fit = fitter.run(_Fit(frame, centre), train, cfg.brief_steps)
         tried.append((float(np.minimum(fitter.errors(fit, train[:300]), 20.0).mean()), frame))
     best = min(tried)[1]
-    fit = fitter.final(_Fit(best, centre), train)
+    fit = fitter.run(_Fit(best, centre), train, cfg.steps)
+    fitter.refine_width(fit, train)
     err = fitter.errors(fit, check)
     share = float((err <= cfg.tolerance_px).mean())
     report = {
