@@ -54,7 +54,8 @@ class GeometricTargets:
     """Fits each object's model to its blob of the imagined mask (the geometric estimator)."""
 
     def read(self, view: GoalView) -> GoalTargets:
-        return goal_targets(view.goal.tidy_mask, view.geometric, view.table, view.counts, view.style)
+        goal = view.goal
+        return goal_targets(goal.tidy_mask, view.geometric, view.table, view.counts, view.style, headings=goal.headings)
 
 
 class KeypointTargets:

@@ -62,13 +62,16 @@ class ImaginedConfig:
     """Settings of :class:`ImaginedGoalAgent`.
 
     Attributes:
-        imaginer: goal imaginer, one of :data:`IMAGINERS` (``rule``: segment, count, draw the tidy
-            rule; the learned ones as in :class:`~fetch_tidy.imagine.imaginer.GoalImaginer`).
+        imaginer: goal imaginer, one of :data:`IMAGINERS`: ``ours`` (the default: the learned
+            arranger, as the other learned ones in :class:`~fetch_tidy.imagine.imaginer.GoalImaginer`;
+            it imagines the styles its weights learned) or ``rule`` (segment, count, draw the env's
+            tidy rule: every built-in style).
         estimator: how target poses are read from the imagined goal, one of :data:`ESTIMATORS`
             (``geometric``: the mask's silhouettes; ``dope``: the DOPE-style network on the imagined
             RGB). The table itself is always read by the geometric estimator (``depth`` says how).
         initial_poses: ``perceived`` (camera, the default) or ``simulator`` (privileged variant).
-        style: the tidy style asked for (``rows``, ``columns``; ``size`` only with ``rule``).
+        style: the tidy style asked for (``rows``, ``columns``, ``size`` with the shipped weights;
+            ``in_place`` only with ``rule``).
         weights: folder of model weights (None: the shipped ones).
         counter: how the imaginer counts the table's objects (``components``: connected
             components split by typical areas, what the closed loop was measured with; ``learned``:
@@ -87,7 +90,7 @@ class ImaginedConfig:
         loop: the move loop and pick-and-place settings (shared with the oracle agent).
     """
 
-    imaginer: str = "rule"
+    imaginer: str = "ours"
     estimator: str = "geometric"
     initial_poses: str = "perceived"
     style: str = "rows"

@@ -161,7 +161,7 @@ def main() -> None:
     p.add_argument("--python", action="append", default=[], help="interpreter of an environment (repeat)")
     p.add_argument("--ycb-dir", default=None)
     p.add_argument("--agents", default="oracle,imagined")
-    p.add_argument("--imaginer", default="rule", help="the imagined agent's goal imaginer (default rule)")
+    p.add_argument("--imaginer", default="ours", help="the imagined agent's goal imaginer (default ours)")
     p.add_argument("--style", default="rows", help="tidy style asked for (default rows)")
     p.add_argument("--estimator", default="geometric", help="the imagined agent's target reader (default geometric)")
     p.add_argument("--episodes", type=int, default=200)

@@ -97,7 +97,8 @@ def test_the_agent_tidies_a_real_table_without_the_goal_or_the_object_state(epis
 def test_its_targets_come_from_the_imagined_image_and_are_near_the_canonical_goal(episode):
     _, names, goals, _, agent = episode
     im = agent.last
-    # the rule imaginer draws its goal at the agent's goal size, larger than the camera image
+    # the goal is read at the agent's goal size, larger than the camera image (the learned imaginer
+    # resizes its class scores to it)
     assert im is not None and im.tidy_mask.shape == agent.config.goal_size[::-1] != im.rgb.shape[:2]
     for name, target in zip(im.names, im.goals, strict=True):
         same = [g for n, g in zip(names, goals, strict=True) if n == name]

@@ -101,3 +101,30 @@ def test_estimated_targets_keep_the_best_up_to_the_count_and_add_the_missing(tid
     box = t.poses[t.names.index("003_cracker_box")]
     assert abs(box[2] - g[3, 2]) < 1e-9
     assert not any(np.allclose(p[:2], g[1, :2] + [0.2, 0.0]) for p in t.poses)
+
+
+def test_a_taught_heading_wins_over_a_box_drawn_a_quarter_turn_off(tidy_view):
+    """An arranger's goal may draw a nearly square box turned 90 degrees; the heading the style's
+    examples give its class (the goal's ``headings``) is read instead of the silhouette's."""
+    env, cam, mask = tidy_view
+    box = "009_gelatin_box"
+    k = NAMES.index(box)
+    turned = mask.copy()
+    ys, xs = np.nonzero(mask == _cls(box))
+    cy, cx = ys.mean(), xs.mean()
+    turned[ys, xs] = 0
+    rot_y = np.clip(np.round(cy + (xs - cx)).astype(int), 0, mask.shape[0] - 1)
+    rot_x = np.clip(np.round(cx - (ys - cy)).astype(int), 0, mask.shape[1] - 1)
+    turned[rot_y, rot_x] = _cls(box)
+    true_yaw = env.goal_poses[k, 2]
+
+    def yaw_error(t):
+        (i,) = [j for j, n in enumerate(t.names) if n == box]
+        return abs(np.remainder(t.poses[i, 2] - true_yaw + np.pi / 2, np.pi) - np.pi / 2)
+
+    drawn = goal_targets(turned, cam, env.config.table, _counts(NAMES))
+    assert yaw_error(drawn) > np.pi / 4  # the silhouette says a quarter turn
+    taught = goal_targets(turned, cam, env.config.table, _counts(NAMES), headings={box: float(true_yaw) % np.pi})
+    assert yaw_error(taught) < 1e-6
+    others = [j for j, n in enumerate(taught.names) if n != box]
+    np.testing.assert_allclose(taught.poses[others], drawn.poses[others])

@@ -187,3 +187,33 @@ def test_the_line_length_is_refined_to_break_lines_where_the_examples_do():
     fitter.refine_width(fit, idx)
     assert before > 0 and wrong() < before, (before, wrong())
     assert numbers["width"] < fit.width <= numbers["width"] + 0.01
+
+
+def test_each_classes_heading_is_learned_where_the_examples_agree():
+    from fetch_tidy.imagine.training.packing import fit_headings
+
+    rng = np.random.default_rng(0)
+    box, bottle, can = (OBJECT_NAMES.index(n) for n in ("009_gelatin_box", "006_mustard_bottle", "005_tomato_soup_can"))
+    objects = [(box, math.pi / 2 + rng.normal(0, 0.02) + math.pi * rng.integers(2)) for _ in range(40)]
+    objects += [(bottle, float(rng.choice([0.0, math.pi / 2]))) for _ in range(40)]  # half one way, half the other
+    objects += [(can, 0.3) for _ in range(40)]
+    fit = fit_headings(objects)
+    assert fit["heading_known"].tolist() == [c == box for c in range(len(fit["heading_known"]))]
+    assert abs(fit["heading"][box] - math.pi / 2) < 0.02
+
+    packing = LinePacking(n_styles=2)
+    packing.set_style(1, {**_rule_numbers("columns"), **fit})
+    assert packing.headings(0) == {}  # not fitted
+    assert list(packing.headings(1)) == ["009_gelatin_box"]
+
+
+def test_a_packing_saved_before_headings_were_learned_loads_with_none():
+    from fetch_tidy.imagine.networks.packing import HEADING_BUFFERS
+
+    packing = LinePacking(n_styles=2)
+    packing.set_style(0, _rule_numbers("rows"))
+    old = {k: v for k, v in packing.state_dict().items() if k not in HEADING_BUFFERS}
+    again = LinePacking(n_styles=2)
+    again.load_state_dict(old)
+    assert bool(again.fitted[0]) and again.headings(0) == {}
+    assert torch.equal(again.width, packing.width)

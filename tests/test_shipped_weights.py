@@ -87,6 +87,20 @@ def test_a_goal_asked_for_at_a_larger_size_is_the_same_goal_with_finer_edges(fre
         GoalImaginer("ours", device="cpu", goal_size=(0, 96))
 
 
+def test_the_learned_goal_carries_the_headings_its_style_was_taught(fresh_scenes):
+    """Rows stand a gelatin box along the row, columns along the column: the goal says which, so the
+    reader of its few-pixel silhouette need not guess; a style the weights never learned is refused
+    with what to do instead."""
+    rgb = FrozenTestSet(fresh_scenes[0]).pair(0)["rgb"][0, 0]
+    im = GoalImaginer("ours", device="cpu")
+    rows, columns = (im.imagine(rgb, style=s).headings for s in ("rows", "columns"))
+    assert "005_tomato_soup_can" not in rows  # a can looks the same at every heading
+    box = "009_gelatin_box"
+    assert abs(np.remainder(rows[box] - columns[box], np.pi) - np.pi / 2) < 0.01
+    with pytest.raises(ConfigError, match="--imaginer rule"):
+        im.imagine(rgb, style="in_place")
+
+
 def test_goals_read_as_the_robot_reads_them_tell_a_tidy_table_from_a_messy_one(fresh_scenes, ycb_dir):
     from fetch_tidy.imagine.evaluation.goal_reading import GoalReading
     from fetch_tidy.perception.geometric import model_shapes

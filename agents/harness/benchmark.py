@@ -84,7 +84,7 @@ class BenchmarkConfig:
     planner: str = "RRTConnect"
     object_names: tuple[str, ...] | None = None
     style: str = "rows"
-    imaginer: str = "rule"
+    imaginer: str = "ours"
     estimator: str = "geometric"
     initial_poses: str = "perceived"
     depth: bool = True

@@ -110,7 +110,7 @@ def imagined_args(p: argparse.ArgumentParser) -> None:
     from fetch_tidy.agents.imaginers import IMAGINERS
     from fetch_tidy.scene.tidy import STYLES
 
-    p.add_argument("--imaginer", default="rule", choices=IMAGINERS.names(), help="goal imaginer (default rule)")
+    p.add_argument("--imaginer", default="ours", choices=IMAGINERS.names(), help="goal imaginer (default ours)")
     p.add_argument("--style", default="rows", choices=STYLES.names(), help="tidy style asked for (default rows)")
 
 

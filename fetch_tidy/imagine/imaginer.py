@@ -14,7 +14,7 @@ ratio are resized to it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -47,11 +47,16 @@ class ImaginedGoal:
         semantic_mask: segmentation of the input image (..., H, W) uint8 class ids.
         tidy_mask: the imagined tidy scene's semantic mask (..., H, W) uint8.
         tidy_rgb: the imagined tidy scene (..., H, W, 3) uint8.
+        headings: class name -> the heading (yaw on the table, radians, modulo pi) the style's
+            examples gave it, for the classes they agreed on (a learned arranger's line packing;
+            empty for any other imaginer): a reader of the mask takes it where a few pixels
+            cannot tell a nearly square box from a quarter turn of it.
     """
 
     semantic_mask: npt.NDArray[np.uint8]
     tidy_mask: npt.NDArray[np.uint8]
     tidy_rgb: npt.NDArray[np.uint8]
+    headings: dict[str, float] = field(default_factory=dict)
 
 
 def default_device() -> torch.device:
@@ -135,7 +140,7 @@ class SegmentingImaginer:
     @staticmethod
     def _result(goal: ImaginedGoal, single: bool) -> ImaginedGoal:
         if single:
-            return ImaginedGoal(goal.semantic_mask[0], goal.tidy_mask[0], goal.tidy_rgb[0])
+            return ImaginedGoal(goal.semantic_mask[0], goal.tidy_mask[0], goal.tidy_rgb[0], goal.headings)
         return goal
 
 
@@ -192,16 +197,26 @@ class GoalImaginer(SegmentingImaginer):
         #: The tidy styles it can be asked for: those its training data held (a network has an input
         #: for every style the env knew when it was trained, learned or not).
         self.styles: tuple[str, ...] = tuple(s for s in self.style_inputs if s in learned)
-        style_index(style, self.styles)
+        self._check_style(style)
 
     def can_imagine(self, style: str) -> bool:
         return style in self.styles
+
+    def _check_style(self, style: str) -> None:
+        """Refuse a style its weights did not learn, saying which they did and what else to do."""
+        style_index(style)  # a style the env does not know at all
+        if style not in self.styles:
+            raise ConfigError(
+                f"style {style!r}: the {self.method} imaginer's weights ({self.root}) learned "
+                f"{', '.join(self.styles)}; teach it from example pairs (fetch-tidy train arrange "
+                "--resume-from shipped --data DIR) or use the rule imaginer (--imaginer rule)"
+            )
 
     @torch.no_grad()
     def imagine(self, rgb: npt.ArrayLike, style: str | None = None) -> ImaginedGoal:
         """Imagine the tidy goal of one image (H, W, 3) or a batch (B, H, W, 3), uint8 RGB."""
         batch, x, single = self._inputs(rgb)
-        style_index(style or self.style, self.styles)  # refuses a style it did not learn
+        self._check_style(style or self.style)
         index = style_index(style or self.style, self.style_inputs)
         sty = torch.full((len(batch),), index, dtype=torch.long, device=self.device)
         seg = self.segment(x)
@@ -216,9 +231,11 @@ class GoalImaginer(SegmentingImaginer):
         if self.goal_size is not None and self.goal_size != self.size:
             w, h = self.goal_size
             tidy_mask = F.interpolate(scores, size=(h, w), mode="bilinear", align_corners=False).argmax(1)
+        packing = getattr(self.arranger, "packing", None) if self.method in ("ours", "no_latent") else None
         out = ImaginedGoal(
             seg.to(torch.uint8).cpu().numpy(),
             tidy_mask.to(torch.uint8).cpu().numpy(),
             (tidy_rgb * 255).round().to(torch.uint8).permute(0, 2, 3, 1).cpu().numpy(),
+            packing.headings(index) if packing is not None else {},
         )
         return self._result(out, single)

@@ -16,7 +16,7 @@ the least summed distance (Hungarian, per class).
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -59,12 +59,15 @@ def goal_targets(
     counts: dict[str, int],
     style: TidyStyle = TidyStyle(),
     square: bool = True,
+    headings: Mapping[str, float] | None = None,
 ) -> GoalTargets:
     """Targets for the objects ``counts`` (class -> number on the table) from the goal mask ``mask``.
 
     With ``square``, each target's heading is turned to the table axis (0 or 90 degrees) whose
     silhouette fits its blob better: a tidy table is squared to its edges, and a heading read from
-    a blob of a few pixels is only good to some 10 degrees."""
+    a blob of a few pixels is only good to some 10 degrees. A class in ``headings`` (name -> yaw:
+    the heading the style's examples give it, :attr:`ImaginedGoal.headings`) takes that heading
+    instead: a nearly square box of a few pixels fits a quarter turn of itself about as well."""
     blobs = estimator.find_blobs(mask)
     found: Counter[str] = Counter()
     for b in blobs:
@@ -83,9 +86,13 @@ def goal_targets(
             fixes.append(f"dropped {dropped} extra {name} target(s)")
     estimates = estimator.fit_blobs(fixed)
     names = [e.name for e in estimates]
-    poses = [np.asarray(e.pose, dtype=np.float64) for e in estimates]
-    if square:
-        poses = [_squared(estimator, n, p, b) for n, p, b in zip(names, poses, _parts(fixed), strict=True)]
+    poses = [np.array(e.pose, dtype=np.float64) for e in estimates]
+    taught = dict(headings or {})
+    for k, part in enumerate(_parts(fixed)):
+        if names[k] in taught:
+            poses[k][2] = taught[names[k]]
+        elif square:
+            poses[k] = _squared(estimator, names[k], poses[k], part)
     _add_missing(names, poses, known, table, style, fixes)
     return GoalTargets(names, np.array(poses).reshape(-1, 3), dict(found), fixes)
 

@@ -368,7 +368,7 @@ def evaluate(
 def _judge(reading: GoalReading, goal: ImaginedGoal, gt: Mapping[str, Any]) -> list[tuple[bool, bool]]:
     """(goal_tidy, goal_at_canonical) of each scene of a batch."""
     return [
-        reading.judge(mask, gt["classes"][k], gt["tidy_poses"][k], gt["K"], gt["T"][k])
+        reading.judge(mask, gt["classes"][k], gt["tidy_poses"][k], gt["K"], gt["T"][k], goal.headings)
         for k, mask in enumerate(goal.tidy_mask)
     ]
 

@@ -66,11 +66,19 @@ class GoalReading:
         self.style = TidyStyle(arrangement=style)
 
     def judge(
-        self, mask: npt.NDArray[np.integer], classes: npt.ArrayLike, poses: npt.ArrayLike, K: Any, T: Any
+        self,
+        mask: npt.NDArray[np.integer],
+        classes: npt.ArrayLike,
+        poses: npt.ArrayLike,
+        K: Any,
+        T: Any,
+        headings: Mapping[str, float] | None = None,
     ) -> tuple[bool, bool]:
         """(goal_tidy, goal_at_canonical) of one imagined tidy mask (H, W) of a scene whose objects
         are ``classes`` (slot class indices, -1 empty) with true tidy ``poses`` (slots, 7), seen by
-        the camera of intrinsics ``K`` (at the dataset's size) and world-to-camera ``T``."""
+        the camera of intrinsics ``K`` (at the dataset's size) and world-to-camera ``T``; the
+        goal's ``headings`` (:attr:`~fetch_tidy.imagine.imaginer.ImaginedGoal.headings`) are
+        read as the robot reads them."""
         cls = np.asarray(classes)
         keep = cls >= 0
         names = [OBJECT_NAMES[int(c)] for c in cls[keep]]
@@ -78,7 +86,7 @@ class GoalReading:
         h, w = mask.shape
         cam = Camera(np.asarray(K, np.float64), np.asarray(T, np.float64), self.size)
         estimator = GeometricEstimator(cam, self.table.height, self.areas, self.shapes).at_size(w, h)
-        targets = goal_targets(mask, estimator, self.table, dict(Counter(names)), self.style)
+        targets = goal_targets(mask, estimator, self.table, dict(Counter(names)), self.style, headings=headings)
         goals = assign_targets(names, truth[:, :2], targets)
         if np.isnan(goals).any():  # an object without a target: the goal does not tidy it
             return False, False

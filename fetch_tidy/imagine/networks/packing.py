@@ -34,7 +34,9 @@ LENGTH = np.array([oriented_extents(n)[2] for n in OBJECT_NAMES[:N_OBJ]])
 DEPTH = np.array([oriented_extents(n)[1] for n in OBJECT_NAMES[:N_OBJ]])
 HEIGHT = np.array([object_info(n).height for n in OBJECT_NAMES[:N_OBJ]])
 #: The numbers :class:`LinePacking` holds per style (first dimension: the style).
-PER_STYLE = ("fitted", "key", "angle", "sign", "spacing", "centre", "lift", "width")
+PER_STYLE = ("fitted", "key", "angle", "sign", "spacing", "centre", "lift", "width", "heading", "heading_known")
+#: Those a file written before the packing learned headings lacks (loaded as unknown).
+HEADING_BUFFERS = ("heading", "heading_known")
 #: Coefficients of a token's place in its style's frame: along = c0 + c1 gap + c2 group gap;
 #: across = c3 + c4 line gap (metres; :func:`line_coefficients`).
 N_COEF = 5
@@ -125,7 +127,12 @@ def project_places(
 
 class LinePacking(nn.Module):
     """The learned numbers of each line style (buffers: they are fitted, not trained by gradient
-    steps of the arranger) and the places they give. A style not ``fitted`` gives none."""
+    steps of the arranger) and the places they give. A style not ``fitted`` gives none.
+
+    Beside the places, each style holds the heading its examples give each class (``heading``,
+    yaw on the table modulo pi, where ``heading_known``: the examples agree on one), which a
+    reader of the imagined mask cannot tell for a nearly square box from a few pixels
+    (:meth:`headings`)."""
 
     fitted: torch.Tensor
     key: torch.Tensor
@@ -135,6 +142,8 @@ class LinePacking(nn.Module):
     centre: torch.Tensor
     lift: torch.Tensor
     width: torch.Tensor
+    heading: torch.Tensor
+    heading_known: torch.Tensor
     camera: torch.Tensor
     image_size: torch.Tensor
 
@@ -148,15 +157,36 @@ class LinePacking(nn.Module):
         self.register_buffer("centre", torch.zeros(n_styles, 2, dtype=torch.float64))
         self.register_buffer("lift", torch.zeros(n_styles, dtype=torch.float64))
         self.register_buffer("width", torch.zeros(n_styles, dtype=torch.float64))
+        self.register_buffer("heading", torch.zeros(n_styles, N_OBJ, dtype=torch.float64))
+        self.register_buffer("heading_known", torch.zeros(n_styles, N_OBJ, dtype=torch.bool))
         self.register_buffer("camera", torch.zeros(3, 4, dtype=torch.float64))
         self.register_buffer("image_size", torch.zeros(2, dtype=torch.long))
 
     def set_style(self, s: int, fit: dict[str, npt.ArrayLike]) -> None:
-        """Store style ``s``'s fitted numbers (the keys of :func:`~fetch_tidy.imagine.training.packing.fit_style`)."""
+        """Store style ``s``'s fitted numbers (the keys of :func:`~fetch_tidy.imagine.training.packing.fit_style`
+        and of :func:`~fetch_tidy.imagine.training.packing.fit_headings`; without the latter, no
+        heading is known)."""
         with torch.no_grad():
             for name in PER_STYLE[1:]:
-                getattr(self, name)[s] = torch.as_tensor(np.asarray(fit[name]), dtype=torch.float64)
+                buf = getattr(self, name)
+                if name in HEADING_BUFFERS and name not in fit:
+                    buf[s] = 0
+                    continue
+                buf[s] = torch.as_tensor(np.asarray(fit[name]), dtype=buf.dtype)
             self.fitted[s] = True
+
+    def headings(self, s: int) -> dict[str, float]:
+        """Class name -> the heading (yaw, radians, in [0, pi)) style ``s``'s examples give it, for
+        the classes they agree on; none for a style not fitted."""
+        if not bool(self.fitted[s]):
+            return {}
+        known = self.heading_known[s].tolist()
+        return {OBJECT_NAMES[c]: float(self.heading[s, c]) for c in range(N_OBJ) if known[c]}
+
+    def _load_from_state_dict(self, state_dict: dict[str, torch.Tensor], prefix: str, *args: object) -> None:
+        for name in HEADING_BUFFERS:  # a file from before headings were learned: none known
+            state_dict.setdefault(prefix + name, torch.zeros_like(getattr(self, name)))
+        super()._load_from_state_dict(state_dict, prefix, *args)
 
     def forward(
         self, img: torch.Tensor, cls: torch.Tensor, rank: torch.Tensor, style: torch.Tensor

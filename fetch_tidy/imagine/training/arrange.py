@@ -34,6 +34,7 @@ from tqdm import tqdm
 
 from fetch_tidy import checks
 from fetch_tidy.errors import ConfigError
+from fetch_tidy.geometry import quat_yaw
 from fetch_tidy.imagine.networks.models import (
     MAX_COUNT,
     SCENE_FEATURES,
@@ -46,9 +47,9 @@ from fetch_tidy.imagine.networks.pix2pixhd import NORMS, MultiscaleDiscriminator
 from fetch_tidy.imagine.networks.structure import LatentDiscriminator, StructureTextureEncoder
 from fetch_tidy.imagine.networks.tensors import one_hot
 from fetch_tidy.imagine.training.losses import feature_matching, latent_loss_d, latent_loss_g, multiscale_gan
-from fetch_tidy.imagine.training.packing import PackFit, fit_style
+from fetch_tidy.imagine.training.packing import PackFit, fit_headings, fit_style
 from fetch_tidy.imagine.training.trainer import StageTrainer, TrainConfig
-from fetch_tidy.scene.catalog import NUM_SEG_CLASSES, SEG_FIRST_OBJECT
+from fetch_tidy.scene.catalog import NUM_SEG_CLASSES, OBJECT_NAMES, SEG_FIRST_OBJECT
 from fetch_tidy.scene.tidy import STYLES
 
 
@@ -176,7 +177,7 @@ class ArrangeTrainer(StageTrainer):
         assert isinstance(self.cfg, ArrangeTrainConfig)
         if "packing.fitted" in state:  # a style's fitted numbers go with its name
             fitted = state["packing.fitted"]
-            for name in PER_STYLE:
+            for name in (n for n in PER_STYLE if f"packing.{n}" in state):  # an older file lacks headings
                 v = state[f"packing.{name}"]
                 rows = [v[old.index(n)] if n in old and fitted[old.index(n)] else torch.zeros_like(v[0]) for n in new]
                 out[f"packing.{name}"] = torch.stack(rows)
@@ -284,11 +285,18 @@ class ArrangeTrainer(StageTrainer):
                     )
             examples = [self.places[(part, i)][:3] for part in parts for i in self.data.parts[part].pairs]
             fit, report = fit_style(examples, camera, (w, h), PackFit(seed=self.cfg.seed))
+            fit.update(fit_headings(self._tidy_yaws(parts)))
             name = self.G.style_names[s]
             verdict = "packed" if report["accepted"] else "left to the placer"
+            taught = [
+                f"{OBJECT_NAMES[c]} {math.degrees(fit['heading'][c]):.0f}°"
+                for c in range(len(fit["heading"]))
+                if fit["heading_known"][c]
+            ]
             tqdm.write(
                 f"line packing of {name}: {verdict}; {100 * report['share_within']:.1f} % of "
-                f"{report['objects']:.0f} kept-out objects within 3 px (median {report['median_px']:.2f} px)"
+                f"{report['objects']:.0f} kept-out objects within 3 px (median {report['median_px']:.2f} px); "
+                f"headings: {', '.join(taught) or 'none the examples agree on'}"
             )
             if report["accepted"]:
                 packing.camera.copy_(camera)
@@ -296,6 +304,17 @@ class ArrangeTrainer(StageTrainer):
                 packing.set_style(s, fit)
             else:
                 packing.fitted[s] = False  # a refitted style the fit no longer explains
+
+    def _tidy_yaws(self, parts: list[int]) -> list[tuple[int, float]]:
+        """(class index, tidy yaw) of every object of the pairs of data folders ``parts``."""
+        out = []
+        for part in parts:
+            ds = self.data.parts[part]
+            for i in ds.pairs:
+                pair = ds.pair(i)
+                tidy = zip(pair["classes"], pair["poses"][1], strict=True)
+                out += [(int(c), quat_yaw(p[3:7])) for c, p in tidy if c >= 0]
+        return out
 
     def _placement(self, b: dict[str, torch.Tensor], h: int, w: int) -> torch.Tensor:
         """Placement map of the batch's true places, slightly jittered (the generator's input)."""

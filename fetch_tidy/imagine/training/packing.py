@@ -14,6 +14,9 @@ For one style, from the objects of its pairs (class, rank within class, place in
   bar breaks where the examples break it, though the fitted gaps are a fraction of a millimetre
   off).
 
+Beside the places, each class's heading in the style (:func:`fit_headings`): the yaw its
+objects stand at in the examples' tidy scenes, where they agree on one.
+
 A fifth of the pairs is kept out; the style is packed only when its fit places at least
 ``min_share`` of their objects within ``tolerance_px`` of their true places (a style the packing
 cannot explain, e.g. ``in_place``, is left to the placer).
@@ -32,6 +35,7 @@ import torch
 from torch.nn import functional as F
 
 from fetch_tidy.imagine.networks.packing import HEIGHT, N_OBJ, frame_axes, line_coefficients, project_places
+from fetch_tidy.scene.catalog import OBJECT_NAMES, object_info
 from fetch_tidy.scene.table import Table
 
 #: One example scene: class indices, ranks within class, true places (image coordinates in [-1, 1]).
@@ -232,3 +236,36 @@ def fit_style(
         "objects": float(len(err)),
     }
     return fit.result(), report
+
+
+@dataclass(frozen=True)
+class HeadingFit:
+    """When the examples agree on a class's heading: at least ``min_share`` of at least
+    ``min_objects`` of its objects stand within ``tolerance_deg`` of one yaw (modulo pi)."""
+
+    tolerance_deg: float = 10.0
+    min_share: float = 0.95
+    min_objects: int = 5
+
+
+def fit_headings(objects: Sequence[tuple[int, float]], cfg: HeadingFit | None = None) -> dict[str, npt.NDArray[Any]]:
+    """``heading`` (N_OBJ,) yaws in [0, pi) and ``heading_known`` (N_OBJ,) of a style, from the
+    (class index, tidy yaw) of its examples' objects: each class's mean heading modulo pi (the
+    circular mean of twice the yaws), known where the examples agree on it (:class:`HeadingFit`).
+    A class whose footprint looks the same at every heading (a can) has none."""
+    cfg = cfg or HeadingFit()
+    heading = np.zeros(N_OBJ)
+    known = np.zeros(N_OBJ, dtype=bool)
+    yaws: dict[int, list[float]] = {}
+    for c, yaw in objects:
+        yaws.setdefault(int(c), []).append(float(yaw))
+    for c, ys in yaws.items():
+        if object_info(OBJECT_NAMES[c]).symmetric or len(ys) < cfg.min_objects:
+            continue
+        twice = np.exp(2j * np.asarray(ys))
+        mean = float(np.angle(twice.mean())) / 2 % math.pi
+        mean = 0.0 if math.pi - mean < 1e-6 else mean  # a heading of pi is one of 0
+        off = np.abs(np.angle(twice * np.exp(-2j * mean))) / 2
+        heading[c] = mean
+        known[c] = float((off <= math.radians(cfg.tolerance_deg)).mean()) >= cfg.min_share
+    return {"heading": heading, "heading_known": known}
