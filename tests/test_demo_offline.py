@@ -27,7 +27,7 @@ def test_the_demo_runs_on_the_shipped_objects_with_nothing_downloaded(tmp_path):
     )
     assert "Traceback" not in run.stderr, run.stderr[-3000:]
     assert "object set: ycb (the compact copy shipped in the package" in run.stdout, run.stdout
-    assert "imagined goal (rule): holds the table's objects" in run.stdout, run.stdout
+    assert "imagined goal (ours): holds the table's objects" in run.stdout, run.stdout
     assert run.returncode == 0, run.stdout + run.stderr[-2000:]
     assert "tidy (the env's goal): 2 of 2 placed" in run.stdout
     assert read_mp4_frames(out) > 50
