@@ -54,8 +54,9 @@ class GeometricTargets:
     """Fits each object's model to its blob of the imagined mask (the geometric estimator)."""
 
     def read(self, view: GoalView) -> GoalTargets:
-        goal = view.goal
-        return goal_targets(goal.tidy_mask, view.geometric, view.table, view.counts, view.style, headings=goal.headings)
+        goal = view.goal  # an imaginer of another package may give a goal without headings
+        headings = getattr(goal, "headings", None)
+        return goal_targets(goal.tidy_mask, view.geometric, view.table, view.counts, view.style, headings=headings)
 
 
 class KeypointTargets:

@@ -20,7 +20,7 @@ def test_shipped_styled_networks_know_the_styles_they_learned(tmp_path):
     assert ours.styles == ("rows", "columns", "size")  # asked only for the styles its data held
     assert pix2pix.styles == ("rows", "columns")
     assert not ours.can_imagine("in_place") and not pix2pix.can_imagine("size")
-    with pytest.raises(ConfigError, match="allowed: rows, columns"):
+    with pytest.raises(ConfigError, match="learned rows, columns;"):
         GoalImaginer("pix2pix", style="size")
     # A file from before the env knew in_place names no styles: it has the three of then.
     payload = torch.load(SHIPPED / "pix2pix.pt", weights_only=True)

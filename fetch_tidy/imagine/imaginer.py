@@ -206,9 +206,10 @@ class GoalImaginer(SegmentingImaginer):
         """Refuse a style its weights did not learn, saying which they did and what else to do."""
         style_index(style)  # a style the env does not know at all
         if style not in self.styles:
+            stage = "arrange" if self.method in ("ours", "no_latent") else self.method
             raise ConfigError(
                 f"style {style!r}: the {self.method} imaginer's weights ({self.root}) learned "
-                f"{', '.join(self.styles)}; teach it from example pairs (fetch-tidy train arrange "
+                f"{', '.join(self.styles)}; teach it from example pairs (fetch-tidy train {stage} "
                 "--resume-from shipped --data DIR) or use the rule imaginer (--imaginer rule)"
             )
 
