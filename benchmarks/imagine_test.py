@@ -2,7 +2,7 @@
 
 Usage::
 
-    python benchmarks/imagine_test.py [--results benchmarks/results/imagine_test/results.json]
+    python benchmarks/imagine_test.py [--results benchmarks/results/imagine_test/results.json] [--note TEXT]
 
 Reads the results of the last final reading (``fetch-tidy evaluate imagine --final ... --out
 benchmarks/results/imagine_test``, logged in ``benchmarks/IMAGINE_TEST_LOG.md``); it runs no model
@@ -92,6 +92,7 @@ def rows_of(results: dict[str, Any]) -> list[tuple[str, str, str]]:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--results", type=Path, default=RESULTS)
+    p.add_argument("--note", default="", help="a sentence on how the reading went, printed under the table")
     args = p.parse_args()
     results = json.loads(args.results.read_text())
     if results["settings"].get("split") != "test":
@@ -111,6 +112,8 @@ def main() -> None:
         about,
         rows_of(results),
     )
+    if args.note:
+        body += f"\n{args.note}\n"
     replace_section(HERE / "RESULTS.md", "imagine-test", body)
     print(body)
 
