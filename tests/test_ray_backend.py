@@ -15,6 +15,8 @@ import threading
 import time
 from pathlib import Path
 
+import secrets
+
 import pytest
 
 from fetch_tidy.agents.harness.benchmark import TIMING_KEYS, BenchmarkConfig, run_benchmark
@@ -37,18 +39,28 @@ def _free_port() -> int:
 
 
 @pytest.fixture(scope="module")
-def cluster():
-    """A Ray head on 127.0.0.1 with two CPUs (two worker processes at a time); its address."""
+def cluster(tmp_path_factory):
+    """A Ray head on 127.0.0.1 with two CPUs (two worker processes at a time); its address.
+
+    Ray's token authentication wants a token before ``ray start`` (a fresh machine has none), so
+    the head and this test's driver share one made for the test (``RAY_AUTH_TOKEN_PATH``)."""
+    token = tmp_path_factory.mktemp("ray") / "auth_token"
+    token.write_text(secrets.token_hex(32))
+    token.chmod(0o600)
+    before = os.environ.get("RAY_AUTH_TOKEN_PATH")
+    os.environ["RAY_AUTH_TOKEN_PATH"] = str(token)
     port = _free_port()
     exe = Path(sys.executable).with_name("ray")
     cmd = [str(exe), "start", "--head", "--block", "--node-ip-address=127.0.0.1", f"--port={port}"]
     cmd += ["--num-cpus=2", "--include-dashboard=false", "--disable-usage-stats"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    log = token.with_name("ray_start.log")
+    with log.open("wb") as out:
+        proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
     address = f"127.0.0.1:{port}"
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline:
         if proc.poll() is not None:
-            pytest.fail(f"`ray start` exited with {proc.returncode}")
+            pytest.fail(f"`ray start` exited with {proc.returncode}: {log.read_text(errors='replace')[-2000:]}")
         try:
             socket.create_connection(("127.0.0.1", port), timeout=1).close()
             break
@@ -63,6 +75,10 @@ def cluster():
         proc.wait(30)
     except subprocess.TimeoutExpired:
         os.killpg(proc.pid, signal.SIGKILL)
+    if before is None:
+        os.environ.pop("RAY_AUTH_TOKEN_PATH", None)
+    else:
+        os.environ["RAY_AUTH_TOKEN_PATH"] = before
 
 
 def _strip(records):

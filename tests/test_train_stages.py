@@ -186,3 +186,52 @@ def test_balanced_draws_take_each_folder_equally_often():
     assert (pairs.draw(rng, 4000) < 10).mean() < 0.03
     drawn = pairs.draw(rng, 4000, balanced=True)
     assert drawn.min() >= 0 and drawn.max() < 1000
+
+
+def _two_boxes_and_one():
+    """A table (24 x 32 px) with two boxes of one class 2 px apart and a box of another class."""
+    from fetch_tidy.scene.catalog import SEG_FIRST_OBJECT
+
+    semantic = torch.full((1, 24, 32), 1, dtype=torch.long)  # table
+    instance = torch.ones(1, 24, 32, dtype=torch.long)
+    cls = SEG_FIRST_OBJECT + 2
+    for k, (lo, hi) in enumerate([(4, 10), (12, 18)]):
+        semantic[0, 8:16, lo:hi] = cls
+        instance[0, 8:16, lo:hi] = SEG_FIRST_OBJECT + k
+    semantic[0, 8:16, 24:30] = cls + 1
+    instance[0, 8:16, 24:30] = SEG_FIRST_OBJECT + 2
+    return semantic, instance, cls
+
+
+def test_the_separation_weight_falls_on_the_gap_between_two_objects_of_one_class():
+    from fetch_tidy.imagine.training.losses import separation_weights
+
+    semantic, instance, _ = _two_boxes_and_one()
+    w = separation_weights(instance, semantic, sigma=3.0)[0]
+    assert w[12, 10:12].min() > 0.5  # the gap between the two (1 + 2 px from them: exp(-9 / 18))
+    assert w[12, 4] < 0.2 and w[2, 11] < 0.2  # an outer edge; the table far off the gap
+    assert w[:, 24:].max() < 1e-6  # the lone box has no neighbour of its class
+
+
+def test_the_separation_weight_leaves_the_loss_unchanged_at_zero_and_weighs_a_merged_row(tiny_pairs, tmp_path):
+    from torch.nn import functional as F
+
+    from fetch_tidy.scene.catalog import NUM_SEG_CLASSES
+
+    semantic, instance, cls = _two_boxes_and_one()
+    plain = _trainer("arrange", tiny_pairs, tmp_path / "plain")
+    heavy = _trainer("arrange", tiny_pairs, tmp_path / "heavy", separation_weight=10.0)
+    right = F.one_hot(semantic, NUM_SEG_CLASSES).permute(0, 3, 1, 2).float() * 20
+    merged, wide = right.clone(), right.clone()
+    merged[0, cls, 8:16, 10:12] = 40  # the gap drawn as the class: one bar
+    wide[0, cls + 1, 8:16, 30:32] = 40  # as many pixels wrong beside the lone box
+    assert torch.allclose(
+        plain._supervised(merged, semantic, instance), F.cross_entropy(merged, semantic, weight=plain.ce_weight)
+    )
+    gain = heavy._supervised(merged, semantic, instance) / plain._supervised(merged, semantic, instance)
+    assert gain > 5  # the merge costs far more with the weight
+    assert heavy._supervised(wide, semantic, instance) == pytest.approx(
+        float(plain._supervised(wide, semantic, instance))
+    )
+    with pytest.raises(ConfigError):
+        _trainer("arrange", tiny_pairs, tmp_path / "bad", separation_weight=-1.0)

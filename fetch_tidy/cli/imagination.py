@@ -54,6 +54,10 @@ def _cmd_train(args: argparse.Namespace) -> int:
         if "lambda_latent" not in fields:
             raise ConfigError(f"--no-latent is an option of the arrange stage, not of {args.stage}")
         overrides["lambda_latent"] = 0.0
+    if args.separation_weight is not None:
+        if "separation_weight" not in fields:
+            raise ConfigError(f"--separation-weight is an option of the arrange stage, not of {args.stage}")
+        overrides["separation_weight"] = args.separation_weight
     cfg = cls.config_class(**overrides)
     trainer = cls(args.data, args.out, cfg)
     if trainer.step:
@@ -259,6 +263,13 @@ def add_parsers(sub: Any) -> None:
         t.add_argument("--checkpoint-every", type=positive_int, default=None, help="steps between checkpoints")
         t.add_argument(
             "--no-latent", action="store_true", help="arrange only: the ablation without the structural loss"
+        )
+        t.add_argument(
+            "--separation-weight",
+            type=non_negative_float,
+            default=None,
+            help="arrange only: extra weight of the pixels between neighbours of one class in the supervised "
+            "loss (U-Net's border weight; default 0)",
         )
         t.add_argument(
             "--fresh-placer",

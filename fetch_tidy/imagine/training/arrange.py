@@ -46,7 +46,13 @@ from fetch_tidy.imagine.networks.packing import PER_STYLE
 from fetch_tidy.imagine.networks.pix2pixhd import NORMS, MultiscaleDiscriminator
 from fetch_tidy.imagine.networks.structure import LatentDiscriminator, StructureTextureEncoder
 from fetch_tidy.imagine.networks.tensors import one_hot
-from fetch_tidy.imagine.training.losses import feature_matching, latent_loss_d, latent_loss_g, multiscale_gan
+from fetch_tidy.imagine.training.losses import (
+    feature_matching,
+    latent_loss_d,
+    latent_loss_g,
+    multiscale_gan,
+    separation_weights,
+)
 from fetch_tidy.imagine.training.packing import PackFit, fit_headings, fit_style
 from fetch_tidy.imagine.training.trainer import StageTrainer, TrainConfig
 from fetch_tidy.scene.catalog import NUM_SEG_CLASSES, OBJECT_NAMES, SEG_FIRST_OBJECT
@@ -80,6 +86,8 @@ class ArrangeTrainConfig(TrainConfig):
     place_decay_steps: int = 2000
     place_jitter_px: float = 1.0
     object_weight: float = 5.0
+    separation_weight: float = 0.0
+    separation_sigma_px: float = 3.0
     reads_scene: bool = True
     line_order: bool = False
     fresh_placer: bool = False
@@ -90,8 +98,11 @@ class ArrangeTrainConfig(TrainConfig):
         checks.choice("norm", self.norm, NORMS)
         if min(self.place_batch, self.place_updates, self.place_decay_steps) < 1 or self.place_lr <= 0:
             raise ConfigError("place_batch, place_updates and place_decay_steps must be >= 1 and place_lr > 0")
-        if min(self.lambda_fm, self.lambda_latent, self.lambda_ce, self.object_weight, self.place_jitter_px) < 0:
+        weights = (self.lambda_fm, self.lambda_latent, self.lambda_ce, self.object_weight, self.place_jitter_px)
+        if min(*weights, self.separation_weight) < 0:
             raise ConfigError("loss weights must be >= 0 (lambda_latent=0 is the ablation without the structural loss)")
+        if self.separation_sigma_px <= 0:
+            raise ConfigError(f"separation_sigma_px {self.separation_sigma_px}: must be > 0 (pixels)")
 
 
 class _MaskDecoder(nn.Module):
@@ -362,7 +373,7 @@ class ArrangeTrainer(StageTrainer):
         g_gan = multiscale_gan(d_fake, True)
         g_fm = feature_matching(d_fake, self.D(real_pair))
         g_lat = latent_loss_g(self.DL(cond, self.E(fake)[0])) if cfg.lambda_latent > 0 else torch.zeros(())
-        g_ce = F.cross_entropy(logits, tidy_ids, weight=self.ce_weight)
+        g_ce = self._supervised(logits, tidy_ids, b["tidy_instance"])
         g_loss = g_gan + cfg.lambda_fm * g_fm + cfg.lambda_latent * g_lat + cfg.lambda_ce * g_ce
         self.opt_g.zero_grad()
         g_loss.backward()
@@ -370,6 +381,19 @@ class ArrangeTrainer(StageTrainer):
         losses = {"g_gan": g_gan, "g_fm": g_fm, "g_latent": g_lat, "g_ce": g_ce, "place": place_loss}
         losses.update(d=d_loss, d_latent=dl_loss, autoencoder=rec)
         return self.record(losses)
+
+    def _supervised(self, logits: torch.Tensor, tidy_ids: torch.Tensor, tidy_instance: torch.Tensor) -> torch.Tensor:
+        """The supervised term: cross-entropy with object pixels weighed up and, with
+        ``separation_weight``, the pixels between neighbours of one class weighed up more
+        (:func:`separation_weights`), so that a row of small objects is drawn apart, not as one bar."""
+        cfg = self.cfg
+        assert isinstance(cfg, ArrangeTrainConfig)
+        if cfg.separation_weight == 0:
+            return F.cross_entropy(logits, tidy_ids, weight=self.ce_weight)
+        per_class = self.ce_weight[tidy_ids]
+        between = separation_weights(tidy_instance, tidy_ids, cfg.separation_sigma_px)
+        ce = F.cross_entropy(logits, tidy_ids, reduction="none")
+        return (ce * per_class * (1 + cfg.separation_weight * between)).sum() / per_class.sum()
 
 
 def pair_objects(

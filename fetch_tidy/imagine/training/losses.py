@@ -6,6 +6,8 @@ Total generator objective (thesis eq. 11, with a supervised term since the datas
 
 from __future__ import annotations
 
+import numpy as np
+import numpy.typing as npt
 import torch
 from torch.nn import functional as F
 
@@ -38,3 +40,32 @@ def latent_loss_d(d_real: torch.Tensor, d_fake: torch.Tensor) -> torch.Tensor:
 def latent_loss_g(d_fake: torch.Tensor) -> torch.Tensor:
     """The generator's side of L_LATENT: make the generated structure code pass as the ground truth's."""
     return F.softplus(-d_fake).mean()
+
+
+def separation_weights(instance: torch.Tensor, semantic: torch.Tensor, sigma: float) -> torch.Tensor:
+    """(B, H, W) weights in [0, 1] of the pixels that keep neighbours of one class apart (U-Net's
+    border weight, Ronneberger et al. 2015): ``exp(-(d1 + d2)^2 / (2 sigma^2))``, ``d1`` and ``d2`` a
+    pixel's distances (px) to the nearest two objects of one class of the instance masks ``instance``
+    (B, H, W; ids below ``SEG_FIRST_OBJECT`` are no object), the largest over classes; 0 where no
+    class has two objects. The gap between two boxes of a class a few pixels apart weighs most."""
+    from scipy.ndimage import distance_transform_edt
+
+    from fetch_tidy.scene.catalog import SEG_FIRST_OBJECT
+
+    inst, sem = instance.cpu().numpy(), semantic.cpu().numpy()
+    out = np.zeros(inst.shape, np.float32)
+    for i in range(len(inst)):
+        by_class: dict[int, list[npt.NDArray[np.float64]]] = {}
+        for obj in np.unique(inst[i]):
+            if obj < SEG_FIRST_OBJECT:
+                continue
+            pix = inst[i] == obj
+            cls = int(np.bincount(sem[i][pix]).argmax())
+            if cls >= SEG_FIRST_OBJECT:
+                by_class.setdefault(cls, []).append(distance_transform_edt(~pix))
+        for dists in by_class.values():
+            if len(dists) < 2:
+                continue
+            d12 = np.sort(np.stack(dists), 0)[:2].sum(0)  # each pixel's two nearest objects of the class
+            out[i] = np.maximum(out[i], np.exp(-(d12**2) / (2 * sigma**2)))
+    return torch.from_numpy(out)
