@@ -233,5 +233,7 @@ def test_the_separation_weight_leaves_the_loss_unchanged_at_zero_and_weighs_a_me
     assert heavy._supervised(wide, semantic, instance) == pytest.approx(
         float(plain._supervised(wide, semantic, instance))
     )
+    heavy.train_step()  # the batch's instance masks reach the loss
+    assert heavy.log[-1]["g_ce"] > 0
     with pytest.raises(ConfigError):
         _trainer("arrange", tiny_pairs, tmp_path / "bad", separation_weight=-1.0)

@@ -129,6 +129,7 @@ class ArrangeTrainer(StageTrainer):
     curves: ClassVar[tuple[str, ...]] = ("g_ce", "g_gan", "g_fm", "g_latent", "place", "d", "d_latent", "autoencoder")
     inference_net = "G"
     model_kind = "arranger"
+    data_keys = ("rgb", "semantic", "instance")  # instances: the separation weight's objects
     _packing_tried = False  # the line packing is fitted at a run's first step (on resume too)
 
     @staticmethod

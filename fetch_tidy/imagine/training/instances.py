@@ -10,14 +10,13 @@ errs (pixels on object boundaries flipped to a neighbour's class).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import torch
 from torch.nn import functional as F
 
 from fetch_tidy.counting import MIN_AREA
 from fetch_tidy.imagine.networks.models import InstanceNet
-from fetch_tidy.imagine.training.trainer import StageTrainer, TrainConfig
+from fetch_tidy.imagine.training.trainer import SingleNetTrainer, TrainConfig
 from fetch_tidy.scene.catalog import NUM_SEG_CLASSES, SEG_FIRST_OBJECT
 
 
@@ -76,25 +75,15 @@ def boundary_noise(mask: torch.Tensor, share: float, gen: torch.Generator) -> to
     return torch.where(flip, neighbour, mask)
 
 
-class InstancesTrainer(StageTrainer):
+class InstancesTrainer(SingleNetTrainer):
     """Trains :class:`~fetch_tidy.imagine.networks.models.InstanceNet` on both scenes of every pair."""
 
     stage = "instances"
     config_class = InstancesConfig
-    nets = ("net",)
-    opts = ("opt",)
     curves = ("focal",)
-    inference_net = "net"
     model_kind = "instances"
     data_keys = ("semantic", "instance")
-
-    @staticmethod
-    def model_kwargs(cfg: Any) -> dict[str, Any]:
-        return {"ngf": cfg.ngf, "depth": cfg.depth}
-
-    def build(self) -> None:
-        self.net = InstanceNet(**self.model_kwargs(self.cfg))
-        self.opt = torch.optim.Adam(self.net.parameters(), lr=self.cfg.lr)
+    network = InstanceNet
 
     def train_step(self) -> dict[str, float]:
         cfg = self.cfg

@@ -8,14 +8,13 @@ a pair is a training image.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import torch
 from tqdm import tqdm
 
 from fetch_tidy.imagine.networks.models import KeypointNet
-from fetch_tidy.imagine.training.trainer import StageTrainer, TrainConfig
+from fetch_tidy.imagine.training.trainer import SingleNetTrainer, TrainConfig
 from fetch_tidy.perception.keypoints import N_POINTS, project_keypoints, render_targets
 from fetch_tidy.scene.catalog import OBJECT_NAMES
 
@@ -30,24 +29,17 @@ class KeypointConfig(TrainConfig):
     field_weight: float = 0.5
 
 
-class KeypointTrainer(StageTrainer):
+class KeypointTrainer(SingleNetTrainer):
     """Trains :class:`~fetch_tidy.imagine.networks.models.KeypointNet` on both scenes of every pair."""
 
     stage = "keypoints"
     config_class = KeypointConfig
-    nets = ("net",)
-    opts = ("opt",)
     curves = ("belief", "field")
-    inference_net = "net"
     model_kind = "keypoints"
-
-    @staticmethod
-    def model_kwargs(cfg: Any) -> dict[str, Any]:
-        return {"ngf": cfg.ngf, "depth": cfg.depth}
+    network = KeypointNet
 
     def build(self) -> None:
-        self.net = KeypointNet(**self.model_kwargs(self.cfg))
-        self.opt = torch.optim.Adam(self.net.parameters(), lr=self.cfg.lr)
+        super().build()
         # Every training image's key points, (part, pair index, scene) -> list of (9, 2), read once.
         self.keypoints: dict[tuple[int, int, int], list[np.ndarray]] = {}
         for part, data in enumerate(self.data.parts):

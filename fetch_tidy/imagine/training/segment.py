@@ -6,13 +6,12 @@ Both images of a pair are used: messy and tidy scenes are the same kind of pictu
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import torch
 from torch.nn import functional as F
 
 from fetch_tidy.imagine.networks.models import Segmenter
-from fetch_tidy.imagine.training.trainer import StageTrainer, TrainConfig
+from fetch_tidy.imagine.training.trainer import SingleNetTrainer, TrainConfig
 
 
 @dataclass(frozen=True)
@@ -24,24 +23,14 @@ class SegmentConfig(TrainConfig):
     depth: int = 4
 
 
-class SegmentTrainer(StageTrainer):
+class SegmentTrainer(SingleNetTrainer):
     """Trains :class:`~fetch_tidy.imagine.networks.models.Segmenter` on both scenes of every pair."""
 
     stage = "segment"
     config_class = SegmentConfig
-    nets = ("net",)
-    opts = ("opt",)
     curves = ("ce",)
-    inference_net = "net"
     model_kind = "segmenter"
-
-    @staticmethod
-    def model_kwargs(cfg: Any) -> dict[str, Any]:
-        return {"ngf": cfg.ngf, "depth": cfg.depth}
-
-    def build(self) -> None:
-        self.net = Segmenter(**self.model_kwargs(self.cfg))
-        self.opt = torch.optim.Adam(self.net.parameters(), lr=self.cfg.lr)
+    network = Segmenter
 
     def train_step(self) -> dict[str, float]:
         self._seed_step()

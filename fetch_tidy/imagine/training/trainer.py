@@ -281,6 +281,24 @@ def _fixed(cfg: dict[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in cfg.items() if k not in ("steps", "checkpoint_every")}
 
 
+class SingleNetTrainer(StageTrainer):
+    """A stage that trains one network, ``net`` (a :attr:`network` of the config's ``ngf`` and
+    ``depth``), with one Adam optimiser, ``opt``, at the config's ``lr``."""
+
+    nets = ("net",)
+    opts = ("opt",)
+    inference_net = "net"
+    network: ClassVar[type[torch.nn.Module]] = torch.nn.Module
+
+    @staticmethod
+    def model_kwargs(cfg: Any) -> dict[str, Any]:
+        return {"ngf": cfg.ngf, "depth": cfg.depth}
+
+    def build(self) -> None:
+        self.net = self.network(**self.model_kwargs(self.cfg))
+        self.opt = torch.optim.Adam(self.net.parameters(), lr=self.cfg.lr)
+
+
 def plot_losses(log: list[dict[str, float]], keys: Sequence[str], path: Path, title: str) -> None:
     """Loss curves of a run (PNG), smoothed over a window of 1 % of the steps."""
     if not log:
