@@ -274,3 +274,66 @@ def test_a_line_order_placer_counts_what_comes_before_each_object_in_its_styles_
     # Another style has keys of its own: its order is not rows'.
     f_other = ordered.order_features(img, cls, rank, torch.tensor([2]))
     assert not torch.allclose(f_other[:, 0], f[:, 0])
+
+
+def _bar_mask(h: int = 24, w: int = 32, cls: int = 5) -> torch.Tensor:
+    """A table with one bar of class id ``cls`` (rows 8-15, columns 4-19) and a lone box of the next class."""
+    from fetch_tidy.scene.catalog import SEG_TABLE
+
+    mask = torch.full((1, h, w), SEG_TABLE, dtype=torch.long)
+    mask[0, 8:16, 4:20] = cls
+    mask[0, 8:16, 24:30] = cls + 1
+    return mask
+
+
+def _to_xy(px: list[float], py: list[float], h: int = 24, w: int = 32) -> torch.Tensor:
+    x = torch.tensor(px) * 2 / (w - 1) - 1
+    y = torch.tensor(py) * 2 / (h - 1) - 1
+    return torch.stack([x, y], 1)
+
+
+def test_a_bar_drawn_for_two_places_of_one_class_is_split_between_them():
+    from fetch_tidy.imagine.networks.separation import split_at_places
+    from fetch_tidy.scene.catalog import SEG_FIRST_OBJECT, SEG_TABLE
+
+    cls = 5
+    mask = _bar_mask(cls=cls)
+    counter = ComponentCounter()
+    assert counter.count(mask.numpy())[0][cls] == 1
+    # Two places of the bar's class inside it, and one of the lone box's class on it.
+    img = torch.tensor([0, 0, 0])
+    klass = torch.tensor([cls, cls, cls + 1]) - SEG_FIRST_OBJECT
+    out = split_at_places(mask, img, klass, _to_xy([7.5, 15.5, 27.0], [11.5, 11.5, 11.5]))
+    counted = counter.count(out.numpy())[0]
+    assert counted[cls] == 2 and counted[cls + 1] == 1
+    changed = out != mask
+    assert changed.sum() == 8 and bool((out[changed] == SEG_TABLE).all())  # one column of table, the bar's height
+    assert changed[0].nonzero()[:, 1].unique().tolist() == [11]  # halfway between the places (x 7.5 and 15.5)
+    # One place in the bar, or two places away from it: the bar stays as drawn.
+    one = split_at_places(mask, img[:1], klass[:1], _to_xy([7.5], [11.5]))
+    far = split_at_places(mask, img[:2], klass[:2], _to_xy([7.5, 7.5], [2.0, 21.0]))
+    assert torch.equal(one, mask) and torch.equal(far, mask)
+    # The places are in image coordinates: at twice the size the bar is split at twice the column.
+    big = mask.repeat_interleave(2, 1).repeat_interleave(2, 2)
+    twice = split_at_places(big, img, klass, _to_xy([7.5, 15.5, 27.0], [11.5, 11.5, 11.5]))
+    assert counter.count(twice.numpy())[0][cls] == 2
+
+
+def test_the_arranger_splits_only_blobs_that_hold_several_of_its_places():
+    from fetch_tidy.imagine.networks.models import Arranger
+    from fetch_tidy.scene.catalog import SEG_TABLE
+
+    torch.manual_seed(0)
+    arr = Arranger(ngf=4).eval()
+    mask = _masks(3, h=32, w=48).argmax(1)
+    style = torch.tensor([0, 1])
+    found = ComponentCounter().centres(mask.numpy())
+    with torch.no_grad():
+        logits, placed = arr.draw(mask, style, found)
+        assert torch.equal(arr(mask, style, found), logits)
+        split = arr.tidy_mask(logits, placed)
+        arr.split_instances = False
+        drawn = arr.tidy_mask(logits, placed)
+        assert torch.equal(drawn, logits.argmax(1))
+        assert arr.tidy_mask(logits, placed, (96, 64)).shape == (2, 64, 96)
+    assert bool((split[split != drawn] == SEG_TABLE).all())  # only table is ever drawn in

@@ -7,6 +7,7 @@ from __future__ import annotations
 import functools
 import json
 import os
+import secrets
 import signal
 import socket
 import subprocess
@@ -14,8 +15,6 @@ import sys
 import threading
 import time
 from pathlib import Path
-
-import secrets
 
 import pytest
 

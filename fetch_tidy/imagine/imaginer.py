@@ -27,6 +27,7 @@ from torch.nn import functional as F
 from fetch_tidy import checks
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.imagine.counters import ObjectCounter, make_counter
+from fetch_tidy.imagine.networks.models import Arranger
 from fetch_tidy.imagine.networks.tensors import style_index
 from fetch_tidy.imagine.weights import SHIPPED, load_weights
 
@@ -185,7 +186,9 @@ class GoalImaginer(SegmentingImaginer):
         root = self.root
         files = METHODS[method]
         if method in ("ours", "no_latent"):
-            self.arranger, styled_meta = load_weights(root / files[0], "arranger", self.device)
+            arranger, styled_meta = load_weights(root / files[0], "arranger", self.device)
+            assert isinstance(arranger, Arranger)
+            self.arranger: Arranger = arranger
             self.texture, _ = load_weights(root / files[1], "texture", self.device)
             styled: Any = self.arranger
         else:
@@ -222,16 +225,18 @@ class GoalImaginer(SegmentingImaginer):
         sty = torch.full((len(batch),), index, dtype=torch.long, device=self.device)
         seg = self.segment(x)
         if self.method in ("ours", "no_latent"):
-            scores = self.arranger(seg, sty, self.counter.centres(seg.cpu().numpy()))
-            tidy_mask = scores.argmax(1)
+            scores, placed = self.arranger.draw(seg, sty, self.counter.centres(seg.cpu().numpy()))
+            tidy_mask = self.arranger.tidy_mask(scores, placed)
             tidy_rgb = self.texture(tidy_mask, x)
+            if self.goal_size is not None and self.goal_size != self.size:
+                tidy_mask = self.arranger.tidy_mask(scores, placed, self.goal_size)
         else:
             tidy_rgb = self.translator(x, sty)
             scores = self.segmenter(tidy_rgb)
             tidy_mask = scores.argmax(1)
-        if self.goal_size is not None and self.goal_size != self.size:
-            w, h = self.goal_size
-            tidy_mask = F.interpolate(scores, size=(h, w), mode="bilinear", align_corners=False).argmax(1)
+            if self.goal_size is not None and self.goal_size != self.size:
+                w, h = self.goal_size
+                tidy_mask = F.interpolate(scores, size=(h, w), mode="bilinear", align_corners=False).argmax(1)
         packing = getattr(self.arranger, "packing", None) if self.method in ("ours", "no_latent") else None
         out = ImaginedGoal(
             seg.to(torch.uint8).cpu().numpy(),

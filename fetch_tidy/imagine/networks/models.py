@@ -17,6 +17,7 @@ from fetch_tidy import checks
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.imagine.networks.packing import LinePacking
 from fetch_tidy.imagine.networks.pix2pixhd import GlobalGenerator
+from fetch_tidy.imagine.networks.separation import split_at_places
 from fetch_tidy.imagine.networks.swapping import StructureEncoder, SwapGenerator, TextureEncoder
 from fetch_tidy.imagine.networks.tensors import one_hot, style_planes, to_signed, to_unit
 from fetch_tidy.imagine.networks.unet import UNet
@@ -275,6 +276,10 @@ class Arranger(nn.Module):
     With ``packing``, a :class:`~fetch_tidy.imagine.networks.packing.LinePacking` gives the places
     of the styles it was fitted to (line styles; they then extrapolate in count) and the placer
     those of the others.
+
+    A blob the generator draws for several places of one class is split between them at
+    inference (:mod:`~fetch_tidy.imagine.networks.separation`; :attr:`split_instances` False
+    gives the generator's mask as drawn).
     """
 
     def __init__(
@@ -301,6 +306,8 @@ class Arranger(nn.Module):
         )
         self.placer = Placer(n_styles=len(self.style_names), reads_scene=reads_scene, line_order=line_order)
         self.packing = LinePacking(len(self.style_names)) if packing else None
+        #: Whether :meth:`tidy_mask` draws placed objects of one class apart (an inference step, no weights).
+        self.split_instances = True
 
     def inputs(self, mask: torch.Tensor, style: torch.Tensor, places: torch.Tensor) -> torch.Tensor:
         """The generator's input tensor (also the condition its discriminators see); ``places`` is
@@ -322,19 +329,47 @@ class Arranger(nn.Module):
         assert isinstance(xy, torch.Tensor)
         return xy
 
+    def placed(
+        self, found: Found, mask: torch.Tensor, style: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(image index, class index, place (T, 2)) of each object ``found`` in ``mask`` (B, H, W)."""
+        img, cls, rank, counts, where = scene_tokens(found, mask)
+        return img, cls, self.places(img, cls, rank, counts, style, where=where)
+
     def place(self, found: Found, mask: torch.Tensor, style: torch.Tensor) -> torch.Tensor:
         """The placement map of the objects ``found`` in ``mask`` (B, H, W), as the placer puts them."""
-        img, cls, rank, counts, where = scene_tokens(found, mask)
-        xy = self.places(img, cls, rank, counts, style, where=where)
+        img, cls, xy = self.placed(found, mask, style)
         return placement_planes(img, cls, xy, len(mask), *mask.shape[1:])
+
+    def draw(
+        self, mask: torch.Tensor, style: torch.Tensor, found: Found | None
+    ) -> tuple[torch.Tensor, tuple[torch.Tensor, torch.Tensor, torch.Tensor]]:
+        """Tidy-mask logits of messy masks whose objects are ``found`` (a counter's centres), as the
+        generator draws them, and where it placed each object (:meth:`placed`)."""
+        if found is None or len(found) != len(mask):
+            raise ConfigError("the arranger places the input's objects: give it each mask's found objects (centres)")
+        img, cls, xy = self.placed(found, mask, style)
+        out = self.net(self.inputs(mask, style, placement_planes(img, cls, xy, len(mask), *mask.shape[1:])))
+        assert isinstance(out, torch.Tensor)
+        return out, (img, cls, xy)
 
     def forward(self, mask: torch.Tensor, style: torch.Tensor, found: Found | None = None) -> torch.Tensor:
         """Tidy-mask logits of messy masks whose objects are ``found`` (a counter's centres)."""
-        if found is None or len(found) != len(mask):
-            raise ConfigError("the arranger places the input's objects: give it each mask's found objects (centres)")
-        out = self.net(self.inputs(mask, style, self.place(found, mask, style)))
-        assert isinstance(out, torch.Tensor)
-        return out
+        return self.draw(mask, style, found)[0]
+
+    def tidy_mask(
+        self,
+        logits: torch.Tensor,
+        placed: tuple[torch.Tensor, torch.Tensor, torch.Tensor],
+        size: tuple[int, int] | None = None,
+    ) -> torch.Tensor:
+        """Class ids (B, H, W) of :meth:`draw`'s logits and places, resized (bilinear) to ``size``
+        ((width, height); default theirs); with :attr:`split_instances`, a blob that holds several
+        places of one class is split between them (:func:`~fetch_tidy.imagine.networks.separation.split_at_places`)."""
+        if size is not None and size != (logits.shape[-1], logits.shape[-2]):
+            logits = F.interpolate(logits, size=(size[1], size[0]), mode="bilinear", align_corners=False)
+        mask = logits.argmax(1)
+        return split_at_places(mask, *placed) if self.split_instances else mask
 
 
 #: The objects found in each image of a batch: (class id, x, y) pixels each (a counter's ``centres``).
