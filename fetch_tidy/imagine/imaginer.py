@@ -22,13 +22,12 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 import torch
-from torch.nn import functional as F
 
 from fetch_tidy import checks
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.imagine.counters import ObjectCounter, make_counter
 from fetch_tidy.imagine.networks.models import Arranger
-from fetch_tidy.imagine.networks.tensors import style_index
+from fetch_tidy.imagine.networks.tensors import class_ids, style_index
 from fetch_tidy.imagine.weights import SHIPPED, load_weights
 
 #: Learned methods and the weights files each needs (beside ``segment.pt``).
@@ -227,16 +226,12 @@ class GoalImaginer(SegmentingImaginer):
         if self.method in ("ours", "no_latent"):
             scores, placed = self.arranger.draw(seg, sty, self.counter.centres(seg.cpu().numpy()))
             tidy_mask = self.arranger.tidy_mask(scores, placed)
-            tidy_rgb = self.texture(tidy_mask, x)
+            tidy_rgb = self.texture(tidy_mask, x)  # painted at the model's size
             if self.goal_size is not None and self.goal_size != self.size:
                 tidy_mask = self.arranger.tidy_mask(scores, placed, self.goal_size)
         else:
             tidy_rgb = self.translator(x, sty)
-            scores = self.segmenter(tidy_rgb)
-            tidy_mask = scores.argmax(1)
-            if self.goal_size is not None and self.goal_size != self.size:
-                w, h = self.goal_size
-                tidy_mask = F.interpolate(scores, size=(h, w), mode="bilinear", align_corners=False).argmax(1)
+            tidy_mask = class_ids(self.segmenter(tidy_rgb), self.goal_size)
         packing = getattr(self.arranger, "packing", None) if self.method in ("ours", "no_latent") else None
         out = ImaginedGoal(
             seg.to(torch.uint8).cpu().numpy(),

@@ -19,7 +19,7 @@ from fetch_tidy.imagine.networks.packing import LinePacking
 from fetch_tidy.imagine.networks.pix2pixhd import GlobalGenerator
 from fetch_tidy.imagine.networks.separation import split_at_places
 from fetch_tidy.imagine.networks.swapping import StructureEncoder, SwapGenerator, TextureEncoder
-from fetch_tidy.imagine.networks.tensors import one_hot, style_planes, to_signed, to_unit
+from fetch_tidy.imagine.networks.tensors import class_ids, one_hot, style_planes, to_signed, to_unit
 from fetch_tidy.imagine.networks.unet import UNet
 from fetch_tidy.registry import Registry
 from fetch_tidy.scene.catalog import NUM_SEG_CLASSES, OBJECT_NAMES, SEG_FIRST_OBJECT
@@ -336,11 +336,6 @@ class Arranger(nn.Module):
         img, cls, rank, counts, where = scene_tokens(found, mask)
         return img, cls, self.places(img, cls, rank, counts, style, where=where)
 
-    def place(self, found: Found, mask: torch.Tensor, style: torch.Tensor) -> torch.Tensor:
-        """The placement map of the objects ``found`` in ``mask`` (B, H, W), as the placer puts them."""
-        img, cls, xy = self.placed(found, mask, style)
-        return placement_planes(img, cls, xy, len(mask), *mask.shape[1:])
-
     def draw(
         self, mask: torch.Tensor, style: torch.Tensor, found: Found | None
     ) -> tuple[torch.Tensor, tuple[torch.Tensor, torch.Tensor, torch.Tensor]]:
@@ -366,9 +361,7 @@ class Arranger(nn.Module):
         """Class ids (B, H, W) of :meth:`draw`'s logits and places, resized (bilinear) to ``size``
         ((width, height); default theirs); with :attr:`split_instances`, a blob that holds several
         places of one class is split between them (:func:`~fetch_tidy.imagine.networks.separation.split_at_places`)."""
-        if size is not None and size != (logits.shape[-1], logits.shape[-2]):
-            logits = F.interpolate(logits, size=(size[1], size[0]), mode="bilinear", align_corners=False)
-        mask = logits.argmax(1)
+        mask = class_ids(logits, size)
         return split_at_places(mask, *placed) if self.split_instances else mask
 
 

@@ -7,9 +7,8 @@ them as one bar (tall boxes in a front-to-back line, whose sides the top camera 
 all). pix2pixHD gives its generator instance boundaries for this; the arranger has places. So a
 blob of one class that holds several of that class's places is split between them: each pixel
 goes to the nearest place (the line halfway between two neighbours), and the pixels where two
-places' parts meet become table. Nothing is added or taken away: a place with no blob stays
-undrawn, a blob with no place stays, a blob with one place is left as it is: no object is added or
-taken away.
+places' parts meet become table. No object is added or taken away: a place with no blob stays
+undrawn, a blob with no place stays, and a blob with one place is left as it is.
 """
 
 from __future__ import annotations

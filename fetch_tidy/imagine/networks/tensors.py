@@ -13,6 +13,14 @@ from fetch_tidy.scene.catalog import NUM_SEG_CLASSES
 from fetch_tidy.scene.tidy import STYLES
 
 
+def class_ids(logits: torch.Tensor, size: tuple[int, int] | None = None) -> torch.Tensor:
+    """Each pixel's class (B, H, W) of class scores (B, C, H, W), resized (bilinear) to ``size``
+    ((width, height); default theirs) before the class is picked."""
+    if size is not None and size != (logits.shape[-1], logits.shape[-2]):
+        logits = F.interpolate(logits, size=(size[1], size[0]), mode="bilinear", align_corners=False)
+    return logits.argmax(1)
+
+
 def one_hot(mask: torch.Tensor) -> torch.Tensor:
     """(B, H, W) class ids -> (B, C, H, W) float one-hot."""
     return F.one_hot(mask.clamp(0, NUM_SEG_CLASSES - 1), NUM_SEG_CLASSES).permute(0, 3, 1, 2).float()

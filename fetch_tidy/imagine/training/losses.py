@@ -11,6 +11,8 @@ import numpy.typing as npt
 import torch
 from torch.nn import functional as F
 
+from fetch_tidy.scene.catalog import SEG_FIRST_OBJECT
+
 
 def lsgan(logits: torch.Tensor, real: bool) -> torch.Tensor:
     """Least-squares GAN loss of one discriminator output (pix2pixHD's choice)."""
@@ -49,8 +51,6 @@ def separation_weights(instance: torch.Tensor, semantic: torch.Tensor, sigma: fl
     (B, H, W; ids below ``SEG_FIRST_OBJECT`` are no object), the largest over classes; 0 where no
     class has two objects. The gap between two boxes of a class a few pixels apart weighs most."""
     from scipy.ndimage import distance_transform_edt
-
-    from fetch_tidy.scene.catalog import SEG_FIRST_OBJECT
 
     inst, sem = instance.cpu().numpy(), semantic.cpu().numpy()
     out = np.zeros(inst.shape, np.float32)
