@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import torch
 
+from fetch_tidy.errors import ConfigError
 from fetch_tidy.imagine.networks.packing import LinePacking, line_coefficients, project_places
 from fetch_tidy.imagine.training.packing import PackFit, fit_style
 from fetch_tidy.scene.catalog import OBJECT_NAMES, object_info
@@ -207,13 +208,107 @@ def test_each_classes_heading_is_learned_where_the_examples_agree():
     assert list(packing.headings(1)) == ["009_gelatin_box"]
 
 
-def test_a_packing_saved_before_headings_were_learned_loads_with_none():
-    from fetch_tidy.imagine.networks.packing import HEADING_BUFFERS
+def test_a_packing_saved_before_headings_and_anchored_lines_loads_with_neither():
+    from fetch_tidy.imagine.networks.packing import LATER_BUFFERS
 
     packing = LinePacking(n_styles=2)
-    packing.set_style(0, _rule_numbers("rows"))
-    old = {k: v for k, v in packing.state_dict().items() if k not in HEADING_BUFFERS}
+    packing.set_style(0, {**_rule_numbers("rows"), "anchored": True, "seen_lift": np.full(10, 0.5)})
+    old = {k: v for k, v in packing.state_dict().items() if k not in LATER_BUFFERS}
     again = LinePacking(n_styles=2)
     again.load_state_dict(old)
-    assert bool(again.fitted[0]) and again.headings(0) == {}
+    assert bool(again.fitted[0]) and again.headings(0) == {} and not again.anchored.any()
     assert torch.equal(again.width, packing.width)
+
+
+def _in_place_scenes(rng: np.random.Generator, n: int, counts: tuple[int, int]) -> list:
+    """``n`` ``in_place`` scenes: (classes, ranks, true tidy places, messy-scene features), each
+    object seen where it stands now (its middle ``LIFT`` of its height up), as a counter finds it."""
+    table = Table()
+    out = []
+    while len(out) < n:
+        cls = [int(c) for c in rng.integers(0, len(OBJECT_NAMES), int(rng.integers(*counts)))]
+        names = [OBJECT_NAMES[c] for c in cls]
+        at = np.stack([rng.uniform(0.45, 0.8, len(cls)), rng.uniform(-0.45, 0.45, len(cls))], 1)
+        try:
+            goals = tidy_layout(names, table, TidyStyle(arrangement="in_place"), at=at)
+        except Exception:  # no room: not an example
+            continue
+        z = table.height + LIFT * np.array([object_info(n).height for n in names])
+
+        def seen(xy: np.ndarray, z: np.ndarray = z) -> np.ndarray:
+            uvw = np.concatenate([xy, z[:, None], np.ones((len(xy), 1))], 1) @ (K @ T).T
+            px = uvw[:, :2] / uvw[:, 2:3]
+            return np.stack([2 * px[:, 0] / (SIZE[0] - 1) - 1, 2 * px[:, 1] / (SIZE[1] - 1) - 1], 1)
+
+        where = np.zeros((len(cls), 6), np.float32)
+        where[:, :2], where[:, 5] = seen(at), 1.0
+        rank = [cls[:k].count(c) for k, c in enumerate(cls)]
+        out.append((cls, rank, [tuple(p) for p in seen(goals[:, :2])], where))
+    return out
+
+
+def test_a_style_whose_lines_stand_where_the_objects_are_is_learned_as_anchored_lines():
+    """``in_place``: no one set of line numbers explains it, since its lines stand where each class's
+    objects are; given where they stand in the messy images, the fit finds anchored lines, and the
+    packing then moves a line when only the objects' positions change."""
+    rng = np.random.default_rng(4)
+    scenes = _in_place_scenes(rng, 80, (4, 9))
+    examples, where = [s[:3] for s in scenes], [s[3] for s in scenes]
+    cfg = PackFit(
+        brief_steps=20,
+        steps=100,
+        widths=(0.2, 1.5, 0.05),
+        anchor_lifts=(0.25, 0.75, 0.25),
+        anchor_group_gaps=(0.0, 0.12, 0.01),
+        anchor_sample=60,
+    )
+    fit, report = fit_style(examples, CAMERA, SIZE, cfg, where=where)
+    assert report["accepted"] == 1.0 and report["anchored"] == 1.0, report
+    assert report["lines_share_within"] < 0.5 and report["share_within"] >= 0.95, report
+    assert fit["spacing"][0] == pytest.approx(0.03, abs=0.003)
+    assert fit["spacing"][1] == pytest.approx(0.06, abs=0.015)
+
+    packing = LinePacking(n_styles=1)
+    packing.camera.copy_(CAMERA)
+    packing.image_size.copy_(torch.tensor(SIZE))
+    packing.set_style(0, fit)
+    scale = np.array([(SIZE[0] - 1) / 2, (SIZE[1] - 1) / 2])
+    errors = []
+    for cls, _, xy, feats in _in_place_scenes(rng, 20, (9, 11)):  # more objects than the examples had
+        n = len(cls)
+        with torch.no_grad():
+            got, has = packing(
+                torch.zeros(n, dtype=torch.long),
+                torch.tensor(cls),
+                torch.tensor([cls[:k].count(c) for k, c in enumerate(cls)]),
+                torch.tensor([0]),
+                torch.from_numpy(feats),
+            )
+        assert has.all()
+        errors.append(np.linalg.norm((got.numpy() - np.array(xy)) * scale, axis=1))
+    e = np.concatenate(errors)
+    assert (e < 3).mean() >= 0.95, (e < 3).mean()
+
+    cls = [1, 1, 5]
+    feats = np.zeros((3, 6), np.float32)
+    feats[:, 5] = 1.0
+    feats[:, :2] = [[-0.5, 0.5], [-0.4, 0.6], [0.5, 0.3]]
+    tokens = (torch.zeros(3, dtype=torch.long), torch.tensor(cls), torch.tensor([0, 1, 0]), torch.tensor([0]))
+    with torch.no_grad():
+        before = packing(*tokens, torch.from_numpy(feats))[0]
+        feats[:2, 0] += 0.6  # the two cracker boxes stand elsewhere now
+        after = packing(*tokens, torch.from_numpy(feats))[0]
+    assert (after[:2] - before[:2]).abs().max() > 0.2
+    with pytest.raises(ConfigError, match="where"):
+        packing(*tokens)
+
+    from fetch_tidy.imagine.networks.models import Arranger
+
+    net = Arranger(ngf=4, style_names=["in_place"], packing=True).eval()
+    assert net.packing is not None
+    net.packing.load_state_dict(packing.state_dict())
+    counts = torch.zeros(1, 10, dtype=torch.long)
+    counts[0, 1], counts[0, 5] = 2, 1
+    with torch.no_grad():  # the arranger's places of an anchored style are the packing's, read off the scene
+        got = net.places(*tokens[:3], counts, tokens[3], where=torch.from_numpy(feats))
+    torch.testing.assert_close(got, after)

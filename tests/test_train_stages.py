@@ -96,6 +96,12 @@ def test_the_pack_stage_fits_a_line_packing_and_keeps_the_rest(tiny_pairs, tmp_p
     packed, meta = load_weights(tmp_path / "packed.pt", "arranger")
     assert meta["started_from"]["file"] == "base.pt" and meta["started_from"]["steps"] == 2
     torch.testing.assert_close(packed.packing.spacing, t.G.packing.spacing)  # the fitted numbers, not rounded
+    # A pack run on one style keeps the file's others: its file still lists every style it learned.
+    _trainer("pack", [columns], tmp_path / "pack_one", steps=1, init_from=str(tmp_path / "base.pt")).train(
+        progress=False
+    )
+    export_weights(tmp_path / "pack_one", tmp_path / "one.pt")
+    assert load_weights(tmp_path / "one.pt", "arranger")[1]["styles"] == ["rows", "columns"]
     # An arrange run from the packed file keeps the fitted styles' numbers and fits none anew.
     again = _trainer(
         "arrange", [rows], tmp_path / "again", steps=1, packing=True, init_from=str(tmp_path / "packed.pt")

@@ -170,48 +170,77 @@ def by_size(names: Sequence[str], table: Table, style: TidyStyle) -> npt.NDArray
 def in_place(names: Sequence[str], table: Table, style: TidyStyle, at: Positions = None) -> npt.NDArray[np.float64]:
     """Each class's group as a line across the table, as near as there is room to where its objects stand.
 
-    Groups are placed one by one, the largest first: each at the point of a :data:`PLACE_STEP`
-    grid nearest its objects' centroid (``at``; without it, the middle of the reachable area) where
-    every object of it is within reach and the group keeps ``group_gap`` from the groups placed
-    before it. Within its line a group keeps its objects' left-to-right order.
+    Groups are placed by :func:`place_groups`, each nearest its objects' centroid (``at``;
+    without it, the middle of the reachable area) and ``group_gap`` from the others. Within its
+    line a group keeps its objects' left-to-right order.
     """
     n = len(names)
     here = np.asarray(at, dtype=np.float64) if at is not None else None
     x_near, x_far = _band(table)
     middle = np.array([(x_near + x_far) / 2, table.center[1]])
     classes = sorted({object_info(nm).class_id for nm in names})
-    blocks = []
+    groups, labels, members_of = [], [], []
     for cid in classes:
         members = [k for k in range(n) if object_info(names[k]).class_id == cid]
         if here is not None:  # left (high y) first, as a line lays its first object at the high end
             members.sort(key=lambda k: -here[k, 1])
         along, across = _lines(names, members, [0] * n, {}, style, 2 * table.work_half_width, x_far - x_near, 0.0, 0.0)
-        off = np.array([[across[k], along[k]] for k in members])  # (x, y) of each member in its block
+        off = np.array([[across[k], along[k]] for k in members])  # (x, y) of each member in its group
         ext = np.array([oriented_extents(names[k])[1:] for k in members])
-        lo, hi = (off - ext / 2).min(0), (off + ext / 2).max(0)
         target = here[members].mean(0) if here is not None else middle
-        blocks.append((members, off, lo, hi, target))
-    blocks.sort(key=lambda b: (-float(np.prod(b[3] - b[2])), object_info(names[b[0][0]]).class_id))
+        groups.append((off, ext, target))
+        labels.append(f"in_place: the {len(members)} {object_info(names[members[0]]).label} object(s)")
+        members_of.append(members)
+    out = np.zeros((n, 3))
+    yaws = _yaws(names)
+    for members, (off, _, _), centre in zip(
+        members_of, groups, place_groups(groups, table, style.group_gap, labels), strict=True
+    ):
+        for k, o in zip(members, off, strict=True):
+            out[k] = (*(centre + o), yaws[k])
+    return out
+
+
+#: A group of objects to place on the table (:func:`place_groups`): each object's (x, y) offset from
+#: the group's centre (m, 2) and its footprint's x and y extents (m, 2), and the point (2,) the
+#: group should stand nearest; metres.
+Group = tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]
+
+
+def place_groups(
+    groups: Sequence[Group], table: Table, group_gap: float, labels: Sequence[str] | None = None
+) -> list[npt.NDArray[np.float64]]:
+    """Centre (x, y) of each group of ``groups``, in their order.
+
+    Groups are placed one by one, the largest box first (ties: in the order given): each at the
+    point of a :data:`PLACE_STEP` grid nearest its target where every object of it is within
+    reach and its box keeps ``group_gap`` from the boxes of the groups placed before it.
+
+    Raises:
+        SceneError: no such point is left for a group (named by its ``labels`` entry).
+    """
+    boxes = [((off - ext / 2).min(0), (off + ext / 2).max(0)) for off, ext, _ in groups]
+    order = sorted(range(len(groups)), key=lambda g: -float(np.prod(boxes[g][1] - boxes[g][0])))
     xs = np.arange(table.x_range[0], table.x_range[1] + 1e-9, PLACE_STEP)
     ys = np.arange(-table.work_half_width, table.work_half_width + 1e-9, PLACE_STEP) + table.center[1]
     grid = np.stack(np.meshgrid(xs, ys, indexing="ij"), -1).reshape(-1, 2)
     placed: list[tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]] = []
-    out = np.zeros((n, 3))
-    yaws = _yaws(names)
-    half_gap = style.group_gap / 2
-    for members, off, lo, hi, target in blocks:
+    out: list[npt.NDArray[np.float64]] = [np.zeros(2)] * len(groups)
+    half_gap = group_gap / 2
+    for g in order:
+        off, _, target = groups[g]
+        lo, hi = boxes[g]
         ok = np.ones(len(grid), bool)
         for o in off:
             ok &= _reachable(table, grid + o)
         for plo, phi in placed:  # the grown boxes may not overlap
             ok &= ~np.all((grid + lo - half_gap < phi + half_gap) & (grid + hi + half_gap > plo - half_gap), 1)
         if not ok.any():
-            short = object_info(names[members[0]]).label
-            raise SceneError(f"in_place: no room left within reach for the {len(members)} {short} object(s)")
-        best = grid[ok][np.argmin(np.linalg.norm(grid[ok] - target, axis=1))]
+            what = labels[g] if labels is not None else f"group {g}"
+            raise SceneError(f"{what}: no room left within reach")
+        best = grid[ok][np.argmin(np.linalg.norm(grid[ok] - np.asarray(target), axis=1))]
         placed.append((best + lo, best + hi))
-        for k, o in zip(members, off, strict=True):
-            out[k] = (*(best + o), yaws[k])
+        out[g] = best
     return out
 
 

@@ -324,7 +324,7 @@ class Arranger(nn.Module):
         img, cls, rank, _, style = tokens
         xy = self.placer(*tokens, where)
         if self.packing is not None:
-            packed, has = self.packing(img, cls, rank, style)
+            packed, has = self.packing(img, cls, rank, style, where)
             xy = torch.where(has[:, None], packed, xy)
         assert isinstance(xy, torch.Tensor)
         return xy

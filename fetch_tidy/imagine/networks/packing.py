@@ -8,11 +8,17 @@ known sizes (the object catalogue): lines are filled in order, a class kept toge
 when it fits, a new line started where the next object does not fit; each line is centred and
 the block of lines too; the table point goes to the image through the calibrated top camera.
 
+A style may also be *anchored* (:func:`anchored_lines`): each class is its own line, standing as
+near as there is room to where that class's objects stand now in the messy image, its objects
+in the order they stand along it, and the lines of different classes ``group gap`` apart
+(:func:`~fetch_tidy.scene.tidy.place_groups` resolves where two would meet). Its layout then
+depends on where the objects are, and it reads them from the messy image (the objects' centres
+found there, seen back onto the table through the same camera).
+
 Unlike a network's places, these extrapolate in count by construction: ten objects are packed as
-four are. The numbers are learned from example pairs of a style
-(:func:`~fetch_tidy.imagine.training.packing.fit_packing`); a style they do not explain (the
-layout of ``in_place`` depends on where objects stand) is left to the arranger's
-:class:`~fetch_tidy.imagine.networks.models.Placer`.
+four are. The numbers, and whether a style is anchored, are learned from example pairs of a style
+(:func:`~fetch_tidy.imagine.training.packing.fit_style`); a style neither form explains is left
+to the arranger's :class:`~fetch_tidy.imagine.networks.models.Placer`.
 """
 
 from __future__ import annotations
@@ -24,9 +30,10 @@ import numpy.typing as npt
 import torch
 from torch import nn
 
+from fetch_tidy.errors import ConfigError
 from fetch_tidy.scene.catalog import NUM_SEG_CLASSES, OBJECT_NAMES, SEG_FIRST_OBJECT, object_info
 from fetch_tidy.scene.table import Table
-from fetch_tidy.scene.tidy import oriented_extents
+from fetch_tidy.scene.tidy import Group, oriented_extents, place_groups
 
 N_OBJ = NUM_SEG_CLASSES - SEG_FIRST_OBJECT
 #: Each class's length along a line and depth across it, and its height (metres, the catalogue's).
@@ -34,9 +41,23 @@ LENGTH = np.array([oriented_extents(n)[2] for n in OBJECT_NAMES[:N_OBJ]])
 DEPTH = np.array([oriented_extents(n)[1] for n in OBJECT_NAMES[:N_OBJ]])
 HEIGHT = np.array([object_info(n).height for n in OBJECT_NAMES[:N_OBJ]])
 #: The numbers :class:`LinePacking` holds per style (first dimension: the style).
-PER_STYLE = ("fitted", "key", "angle", "sign", "spacing", "centre", "lift", "width", "heading", "heading_known")
-#: Those a file written before the packing learned headings lacks (loaded as unknown).
-HEADING_BUFFERS = ("heading", "heading_known")
+PER_STYLE = (
+    "fitted",
+    "key",
+    "angle",
+    "sign",
+    "spacing",
+    "centre",
+    "lift",
+    "width",
+    "heading",
+    "heading_known",
+    "anchored",
+    "seen_lift",
+)
+#: Those a file written before the packing learned headings and anchored lines lacks (loaded as
+#: none known, not anchored).
+LATER_BUFFERS = ("heading", "heading_known", "anchored", "seen_lift")
 #: Coefficients of a token's place in its style's frame: along = c0 + c1 gap + c2 group gap;
 #: across = c3 + c4 line gap (metres; :func:`line_coefficients`).
 N_COEF = 5
@@ -91,6 +112,84 @@ def line_coefficients(
     return out
 
 
+def back_project(
+    camera: npt.NDArray[np.float64], size: tuple[int, int], xy: npt.ArrayLike, z: npt.ArrayLike
+) -> npt.NDArray[np.float64]:
+    """Table (x, y) seen at image places ``xy`` (N, 2; the coordinates of
+    :func:`~fetch_tidy.imagine.networks.models.coord_planes`) on planes of height ``z`` (N,), through
+    ``camera`` (3, 4: world point to pixels of images of ``size``, (width, height))."""
+    pts = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+    heights = np.broadcast_to(np.asarray(z, dtype=np.float64), (len(pts),))
+    px = (pts + 1) * np.array([(size[0] - 1) / 2, (size[1] - 1) / 2])
+    out = np.zeros((len(px), 2))
+    for k, ((u, v), zk) in enumerate(zip(px, heights, strict=True)):
+        a = np.stack([camera[:, 0], camera[:, 1], -np.array([u, v, 1.0])], 1)
+        out[k] = np.linalg.solve(a, -(camera[:, 2] * zk + camera[:, 3]))[:2]
+    return out
+
+
+def anchored_coefficients(
+    cls: Sequence[int], here: npt.NDArray[np.float64], shown: npt.ArrayLike, angle: float, gap: float, width: float
+) -> tuple[npt.NDArray[np.float64], list[list[int]]]:
+    """((T, :data:`N_COEF`) coefficients of each object's place in its class's line, the tokens of
+    each line's class) of one scene's objects (class indices ``cls``) in anchored lines running at
+    ``angle``: a class's objects in the order they stand along it (``here``, (T, 2) table x, y now;
+    those not ``shown`` in the messy image last), the first at the line's high end; a class longer
+    than ``width`` (its objects ``gap`` apart) stacks more lines."""
+    along = np.array([np.cos(angle), np.sin(angle)])
+    shown = np.asarray(shown, dtype=bool)
+    coef = np.zeros((len(cls), N_COEF))
+    groups = []
+    for c in sorted(set(cls)):
+        members = [t for t in range(len(cls)) if cls[t] == c]
+        members.sort(key=lambda t: (not shown[t], -float(here[t] @ along) if shown[t] else 0.0))
+        ranks = list(range(len(members)))
+        coef[members] = line_coefficients([c] * len(members), ranks, np.zeros(N_OBJ), gap, gap, width)
+        groups.append(members)
+    return coef, groups
+
+
+def anchored_lines(
+    cls: Sequence[int],
+    here: npt.NDArray[np.float64],
+    shown: npt.ArrayLike,
+    angle: float,
+    gap: float,
+    group_gap: float,
+    fallback: npt.ArrayLike,
+    table: Table | None = None,
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """((T, :data:`N_COEF`) line coefficients, (T, 2) line centres) of one scene's objects laid out
+    in anchored lines (:func:`anchored_coefficients`, the lines as long as the table is wide): each
+    class one line, ``gap`` between its objects, centred as near as there is room to where its shown
+    objects stand (none shown: ``fallback``) and ``group_gap`` from the other lines
+    (:func:`~fetch_tidy.scene.tidy.place_groups` on ``table``, default ``Table()``; a class's
+    stacked lines are ``group_gap`` apart).
+
+    Raises:
+        SceneError: the lines do not fit within reach.
+    """
+    table = table or Table()
+    shown = np.asarray(shown, dtype=bool)
+    coef, members_of = anchored_coefficients(cls, here, shown, angle, gap, 2 * table.work_half_width)
+    along = np.array([np.cos(angle), np.sin(angle)])
+    across = np.array([-np.sin(angle), np.cos(angle)])
+    groups: list[Group] = []
+    for members in members_of:
+        c = cls[members[0]]
+        offsets = np.outer(coef[members, 0] + coef[members, 1] * gap, along)
+        offsets += np.outer(coef[members, 3] + coef[members, 4] * group_gap, across)
+        footprint = np.abs(along) * LENGTH[c] + np.abs(across) * DEPTH[c]
+        seen = [t for t in members if shown[t]]
+        target = here[seen].mean(0) if seen else np.asarray(fallback, dtype=np.float64)
+        groups.append((offsets, np.tile(footprint, (len(members), 1)), target))
+    labels = [f"anchored line of {len(m)} {OBJECT_NAMES[cls[m[0]]]}" for m in members_of]
+    centre = np.zeros((len(cls), 2))
+    for members, at in zip(members_of, place_groups(groups, table, group_gap, labels), strict=True):
+        centre[members] = at
+    return coef, centre
+
+
 def frame_axes(angle: torch.Tensor, sign: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """(..., 2) table directions along the lines and across them (the way they stack)."""
     along = torch.stack([torch.cos(angle), torch.sin(angle)], -1)
@@ -132,7 +231,9 @@ class LinePacking(nn.Module):
     Beside the places, each style holds the heading its examples give each class (``heading``,
     yaw on the table modulo pi, where ``heading_known``: the examples agree on one), which a
     reader of the imagined mask cannot tell for a nearly square box from a few pixels
-    (:meth:`headings`)."""
+    (:meth:`headings`). An ``anchored`` style (:func:`anchored_lines`) also holds each class's
+    ``seen_lift``: the share of its height at which the messy image shows an object's middle, by
+    which where it stands is seen back onto the table."""
 
     fitted: torch.Tensor
     key: torch.Tensor
@@ -144,6 +245,8 @@ class LinePacking(nn.Module):
     width: torch.Tensor
     heading: torch.Tensor
     heading_known: torch.Tensor
+    anchored: torch.Tensor
+    seen_lift: torch.Tensor
     camera: torch.Tensor
     image_size: torch.Tensor
 
@@ -159,17 +262,19 @@ class LinePacking(nn.Module):
         self.register_buffer("width", torch.zeros(n_styles, dtype=torch.float64))
         self.register_buffer("heading", torch.zeros(n_styles, N_OBJ, dtype=torch.float64))
         self.register_buffer("heading_known", torch.zeros(n_styles, N_OBJ, dtype=torch.bool))
+        self.register_buffer("anchored", torch.zeros(n_styles, dtype=torch.bool))
+        self.register_buffer("seen_lift", torch.zeros(n_styles, N_OBJ, dtype=torch.float64))
         self.register_buffer("camera", torch.zeros(3, 4, dtype=torch.float64))
         self.register_buffer("image_size", torch.zeros(2, dtype=torch.long))
 
     def set_style(self, s: int, fit: dict[str, npt.ArrayLike]) -> None:
         """Store style ``s``'s fitted numbers (the keys of :func:`~fetch_tidy.imagine.training.packing.fit_style`
         and of :func:`~fetch_tidy.imagine.training.packing.fit_headings`; without the latter, no
-        heading is known)."""
+        heading is known; without ``anchored``, plain lines)."""
         with torch.no_grad():
             for name in PER_STYLE[1:]:
                 buf = getattr(self, name)
-                if name in HEADING_BUFFERS and name not in fit:
+                if name in LATER_BUFFERS and name not in fit:
                     buf[s] = 0
                     continue
                 buf[s] = torch.as_tensor(np.asarray(fit[name]), dtype=buf.dtype)
@@ -184,41 +289,61 @@ class LinePacking(nn.Module):
         return {OBJECT_NAMES[c]: float(self.heading[s, c]) for c in range(N_OBJ) if known[c]}
 
     def _load_from_state_dict(self, state_dict: dict[str, torch.Tensor], prefix: str, *args: object) -> None:
-        for name in HEADING_BUFFERS:  # a file from before headings were learned: none known
+        for name in LATER_BUFFERS:  # a file from before headings or anchored lines: none
             state_dict.setdefault(prefix + name, torch.zeros_like(getattr(self, name)))
         super()._load_from_state_dict(state_dict, prefix, *args)
 
     def forward(
-        self, img: torch.Tensor, cls: torch.Tensor, rank: torch.Tensor, style: torch.Tensor
+        self,
+        img: torch.Tensor,
+        cls: torch.Tensor,
+        rank: torch.Tensor,
+        style: torch.Tensor,
+        where: torch.Tensor | None = None,
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """((T, 2) places, (T,) whether each has one: its scene's style is fitted) of the tokens
-        (image index, class index, rank within class) of scenes of tidy ``style`` (B,)."""
+        (image index, class index, rank within class) of scenes of tidy ``style`` (B,); ``where``
+        (T, :data:`~fetch_tidy.imagine.networks.models.SCENE_FEATURES`): where each token's object
+        stands in the messy image (needed by an anchored style)."""
         out = torch.zeros(len(img), 2, dtype=torch.float64)
         has = self.fitted[style[img]] if len(img) else torch.zeros(0, dtype=torch.bool)
         if not bool(has.any()):
             return out.float().to(img.device), has
+        st = style[img]
+        size = (int(self.image_size[0]), int(self.image_size[1]))
         coef = torch.zeros(len(img), N_COEF, dtype=torch.float64)
+        centre, spacing = self.centre[st].clone(), self.spacing[st].clone()
         imgs, clss, ranks = img.tolist(), cls.tolist(), rank.tolist()
         for i in sorted({imgs[t] for t in range(len(imgs)) if has[t]}):
             s = int(style[i])
             ts = [t for t in range(len(imgs)) if imgs[t] == i]
             gap, group_gap, _ = self.spacing[s].tolist()
-            found = line_coefficients(
-                [clss[t] for t in ts], [ranks[t] for t in ts], self.key[s].numpy(), gap, group_gap, float(self.width[s])
-            )
+            if bool(self.anchored[s]):
+                if where is None:
+                    raise ConfigError(
+                        f"style {s} is packed in anchored lines: give the packing where each object stands (where=)"
+                    )
+                feats = where[ts].detach().cpu().double().numpy()
+                of = [clss[t] for t in ts]
+                z = Table().height + self.seen_lift[s].numpy()[of] * HEIGHT[of]
+                here = back_project(self.camera.numpy(), size, feats[:, :2], z)
+                found, at = anchored_lines(
+                    [clss[t] for t in ts], here, feats[:, 5] > 0.5, float(self.angle[s]), gap, group_gap, self.centre[s]
+                )
+                centre[ts] = torch.from_numpy(at)
+                spacing[ts, 2] = group_gap
+            else:
+                found = line_coefficients(
+                    [clss[t] for t in ts],
+                    [ranks[t] for t in ts],
+                    self.key[s].numpy(),
+                    gap,
+                    group_gap,
+                    float(self.width[s]),
+                )
             coef[ts] = torch.from_numpy(found)
-        st = style[img]
-        size = (int(self.image_size[0]), int(self.image_size[1]))
         places = project_places(
-            coef,
-            cls,
-            self.angle[st],
-            self.sign[st],
-            self.spacing[st],
-            self.centre[st],
-            self.lift[st],
-            self.camera,
-            size,
+            coef, cls, self.angle[st], self.sign[st], spacing, centre, self.lift[st], self.camera, size
         )
         out[has] = places[has]
         return out.float().to(img.device), has

@@ -295,11 +295,15 @@ class ArrangeTrainer(StageTrainer):
                         f"{ds.root}: its top camera or image size is not the one the arranger's line packing "
                         "was fitted with; one arranger packs for one camera"
                     )
-            examples = [self.places[(part, i)][:3] for part in parts for i in self.data.parts[part].pairs]
-            fit, report = fit_style(examples, camera, (w, h), PackFit(seed=self.cfg.seed))
+            keys = [(part, i) for part in parts for i in self.data.parts[part].pairs]
+            examples = [self.places[k][:3] for k in keys]
+            where = [self.places[k][3] for k in keys]
+            fit, report = fit_style(examples, camera, (w, h), PackFit(seed=self.cfg.seed), where=where)
             fit.update(fit_headings(self._tidy_yaws(parts)))
             name = self.G.style_names[s]
-            verdict = "packed" if report["accepted"] else "left to the placer"
+            verdict = "left to the placer"
+            if report["accepted"]:
+                verdict = "packed in anchored lines" if report["anchored"] else "packed"
             taught = [
                 f"{OBJECT_NAMES[c]} {math.degrees(fit['heading'][c]):.0f}°"
                 for c in range(len(fit["heading"]))
@@ -307,8 +311,9 @@ class ArrangeTrainer(StageTrainer):
             ]
             tqdm.write(
                 f"line packing of {name}: {verdict}; {100 * report['share_within']:.1f} % of "
-                f"{report['objects']:.0f} kept-out objects within 3 px (median {report['median_px']:.2f} px); "
-                f"headings: {', '.join(taught) or 'none the examples agree on'}"
+                f"{report['objects']:.0f} kept-out objects within 3 px (median {report['median_px']:.2f} px"
+                + (f"; lines alone: {100 * report['lines_share_within']:.1f} %" if report["anchored"] else "")
+                + f"); headings: {', '.join(taught) or 'none the examples agree on'}"
             )
             if report["accepted"]:
                 packing.camera.copy_(camera)
@@ -496,6 +501,7 @@ class PackTrainer(ArrangeTrainer):
 
     stage = "pack"
     shipped_file = "arrange.pt"
+    keeps_learned_styles = True
     config_class = PackTrainConfig
     nets = ("G",)
     opts = ()

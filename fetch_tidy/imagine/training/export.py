@@ -55,6 +55,8 @@ def export_weights(run: str | Path, out: str | Path, **meta: Any) -> Path:
 
         _, source = load_weights(origin)
         payload["started_from"] = {"file": Path(origin).name, **source}
+        if cls.keeps_learned_styles and source.get("styles"):
+            payload["styles"] = list(dict.fromkeys([*source["styles"], *payload.get("styles", [])]))
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(out) as tmp:

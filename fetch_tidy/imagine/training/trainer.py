@@ -126,6 +126,9 @@ class StageTrainer:
     data_keys: ClassVar[tuple[str, ...]] = ("rgb", "semantic")
     #: The shipped weights file of the network it trains (``--resume-from shipped``; default ``<stage>.pt``).
     shipped_file: ClassVar[str] = ""
+    #: Whether the networks it starts from (``--resume-from``) keep every style they learned (a stage
+    #: that trains no weights of theirs): its file then lists the styles of both.
+    keeps_learned_styles: ClassVar[bool] = False
 
     def __init__(self, data: str | Path | Sequence[str | Path], out: str | Path, cfg: TrainConfig) -> None:
         if not isinstance(cfg, self.config_class):
