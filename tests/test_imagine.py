@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 from torch.nn import functional as F
 
@@ -337,3 +338,16 @@ def test_the_arranger_splits_only_blobs_that_hold_several_of_its_places():
         assert torch.equal(drawn, logits.argmax(1))
         assert arr.tidy_mask(logits, placed, (96, 64)).shape == (2, 64, 96)
     assert bool((split[split != drawn] == SEG_TABLE).all())  # only table is ever drawn in
+
+
+def test_an_objects_scene_features_give_its_centroid_not_the_pixel_it_was_found_at():
+    """A heatmap finds an object at a whole pixel; where it stands is the centroid of its pixels."""
+    from fetch_tidy.imagine.networks.models import instance_features
+
+    mask = np.zeros((20, 30), np.uint8)
+    mask[4:8, 10:14] = 5  # centroid (11.5, 5.5)
+    mask[12:15, 20:22] = 5  # centroid (20.5, 13)
+    got = instance_features(mask, [(5, 11.0, 5.0), (5, 21.0, 13.0)])
+    want = [(2 * 11.5 / 29 - 1, 2 * 5.5 / 19 - 1), (2 * 20.5 / 29 - 1, 2 * 13 / 19 - 1)]
+    np.testing.assert_allclose(got[:, :2], want, atol=1e-6)
+    np.testing.assert_allclose(got[:, 2], [100 * 16 / 600, 100 * 6 / 600], atol=1e-6)

@@ -74,7 +74,8 @@ KEY_SCALE = 10.0
 def instance_features(mask: Any, centres: Sequence[tuple[int, float, float]]) -> Any:
     """(T, :data:`SCENE_FEATURES`) features of the objects found in a semantic mask (H, W) at
     ``centres`` ((class id, x, y) pixels, as a counter finds them): each class's pixels go to the
-    nearest centre of that class, and each object's share gives its area and extent."""
+    nearest centre of that class, and each object's share gives its centre (the centroid of its
+    pixels: a heatmap's peak is a whole pixel), area and extent."""
     h, w = mask.shape
     out = np.zeros((len(centres), SCENE_FEATURES), np.float32)
     by_class: dict[int, list[int]] = {}
@@ -87,7 +88,7 @@ def instance_features(mask: Any, centres: Sequence[tuple[int, float, float]]) ->
         owner = np.argmin(dist, 1) if len(xs) else np.zeros(0, np.int64)
         for k, t in enumerate(ts):
             mine = owner == k
-            x, y = pts[k]
+            x, y = (xs[mine].mean(), ys[mine].mean()) if mine.any() else pts[k]  # finer than a peak's pixel
             out[t, :2] = (2 * x / (w - 1) - 1, 2 * y / (h - 1) - 1)
             if mine.any():
                 out[t, 2] = 100 * mine.sum() / (h * w)
