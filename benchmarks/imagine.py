@@ -99,8 +99,8 @@ def write_card(path: Path, results: dict[str, Any], command: str) -> Path:
     lines = [
         f"# `{path.name}`: {meta['stage']} ({meta['kind']})",
         "",
-        f"- **Data:** {', '.join(meta['data'])} (tidy styles {', '.join(meta.get('styles', []))}; "
-        f"training split, pairs 0-7 of every ten), view `{meta.get('view')}`, {size} px.",
+        f"- **Data:** {', '.join(meta['data'])} (training split, pairs 0-7 of every ten), view "
+        f"`{meta.get('view')}`, {size} px; the tidy styles it imagines: {', '.join(meta.get('styles', []))}.",
         f"- **Training:** {meta['steps']} steps, batch {cfg['batch']}, lr {cfg['lr']}, seed {cfg['seed']}; "
         f"wall time {minutes} on 2 CPU cores.",
         f"- **Settings:** `{settings}`",

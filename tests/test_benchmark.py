@@ -70,10 +70,10 @@ def test_cli_tidy_runs_one_episode_and_reports(capsys):
 
 
 def test_cli_tidy_passes_the_imaginer_and_style_to_the_agent(capsys):
-    # The shipped learned imaginer never learned in_place: the agent made with it says so.
-    assert main(["tidy", "--agent", "imagined", "--imaginer", "ours", "--style", "in_place", "--no-video"]) == 2
+    # The shipped ablation (no structural loss) never learned in_place: the agent made with it says so.
+    assert main(["tidy", "--agent", "imagined", "--imaginer", "no_latent", "--style", "in_place", "--no-video"]) == 2
     err = capsys.readouterr().err
-    assert "style 'in_place'" in err and "learned rows, columns" in err and "--imaginer rule" in err
+    assert "style 'in_place'" in err and "learned rows, columns, size;" in err and "--imaginer rule" in err
     with pytest.raises(SystemExit):
         main(["tidy", "--imaginer", "psychic"])
     assert "invalid choice" in capsys.readouterr().err

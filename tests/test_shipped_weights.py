@@ -97,8 +97,10 @@ def test_the_learned_goal_carries_the_headings_its_style_was_taught(fresh_scenes
     assert "005_tomato_soup_can" not in rows  # a can looks the same at every heading
     box = "009_gelatin_box"
     assert abs(np.remainder(rows[box] - columns[box], np.pi) - np.pi / 2) < 0.01
+    in_place = im.imagine(rgb, style="in_place").headings  # in_place stands its objects as rows does
+    assert in_place.keys() == rows.keys() and all(abs(in_place[k] - rows[k]) < 1e-6 for k in rows)
     with pytest.raises(ConfigError, match="--imaginer rule"):
-        im.imagine(rgb, style="in_place")
+        GoalImaginer("no_latent", device="cpu").imagine(rgb, style="in_place")
 
 
 def test_goals_read_as_the_robot_reads_them_tell_a_tidy_table_from_a_messy_one(fresh_scenes, ycb_dir):

@@ -17,9 +17,9 @@ def test_shipped_styled_networks_know_the_styles_they_learned(tmp_path):
     net, _ = load_weights(SHIPPED / "arrange.pt", "arranger")
     assert net.style_names == ARRANGEMENTS  # a style input for every style the env knows
     ours, pix2pix = GoalImaginer("ours"), GoalImaginer("pix2pix")
-    assert ours.styles == ("rows", "columns", "size")  # asked only for the styles its data held
-    assert pix2pix.styles == ("rows", "columns")
-    assert not ours.can_imagine("in_place") and not pix2pix.can_imagine("size")
+    assert ours.styles == ("rows", "columns", "size", "in_place")  # asked only for the styles its data held
+    assert pix2pix.styles == ("rows", "columns") and GoalImaginer("no_latent").styles == ("rows", "columns", "size")
+    assert ours.can_imagine("in_place") and not pix2pix.can_imagine("size")
     with pytest.raises(ConfigError, match="learned rows, columns;"):
         GoalImaginer("pix2pix", style="size")
     # A file from before the env knew in_place names no styles: it has the three of then.
