@@ -299,22 +299,26 @@ def evaluate(
     split = "test" if final else "val"
     if not jobs:
         raise ConfigError(f"the {split} splits are empty")
-    if latency_images > 0:
-        jobs.append(replace(base, root=str(roots[0]), latency=latency_images, shapes=None))
     scenes = sum(j.hi - j.lo for j in jobs)
     done: dict[int, dict[str, Any]] = {}
+    latency: dict[str, float | None] = {}
     with (backend or BackendConfig("local")).make() as runner:
         ran_on = runner.describe()
         t0 = time.perf_counter()
         bar = tqdm(total=scenes, unit="scene", desc=f"evaluate ({split})", disable=not progress)
+        resources = Resources(cpus=threads, gpus=gpus_per_task)
         try:
-            for i, result in runner.run(_evaluation_task, jobs, Resources(cpus=threads, gpus=gpus_per_task)):
+            for i, result in runner.run(_evaluation_task, jobs, resources):
                 done[i] = result
                 bar.update(jobs[i].hi - jobs[i].lo)
+            if latency_images > 0:  # timed once every scoring task is done, so that none shares the cores
+                timing = replace(base, root=str(roots[0]), latency=latency_images, shapes=None)
+                for _, result in runner.run(_evaluation_task, [timing], resources):
+                    latency = result["latency"]
         finally:
             bar.close()
             _release()
-        ran_on.update(tasks=len(jobs), wall_time_s=round(time.perf_counter() - t0, 2))
+        ran_on.update(tasks=len(jobs) + (latency_images > 0), wall_time_s=round(time.perf_counter() - t0, 2))
     totals: dict[str, _Tally] = {}
     by_set: dict[str, dict[str, Any]] = {}
     figures: list[dict[str, Any]] = []
@@ -334,7 +338,6 @@ def evaluate(
             "objects": f"{env.get('min_objects')}-{env.get('max_objects')}",
             "summary": {m: tallies[m].summary(m not in NO_SEGMENTATION) for m in tallies},
         }
-    latency = done[len(jobs) - 1]["latency"] if latency_images > 0 else {}
     methods = [*done[0]["methods"], "ground_truth"]
     summary = {
         m: {**totals[m].summary(m not in NO_SEGMENTATION), "latency_ms": latency.get(m)}
