@@ -165,7 +165,8 @@ def test_a_new_tidy_style_is_one_file_plus_one_registration(tmp_path):
     code = "from fetch_tidy.imagine.imaginer import GoalImaginer; GoalImaginer('ours', style='front')"
     env = {**os.environ, "PYTHONPATH": str(plugin)}
     run = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
-    assert run.returncode != 0 and "style 'front'" in run.stderr and "learned rows, columns, size, in_place;" in run.stderr
+    assert run.returncode != 0 and "style 'front'" in run.stderr
+    assert "learned rows, columns, size, in_place;" in run.stderr
 
 
 # One file: a planner, OMPL's RRT-Connect with a shorter range.
