@@ -128,6 +128,29 @@ def back_project(
     return out
 
 
+def seen_on_table(
+    camera: npt.NDArray[np.float64],
+    size: tuple[int, int],
+    xy: npt.ArrayLike,
+    cls: Sequence[int],
+    lift: npt.ArrayLike,
+) -> npt.NDArray[np.float64]:
+    """Table (x, y) of objects of classes ``cls`` seen at image places ``xy`` (N, 2), each seen at
+    ``lift`` (a share of its class's height: one number, or one per class, (N_OBJ,)) above the table
+    (:func:`back_project`)."""
+    lifts = np.broadcast_to(np.asarray(lift, dtype=np.float64), (N_OBJ,))[list(cls)]
+    return back_project(camera, size, xy, Table().height + lifts * HEIGHT[list(cls)])
+
+
+def line_offsets(coef: npt.NDArray[np.float64], angle: float, gap: float, line_gap: float) -> npt.NDArray[np.float64]:
+    """(T, 2) table offsets from its line's centre of objects with line coefficients ``coef`` (T,
+    :data:`N_COEF`) in a line running at ``angle``, ``gap`` between its objects and ``line_gap``
+    between stacked lines (one class's: no group gap within)."""
+    along = np.array([np.cos(angle), np.sin(angle)])
+    across = np.array([-np.sin(angle), np.cos(angle)])
+    return np.outer(coef[:, 0] + coef[:, 1] * gap, along) + np.outer(coef[:, 3] + coef[:, 4] * line_gap, across)
+
+
 def anchored_coefficients(
     cls: Sequence[int], here: npt.NDArray[np.float64], shown: npt.ArrayLike, angle: float, gap: float, width: float
 ) -> tuple[npt.NDArray[np.float64], list[list[int]]]:
@@ -172,17 +195,16 @@ def anchored_lines(
     table = table or Table()
     shown = np.asarray(shown, dtype=bool)
     coef, members_of = anchored_coefficients(cls, here, shown, angle, gap, 2 * table.work_half_width)
-    along = np.array([np.cos(angle), np.sin(angle)])
-    across = np.array([-np.sin(angle), np.cos(angle)])
+    along = np.abs([np.cos(angle), np.sin(angle)])
+    across = np.abs([-np.sin(angle), np.cos(angle)])
+    offsets = line_offsets(coef, angle, gap, group_gap)
     groups: list[Group] = []
     for members in members_of:
         c = cls[members[0]]
-        offsets = np.outer(coef[members, 0] + coef[members, 1] * gap, along)
-        offsets += np.outer(coef[members, 3] + coef[members, 4] * group_gap, across)
-        footprint = np.abs(along) * LENGTH[c] + np.abs(across) * DEPTH[c]
+        footprint = along * LENGTH[c] + across * DEPTH[c]
         seen = [t for t in members if shown[t]]
         target = here[seen].mean(0) if seen else np.asarray(fallback, dtype=np.float64)
-        groups.append((offsets, np.tile(footprint, (len(members), 1)), target))
+        groups.append((offsets[members], np.tile(footprint, (len(members), 1)), target))
     labels = [f"anchored line of {len(m)} {OBJECT_NAMES[cls[m[0]]]}" for m in members_of]
     centre = np.zeros((len(cls), 2))
     for members, at in zip(members_of, place_groups(groups, table, group_gap, labels), strict=True):
@@ -325,10 +347,9 @@ class LinePacking(nn.Module):
                     )
                 feats = where[ts].detach().cpu().double().numpy()
                 of = [clss[t] for t in ts]
-                z = Table().height + self.seen_lift[s].numpy()[of] * HEIGHT[of]
-                here = back_project(self.camera.numpy(), size, feats[:, :2], z)
+                here = seen_on_table(self.camera.numpy(), size, feats[:, :2], of, self.seen_lift[s].numpy())
                 found, at = anchored_lines(
-                    [clss[t] for t in ts], here, feats[:, 5] > 0.5, float(self.angle[s]), gap, group_gap, self.centre[s]
+                    of, here, feats[:, 5] > 0.5, float(self.angle[s]), gap, group_gap, self.centre[s]
                 )
                 centre[ts] = torch.from_numpy(at)
                 spacing[ts, 2] = group_gap

@@ -44,7 +44,9 @@ from fetch_tidy.imagine.networks.packing import (
     back_project,
     frame_axes,
     line_coefficients,
+    line_offsets,
     project_places,
+    seen_on_table,
 )
 from fetch_tidy.scene.catalog import OBJECT_NAMES, object_info
 from fetch_tidy.scene.table import Table
@@ -236,35 +238,40 @@ class _AnchorFitter:
         self.where = [np.asarray(w, dtype=np.float64).reshape(len(c), -1) for w, c in zip(where, self.cls, strict=True)]
         self.scale = np.array([(size[0] - 1) / 2, (size[1] - 1) / 2])
 
-    def heights(self, i: int, lift: float) -> npt.NDArray[np.float64]:
-        return Table().height + lift * HEIGHT[self.cls[i]]
-
     def project(self, xy: npt.NDArray[np.float64], z: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """Image places of table points ``xy`` (..., N, 2) at heights ``z`` (N,)."""
         world = np.concatenate([xy, np.broadcast_to(z[:, None], (*xy.shape[:-1], 1)), np.ones((*xy.shape[:-1], 1))], -1)
         uvw = world @ self.camera.T
         return uvw[..., :2] / uvw[..., 2:3] / self.scale - 1
 
+    def heights(self, i: int, lift: float) -> npt.NDArray[np.float64]:
+        return Table().height + lift * HEIGHT[self.cls[i]]
+
     def here(self, i: int, seen_lift: npt.ArrayLike) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_]]:
         """(table x, y now, shown) of example ``i``'s objects, seen back from the messy image with
         each class's ``seen_lift`` (scalar or (N_OBJ,))."""
         w = self.where[i]
-        lifts = np.broadcast_to(np.asarray(seen_lift, dtype=np.float64), (N_OBJ,))[self.cls[i]]
-        z = Table().height + lifts * HEIGHT[self.cls[i]]
-        return back_project(self.camera, self.size, w[:, :2], z), w[:, 5] > 0.5
+        return seen_on_table(self.camera, self.size, w[:, :2], self.cls[i], seen_lift), w[:, 5] > 0.5
 
-    def shape(
-        self, idx: Sequence[int], angle: float, lift: float, gaps: npt.NDArray[np.float64]
-    ) -> npt.NDArray[np.float64]:
-        """Mean pixel error (clipped at 2 px) of the objects of examples ``idx`` for each gap of
-        ``gaps``, each line put at the centre of its objects' true places."""
-        along = np.array([np.cos(angle), np.sin(angle)])
-        centres, coefs, zs, trues = [], [], [], []
-        width = 2 * Table().work_half_width
+    def seen(self, idx: Sequence[int], lift: float) -> list[tuple[Any, ...]]:
+        """Per example of ``idx`` at ``lift``: where its objects stand now, which are shown, their
+        heights and their true tidy places seen back onto the table."""
+        out = []
         for i in idx:
             here, shown = self.here(i, lift)
             z = self.heights(i, lift)
-            true_xy = back_project(self.camera, self.size, self.true[i], z)
+            out.append((i, here, shown, z, back_project(self.camera, self.size, self.true[i], z)))
+        return out
+
+    def shape(
+        self, seen: Sequence[tuple[Any, ...]], angle: float, gaps: npt.NDArray[np.float64]
+    ) -> npt.NDArray[np.float64]:
+        """Mean pixel error (clipped at 2 px) of the objects of examples ``seen`` (:meth:`seen`) for
+        each gap of ``gaps``, each line put at the centre of its objects' true places."""
+        along = np.array([np.cos(angle), np.sin(angle)])
+        centres, coefs, zs, trues = [], [], [], []
+        width = 2 * Table().work_half_width
+        for i, here, shown, z, true_xy in seen:
             coef, members_of = anchored_coefficients(self.cls[i], here, shown, angle, float(np.median(gaps)), width)
             for members in members_of:
                 centres.append(np.tile(true_xy[members].mean(0), (len(members), 1)))
@@ -286,13 +293,7 @@ class _AnchorFitter:
             coef, centre = anchored_lines(self.cls[i], here, shown, fit["angle"], gap, group_gap, fit["centre"])
         except SceneError:
             return np.full(len(self.cls[i]), np.inf)
-        along = np.array([np.cos(fit["angle"]), np.sin(fit["angle"])])
-        across = np.array([-np.sin(fit["angle"]), np.cos(fit["angle"])])
-        xy = (
-            centre
-            + np.outer(coef[:, 0] + coef[:, 1] * gap, along)
-            + np.outer(coef[:, 3] + coef[:, 4] * group_gap, across)
-        )
+        xy = centre + line_offsets(coef, fit["angle"], gap, group_gap)
         got = self.project(xy, self.heights(i, fit["lift"]))
         out = np.zeros(len(got))
         for m in match_within_classes(self.cls[i], got * self.scale, self.cls[i], self.true[i] * self.scale):
@@ -324,8 +325,9 @@ class _AnchorFitter:
         gaps = np.arange(cfg.anchor_gaps[0], cfg.anchor_gaps[1] + 1e-9, cfg.anchor_gaps[2])
         best = (math.inf, 0.0, 0.0, 0.0)
         for lift in np.arange(cfg.anchor_lifts[0], cfg.anchor_lifts[1] + 1e-9, cfg.anchor_lifts[2]):
+            seen = self.seen(sample, float(lift))  # the same for every way the lines may run
             for a in range(4):
-                err = self.shape(sample, a * math.pi / 2, float(lift), gaps)
+                err = self.shape(seen, a * math.pi / 2, gaps)
                 j = int(np.argmin(err))
                 best = min(best, (float(err[j]), a * math.pi / 2, float(lift), float(gaps[j])))
         _, angle, lift, gap = best
