@@ -62,9 +62,15 @@ def rate(r: dict[str, Any]) -> str:
     return Rate(r["successes"], r["n"]).format(1)
 
 
+#: What this script writes itself: a change there is a record of runs, not a change to the code that ran.
+WRITTEN = ("benchmarks/RESULTS.md", "benchmarks/TEST_SUITE_LOG.md", "benchmarks/results")
+
+
 def commit() -> str:
+    """The commit that runs, marked when tracked files other than the run records differ from it."""
     head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=HERE)
-    dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True)
+    status = ["git", "status", "--porcelain", "--untracked-files=no", "--", ".", *(f":!{p}" for p in WRITTEN)]
+    dirty = subprocess.run(status, capture_output=True, text=True, cwd=HERE.parent)
     return head.stdout.strip() + (" (with local changes)" if dirty.stdout.strip() else "")
 
 
@@ -125,8 +131,9 @@ def table(args_line: str) -> str:
         "Rates with their counts and 95 % Wilson intervals. Every run is in `benchmarks/TEST_SUITE_LOG.md`.",
         "",
         "| agent (imaginer, style) | commit | versions | episodes | arrangement success (>= 98 %, low end >= 95 %) "
-        "| object placement (>= 99.5 %) | pick success | planning p95 (<= 300 ms) | failure causes |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| object placement (>= 99.5 %) | pick success | planning p95 (<= 300 ms) | tidy near where it stood "
+        "| failure causes |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     oracle: dict[tuple[str, str], float] = {}
     for _, _, run_info, results in runs:
@@ -151,9 +158,21 @@ def table(args_line: str) -> str:
             f"| {run_info['commit']} | {versions} "
             f"| {s['episodes']} | {rate(succ)} {ok} "
             f"| {rate(place)} {mark(place['rate'] >= BARS['placement'])} | {rate(s['rates']['pick_success'])} "
-            f"| {p95 * 1e3:.0f} ms {mark(p95 <= BARS['plan_p95_s'])} | {causes} |"
+            f"| {p95 * 1e3:.0f} ms {mark(p95 <= BARS['plan_p95_s'])} | {near(s)} | {causes} |"
         )
+    lines += [
+        "",
+        "*Tidy near where it stood* is the carry judge (`fetch_tidy.carry`), for a style whose layout reads the "
+        "scene: tidy, each class in one line, carried at most a little farther than the canonical layout. Runs "
+        "recorded before it was kept, and the styles it does not judge, show n/a.",
+    ]
     return "\n".join(lines)
+
+
+def near(summary: dict[str, Any]) -> str:
+    """The carry judge's rate of a run, n/a where its records hold none."""
+    r = summary["rates"].get("tidy_near")
+    return "n/a" if r is None else rate(r)
 
 
 def main() -> None:

@@ -13,7 +13,9 @@ positions with Gaussian noise of each ``--sigmas`` (millimetres, each axis), and
 layouts in which some object's goal moves more than the arrangement judge's position tolerance
 (objects of one class matched as the judge matches them). An agent that reads where the objects
 stand from images cannot reach the rule's layout more often than these rates allow at its
-precision, whatever it imagines; the oracle reads the simulator. Writes a RESULTS.md section.
+precision, whatever it imagines; the oracle reads the simulator. It also counts how many of the
+moved layouts the carry judge (:mod:`fetch_tidy.carry`) calls tidy near where the objects stood,
+which is what its slack is chosen on. Writes a RESULTS.md section.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import machine, replace_section, write_json  # noqa: E402
 
 from fetch_tidy.assignment import match_within_classes  # noqa: E402
+from fetch_tidy.carry import CARRY_SLACK, judge_carry  # noqa: E402
 from fetch_tidy.data.dataset import PairDataset  # noqa: E402
 from fetch_tidy.errors import ConfigError, SceneError  # noqa: E402
 from fetch_tidy.judge import POSITION_TOL  # noqa: E402
@@ -39,15 +42,17 @@ from fetch_tidy.stats import Rate  # noqa: E402
 OUT = Path(__file__).resolve().parent / "results" / "in_place_sensitivity.json"
 
 
-def moved(names: list[str], at: np.ndarray, base: np.ndarray, noisy: np.ndarray, table: Table) -> bool:
+def outcome(names: list[str], at: np.ndarray, base: np.ndarray, noisy: np.ndarray, table: Table) -> tuple[bool, bool]:
     """Whether the layout from positions ``noisy`` puts some object more than the judge's tolerance
-    from its goal of ``base`` (the layout from the true positions ``at``); no room counts as moved."""
+    from its goal of ``base`` (the layout from the true positions ``at``; no room counts as moved),
+    and whether the carry judge calls that layout, objects standing on it, tidy near where they stood."""
     style = TidyStyle(arrangement="in_place")
     try:
         goals = tidy_layout(names, table, style, at=noisy)
     except SceneError:
-        return True
-    return max(m.distance for m in match_within_classes(names, goals[:, :2], names, base[:, :2])) > POSITION_TOL
+        return True, False
+    far = max(m.distance for m in match_within_classes(names, goals[:, :2], names, base[:, :2])) > POSITION_TOL
+    return far, judge_carry(names, at, table.standing(goals), base, table).near
 
 
 def main() -> None:
@@ -59,7 +64,7 @@ def main() -> None:
     sigmas = [float(s) for s in args.sigmas.split(",")]
     rng = np.random.default_rng(args.seed)
     table = Table()
-    rows, record = [], {}
+    rows, near_rows, record = [], [], {}
     for root in args.data:
         ds = PairDataset(root, "val")
         if ds.tidy_style != "in_place":
@@ -71,13 +76,21 @@ def main() -> None:
             names = [OBJECT_NAMES[int(c)] for c in pair["classes"][keep]]
             at = np.asarray(pair["poses"][0][keep][:, :2], dtype=np.float64)
             scenes.append((names, at, tidy_layout(names, table, TidyStyle(arrangement="in_place"), at=at)))
-        counts = {}
+        counts, kept = {}, {}
         for sigma in sigmas:
-            n = sum(moved(nm, at, base, at + rng.normal(0, sigma / 1000, at.shape), table) for nm, at, base in scenes)
-            counts[sigma] = Rate(int(n), len(scenes))
+            got = [outcome(nm, at, base, at + rng.normal(0, sigma / 1000, at.shape), table) for nm, at, base in scenes]
+            counts[sigma] = Rate(sum(far for far, _ in got), len(scenes))
+            kept[sigma] = Rate(sum(far and near for far, near in got), sum(far for far, _ in got))
         name = Path(root).name
-        record[name] = {f"{s:g} mm": r.as_dict() for s, r in counts.items()}
+        itself = Rate(sum(judge_carry(nm, at, table.standing(b), b, table).near for nm, at, b in scenes), len(scenes))
+        record[name] = {f"{s:g} mm": {"moved": counts[s].as_dict(), "near": kept[s].as_dict()} for s in sigmas}
+        record[name]["canonical_near"] = itself.as_dict()
         rows.append(f"| {name} ({len(scenes)} scenes) | " + " | ".join(counts[s].format(1) for s in sigmas) + " |")
+        near_rows.append(
+            f"| {name} | {itself.successes}/{itself.n} | "
+            + " | ".join(f"{kept[s].successes}/{kept[s].n}" for s in sigmas)
+            + " |"
+        )
     command = "python " + " ".join(sys.argv)
     info = machine()
     write_json(OUT, {"command": command, "machine": info, "moved": record})
@@ -99,6 +112,15 @@ def main() -> None:
             "",
             "An agent that reads where objects stand from images reaches the rule's layout no more often "
             "than this allows at its precision; the oracle reads the simulator.",
+            "",
+            "Of those moved layouts, how many the carry judge (`fetch_tidy.carry`: tidy, each class in one line, "
+            f"carried at most {100 * CARRY_SLACK:.0f} % farther than the layout of the true positions and "
+            f"{100 * POSITION_TOL:.0f} cm per object) calls tidy near where the objects stood; its slack is chosen "
+            "so that these pass. The first column is the layout of the true positions itself:",
+            "",
+            "| set | the canonical layout | " + " | ".join(f"moved, sigma {s:g} mm" for s in sigmas) + " |",
+            "|---|---|" + "---|" * len(sigmas),
+            *near_rows,
         ]
     )
     replace_section(Path(__file__).resolve().parent / "RESULTS.md", "in_place_sensitivity", body)

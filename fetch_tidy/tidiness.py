@@ -9,7 +9,9 @@ It knows no layout rule, only what makes any arrangement tidy. A table is tidy w
   less than :data:`GROUP_GAP` apart connects them all;
 * groups are not interleaved: no object of another class lies between two linked members;
 * objects stand in lines: along one table axis, the objects' centres fall into at most
-  ``n // 2 + 1`` lines (centres of a line within :data:`LINE_TOL` across it).
+  ``n // 2 + 1`` lines (centres of a line within :data:`LINE_TOL` across it). With
+  ``lines="class"`` (a style whose lines stand where each class stood, such as ``in_place``,
+  need not line up with each other) each class's objects stand in one line instead.
 
 ``fetch_tidy.judge`` is the other judge: it holds objects to the canonical goal of the env.
 """
@@ -19,6 +21,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Literal
 
 import cv2
 import numpy as np
@@ -46,8 +49,17 @@ class TidyVerdict:
     reasons: tuple[str, ...]
 
 
-def judge_tidiness(names: Sequence[str], poses: npt.ArrayLike, table: Table) -> TidyVerdict:
-    """Judge a scene of objects ``names`` at ``poses`` (n, 7) (position, quaternion w x y z)."""
+#: What ``judge_tidiness`` asks of lines: the table's objects in few lines, or each class in one.
+LINES = ("table", "class")
+
+
+def judge_tidiness(
+    names: Sequence[str], poses: npt.ArrayLike, table: Table, lines: Literal["table", "class"] = "table"
+) -> TidyVerdict:
+    """Judge a scene of objects ``names`` at ``poses`` (n, 7) (position, quaternion w x y z);
+    ``lines``: :data:`LINES` (see the module's description)."""
+    if lines not in LINES:
+        raise ValueError(f"lines must be one of {LINES}, not {lines!r}")
     P = np.asarray(poses, dtype=np.float64).reshape(-1, 7)
     if len(names) != len(P):
         raise ValueError(f"{len(names)} names and {len(P)} poses; need one pose per object")
@@ -72,10 +84,29 @@ def judge_tidiness(names: Sequence[str], poses: npt.ArrayLike, table: Table) -> 
                 reasons.append(f"{names[i].split('_', 1)[1]} and {names[j].split('_', 1)[1]} overlap")
     for name in sorted(set(names)):
         reasons += _group_reasons(name, names, flat)
-    lines = min(_lines(np.array([f[0] for f in flat])), _lines(np.array([f[1] for f in flat])))
-    if lines > n // 2 + 1:
-        reasons.append(f"the {n} objects stand in {lines} lines at best; a tidy table has at most {n // 2 + 1}")
+    reasons += _table_lines(flat) if lines == "table" else _class_lines(names, flat)
     return TidyVerdict(not reasons, tuple(reasons))
+
+
+def _fewest_lines(flat: Sequence[tuple[float, float, float]]) -> int:
+    """Fewest lines along one table axis that hold the centres ``flat``."""
+    return min(_lines(np.array([f[0] for f in flat])), _lines(np.array([f[1] for f in flat])))
+
+
+def _table_lines(flat: list[tuple[float, float, float]]) -> list[str]:
+    n, lines = len(flat), _fewest_lines(flat)
+    if lines > n // 2 + 1:
+        return [f"the {n} objects stand in {lines} lines at best; a tidy table has at most {n // 2 + 1}"]
+    return []
+
+
+def _class_lines(names: Sequence[str], flat: list[tuple[float, float, float]]) -> list[str]:
+    out = []
+    for name in sorted(set(names)):
+        lines = _fewest_lines([f for f, n in zip(flat, names, strict=True) if n == name])
+        if lines > 1:
+            out.append(f"the {name.split('_', 1)[1]} stand in {lines} lines; each class stands in one")
+    return out
 
 
 def _group_reasons(name: str, names: Sequence[str], flat: list[tuple[float, float, float]]) -> list[str]:

@@ -69,6 +69,14 @@ def test_cli_tidy_runs_one_episode_and_reports(capsys):
     assert code == (0 if out.splitlines()[1].startswith("tidy") else 1)
 
 
+def test_cli_tidy_says_what_the_carry_judge_found_in_a_style_that_reads_the_scene(capsys):
+    args = ["tidy", "--object-set", "proxy", "--seed", "2", "--n-objects", "3", "--no-video"]
+    main([*args, "--style", "in_place"])
+    assert "carry judge (in_place): " in capsys.readouterr().out
+    main(args)
+    assert "carry judge" not in capsys.readouterr().out
+
+
 def test_cli_tidy_passes_the_imaginer_and_style_to_the_agent(capsys):
     # The shipped ablation (no structural loss) never learned in_place: the agent made with it says so.
     assert main(["tidy", "--agent", "imagined", "--imaginer", "no_latent", "--style", "in_place", "--no-video"]) == 2
@@ -103,3 +111,18 @@ def test_each_move_is_logged_with_its_situation_and_tries():
         assert all(t["closed_at_step"] > 0 and t["outcome"] in ("placed", "retry", "fatal") for t in m["tries"])
         assert all(isinstance(n, int) and n > 0 for n in m["refused"].values())
     assert [m["placed"] for m in log].count(False) == len(record["move_failures"])
+    # rows is judged by its canonical goal alone; the carry is recorded for every style.
+    assert record["tidy_near"] is None and record["carry_m"] > 0 and record["canonical_carry_m"] > 0
+
+
+def test_an_in_place_episode_is_also_judged_by_its_carry():
+    from fetch_tidy.agents.harness.benchmark import run_one, summarize
+
+    cfg = BenchmarkConfig(episodes=1, seed=5, objects=(3, 3), object_set="proxy", style="in_place")
+    record = run_one(cfg, 0, None)
+    assert isinstance(record["tidy_near"], bool)
+    assert record["tidy_near"] == (not record["not_near_reasons"])
+    if record["success"]:  # at the canonical goal: carried about as far as it
+        assert abs(record["carry_m"] - record["canonical_carry_m"]) <= 0.03 * 3
+    rate = summarize([record])["rates"]["tidy_near"]
+    assert (rate["successes"], rate["n"]) == (int(record["tidy_near"]), 1)

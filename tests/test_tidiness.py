@@ -7,7 +7,6 @@ import math
 import numpy as np
 import pytest
 
-from fetch_tidy.geometry import yaw_quat
 from fetch_tidy.scene.table import Table
 from fetch_tidy.scene.tidy import TidyStyle, tidy_layout
 from fetch_tidy.tidiness import judge_tidiness
@@ -16,8 +15,7 @@ TABLE = Table()
 NAMES = ["003_cracker_box", "005_tomato_soup_can", "005_tomato_soup_can", "009_gelatin_box", "009_gelatin_box"]
 
 
-def _poses(goals):
-    return np.array([[x, y, TABLE.height, *yaw_quat(yaw)] for x, y, yaw in goals])
+_poses = TABLE.standing
 
 
 @pytest.mark.parametrize("style", ["rows", "columns"])

@@ -179,7 +179,7 @@ def run_one(
     ``progress`` shows a bar of the episode (``fetch-tidy tidy``); benchmark workers run without.
     ``watcher``, given the env once it is reset, returns a hook called after each of its steps
     (e.g. the failure analysis photographing a grasp)."""
-    from fetch_tidy.agents.harness.stages import failure_cause, judge_final, stage_record
+    from fetch_tidy.agents.harness.stages import failure_cause, judge_final, judge_near, stage_record
 
     seed = cfg.episode_seed(index)
     env = _make_env(cfg, render=video_path is not None)
@@ -193,7 +193,8 @@ def run_one(
         agent = _make_agent(cfg, seed)
         hook = camera.on_step if watcher is None else _chain(camera.on_step, watcher(env))
         report, wall = watch(agent, env, obs, hook, progress)
-        names, _, verdict, tidy = judge_final(core)
+        names, final, verdict, tidy = judge_final(core)
+        near = judge_near(cfg.style, names, initial, final, core)
         seen = report.perception
         stages = {} if seen is None else stage_record(names, seen, initial, core.goal_poses)
         camera.finish()
@@ -205,6 +206,7 @@ def run_one(
         "index": index,
         "seed": seed,
         **_record(names, verdict, tidy, report, wall),
+        **near,
         "video": video_path,
         **stages,
     }
@@ -422,6 +424,9 @@ def summarize(episodes: list[dict[str, Any]]) -> dict[str, Any]:
         "tidy": Rate(sum(bool(e.get("tidy", False)) for e in episodes), len(episodes)),
         "pick_success": Rate(sum(e["moves_placed"] for e in episodes), max(0, started)),
     }
+    judged_near = [e["tidy_near"] for e in episodes if e.get("tidy_near") is not None]
+    if judged_near:  # a style that reads the scene, and records that hold the carry judge's verdict
+        rates["tidy_near"] = Rate(sum(judged_near), len(judged_near))
     return {
         "episodes": len(episodes),
         "objects": len(placed),

@@ -8,6 +8,8 @@ from typing import Any
 import numpy as np
 
 from fetch_tidy.atomic import atomic_path, write_text
+from fetch_tidy.carry import CARRY_SLACK
+from fetch_tidy.judge import POSITION_TOL
 from fetch_tidy.stats import Rate
 from fetch_tidy.versions import describe
 
@@ -58,11 +60,23 @@ def markdown_table(results: dict[str, Any]) -> str:
         f"truncated episodes {s['truncated_episodes']}",
         f"- rule-free tidiness judge (grouped, squared, in lines, upright, not overlapping): "
         f"{rates['tidy'] if 'tidy' in rates else 'n/a'} of episodes tidy",
+        *_near_lines(rates),
         "- failure causes: " + (", ".join(f"{k} {v}" for k, v in s.get("failure_causes", {}).items()) or "none"),
         *_stage_lines(s),
         "- placement rate by object: " + ", ".join(_by_class(s)),
     ]
     return "\n".join(lines) + "\n"
+
+
+def _near_lines(rates: dict[str, Rate]) -> list[str]:
+    """The carry judge's line, for a style whose layout reads the scene."""
+    if "tidy_near" not in rates:
+        return []
+    return [
+        f"- carry judge (tidy, each class in one line, carried at most {100 * CARRY_SLACK:.0f} % farther than the "
+        f"canonical layout and {100 * POSITION_TOL:.0f} cm per object): {rates['tidy_near']} of episodes tidy near "
+        "where the objects stood"
+    ]
 
 
 def _by_class(s: dict[str, Any]) -> list[str]:

@@ -16,7 +16,9 @@ import numpy.typing as npt
 from fetch_tidy.agents.base import PerceptionRecord
 from fetch_tidy.agents.skills.move_record import PLANNING_FAILED
 from fetch_tidy.assignment import match_within_classes
+from fetch_tidy.carry import carry, judge_carry
 from fetch_tidy.judge import POSITION_TOL, Verdict, judge_arrangement
+from fetch_tidy.scene.tidy import reads_scene
 from fetch_tidy.tidiness import TidyVerdict, judge_tidiness
 
 
@@ -26,6 +28,22 @@ def judge_final(core: Any) -> tuple[list[str], npt.NDArray[np.float64], Verdict,
     final = np.asarray(core.object_poses())
     table = core.config.table
     return names, final, judge_arrangement(names, final, core.goal_poses, table), judge_tidiness(names, final, table)
+
+
+def judge_near(style: str, names: list[str], initial: Any, final: Any, core: Any) -> dict[str, Any]:
+    """The carry judge's record of an episode (:mod:`fetch_tidy.carry`): the carry of the final table
+    and of the canonical layout for every style; whether the table is tidy near where it stood (and
+    why not) for a style whose layout reads the scene, None for the others."""
+    if not reads_scene(style):  # the carries only: the verdict's tidiness check would go unused
+        moved, canonical = carry(names, initial, final), carry(names, initial, core.goal_poses)
+        return {"carry_m": round(moved, 4), "canonical_carry_m": round(canonical, 4), "tidy_near": None}
+    verdict = judge_carry(names, initial, final, core.goal_poses, core.config.table)
+    return {
+        "carry_m": round(verdict.carry_m, 4),
+        "canonical_carry_m": round(verdict.canonical_carry_m, 4),
+        "tidy_near": verdict.near,
+        "not_near_reasons": list(verdict.reasons),
+    }
 
 
 def matched_errors(

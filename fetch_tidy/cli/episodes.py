@@ -124,6 +124,8 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
         f"p95 {s['planning_time_p95_s'] * 1e3:.1f} ms; episode wall time median {s['episode_wall_time_median_s']:.1f} s"
     )
     print(f"tidy (rule-free judge) {s['tidy_rate']:.0%}; failure causes: {s['failure_causes'] or 'none'}")
+    if "tidy_near" in r:
+        print(f"tidy near where the objects stood (the carry judge, for {cfg.style}) {r['tidy_near']}")
     if "goal_count_consistency" in s:
         print(
             f"goal count-consistent {s['goal_count_consistency']:.0%}; target error median "
@@ -187,6 +189,16 @@ def _cmd_tidy(args: argparse.Namespace) -> int:
         f"{'tidy' if rec['success'] else 'NOT tidy'}: {placed} of {rec['n_objects']} objects placed, "
         f"{rec['moves']} moves, {rec['sim_time_s']:.0f} s simulated, {rec['episode_wall_time_s']:.1f} s wall"
     )
+    if rec["tidy_near"] is not None:
+        near = (
+            "tidy near where the objects stood"
+            if rec["tidy_near"]
+            else "not near: " + "; ".join(rec["not_near_reasons"])
+        )
+        print(
+            f"carry judge ({args.style}): {near}; carried {100 * rec['carry_m']:.0f} cm, the canonical layout "
+            f"{100 * rec['canonical_carry_m']:.0f} cm"
+        )
     for failure in rec["move_failures"]:
         print(f"  failed move: {failure}")
     if rec["gave_up"]:

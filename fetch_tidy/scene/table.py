@@ -5,6 +5,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+import numpy.typing as npt
+
 from fetch_tidy.errors import ConfigError
 
 
@@ -63,3 +66,11 @@ class Table:
         x0, x1 = self.x_range
         y0, y1 = self.y_range
         return all(x0 <= x <= x1 and y0 <= y <= y1 for x, y in corners_xy)
+
+    def standing(self, goals: npt.ArrayLike) -> npt.NDArray[np.float64]:
+        """Poses (n, 7) of objects standing upright on the top at ``goals`` ((n, 3): x, y, yaw), as
+        the judges take them: footprint-centre position and quaternion (w, x, y, z)."""
+        from fetch_tidy.geometry import yaw_quat
+
+        g = np.asarray(goals, dtype=np.float64).reshape(-1, 3)
+        return np.array([[x, y, self.height, *yaw_quat(yaw)] for x, y, yaw in g]).reshape(-1, 7)

@@ -28,7 +28,6 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from fetch_tidy.geometry import yaw_quat
 from fetch_tidy.judge import judge_arrangement
 from fetch_tidy.perception.camera import Camera
 from fetch_tidy.perception.geometric import GeometricEstimator
@@ -90,7 +89,7 @@ class GoalReading:
         goals = assign_targets(names, truth[:, :2], targets)
         if np.isnan(goals).any():  # an object without a target: the goal does not tidy it
             return False, False
-        standing = np.array([[x, y, self.table.height, *yaw_quat(yaw)] for x, y, yaw in goals])
+        standing = self.table.standing(goals)
         tidy = judge_tidiness(names, standing, self.table).tidy
         at_canonical = judge_arrangement(names, truth, goals, self.table).success
         return bool(tidy), bool(at_canonical)
