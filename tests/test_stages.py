@@ -84,12 +84,13 @@ def test_perception_comes_before_the_moves_and_time_before_planning():
 
 def test_stage_record_matches_within_classes_and_counts_misses():
     initial = np.zeros((3, 7))
-    initial[:, :3] = [[0.5, 0.1, 0.42], [0.6, -0.1, 0.42], [0.7, 0.0, 0.42]]
+    initial[:, :4] = [[0.5, 0.1, 0.42, 1.0], [0.6, -0.1, 0.42, 1.0], [0.7, 0.0, 0.42, 1.0]]
     goals = np.array([[0.5, 0.2, 0.0], [0.5, 0.3, 0.0], [0.6, 0.0, 0.0]])
     seen = PerceptionRecord(
         perceived_objects=["004_sugar_box", "004_sugar_box"],  # the tuna can was missed
-        # the two sugar boxes in the other order, 1 cm and 2 cm off: matched within the class
-        initial_poses=[[0.61, -0.1, 0.0], [0.5, 0.12, 0.0]],
+        # the two sugar boxes in the other order, 1 cm and 2 cm off: matched within the class;
+        # the first is turned half a turn and 3 degrees (a box's heading is known modulo a half turn)
+        initial_poses=[[0.61, -0.1, np.pi + np.radians(3.0)], [0.5, 0.12, 0.0]],
         goal_found=True,
         goal_count_consistent=False,
         goal_fixes=["added 007_tuna_fish_can"],
@@ -102,5 +103,24 @@ def test_stage_record_matches_within_classes_and_counts_misses():
     rec = stage_record(NAMES, seen, initial, goals)
     assert not rec["perceived_counts_correct"] and rec["objects_missed"] == 1
     assert sorted(rec["initial_position_error_m"]) == pytest.approx([0.01, 0.02])
+    assert list(rec["initial_yaw_error_deg"]) == ["004_sugar_box"]  # the tuna can is symmetric
+    assert sorted(rec["initial_yaw_error_deg"]["004_sugar_box"]) == pytest.approx([0.0, 3.0])
     assert sorted(rec["target_position_error_m"]) == pytest.approx([0.0, 0.04])
     assert rec["goal_fixes"] == ["added 007_tuna_fish_can"] and not rec["goal_count_consistent"]
+
+
+def test_stage_summary_gives_heading_errors_where_records_have_them():
+    from fetch_tidy.agents.harness.benchmark import _stage_summary
+
+    staged = {
+        "perceived_counts_correct": True,
+        "initial_position_error_m": [0.001],
+        "goal_count_consistent": True,
+        "target_position_error_m": [0.01],
+        "imagination_s": 0.5,
+    }
+    older = _stage_summary([staged])  # a record from before the heading errors were kept
+    assert "initial_yaw_error_median_deg" not in older
+    s = _stage_summary([{**staged, "initial_yaw_error_deg": {"004_sugar_box": [1.0, 2.0], "008_pudding_box": [9.0]}}])
+    assert s["initial_yaw_error_median_deg"] == pytest.approx(2.0)
+    assert 2.0 < s["initial_yaw_error_p99_deg"] <= 9.0

@@ -465,9 +465,19 @@ def _stage_summary(episodes: list[dict[str, Any]]) -> dict[str, Any]:
         return {}
     init = [x for e in staged for x in e["initial_position_error_m"]] or [np.nan]
     tgt = [x for e in staged for x in e["target_position_error_m"]] or [np.nan]
+    # Records written before the heading errors were kept have none.
+    turn = [x for e in staged for xs in e.get("initial_yaw_error_deg", {}).values() for x in xs]
     return {
         "perception_count_rate": float(np.mean([e["perceived_counts_correct"] for e in staged])),
         "initial_position_error_median_m": float(np.nanmedian(init)),
+        **(
+            {
+                "initial_yaw_error_median_deg": float(np.median(turn)),
+                "initial_yaw_error_p99_deg": float(np.percentile(turn, 99)),
+            }
+            if turn
+            else {}
+        ),
         "goal_count_consistency": float(np.mean([e["goal_count_consistent"] for e in staged])),
         "target_position_error_median_m": float(np.nanmedian(tgt)),
         "target_position_error_p90_m": float(np.nanpercentile(tgt, 90)),

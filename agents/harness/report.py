@@ -115,12 +115,21 @@ def _variant(cfg: dict[str, Any]) -> str:
     )
 
 
+def _turn_text(s: dict[str, Any]) -> str:
+    if "initial_yaw_error_median_deg" not in s:  # a summary of records older than the heading errors
+        return ""
+    return (
+        f", heading error median {s['initial_yaw_error_median_deg']:.1f} deg, "
+        f"p99 {s['initial_yaw_error_p99_deg']:.1f} deg"
+    )
+
+
 def _stage_lines(s: dict[str, Any]) -> list[str]:
     if "perception_count_rate" not in s:
         return []
     return [
         f"- perception of the messy table: counts right in {s['perception_count_rate']:.0%} of episodes, "
-        f"median initial position error {s['initial_position_error_median_m'] * 100:.2f} cm",
+        f"median initial position error {s['initial_position_error_median_m'] * 100:.2f} cm" + _turn_text(s),
         f"- imagined goal count-consistent in {s['goal_count_consistency']:.0%} of episodes; target poses vs the "
         f"canonical goal: median {s['target_position_error_median_m'] * 100:.2f} cm, "
         f"p90 {s['target_position_error_p90_m'] * 100:.2f} cm; "

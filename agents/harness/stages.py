@@ -4,6 +4,7 @@ per failed episode."""
 
 from __future__ import annotations
 
+import math
 from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -17,7 +18,9 @@ from fetch_tidy.agents.base import PerceptionRecord
 from fetch_tidy.agents.skills.move_record import PLANNING_FAILED
 from fetch_tidy.assignment import match_within_classes
 from fetch_tidy.carry import carry, judge_carry
+from fetch_tidy.geometry import quat_yaw
 from fetch_tidy.judge import POSITION_TOL, Verdict, judge_arrangement
+from fetch_tidy.scene.catalog import object_info
 from fetch_tidy.scene.tidy import reads_scene
 from fetch_tidy.tidiness import TidyVerdict, judge_tidiness
 
@@ -55,6 +58,20 @@ def matched_errors(
     return [m.distance for m in matches], len(true_names) - len(matches)
 
 
+def initial_yaw_errors(
+    names: Sequence[str], est: npt.NDArray[np.float64], true_names: Sequence[str], init: npt.NDArray[np.float64]
+) -> dict[str, list[float]]:
+    """Heading errors (degrees, modulo a box's half turn) of the perceived initial poses ``est``
+    ((n, 3): x, y, yaw) against the true ``init`` ((m, 7)), per class, objects matched as for the
+    position errors; symmetric classes have none."""
+    out: dict[str, list[float]] = {}
+    for m in match_within_classes(names, est[:, :2], true_names, init[:, :2]):
+        error = object_info(names[m.i]).yaw_error(float(est[m.i, 2]), quat_yaw(init[m.j, 3:]))
+        if error is not None:
+            out.setdefault(names[m.i], []).append(round(math.degrees(error), 2))
+    return out
+
+
 def stage_record(
     names: Sequence[str], seen: PerceptionRecord, initial: npt.ArrayLike, goals: npt.ArrayLike
 ) -> dict[str, Any]:
@@ -73,6 +90,7 @@ def stage_record(
         "perceived_counts_correct": Counter(perceived) == Counter(names),
         "objects_missed": missed,
         "initial_position_error_m": [round(e, 5) for e in init_err],
+        "initial_yaw_error_deg": initial_yaw_errors(perceived, est, names, init),
         "goal_count_consistent": bool(seen.goal_count_consistent),
         "goal_fixes": list(seen.goal_fixes),
         "target_position_error_m": [round(e, 5) for e in tgt_err],
