@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import os
 import platform
+import subprocess
 import sys
 from pathlib import Path
 from typing import Any
 
 from fetch_tidy import atomic
 from fetch_tidy.versions import versions
+
+_HERE = Path(__file__).resolve().parent
 
 
 def mark(ok: bool) -> str:
@@ -68,3 +71,15 @@ def measure_section(title: str, command: str, machine_line: str, rows: list[tupl
     ]
     lines += [f"| {label} | {value} | {target} |" for label, value, target in rows]
     return "\n".join(lines)
+
+
+#: What the benchmark scripts write themselves: a change there is a record of runs, not a change to the code that ran.
+WRITTEN = ("benchmarks/RESULTS.md", "benchmarks/TEST_SUITE_LOG.md", "benchmarks/results")
+
+
+def commit() -> str:
+    """The commit that runs, marked when tracked files other than the run records differ from it."""
+    head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=_HERE)
+    status = ["git", "status", "--porcelain", "--untracked-files=no", "--", ".", *(f":!{p}" for p in WRITTEN)]
+    dirty = subprocess.run(status, capture_output=True, text=True, cwd=_HERE.parent)
+    return head.stdout.strip() + (" (with local changes)" if dirty.stdout.strip() else "")

@@ -25,8 +25,12 @@ from pathlib import Path
 from tqdm import tqdm
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import machine, mark, replace_section  # noqa: E402
-from held_out import commit  # noqa: E402
+from common import (  # noqa: E402
+    commit,  # noqa: E402
+    machine,
+    mark,
+    replace_section,
+)
 
 from fetch_tidy import atomic  # noqa: E402
 from fetch_tidy.stats import Rate  # noqa: E402

@@ -24,8 +24,13 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import machine, mark, replace_section  # noqa: E402
-from held_out import KEYS, commit, copy_results, log_run, rate  # noqa: E402
+from common import (  # noqa: E402
+    commit,  # noqa: E402
+    machine,
+    mark,
+    replace_section,
+)
+from held_out import KEYS, copy_results, log_run, rate  # noqa: E402
 
 from fetch_tidy.envs.config import DEFAULT_OBJECTS  # noqa: E402
 

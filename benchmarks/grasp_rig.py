@@ -2,8 +2,9 @@
 with its believed pose shifted on purpose.
 
 Usage: ``python benchmarks/grasp_rig.py --ycb-dir ../shared/ycb --object 008_pudding_box
-[--tables 10] [--along 0,4,8,12] [--across 0,4] [--turn 0,4,8] [--workers 2]``; the table goes
-into RESULTS.md (one section per object) and the records into ``benchmarks/results/grasp_rig/OBJECT/``.
+[--tables 10] [--along 0,4,8,12] [--across 0,4] [--turn 0,4,8] [--persist] [--tag NAME] [--workers 2]``;
+the table goes into RESULTS.md (one section per object and tag) and the records into
+``benchmarks/results/grasp_rig/OBJECT/``.
 
 The oracle knows every object's true pose; here the pose its first grasp is planned from is
 moved by ``along`` millimetres along the object's long side, ``across`` millimetres along its
@@ -27,7 +28,7 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import numpy as np  # noqa: E402
-from common import replace_section  # noqa: E402
+from common import commit, replace_section  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
 from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, run_one  # noqa: E402
@@ -42,14 +43,15 @@ from fetch_tidy.versions import describe, versions  # noqa: E402
 _CANDIDATE = move_poses.MovePoses.candidate
 
 
-def _shifted_candidate(error: tuple[float, float, float]) -> Any:
-    """``MovePoses.candidate`` planning its first call from a pose moved by ``error`` (along, across, turn)."""
+def _shifted_candidate(error: tuple[float, float, float], persist: bool) -> Any:
+    """``MovePoses.candidate`` planning its first call (every call with ``persist``) from a pose
+    moved by ``error`` (along, across, turn)."""
     original = _CANDIDATE
     calls = {"n": 0}
 
     def candidate(self: Any, slot: int, name: str, pose: np.ndarray, target: Any) -> Any:
         calls["n"] += 1
-        if calls["n"] > 1:
+        if calls["n"] > 1 and not persist:
             return original(self, slot, name, pose, target)
         hx, hy = object_info(name).half_extents
         along, across, turn = error
@@ -66,9 +68,9 @@ def _shifted_candidate(error: tuple[float, float, float]) -> Any:
     return candidate
 
 
-def play(job: tuple[str, str | None, int, tuple[float, float, float]]) -> dict[str, Any]:
-    name, ycb_dir, index, error = job
-    move_poses.MovePoses.candidate = _shifted_candidate(error)  # type: ignore[method-assign]
+def play(job: tuple[str, str | None, int, tuple[float, float, float], bool]) -> dict[str, Any]:
+    name, ycb_dir, index, error, persist = job
+    move_poses.MovePoses.candidate = _shifted_candidate(error, persist)  # type: ignore[method-assign]
     cfg = BenchmarkConfig(
         agent="oracle",
         suite="dev",
@@ -88,6 +90,8 @@ def play(job: tuple[str, str | None, int, tuple[float, float, float]]) -> dict[s
         "first_outcome": first.get("outcome", "none"),
         "first_reason": first.get("reason", moves[0].get("reason", "")),
         "width_m": first.get("width_m"),
+        "tries": len(tries),
+        "widths_m": sorted({t["width_m"] for t in tries if "width_m" in t}),
         "placed": bool(moves[0].get("placed", False)),
         "success": bool(record["success"]),
     }
@@ -97,17 +101,20 @@ def _floats(text: str) -> list[float]:
     return [float(v) for v in text.split(",") if v.strip()]
 
 
-def report(name: str, command: str, tables: int, rows: list[dict[str, Any]], packages: dict[str, str]) -> str:
+def report(run: dict[str, Any]) -> str:
     """The RESULTS.md section of one rig run: one row per belief error."""
+    name, rows, persist = run["object"], run["rows"], run.get("persist", False)
     errors = sorted({tuple(r["error"]) for r in rows})
+    which = "every try" if persist else "The first try"
     lines = [
-        f"## Grasp rig: {name} alone, its believed pose moved on purpose",
+        f"## Grasp rig: {name} alone, its believed pose moved on purpose" + (" for every try" if persist else ""),
         "",
-        f"Command: `{command}`  ",
-        f"{tables} dev tables per setting; {describe(packages)}.",
+        f"Command: `{run['command']}`  ",
+        f"{run['tables']} dev tables per setting; commit {run.get('commit', 'not recorded')}; "
+        f"{describe(run['packages'])}.",
         "",
-        "The oracle's first grasp is planned from a pose moved along the object's long side, along its",
-        "short side and turned; how often that first try held, and how often the move ended placed.",
+        f"{which} of the oracle's move is planned from a pose moved along the object's long side, along its",
+        "short side and turned; how often the first try held, and how often the move ended placed.",
         "",
         "| along mm | across mm | turn deg | first try held | move placed | first-try failures |",
         "|---|---|---|---|---|---|",
@@ -133,12 +140,15 @@ def main() -> None:
     p.add_argument("--along", default="0,4,8,12", help="shifts along the long side, mm")
     p.add_argument("--across", default="0,4", help="shifts along the short side, mm")
     p.add_argument("--turn", default="0,4,8", help="turns, degrees")
+    p.add_argument("--persist", action="store_true", help="every try planned from the moved pose, not the first only")
+    p.add_argument("--tag", default="", help="names this run's store and RESULTS section beside others of the object")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--report", action="store_true", help="only rewrite the RESULTS.md section from the stored run")
     args = p.parse_args()
     object_info(args.object)  # a clear error for an unknown class
     here = Path(__file__).resolve().parent
-    store = here / "results" / "grasp_rig" / args.object / "rig.json"
+    suffix = f"-{args.tag}" if args.tag else ""
+    store = here / "results" / "grasp_rig" / args.object / f"rig{suffix}.json"
     if args.report:
         run = read_json(store)
     else:
@@ -146,15 +156,23 @@ def main() -> None:
             (a / 1000, c / 1000, math.radians(t))
             for a, c, t in itertools.product(_floats(args.along), _floats(args.across), _floats(args.turn))
         ]
-        jobs = [(args.object, args.ycb_dir, i, e) for e in errors for i in range(args.tables)]
+        jobs = [(args.object, args.ycb_dir, i, e, args.persist) for e in errors for i in range(args.tables)]
         with ProcessPoolExecutor(args.workers) as pool:
             rows = list(tqdm(pool.map(play, jobs), total=len(jobs), desc=f"grasp rig {args.object}"))
         command = "python benchmarks/grasp_rig.py " + " ".join(sys.argv[1:])
-        run = {"object": args.object, "command": command, "tables": args.tables, "rows": rows, "packages": versions()}
+        run = {
+            "object": args.object,
+            "command": command,
+            "tables": args.tables,
+            "persist": args.persist,
+            "commit": commit(),
+            "rows": rows,
+            "packages": versions(),
+        }
         write_json(store, run)
-    body = report(args.object, run["command"], run["tables"], run["rows"], run["packages"])
+    body = report(run)
     print(body)
-    replace_section(here / "RESULTS.md", f"grasp-rig-{args.object}", body)
+    replace_section(here / "RESULTS.md", f"grasp-rig-{args.object}{suffix}", body)
 
 
 if __name__ == "__main__":

@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import machine, mark, replace_section  # noqa: E402
+from common import commit, machine, mark, replace_section  # noqa: E402
 
 from fetch_tidy import atomic  # noqa: E402
 from fetch_tidy.stats import Rate  # noqa: E402
@@ -60,18 +60,6 @@ def run(python: str, agent: str, args: argparse.Namespace, out: Path) -> dict[st
 def rate(r: dict[str, Any]) -> str:
     """A stored rate (``summary.rates.*``) as text, with its count and 95 % interval."""
     return Rate(r["successes"], r["n"]).format(1)
-
-
-#: What this script writes itself: a change there is a record of runs, not a change to the code that ran.
-WRITTEN = ("benchmarks/RESULTS.md", "benchmarks/TEST_SUITE_LOG.md", "benchmarks/results")
-
-
-def commit() -> str:
-    """The commit that runs, marked when tracked files other than the run records differ from it."""
-    head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=HERE)
-    status = ["git", "status", "--porcelain", "--untracked-files=no", "--", ".", *(f":!{p}" for p in WRITTEN)]
-    dirty = subprocess.run(status, capture_output=True, text=True, cwd=HERE.parent)
-    return head.stdout.strip() + (" (with local changes)" if dirty.stdout.strip() else "")
 
 
 def log_run(results: dict[str, Any], when: str, rev: str) -> None:
