@@ -12,7 +12,7 @@ from fetch_tidy.agents.skills.robot import SimRobot
 from fetch_tidy.envs import FetchTidyEnv
 from fetch_tidy.envs.config import DEFAULT_OBJECTS
 from fetch_tidy.errors import ConfigError
-from fetch_tidy.geometry import quat_tilt
+from fetch_tidy.geometry import quat_tilt, quat_yaw
 from fetch_tidy.judge import judge_arrangement
 
 
@@ -224,3 +224,33 @@ def test_where_no_path_reaches_the_place_pose_the_carry_goes_to_another_arm_conf
     assert report.placed, report.reason
     assert report.other_goals == 1 and len(held_goals) >= 2  # (then, maybe, a correction above the spot)
     assert np.abs(held_goals[1] - held_goals[0]).max() > 0.2  # another configuration, not the same query
+
+
+def test_the_gelatin_box_is_grasped_across_its_narrow_side_first(env):
+    """Both of its sides fit the gripper; across the long one the open fingers have 4.5 mm a side,
+    so the grasp with room comes first. (Every grasp of a box needs the same turn of the hand
+    from pick to place, so that tie once fell to rounding: on this table, across the long side.)"""
+    env.reset(seed=6, options={"objects": ["009_gelatin_box"]})
+    skill = PickPlace(ArmExecutor(SimRobot(env)), env.object_poses, env.object_names, PickPlaceConfig())
+    report = skill.move(0, (0.62, -0.25, 0.0))
+    assert report.placed, report.reason
+    assert report.tries[0].width == pytest.approx(0.074)
+
+
+def test_a_side_that_missed_is_tried_after_the_others(env):
+    """Every look puts the gelatin box 2.5 cm off along its short side: a grasp across that side
+    puts a finger on its top and misses; the next try closes across the other side, which the
+    error leaves between the fingers, and the box is placed (repeating the first grasp misses again)."""
+    env.reset(seed=4, options={"objects": ["009_gelatin_box"]})
+
+    def perceive():
+        poses = env.object_poses()
+        yaw = quat_yaw(poses[0, 3:])
+        poses[0, :2] += 0.025 * np.array([np.cos(yaw), np.sin(yaw)])  # along the box's x: its short side
+        return poses
+
+    skill = PickPlace(ArmExecutor(SimRobot(env)), perceive, env.object_names, PickPlaceConfig())
+    report = skill.move(0, (0.62, -0.25, 0.0))
+    assert [t.outcome for t in report.tries] == ["retry", "placed"], report.tries
+    assert report.tries[0].width == pytest.approx(0.074) and report.tries[0].reason.startswith("grasp missed")
+    assert report.tries[1].width == pytest.approx(0.091)

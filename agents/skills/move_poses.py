@@ -32,6 +32,10 @@ if TYPE_CHECKING:
 #: Clearance (metres) checked at the grasp and place poses, where the fingers work close to
 #: the table and neighbours (they get there on straight lines, not planned transits).
 CONTACT_CLEARANCE = 0.002
+#: A grasp leaving the open fingers less room than this on each side of the object (metres) is
+#: tried after every roomier one: there a heading error of a few degrees puts a finger on the
+#: object's top (the gelatin box across its long side, 4.5 mm).
+TIGHT_ROOM = 0.01
 #: Why a grasp was refused when its pose touches the table or a neighbour.
 IN_COLLISION = "grasp pose in collision"
 #: The joint values of a place and its pre-place pose, and the hand's quaternion there.
@@ -81,6 +85,9 @@ class MovePoses:
         self.last_blockers: set[int] = set()
         #: Why each grasp or grasp + place pair the last :meth:`candidate` call turned down was refused.
         self.refusals: Counter[str] = Counter()
+        #: How often grasps across each side (:attr:`Grasp.side`) of each object slot missed or
+        #: slipped since the object was last placed: a side that failed is tried after the others.
+        self.failed: dict[int, Counter[int]] = {}
 
     def free(
         self, q: npt.NDArray[np.float64], opening: float, ignore: tuple[int, ...], clearance: float | None = None
@@ -107,8 +114,10 @@ class MovePoses:
     ) -> MovePlan | str:
         """The best grasp + place pair with collision-free IK solutions, or why there is none.
 
-        Pairs are tried deepest grasp first, then with the least turn of the hand between
-        pick and place (the carry then needs the smallest wrist motion).
+        Pairs are tried across the sides that failed on this object least often first
+        (:attr:`failed`), grasps with room for the fingers (:data:`TIGHT_ROOM`) before tight
+        ones, deepest grasp first, then with the least turn of the hand between pick and place
+        (the carry then needs the smallest wrist motion).
         """
         info = object_info(name)
         cfg = self.config
@@ -119,7 +128,15 @@ class MovePoses:
         gx, gy, gyaw = target
         heights = sorted({g.grip_height for g in grasps})
         pairs = [(g, yaw) for g in grasps for yaw in place_yaws(g, gyaw, info.symmetric)]
-        pairs.sort(key=lambda p: (heights.index(p[0].grip_height), abs(wrap_angle(p[1] - p[0].hand_yaw))))
+        failed = self.failed.get(slot, Counter())
+        pairs.sort(
+            key=lambda p: (
+                failed[p[0].side],
+                p[0].room < TIGHT_ROOM,
+                heights.index(p[0].grip_height),
+                abs(wrap_angle(p[1] - p[0].hand_yaw)),
+            )
+        )
         rise = info.height + cfg.approach + FINGERTIP_BELOW_GRIP
         why = "no collision-free top-down grasp"
         blockers: set[int] = set()

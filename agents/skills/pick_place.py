@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import partial
@@ -280,6 +281,7 @@ class PickPlace:
             outcome = self._attempt(slot, name, poses, target, report)
             if outcome is Outcome.PLACED:
                 report.placed = True
+                self.poses.failed.pop(slot, None)  # it stands somewhere new
                 return report
             if outcome is Outcome.FATAL:
                 return report
@@ -312,6 +314,8 @@ class PickPlace:
         if outcome is None:
             outcome = self._carry_and_place(slot, name, plan, target, report)
         g = plan.grasp
+        if outcome is Outcome.RETRY:  # missed or slipped: the next try closes across another side first
+            self.poses.failed.setdefault(slot, Counter())[g.side] += 1
         report.tries.append(
             GraspTry(
                 math.degrees(g.hand_yaw),

@@ -88,6 +88,17 @@ class Grasp:
         """Per-finger opening (metres) for the approach: the width plus 1.5 cm a side, capped."""
         return min(C.FINGER_OPEN, self.width / 2 + 0.015)
 
+    @property
+    def room(self) -> float:
+        """Room (metres) the open fingers leave on each side of the object as they go down."""
+        return self.opening - self.width / 2
+
+    @property
+    def side(self) -> int:
+        """Which of the object's sides the fingers close across: the hand's turn from the object
+        in whole degrees, modulo a half turn (the two hands of one side close the same way)."""
+        return round(math.degrees(self.offset)) % 180
+
 
 def grip_heights(name: str) -> list[float]:
     """Grip-site heights above the object's bottom for top-down grasps of ``name``, metres, deepest first."""
