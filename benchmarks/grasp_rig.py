@@ -105,9 +105,11 @@ def report(run: dict[str, Any]) -> str:
     """The RESULTS.md section of one rig run: one row per belief error."""
     name, rows, persist = run["object"], run["rows"], run.get("persist", False)
     errors = sorted({tuple(r["error"]) for r in rows})
-    which = "every try" if persist else "The first try"
+    which = "Every try" if persist else "The first try"
     lines = [
-        f"## Grasp rig: {name} alone, its believed pose moved on purpose" + (" for every try" if persist else ""),
+        f"## Grasp rig: {name} alone, its believed pose moved on purpose"
+        + (" for every try" if persist else "")
+        + (f" (at {run['commit']})" if "commit" in run else ""),
         "",
         f"Command: `{run['command']}`  ",
         f"{run['tables']} dev tables per setting; commit {run.get('commit', 'not recorded')}; "
