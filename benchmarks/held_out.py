@@ -68,7 +68,9 @@ def log_run(results: dict[str, Any], when: str, rev: str) -> None:
     v = results["versions"]
     line = (
         f"| {when} | {rev} | `{results['command']}` | success {rate(s['arrangement_success'])}, "
-        f"placement {rate(s['object_placement'])}; mujoco {v.get('mujoco')} |"
+        f"placement {rate(s['object_placement'])}"
+        + (f", tidy near where it stood {rate(s['tidy_near'])}" if "tidy_near" in s else "")
+        + f"; mujoco {v.get('mujoco')} |"
     )
     log = HERE / "TEST_SUITE_LOG.md"
     atomic.write_text(log, log.read_text().rstrip("\n") + "\n" + line + "\n")
@@ -97,7 +99,8 @@ def store(agent: str, args: argparse.Namespace, results: dict[str, Any], work: P
     dest = STORE / f"{name}_mujoco{results['versions'].get('mujoco')}"
     copy_results(work, dest)
     run_info = {"agent": agent, "imaginer": imaginer, "estimator": estimator, "style": args.style}
-    run_info |= {"when_utc": when, "commit": rev}
+    cpu = machine()
+    run_info |= {"when_utc": when, "commit": rev, "machine": f"{cpu['cpu']}, {cpu['cores']} cores"}
     run_info["command"] = results["command"]
     atomic.write_text(dest / "run.json", json.dumps(run_info, indent=1) + "\n")
 
@@ -109,14 +112,16 @@ def table(args_line: str) -> str:
         info = json.loads((folder / "run.json").read_text())
         runs.append((info["agent"] != "oracle", folder.name, info, json.loads((folder / "results.json").read_text())))
     runs.sort(key=lambda r: r[:2])
-    info = machine()
+    ran_on = sorted({r[2]["machine"] for r in runs if "machine" in r[2]})
+    unknown = sum("machine" not in r[2] for r in runs)
     lines = [
         "## Held-out execution (the `test` suite: YCB, 4-8 objects, physical grasping)",
         "",
         f"Command: `python benchmarks/held_out.py {args_line}`, one run per agent and environment; each row "
         "gives the commit it ran (stored with its records in `benchmarks/results/held_out/`).  ",
-        f"Machine: {info['cpu']}, {info['cores']} cores. "
-        "Rates with their counts and 95 % Wilson intervals. Every run is in `benchmarks/TEST_SUITE_LOG.md`.",
+        f"Machines: {'; '.join(ran_on) or 'none recorded'}"
+        + (f" ({unknown} earlier runs did not record theirs: 2-core machines). " if unknown else ". ")
+        + "Rates with their counts and 95 % Wilson intervals. Every run is in `benchmarks/TEST_SUITE_LOG.md`.",
         "",
         "| agent (imaginer, style) | commit | versions | episodes | arrangement success (>= 98 %, low end >= 95 %) "
         "| object placement (>= 99.5 %) | pick success | planning p95 (<= 300 ms) | tidy near where it stood "
