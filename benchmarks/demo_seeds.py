@@ -25,12 +25,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import (  # noqa: E402
-    commit,  # noqa: E402
-    machine,
-    mark,
-    replace_section,
-)
+from common import commit, machine, mark, replace_section  # noqa: E402
 
 from fetch_tidy import atomic  # noqa: E402
 from fetch_tidy.stats import Rate  # noqa: E402

@@ -24,12 +24,7 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import (  # noqa: E402
-    commit,  # noqa: E402
-    machine,
-    mark,
-    replace_section,
-)
+from common import commit, machine, mark, replace_section  # noqa: E402
 from held_out import KEYS, copy_results, log_run, rate  # noqa: E402
 
 from fetch_tidy.envs.config import DEFAULT_OBJECTS  # noqa: E402

@@ -16,7 +16,7 @@ import numpy.typing as npt
 
 from fetch_tidy.agents.base import PerceptionRecord
 from fetch_tidy.agents.skills.move_record import PLANNING_FAILED
-from fetch_tidy.assignment import match_within_classes
+from fetch_tidy.assignment import Match, match_within_classes
 from fetch_tidy.carry import carry, judge_carry
 from fetch_tidy.geometry import quat_yaw
 from fetch_tidy.judge import POSITION_TOL, Verdict, judge_arrangement
@@ -51,21 +51,21 @@ def judge_near(style: str, names: list[str], initial: Any, final: Any, core: Any
 
 def matched_errors(
     names: Sequence[str], points: npt.ArrayLike, true_names: Sequence[str], truth: npt.ArrayLike
-) -> tuple[list[float], int]:
+) -> tuple[list[float], int, list[Match]]:
     """Distances (metres) between ``points`` and ``truth`` matched within each class (least summed
-    distance), and how many true objects got no match."""
+    distance), how many true objects got no match, and the matches."""
     matches = match_within_classes(names, points, true_names, truth)
-    return [m.distance for m in matches], len(true_names) - len(matches)
+    return [m.distance for m in matches], len(true_names) - len(matches), matches
 
 
 def initial_yaw_errors(
-    names: Sequence[str], est: npt.NDArray[np.float64], true_names: Sequence[str], init: npt.NDArray[np.float64]
+    names: Sequence[str], est: npt.NDArray[np.float64], init: npt.NDArray[np.float64], matches: Sequence[Match]
 ) -> dict[str, list[float]]:
     """Heading errors (degrees, modulo a box's half turn) of the perceived initial poses ``est``
-    ((n, 3): x, y, yaw) against the true ``init`` ((m, 7)), per class, objects matched as for the
-    position errors; symmetric classes have none."""
+    ((n, 3): x, y, yaw, of objects ``names``) against the true ``init`` ((m, 7)), per class, for
+    the ``matches`` of the position errors; symmetric classes have none."""
     out: dict[str, list[float]] = {}
-    for m in match_within_classes(names, est[:, :2], true_names, init[:, :2]):
+    for m in matches:
         error = object_info(names[m.i]).yaw_error(float(est[m.i, 2]), quat_yaw(init[m.j, 3:]))
         if error is not None:
             out.setdefault(names[m.i], []).append(round(math.degrees(error), 2))
@@ -83,14 +83,14 @@ def stage_record(
     targets = np.asarray(seen.targets, dtype=np.float64).reshape(-1, 3)
     init = np.asarray(initial, dtype=np.float64).reshape(-1, 7)
     goal = np.asarray(goals, dtype=np.float64).reshape(-1, 3)
-    init_err, missed = matched_errors(perceived, est[:, :2], names, init[:, :2])
-    tgt_err, _ = matched_errors(perceived, targets[:, :2], names, goal[:, :2])
+    init_err, missed, seen_at = matched_errors(perceived, est[:, :2], names, init[:, :2])
+    tgt_err, _, _ = matched_errors(perceived, targets[:, :2], names, goal[:, :2])
     return {
         "perceived_objects": perceived,
         "perceived_counts_correct": Counter(perceived) == Counter(names),
         "objects_missed": missed,
         "initial_position_error_m": [round(e, 5) for e in init_err],
-        "initial_yaw_error_deg": initial_yaw_errors(perceived, est, names, init),
+        "initial_yaw_error_deg": initial_yaw_errors(perceived, est, init, seen_at),
         "goal_count_consistent": bool(seen.goal_count_consistent),
         "goal_fixes": list(seen.goal_fixes),
         "target_position_error_m": [round(e, 5) for e in tgt_err],

@@ -89,6 +89,14 @@ class MovePoses:
         #: slipped since the object was last placed: a side that failed is tried after the others.
         self.failed: dict[int, Counter[int]] = {}
 
+    def missed(self, slot: int, grasp: Grasp) -> None:
+        """The object in ``slot`` slipped from or was missed by ``grasp``: its side goes after the others."""
+        self.failed.setdefault(slot, Counter())[grasp.side] += 1
+
+    def placed(self, slot: int) -> None:
+        """The object in ``slot`` stands somewhere new: its failed sides say nothing of it now."""
+        self.failed.pop(slot, None)
+
     def free(
         self, q: npt.NDArray[np.float64], opening: float, ignore: tuple[int, ...], clearance: float | None = None
     ) -> bool:

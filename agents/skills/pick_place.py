@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import partial
@@ -281,7 +280,7 @@ class PickPlace:
             outcome = self._attempt(slot, name, poses, target, report)
             if outcome is Outcome.PLACED:
                 report.placed = True
-                self.poses.failed.pop(slot, None)  # it stands somewhere new
+                self.poses.placed(slot)
                 return report
             if outcome is Outcome.FATAL:
                 return report
@@ -315,7 +314,7 @@ class PickPlace:
             outcome = self._carry_and_place(slot, name, plan, target, report)
         g = plan.grasp
         if outcome is Outcome.RETRY:  # missed or slipped: the next try closes across another side first
-            self.poses.failed.setdefault(slot, Counter())[g.side] += 1
+            self.poses.missed(slot, g)
         report.tries.append(
             GraspTry(
                 math.degrees(g.hand_yaw),

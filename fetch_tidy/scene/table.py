@@ -9,6 +9,7 @@ import numpy as np
 import numpy.typing as npt
 
 from fetch_tidy.errors import ConfigError
+from fetch_tidy.geometry import yaw_quat
 
 
 @dataclass(frozen=True)
@@ -70,7 +71,5 @@ class Table:
     def standing(self, goals: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """Poses (n, 7) of objects standing upright on the top at ``goals`` ((n, 3): x, y, yaw), as
         the judges take them: footprint-centre position and quaternion (w, x, y, z)."""
-        from fetch_tidy.geometry import yaw_quat
-
         g = np.asarray(goals, dtype=np.float64).reshape(-1, 3)
         return np.array([[x, y, self.height, *yaw_quat(yaw)] for x, y, yaw in g]).reshape(-1, 7)
