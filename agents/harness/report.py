@@ -167,7 +167,9 @@ def plot(results: dict[str, Any], out: Path) -> list[Path]:
     plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(6, 4))
-    parts: dict[str, list[float]] = {"planning": [], "physics + control": [], "other (IK, ordering)": []}
+    # Everything else: IK and checks, ordering, and for a perceiving agent its looks and imagination.
+    other = "other (IK, looking, imagining, ordering)"
+    parts: dict[str, list[float]] = {"planning": [], "physics + control": [], other: []}
     for n in counts:
         sel = [e for e in eps if e["n_objects"] == n]
         plan = float(np.mean([e["planning_wall_time_s"] for e in sel]))
@@ -175,7 +177,7 @@ def plot(results: dict[str, Any], out: Path) -> list[Path]:
         wall = float(np.mean([e["episode_wall_time_s"] for e in sel]))
         parts["planning"].append(plan)
         parts["physics + control"].append(step)
-        parts["other (IK, ordering)"].append(max(0.0, wall - plan - step))
+        parts[other].append(max(0.0, wall - plan - step))
     bottom = np.zeros(len(counts))
     for label, vals in parts.items():
         ax.bar([str(c) for c in counts], vals, bottom=bottom, label=label)
