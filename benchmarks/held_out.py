@@ -129,6 +129,7 @@ def table(args_line: str) -> str:
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     oracle: dict[tuple[str, str], float] = {}
+    oracle_near: dict[tuple[str, str], float] = {}
     for _, _, run_info, results in runs:
         agent = run_info["agent"]
         style = run_info.get("style", "rows")  # runs stored before styles were passed through ran rows
@@ -139,6 +140,8 @@ def table(args_line: str) -> str:
         ok = ""
         if agent == "oracle":
             oracle[key] = succ["rate"]
+            if s["rates"].get("tidy_near") is not None:
+                oracle_near[key] = s["rates"]["tidy_near"]["rate"]
             ok = mark(succ["rate"] >= BARS["oracle_success"] and succ["ci95"][0] >= BARS["oracle_ci_low"])
         elif key in oracle:
             gap = oracle[key] - succ["rate"]
@@ -146,26 +149,35 @@ def table(args_line: str) -> str:
         place = s["rates"]["object_placement"]
         p95 = s["planning_time_p95_s"]
         causes = ", ".join(f"{c} {n}" for c, n in s.get("failure_causes", {}).items()) or "none"
+        carried = near(s, None if agent == "oracle" else oracle_near.get(key))
         lines.append(
             f"| {label(agent, run_info.get('imaginer', 'rule'), style, run_info.get('estimator', 'geometric'))} "
             f"| {run_info['commit']} | {versions} "
             f"| {s['episodes']} | {rate(succ)} {ok} "
             f"| {rate(place)} {mark(place['rate'] >= BARS['placement'])} | {rate(s['rates']['pick_success'])} "
-            f"| {p95 * 1e3:.0f} ms {mark(p95 <= BARS['plan_p95_s'])} | {near(s)} | {causes} |"
+            f"| {p95 * 1e3:.0f} ms {mark(p95 <= BARS['plan_p95_s'])} | {carried} | {causes} |"
         )
     lines += [
         "",
         "*Tidy near where it stood* is the carry judge (`fetch_tidy.carry`), for a style whose layout reads the "
-        "scene: tidy, each class in one line, carried at most a little farther than the canonical layout. Runs "
-        "recorded before it was kept, and the styles it does not judge, show n/a.",
+        "scene: tidy, each class in one line, carried at most a little farther than the canonical layout; for such "
+        "a style it is the arrangement success the bar reads (the canonical layout is one rule's choice among "
+        "layouts that carry about as far, and flips when positions are off by millimetres). Runs recorded before "
+        "it was kept, and the styles it does not judge, show n/a.",
     ]
     return "\n".join(lines)
 
 
-def near(summary: dict[str, Any]) -> str:
-    """The carry judge's rate of a run, n/a where its records hold none."""
+def near(summary: dict[str, Any], oracle: float | None = None) -> str:
+    """The carry judge's rate of a run, n/a where its records hold none; with the ``oracle``'s rate
+    of its style, whether it is within the bar of it."""
     r = summary["rates"].get("tidy_near")
-    return "n/a" if r is None else rate(r)
+    if r is None:
+        return "n/a"
+    if oracle is None:
+        return rate(r)
+    gap = oracle - r["rate"]
+    return f"{rate(r)} {mark(gap <= BARS['imagined_gap'])} ({-gap * 100:+.1f} points from the oracle)"
 
 
 def main() -> None:
