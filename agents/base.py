@@ -33,6 +33,9 @@ class PerceptionRecord:
         targets: the target (x, y, yaw) it chose for each object it read.
         objects_without_target: how many of them got no target (they stay).
         setup_s / perception_s / imagination_s: wall seconds of each step.
+        count_fixes: how the objects the imaginer counted were held to the ones read on the table
+            (objects counted in the image that the reading did not confirm, dropped; objects read
+            that the counter missed, added).
     """
 
     perceived_objects: list[str]
@@ -45,6 +48,7 @@ class PerceptionRecord:
     setup_s: float
     perception_s: float
     imagination_s: float
+    count_fixes: list[str] = field(default_factory=list)
 
 
 @dataclass

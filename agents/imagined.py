@@ -41,13 +41,14 @@ from fetch_tidy.agents.skills.robot import Robot, SimRobot
 from fetch_tidy.agents.skills.tidy_loop import LoopConfig, run_moves
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.geometry import quat_yaw
-from fetch_tidy.imagine.counters import COUNTERS
+from fetch_tidy.imagine.counters import COUNTERS, Centre, held_to
 from fetch_tidy.motion.ik import ArmIK
 from fetch_tidy.perception.camera import Camera
 from fetch_tidy.perception.geometric import GeometricEstimator, model_shapes
 from fetch_tidy.perception.matching import GoalTargets, assign_targets
 from fetch_tidy.perception.reader import TableReader
 from fetch_tidy.scene.builder import MAX_RENDER_SIZE
+from fetch_tidy.scene.catalog import OBJECT_NAMES, SEG_FIRST_OBJECT, object_info
 from fetch_tidy.scene.tidy import STYLES, TidyStyle
 
 #: Goal imaginers the agent can use.
@@ -268,7 +269,8 @@ class ImaginedGoalAgent:
         cfg = self.config
         rgb, seg = seen
         t2 = time.perf_counter()
-        goal = imaginer.imagine(rgb)
+        found, count_fixes = self._objects_to_imagine(imaginer, eyes, seg, names, initial)
+        goal = imaginer.imagine(rgb, found=found)
         t_imagine = time.perf_counter() - t2
         counts = dict(Counter(names))
         if self._targets is None:
@@ -291,8 +293,40 @@ class ImaginedGoalAgent:
             setup_s=round(times[0], 3),
             perception_s=round(times[1], 3),
             imagination_s=round(t_imagine, 3),
+            count_fixes=count_fixes,
         )
         return goals, record
+
+    @staticmethod
+    def _objects_to_imagine(
+        imaginer: Any, eyes: Eyes, seg: npt.NDArray[np.uint8], names: list[str], initial: npt.NDArray[np.float64]
+    ) -> tuple[list[Centre], list[str]]:
+        """The objects the goal is imagined for: the imaginer's counter's centres in the segmented
+        image ``seg``, held to the objects read on the table (``names`` at ``initial``, seen in the
+        image at half their height): a blob the counter took for one more object than the reading
+        (with depth) confirms would get a place in the goal and shift its neighbours'. With the
+        record of what was dropped and added."""
+        if names:
+            points = [
+                (x, y, eyes.reader.table.height + object_info(n).height / 2)
+                for n, (x, y, _) in zip(names, initial, strict=True)
+            ]
+            seen_at = eyes.cam.project(np.array(points))
+        else:
+            seen_at = np.zeros((0, 2))
+        known = [
+            (SEG_FIRST_OBJECT + OBJECT_NAMES.index(n), float(u), float(v))
+            for n, (u, v) in zip(names, seen_at, strict=True)
+        ]
+        found, dropped, added = held_to(imaginer.counter.centres(seg)[0], known)
+        fixes = [
+            f"dropped {k} {OBJECT_NAMES[c - SEG_FIRST_OBJECT]} the reading did not confirm"
+            for c, k in sorted(dropped.items())
+        ]
+        fixes += [
+            f"added {k} {OBJECT_NAMES[c - SEG_FIRST_OBJECT]} the counter missed" for c, k in sorted(added.items())
+        ]
+        return found, fixes
 
     def _goal_camera(self, goal: Any, eyes: Eyes) -> tuple[Camera, GeometricEstimator]:
         """The camera the goal is drawn from, at the goal's size, and its geometric estimator."""

@@ -4,6 +4,7 @@ objects' state from the simulator."""
 from __future__ import annotations
 
 import sys
+from types import SimpleNamespace
 from typing import Any
 
 import gymnasium as gym
@@ -15,6 +16,7 @@ from fetch_tidy.agents.skills.pick_place import PickPlaceConfig
 from fetch_tidy.agents.skills.tidy_loop import LoopConfig
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.judge import judge_arrangement
+from fetch_tidy.scene.catalog import OBJECT_NAMES, SEG_FIRST_OBJECT
 
 #: What the env knows that a robot does not: the episode's objects, their poses, and the goal.
 SECRETS = ("object_poses", "goal_poses", "object_names", "_desired", "_success", "_pose_idx", "_object_classes")
@@ -128,3 +130,28 @@ def test_bad_settings_are_refused():
         ImaginedConfig(initial_poses="oracle")
     with pytest.raises(ConfigError, match="goal_size"):
         ImaginedConfig(goal_size=(0, 96))
+
+
+def test_the_goal_is_imagined_for_the_objects_the_reading_confirms():
+    """A blob the counter takes for one more object than the reading (with depth) found is not
+    imagined (it would take a place in the goal and shift its neighbours'); an object the reading
+    found and the counter missed is; both are recorded."""
+    sugar, tuna = (
+        SEG_FIRST_OBJECT + OBJECT_NAMES.index("004_sugar_box"),
+        SEG_FIRST_OBJECT + OBJECT_NAMES.index("007_tuna_fish_can"),
+    )
+
+    class Cam:  # a camera looking straight down: 100 px a metre
+        def project(self, points):
+            return np.asarray(points)[:, :2] * 100
+
+    counted = [(sugar, 60.0, 40.0), (sugar, 62.0, 45.0)]  # one sugar box seen as two
+    imaginer = SimpleNamespace(counter=SimpleNamespace(centres=lambda seg: [counted]))
+    eyes = SimpleNamespace(cam=Cam(), reader=SimpleNamespace(table=SimpleNamespace(height=0.4)))
+    names, initial = ["004_sugar_box", "007_tuna_fish_can"], np.array([[0.6, 0.44, 0.0], [0.3, 0.2, 1.0]])
+    found, fixes = ImaginedGoalAgent._objects_to_imagine(imaginer, eyes, np.zeros((96, 128)), names, initial)
+    assert found == [(sugar, 62.0, 45.0), (tuna, 30.0, 20.0)]
+    assert fixes == [
+        "dropped 1 004_sugar_box the reading did not confirm",
+        "added 1 007_tuna_fish_can the counter missed",
+    ]

@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from fetch_tidy.errors import ConfigError
-from fetch_tidy.imagine.counters import ComponentCounter, make_counter
+from fetch_tidy.imagine.counters import ComponentCounter, held_to, make_counter
 from fetch_tidy.imagine.networks.models import heatmap_peaks
 from fetch_tidy.imagine.training.instances import InstancesConfig, InstancesTrainer, boundary_noise, centre_targets
 from fetch_tidy.scene.catalog import SEG_FIRST_OBJECT, SEG_TABLE
@@ -81,3 +81,16 @@ def test_the_shipped_instance_stage_counts_touching_objects_apart():
     assert blobs[tuna] < 3 and blobs[sugar] < 2  # the objects touch in the image
     counted = make_counter("learned").count(mask)[0]
     assert counted == {tuna: 3, sugar: 2}
+
+
+def test_found_objects_are_held_to_the_ones_known_to_be_there():
+    """Within a class, each known object keeps the centre nearest it; a centre no known object takes
+    is dropped and a known object no centre was found for is added where it is seen."""
+    sugar, tuna, soup = SEG_FIRST_OBJECT + 2, SEG_FIRST_OBJECT + 5, SEG_FIRST_OBJECT + 3
+    found = [(sugar, 10.0, 10.0), (tuna, 50.0, 40.0), (sugar, 14.0, 11.0), (sugar, 80.0, 20.0)]
+    known = [(sugar, 79.0, 21.0), (sugar, 13.0, 10.0), (tuna, 49.0, 41.0), (soup, 30.0, 60.0)]
+    out, dropped, added = held_to(found, known)
+    assert out == [(tuna, 50.0, 40.0), (sugar, 14.0, 11.0), (sugar, 80.0, 20.0), (soup, 30.0, 60.0)]
+    assert dict(dropped) == {sugar: 1} and dict(added) == {soup: 1}
+    assert held_to(found, []) == ([], {sugar: 3, tuna: 1}, {})
+    assert held_to(found, found)[0] == found

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import functools
 import json
+from collections import Counter
 
 import numpy as np
 import pytest
@@ -85,6 +86,21 @@ def test_a_goal_asked_for_at_a_larger_size_is_the_same_goal_with_finer_edges(fre
     assert set(np.unique(large.tidy_mask)) == set(np.unique(small.tidy_mask))
     with pytest.raises(ConfigError, match="goal_size"):
         GoalImaginer("ours", device="cpu", goal_size=(0, 96))
+
+
+def test_the_goal_is_imagined_for_the_objects_it_is_given(fresh_scenes):
+    """Given the objects (e.g. the counter's, held to what a robot read with depth), the imaginer
+    imagines a goal holding those and no others; found objects for another batch are refused."""
+    rgb = FrozenTestSet(fresh_scenes[0]).pair(0)["rgb"][0, 0]
+    im = GoalImaginer("ours", device="cpu")
+    counted = im.counter.centres(im.segment_rgb(rgb))[0]
+    assert len(counted) >= 4
+    fewer = counted[:-1]  # as if the reading had not confirmed the last object the counter found
+    goal = im.imagine(rgb, found=fewer)
+    assert im.counter.count(goal.tidy_mask)[0] == Counter(c for c, _, _ in fewer)
+    assert im.counter.count(im.imagine(rgb).tidy_mask)[0] == Counter(c for c, _, _ in counted)
+    with pytest.raises(ConfigError, match="found objects for 2 images"):
+        im.imagine(rgb[None], found=[fewer, fewer])
 
 
 def test_the_learned_goal_carries_the_headings_its_style_was_taught(fresh_scenes):

@@ -93,6 +93,7 @@ def stage_record(
         "initial_yaw_error_deg": initial_yaw_errors(perceived, est, init, seen_at),
         "goal_count_consistent": bool(seen.goal_count_consistent),
         "goal_fixes": list(seen.goal_fixes),
+        "count_fixes": list(seen.count_fixes),
         "target_position_error_m": [round(e, 5) for e in tgt_err],
         "imagination_s": seen.imagination_s,
         "perception_s": seen.perception_s,

@@ -13,7 +13,7 @@ imagined (and the true) tidy masks with it, so one counter is measured everywher
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Protocol
 
@@ -22,6 +22,7 @@ import numpy.typing as npt
 import torch
 
 from fetch_tidy import checks
+from fetch_tidy.assignment import match_within_classes
 from fetch_tidy.counting import components, objects_in, split_blob
 from fetch_tidy.errors import ConfigError
 
@@ -32,6 +33,10 @@ INSTANCES_FILE = "instances.pt"
 #: Heatmap peaks at least this likely are objects: chosen on the val split of the training sets
 #: (0.3 and 0.4 counted all 4,800 true masks right; 0.5 missed an object in 3 messy masks, 0.6 in 22).
 PEAK_THRESHOLD = 0.4
+
+
+#: One object in a mask: (class id, x, y) pixels.
+Centre = tuple[int, float, float]
 
 
 class ObjectCounter(Protocol):
@@ -110,6 +115,24 @@ class LearnedCounter(_FromCentres):
             raise ConfigError(f"masks of {w}x{h} px; the instance stage needs sides that divide by 8")
         logits = self.net(torch.from_numpy(arr).to(self.device))
         return heatmap_peaks(logits, self.threshold)
+
+
+def held_to(found: Sequence[Centre], known: Sequence[Centre]) -> tuple[list[Centre], Counter[int], Counter[int]]:
+    """The objects a counter ``found`` in one mask, held to the objects ``known`` to be there (the
+    same form, e.g. the objects a robot read with depth, seen in the image): within each class, each
+    known object keeps the found centre nearest it (least summed distance); a found centre no known
+    object takes is dropped, and a known object no centre was found for is added where it is seen.
+    Returns (the centres, in the order found and then the added ones; per class id, how many were
+    dropped; how many added)."""
+    matches = match_within_classes(
+        [c for c, _, _ in found], [(x, y) for _, x, y in found], [c for c, _, _ in known], [(x, y) for _, x, y in known]
+    )
+    kept = sorted(m.i for m in matches)
+    taken = {m.j for m in matches}
+    added = [tuple(k) for j, k in enumerate(known) if j not in taken]
+    dropped = Counter(found[i][0] for i in range(len(found)) if i not in set(kept))
+    out = [found[i] for i in kept] + [(int(c), float(x), float(y)) for c, x, y in added]
+    return out, dropped, Counter(int(c) for c, _, _ in added)
 
 
 def make_counter(

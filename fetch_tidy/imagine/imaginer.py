@@ -14,6 +14,7 @@ ratio are resized to it.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -25,7 +26,7 @@ import torch
 
 from fetch_tidy import checks
 from fetch_tidy.errors import ConfigError
-from fetch_tidy.imagine.counters import ObjectCounter, make_counter
+from fetch_tidy.imagine.counters import Centre, ObjectCounter, make_counter
 from fetch_tidy.imagine.networks.models import Arranger
 from fetch_tidy.imagine.networks.tensors import class_ids, style_index
 from fetch_tidy.imagine.weights import SHIPPED, load_weights
@@ -131,6 +132,22 @@ class SegmentingImaginer:
         seg = self.segment(x).to(torch.uint8).cpu().numpy()
         return seg[0] if single else seg
 
+    def _found(self, seg: npt.NDArray[np.integer], found: Sequence[Any] | None, single: bool) -> list[list[Centre]]:
+        """The objects of each mask of the batch ``seg``: the ``found`` the caller gave (one image:
+        its list; a batch: a list per image) or, without them, the counter's centres."""
+        if found is None:
+            return self.counter.centres(seg)
+        per_image = [found] if single else list(found)
+        if len(per_image) != len(seg):
+            raise ConfigError(f"found objects for {len(per_image)} images; the batch holds {len(seg)}")
+        out = []
+        for objects in per_image:
+            rows = [tuple(o) for o in objects]
+            if any(len(r) != 3 for r in rows):
+                raise ConfigError("found objects are (class id, x, y) pixels at the model's image size")
+            out.append([(int(c), float(x), float(y)) for c, x, y in rows])
+        return out
+
     def _inputs(self, rgb: npt.ArrayLike) -> tuple[npt.NDArray[np.uint8], torch.Tensor, bool]:
         """(uint8 batch, float batch tensor in [0, 1] on the device, whether one image was given)."""
         batch, single = as_batch(rgb, self.size)
@@ -216,15 +233,20 @@ class GoalImaginer(SegmentingImaginer):
             )
 
     @torch.no_grad()
-    def imagine(self, rgb: npt.ArrayLike, style: str | None = None) -> ImaginedGoal:
-        """Imagine the tidy goal of one image (H, W, 3) or a batch (B, H, W, 3), uint8 RGB."""
+    def imagine(self, rgb: npt.ArrayLike, style: str | None = None, found: Sequence[Any] | None = None) -> ImaginedGoal:
+        """Imagine the tidy goal of one image (H, W, 3) or a batch (B, H, W, 3), uint8 RGB.
+
+        ``found``: the objects to imagine the goal of, (class id, x, y) pixels at the model's size
+        (one image: its list; a batch: a list per image), e.g. the counter's centres held to what a
+        robot read with depth (:func:`~fetch_tidy.imagine.counters.held_to`); default: the
+        counter's. The image-to-image baselines do not count, and ignore it."""
         batch, x, single = self._inputs(rgb)
         self._check_style(style or self.style)
         index = style_index(style or self.style, self.style_inputs)
         sty = torch.full((len(batch),), index, dtype=torch.long, device=self.device)
         seg = self.segment(x)
         if self.method in ("ours", "no_latent"):
-            scores, placed = self.arranger.draw(seg, sty, self.counter.centres(seg.cpu().numpy()))
+            scores, placed = self.arranger.draw(seg, sty, self._found(seg.cpu().numpy(), found, single))
             tidy_mask = self.arranger.tidy_mask(scores, placed)
             tidy_rgb = self.texture(tidy_mask, x)  # painted at the model's size
             if self.goal_size is not None and self.goal_size != self.size:

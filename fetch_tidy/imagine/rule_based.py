@@ -9,8 +9,10 @@ renderer of the scene with those objects at their tidy spots (the command line u
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections import Counter
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -69,15 +71,16 @@ class RuleImaginer(SegmentingImaginer):
         return _draws(style)
 
     @torch.no_grad()
-    def imagine(self, rgb: npt.ArrayLike, style: str | None = None) -> ImaginedGoal:
-        """Imagine the tidy goal of one image or a batch (see :meth:`GoalImaginer.imagine`)."""
+    def imagine(self, rgb: npt.ArrayLike, style: str | None = None, found: Sequence[Any] | None = None) -> ImaginedGoal:
+        """Imagine the tidy goal of one image or a batch (see :meth:`GoalImaginer.imagine`; ``found``
+        as there: the objects to draw, instead of the ones counted)."""
         _no_scene_style(style or self.style)
         batch, x, single = self._inputs(rgb)
         seg = self.segment(x).to(torch.uint8).cpu().numpy()
         masks: list[npt.NDArray[np.uint8]] = []
         rgbs: list[npt.NDArray[np.uint8]] = []
-        for s, counted in zip(seg, self.counter.count(seg), strict=True):
-            names = names_of(counted, self.max_objects)
+        for s, objects in zip(seg, self._found(seg, found, single), strict=True):
+            names = names_of(Counter(c for c, _, _ in objects), self.max_objects)
             if names:
                 m, im = self.draw(names, style or self.style)
             else:  # nothing recognised: the table stays as it is
