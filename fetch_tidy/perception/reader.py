@@ -19,8 +19,11 @@ from fetch_tidy.scene.table import Table
 class TableReader:
     """Objects on the table (class, (x, y, yaw)) from an RGB image and, optionally, a depth image.
 
-    Counting is done in the camera image (blobs of the segmentation, split by typical areas), the
-    same way the goal imaginers count; poses come from the depth image when one is given.
+    Counting is done in the camera image (blobs of the segmentation, split by typical areas); poses
+    come from the depth image when one is given, where a blob of the top-down map takes another of
+    a class's counted objects only while its area holds one more
+    (:data:`~fetch_tidy.perception.geometric.SPLIT_SHARE`), so a box the image counts twice, its
+    side face in view, is found once.
 
     Args:
         segment: RGB image -> semantic mask at the RGB camera's size.
