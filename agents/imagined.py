@@ -311,7 +311,8 @@ class ImaginedGoalAgent:
                 (x, y, eyes.reader.table.height + object_info(n).height / 2)
                 for n, (x, y, _) in zip(names, initial, strict=True)
             ]
-            seen_at = eyes.cam.project(np.array(points))
+            w, h = eyes.size
+            seen_at = np.clip(eyes.cam.project(np.array(points)), 0, [w - 1, h - 1])
         else:
             seen_at = np.zeros((0, 2))
         known = [

@@ -147,7 +147,7 @@ def test_the_goal_is_imagined_for_the_objects_the_reading_confirms():
 
     counted = [(sugar, 60.0, 40.0), (sugar, 62.0, 45.0)]  # one sugar box seen as two
     imaginer = SimpleNamespace(counter=SimpleNamespace(centres=lambda seg: [counted]))
-    eyes = SimpleNamespace(cam=Cam(), reader=SimpleNamespace(table=SimpleNamespace(height=0.4)))
+    eyes = SimpleNamespace(cam=Cam(), size=(128, 96), reader=SimpleNamespace(table=SimpleNamespace(height=0.4)))
     names, initial = ["004_sugar_box", "007_tuna_fish_can"], np.array([[0.6, 0.44, 0.0], [0.3, 0.2, 1.0]])
     found, fixes = ImaginedGoalAgent._objects_to_imagine(imaginer, eyes, np.zeros((96, 128)), names, initial)
     assert found == [(sugar, 62.0, 45.0), (tuna, 30.0, 20.0)]

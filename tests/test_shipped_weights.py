@@ -101,6 +101,9 @@ def test_the_goal_is_imagined_for_the_objects_it_is_given(fresh_scenes):
     assert im.counter.count(im.imagine(rgb).tidy_mask)[0] == Counter(c for c, _, _ in counted)
     with pytest.raises(ConfigError, match="found objects for 2 images"):
         im.imagine(rgb[None], found=[fewer, fewer])
+    for bad in ((0, 10.0, 10.0), (99, 10.0, 10.0), (4, 1000.0, 10.0)):  # the table, no class, off the image
+        with pytest.raises(ConfigError, match="class ids are 3-12"):
+            im.imagine(rgb, found=[bad])
 
 
 def test_the_learned_goal_carries_the_headings_its_style_was_taught(fresh_scenes):

@@ -30,6 +30,7 @@ from fetch_tidy.imagine.counters import Centre, ObjectCounter, make_counter
 from fetch_tidy.imagine.networks.models import Arranger
 from fetch_tidy.imagine.networks.tensors import class_ids, style_index
 from fetch_tidy.imagine.weights import SHIPPED, load_weights
+from fetch_tidy.scene.catalog import OBJECT_NAMES, SEG_FIRST_OBJECT
 
 #: Learned methods and the weights files each needs (beside ``segment.pt``).
 METHODS: dict[str, tuple[str, ...]] = {
@@ -140,11 +141,19 @@ class SegmentingImaginer:
         per_image = [found] if single else list(found)
         if len(per_image) != len(seg):
             raise ConfigError(f"found objects for {len(per_image)} images; the batch holds {len(seg)}")
+        h, w = seg.shape[-2:]
+        ids = range(SEG_FIRST_OBJECT, SEG_FIRST_OBJECT + len(OBJECT_NAMES))
         out = []
         for objects in per_image:
             rows = [tuple(o) for o in objects]
             if any(len(r) != 3 for r in rows):
                 raise ConfigError("found objects are (class id, x, y) pixels at the model's image size")
+            for c, x, y in rows:
+                if int(c) not in ids or not (0 <= float(x) <= w - 1 and 0 <= float(y) <= h - 1):
+                    raise ConfigError(
+                        f"found object ({c}, {x}, {y}): class ids are {ids.start}-{ids.stop - 1} (the objects of "
+                        f"fetch_tidy.scene.catalog), x in 0-{w - 1} and y in 0-{h - 1} (pixels at the model's {w}x{h})"
+                    )
             out.append([(int(c), float(x), float(y)) for c, x, y in rows])
         return out
 
