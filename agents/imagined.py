@@ -213,24 +213,9 @@ class ImaginedGoalAgent:
         cfg = self.config
         table = robot.config.table
         report = EpisodeReport()
-        t0 = time.perf_counter()
-        imaginer = self._build_imaginer(robot)
-        eyes = self._eyes(robot, imaginer)
-        rgb, depth = eyes.look()
-        t_build = time.perf_counter() - t0
-        # 1. the objects on the table
-        t1 = time.perf_counter()
-        seg, found = eyes.reader.read(rgb, depth)
-        if truth is not None:
-            names = list(truth.names)
-            initial = np.array([(p[0], p[1], quat_yaw(p[3:])) for p in truth.poses()]).reshape(-1, 3)
-        else:
-            found = found[: robot.config.max_objects]
-            names = [e.name for e in found]
-            initial = np.array([e.pose for e in found]).reshape(-1, 3)
-        t_perceive = time.perf_counter() - t1
-        # 2. the imagined goal, 3. a target per object
-        goals, report.perception = self._aim(imaginer, eyes, (rgb, seg), names, initial, (t_build, t_perceive))
+        eyes, report.perception = self.aim(robot, truth)
+        assert self.last is not None
+        names, initial, goals = self.last.names, self.last.initial, self.last.goals
         if not names:
             report.gave_up = "saw no objects on the table"
             return report
@@ -254,6 +239,29 @@ class ImaginedGoalAgent:
         run_moves(skill, names, tracker.perceive, goal_list, table, cfg.loop, home, report, tracker.after_move)
         return report
 
+    def aim(self, robot: Robot, truth: GroundTruth | None = None) -> tuple[Eyes, PerceptionRecord]:
+        """The first steps of :meth:`tidy`, without moving: read the table, imagine its tidy goal and
+        read a target per object. What it saw and imagined is :attr:`last`; returns the episode's
+        eyes and the record of what it saw and aimed for (``truth`` as in :meth:`tidy`)."""
+        t0 = time.perf_counter()
+        imaginer = self._build_imaginer(robot)
+        eyes = self._eyes(robot, imaginer)
+        rgb, depth = eyes.look()
+        t_build = time.perf_counter() - t0
+        # 1. the objects on the table
+        t1 = time.perf_counter()
+        seg, found = eyes.reader.read(rgb, depth)
+        if truth is not None:
+            names = list(truth.names)
+            initial = np.array([(p[0], p[1], quat_yaw(p[3:])) for p in truth.poses()]).reshape(-1, 3)
+        else:
+            found = found[: robot.config.max_objects]
+            names = [e.name for e in found]
+            initial = np.array([e.pose for e in found]).reshape(-1, 3)
+        t_perceive = time.perf_counter() - t1
+        # 2. the imagined goal, 3. a target per object
+        return eyes, self._aim(imaginer, eyes, (rgb, seg), names, initial, (t_build, t_perceive))
+
     def _aim(
         self,
         imaginer: Any,
@@ -262,10 +270,11 @@ class ImaginedGoalAgent:
         names: list[str],
         initial: npt.NDArray[np.float64],
         times: tuple[float, float],
-    ) -> tuple[npt.NDArray[np.float64], PerceptionRecord]:
+    ) -> PerceptionRecord:
         """Imagine the tidy table from the image ``seen`` (RGB, its segmentation) and read a target
-        (x, y, yaw) per object read on the table (objects with none stay where they are); with
-        the record of what it saw and aimed for (``times``: seconds of setup and perception)."""
+        (x, y, yaw) per object read on the table (objects with none stay where they are), kept in
+        :attr:`last`; the record of what it saw and aimed for (``times``: seconds of setup and
+        perception)."""
         cfg = self.config
         rgb, seg = seen
         t2 = time.perf_counter()
@@ -295,7 +304,7 @@ class ImaginedGoalAgent:
             imagination_s=round(t_imagine, 3),
             count_fixes=count_fixes,
         )
-        return goals, record
+        return record
 
     @staticmethod
     def _objects_to_imagine(

@@ -27,7 +27,7 @@ from tqdm import tqdm
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from fetch_tidy import atomic  # noqa: E402
-from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, _make_env  # noqa: E402
+from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, make_env  # noqa: E402
 from fetch_tidy.agents.privileged import GroundTruth  # noqa: E402
 from fetch_tidy.errors import SceneError  # noqa: E402
 from fetch_tidy.geometry import quat_yaw  # noqa: E402
@@ -97,7 +97,7 @@ def main() -> None:
     cfg = BenchmarkConfig(
         suite="dev", episodes=args.episodes, object_set="ycb", ycb_dir=args.ycb_dir, object_names=names_drawn
     )
-    env = _make_env(cfg, render=False).unwrapped
+    env = make_env(cfg, render=False).unwrapped
     table = env.config.table
     rows: list[str] = []
     stuck = 0

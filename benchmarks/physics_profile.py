@@ -39,7 +39,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import machine, replace_section  # noqa: E402
 
 from fetch_tidy import constants as C  # noqa: E402
-from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, _make_env, run_one  # noqa: E402
+from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, make_env, run_one  # noqa: E402
 from fetch_tidy.versions import describe, versions  # noqa: E402
 
 FULL = mujoco.mjtState.mjSTATE_INTEGRATION
@@ -216,7 +216,7 @@ def main() -> None:
     total = time.perf_counter() - t0
     print("episode", record["success"], f"{total:.1f} s wall, {record['sim_time_s']:.1f} s simulated")
     # The env closed with the episode; a fresh one of the same scene steps the kept states.
-    env = _make_env(cfg, render=False)
+    env = make_env(cfg, render=False)
     env.reset(seed=cfg.episode_seed(args.seed))
     m, d = env.unwrapped.model, env.unwrapped.data
     keeper = keepers[0]

@@ -139,7 +139,8 @@ class BenchmarkConfig:
         return result
 
 
-def _make_env(cfg: BenchmarkConfig, render: bool) -> Any:
+def make_env(cfg: BenchmarkConfig, render: bool) -> Any:
+    """The env of a run's episodes (``render``: with the video camera), not yet reset."""
     import gymnasium as gym
 
     import fetch_tidy  # noqa: F401  (registers the env)
@@ -163,7 +164,8 @@ def _make_env(cfg: BenchmarkConfig, render: bool) -> Any:
     return gym.make("FetchTidy-v0", max_episode_steps=steps, **kwargs)
 
 
-def _make_agent(cfg: BenchmarkConfig, seed: int) -> Any:
+def make_agent(cfg: BenchmarkConfig, seed: int) -> Any:
+    """The agent of a run, as its registry entry makes it from the run's settings (``seed``: its planner's)."""
     return AGENTS.get(cfg.agent).make(cfg.agent_config(), seed)
 
 
@@ -182,7 +184,7 @@ def run_one(
     from fetch_tidy.agents.harness.stages import failure_cause, judge_final, judge_near, stage_record
 
     seed = cfg.episode_seed(index)
-    env = _make_env(cfg, render=video_path is not None)
+    env = make_env(cfg, render=video_path is not None)
     agent = None
     try:
         camera = _Film(env, video_path)
@@ -190,7 +192,7 @@ def run_one(
         core = env.unwrapped
         initial = core.object_poses()  # for the report only: the agent never gets it
         camera.shoot()
-        agent = _make_agent(cfg, seed)
+        agent = make_agent(cfg, seed)
         hook = camera.on_step if watcher is None else _chain(camera.on_step, watcher(env))
         report, wall = watch(agent, env, obs, hook, progress)
         names, final, verdict, tidy = judge_final(core)
@@ -336,7 +338,7 @@ def run_benchmark(cfg: BenchmarkConfig, out: str | Path, progress: bool = True) 
     out = Path(out)
     ep_dir = out / "episodes"
     ep_dir.mkdir(parents=True, exist_ok=True)
-    _make_env(cfg, render=False).close()  # bad settings (objects, YCB folder) fail here, with their message
+    make_env(cfg, render=False).close()  # bad settings (objects, YCB folder) fail here, with their message
     key_file = out / "settings.json"
     if key_file.exists():
         what = (
