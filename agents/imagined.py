@@ -315,17 +315,9 @@ class ImaginedGoalAgent:
         image at half their height): a blob the counter took for one more object than the reading
         (with depth) confirms would get a place in the goal and shift its neighbours'. With the
         record of what was dropped and added."""
-        if names:
-            points = [
-                (x, y, eyes.reader.table.height + object_info(n).height / 2)
-                for n, (x, y, _) in zip(names, initial, strict=True)
-            ]
-            w, h = eyes.size
-            seen_at = np.clip(eyes.cam.project(np.array(points)), 0, [w - 1, h - 1])
-        else:
-            seen_at = np.zeros((0, 2))
+        seen_at = eyes.seen_at(names, initial[:, :2])
         known = [
-            (SEG_FIRST_OBJECT + OBJECT_NAMES.index(n), float(u), float(v))
+            (SEG_FIRST_OBJECT + object_info(n).class_id, float(u), float(v))
             for n, (u, v) in zip(names, seen_at, strict=True)
         ]
         found, dropped, added = held_to(imaginer.counter.centres(seg)[0], known)

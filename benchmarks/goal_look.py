@@ -26,7 +26,7 @@ from PIL import Image, ImageDraw
 from fetch_tidy import atomic
 from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, make_agent, make_env
 from fetch_tidy.agents.skills.robot import SimRobot
-from fetch_tidy.scene.catalog import NUM_SEG_CLASSES, SEG_FIRST_OBJECT, object_info
+from fetch_tidy.scene.catalog import NUM_SEG_CLASSES, SEG_FIRST_OBJECT
 
 #: Pixels of the strip per pixel of the models' 128x96 image.
 SCALE = 4
@@ -57,7 +57,7 @@ def look(cfg: BenchmarkConfig, index: int, record: dict[str, Any]) -> Image.Imag
         eyes, seen = agent.aim(SimRobot(env, None))
         last = agent.last
         assert last is not None
-        canonical = [(n, g) for n, g in zip(core.object_names, np.asarray(core.goal_poses), strict=True)]
+        names, goals = list(core.object_names), np.asarray(core.goal_poses)  # the canonical goal
     finally:
         agent.close()
         env.close()
@@ -69,18 +69,10 @@ def look(cfg: BenchmarkConfig, index: int, record: dict[str, Any]) -> Image.Imag
 
     tidy = panel(PALETTE[last.tidy_mask])
     draw = ImageDraw.Draw(tidy)
-    table_z = eyes.reader.table.height
-
-    def at(name: str, x: float, y: float) -> tuple[float, float]:
-        u, v = eyes.cam.project(np.array([[x, y, table_z + object_info(name).height / 2]]))[0]
-        return u * SCALE, v * SCALE
-
-    for name, g in canonical:
-        u, v = at(name, g[0], g[1])
+    for u, v in SCALE * eyes.seen_at(names, goals[:, :2]):
         draw.line([(u - 6, v - 6), (u + 6, v + 6)], fill=(255, 255, 255), width=2)
         draw.line([(u - 6, v + 6), (u + 6, v - 6)], fill=(255, 255, 255), width=2)
-    for name, g in zip(last.names, last.goals, strict=True):
-        u, v = at(name, g[0], g[1])
+    for u, v in SCALE * eyes.seen_at(last.names, last.goals[:, :2]):
         draw.ellipse([(u - 5, v - 5), (u + 5, v + 5)], outline=(255, 40, 40), width=2)
     strip = Image.new("RGB", (3 * size[0], size[1] + 44), (255, 255, 255))
     for k, img in enumerate((panel(last.rgb), panel(PALETTE[last.semantic_mask]), tidy)):

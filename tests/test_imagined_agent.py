@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from fetch_tidy.agents.imagined import ImaginedConfig, ImaginedGoalAgent
+from fetch_tidy.agents.skills.belief import Eyes
 from fetch_tidy.agents.skills.pick_place import PickPlaceConfig
 from fetch_tidy.agents.skills.tidy_loop import LoopConfig
 from fetch_tidy.errors import ConfigError
@@ -147,7 +148,8 @@ def test_the_goal_is_imagined_for_the_objects_the_reading_confirms():
 
     counted = [(sugar, 60.0, 40.0), (sugar, 62.0, 45.0)]  # one sugar box seen as two
     imaginer = SimpleNamespace(counter=SimpleNamespace(centres=lambda seg: [counted]))
-    eyes = SimpleNamespace(cam=Cam(), size=(128, 96), reader=SimpleNamespace(table=SimpleNamespace(height=0.4)))
+    table = SimpleNamespace(table=SimpleNamespace(height=0.4))
+    eyes = Eyes(robot=None, camera="top", size=(128, 96), depth_size=None, cam=Cam(), reader=table)
     names, initial = ["004_sugar_box", "007_tuna_fish_can"], np.array([[0.6, 0.44, 0.0], [0.3, 0.2, 1.0]])
     found, fixes = ImaginedGoalAgent._objects_to_imagine(imaginer, eyes, np.zeros((96, 128)), names, initial)
     assert found == [(sugar, 62.0, 45.0), (tuna, 30.0, 20.0)]

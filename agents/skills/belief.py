@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -39,6 +40,16 @@ class Eyes:
     depth_size: tuple[int, int] | None  # None: RGB only
     cam: Camera
     reader: TableReader
+
+    def seen_at(self, names: Sequence[str], xy: npt.ArrayLike) -> npt.NDArray[np.float64]:
+        """(N, 2) pixels of the RGB image where objects ``names`` standing at table points ``xy``
+        ((N, 2) metres) show their middle (half their height up), kept inside the image."""
+        xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+        if not len(xy):
+            return np.zeros((0, 2))
+        z = [self.reader.table.height + object_info(n).height / 2 for n in names]
+        w, h = self.size
+        return np.clip(self.cam.project(np.column_stack([xy, z])), 0, [w - 1, h - 1])
 
     def look(self) -> tuple[npt.NDArray[np.uint8], npt.NDArray[np.float32] | None]:
         """An RGB image and, with depth, a depth image."""

@@ -127,12 +127,12 @@ def held_to(found: Sequence[Centre], known: Sequence[Centre]) -> tuple[list[Cent
     matches = match_within_classes(
         [c for c, _, _ in found], [(x, y) for _, x, y in found], [c for c, _, _ in known], [(x, y) for _, x, y in known]
     )
-    kept = sorted(m.i for m in matches)
+    kept = {m.i for m in matches}
     taken = {m.j for m in matches}
-    added = [tuple(k) for j, k in enumerate(known) if j not in taken]
-    dropped = Counter(found[i][0] for i in range(len(found)) if i not in set(kept))
-    out = [found[i] for i in kept] + [(int(c), float(x), float(y)) for c, x, y in added]
-    return out, dropped, Counter(int(c) for c, _, _ in added)
+    added = [(int(c), float(x), float(y)) for j, (c, x, y) in enumerate(known) if j not in taken]
+    dropped = Counter(c for i, (c, _, _) in enumerate(found) if i not in kept)
+    out = [f for i, f in enumerate(found) if i in kept] + added
+    return out, dropped, Counter(c for c, _, _ in added)
 
 
 def make_counter(
