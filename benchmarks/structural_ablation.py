@@ -145,7 +145,11 @@ def main() -> None:
     seeds = [int(s) for s in args.seeds.split(",")]
     if len(seeds) < 3:
         raise SystemExit(f"--seeds {args.seeds}: an ablation claim needs at least three training seeds")
-    runs = {v: {s: one_run(v, s, args) for s in seeds} for v in VARIANTS}
+    # Seed-major, so that a benchmark stopped part-way has both variants of the seeds it finished.
+    runs: dict[str, dict[int, dict[str, Any]]] = {v: {} for v in VARIANTS}
+    for seed in seeds:
+        for variant in VARIANTS:
+            runs[variant][seed] = one_run(variant, seed, args)
     command = "python " + " ".join(sys.argv)
     info = machine()
     write_json(OUT, {"command": command, "machine": info, "steps": args.steps, "runs": runs})
