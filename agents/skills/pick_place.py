@@ -288,6 +288,15 @@ class PickPlace:
             poses = self.perceive()
         return report
 
+    def plan(self, slot: int, poses: npt.NDArray[np.float64], target: tuple[float, float, float]) -> MovePlan | str:
+        """The grasp and poses the next try of moving ``slot`` to ``target`` would take, the objects
+        believed at ``poses`` ((n, 7)), with no motion; or why there are none."""
+        self.checker.hold(None)
+        self.checker.max_hand_tilt = None
+        self.checker.sync(self._world(poses))
+        self.poses.last_blockers = set()
+        return self.poses.candidate(slot, self.names[slot], poses[slot], target)
+
     def _attempt(
         self,
         slot: int,
@@ -297,11 +306,7 @@ class PickPlace:
         report: MoveReport,
     ) -> Outcome:
         """One try at a move: plan its poses, pick the object up, carry it and set it down."""
-        self.checker.hold(None)
-        self.checker.max_hand_tilt = None
-        self.checker.sync(self._world(poses))
-        self.poses.last_blockers = set()
-        plan = self.poses.candidate(slot, name, poses[slot], target)
+        plan = self.plan(slot, poses, target)
         report.refused.update(self.poses.refusals)
         if isinstance(plan, str):
             report.reason = plan
