@@ -92,6 +92,7 @@ def play(job: tuple[str, str | None, int, tuple[float, float, float], bool]) -> 
         "width_m": first.get("width_m"),
         "tries": len(tries),
         "widths_m": sorted({t["width_m"] for t in tries if "width_m" in t}),
+        "hands_deg": [round(t["hand_yaw_deg"], 1) for t in tries if "hand_yaw_deg" in t],
         "placed": bool(moves[0].get("placed", False)),
         "success": bool(record["success"]),
     }
@@ -99,6 +100,16 @@ def play(job: tuple[str, str | None, int, tuple[float, float, float], bool]) -> 
 
 def _floats(text: str) -> list[float]:
     return [float(v) for v in text.split(",") if v.strip()]
+
+
+def _turned(rows: list[dict[str, Any]]) -> str:
+    """How many moves were retried, and in how many a retry turned the hand half a turn (runs
+    stored before the hands were recorded: '-')."""
+    if any("hands_deg" not in r for r in rows):
+        return "-"
+    retried = [r["hands_deg"] for r in rows if len(r["hands_deg"]) > 1]
+    turned = sum(any(abs((b - a + 180) % 360 - 180) > 150 for a, b in itertools.pairwise(h)) for h in retried)
+    return f"{len(retried)} / {turned}"
 
 
 def report(run: dict[str, Any]) -> str:
@@ -118,8 +129,9 @@ def report(run: dict[str, Any]) -> str:
         f"{which} of the oracle's move is planned from a pose moved along the object's long side, along its",
         "short side and turned; how often the first try held, and how often the move ended placed.",
         "",
-        "| along mm | across mm | turn deg | first try held | move placed | first-try failures |",
-        "|---|---|---|---|---|---|",
+        "| along mm | across mm | turn deg | first try held | move placed | first-try failures "
+        "| moves retried / with the hand turned |",
+        "|---|---|---|---|---|---|---|",
     ]
     for e in errors:
         mine = [r for r in rows if tuple(r["error"]) == e]
@@ -129,7 +141,7 @@ def report(run: dict[str, Any]) -> str:
         lines.append(
             f"| {e[0] * 1000:.0f} | {e[1] * 1000:.0f} | {math.degrees(e[2]):.0f} | {held} | {placed} | "
             + (", ".join(f"{k} {v}" for k, v in why.items()) or "-")
-            + " |"
+            + f" | {_turned(mine)} |"
         )
     return "\n".join(lines)
 
