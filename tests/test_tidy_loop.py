@@ -43,3 +43,42 @@ def test_objects_whose_moves_are_all_refused_end_the_loop_with_the_cause():
     asked = [(m.slot, m.target) for m in report.moves]
     assert len(asked) == len(set(asked)), asked  # no refused move asked for twice
     assert any(m.to_buffer for m in report.moves)  # clearing the way was tried
+
+
+class BoxedInSkill:
+    """Moves objects where it is asked (the poses change at once), except object 0 while another
+    object stands within ``reach`` of it: that move is refused, naming those objects."""
+
+    def __init__(self, poses: np.ndarray, reach: float = 0.13) -> None:
+        self.poses, self.reach = poses, reach
+        self.executor = SimpleNamespace(steps=0, dt=0.002, step_time=0.0)
+
+    def move(self, index: int, target: tuple[float, float, float]) -> MoveReport:
+        near = np.linalg.norm(self.poses[:, :2] - self.poses[0, :2], axis=1) < self.reach
+        near[0] = False
+        if index == 0 and near.any():
+            blockers = tuple(int(j) for j in np.flatnonzero(near))
+            return MoveReport(
+                index, "008_pudding_box", target, reason="no collision-free top-down grasp", blocked_by=blockers
+            )
+        x, y, yaw = target
+        self.poses[index] = [x, y, self.poses[index, 2], *yaw_quat(yaw)]
+        return MoveReport(index, "004_sugar_box", target, placed=True, executed=True)
+
+
+def test_blockers_taken_aside_stay_aside_until_the_object_they_block_has_moved():
+    """A flat box between two boxes already at their goals, each in the way of its grasp: the loop
+    takes one aside, then the other (the first stays aside while the box still waits), moves the
+    box, and brings both back: two moves each, everything at its goal, nothing given up."""
+    table = Table()
+    names = ["008_pudding_box", "004_sugar_box", "004_sugar_box"]
+    goals = [(0.59, -0.20, 0.0), (0.59, 0.25, 0.0), (0.59, 0.37, 0.0)]
+    starts = [(0.50, 0.32, 0.0), goals[1], goals[2]]
+    poses = np.array([[x, y, table.height, *yaw_quat(yaw)] for x, y, yaw in starts])
+    skill = BoxedInSkill(poses)
+    report = EpisodeReport()
+    run_moves(skill, names, lambda: skill.poses.copy(), goals, table, LoopConfig(retract=False), np.zeros(7), report)  # type: ignore[arg-type]
+    executed = [m.slot for m in report.moves if m.executed]
+    assert sorted(executed) == [0, 1, 1, 2, 2], [(m.slot, m.to_buffer, m.target) for m in report.moves]
+    assert np.allclose(skill.poses[:, :2], np.array(goals)[:, :2])
+    assert not report.gave_up, report.gave_up

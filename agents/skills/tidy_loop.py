@@ -118,6 +118,9 @@ def _loop(
     another object waiting or tries a move not refused yet, so the loop always ends."""
     retry: list[int] = []  # waiting objects to try again right after a blocker was moved away
     refused: set[tuple[int, Pose2]] = set()  # moves refused since the last executed one
+    # Blockers taken to a buffer spot to clear a waiting object's way: they stay there while it
+    # waits (taking one back before the others in the way have gone blocks it again).
+    parked: set[int] = set()
     while True:
         flat = [_on_table(p) for p in observe()]
         move: Move | None = None
@@ -125,9 +128,11 @@ def _loop(
             k = retry.pop(0)
             if not at_goal(names[k], flat[k], goals[k]) and _key(k, goals[k]) not in refused:
                 move = Move(k, goals[k], False)
-        stuck = ""
+        stuck, clearing = "", False
         if move is None:
             done = (given_up | waiting).tolist()
+            for j in parked:
+                done[j] = True
             try:
                 move = next_move(names, flat, list(goals), table, config.clearance, done)
             except SceneError as exc:
@@ -139,6 +144,12 @@ def _loop(
             if move is not None:
                 blocked.discard(move.index)
                 retry = [int(k) for k in np.flatnonzero(waiting)]
+                clearing = True
+        if move is None and parked:
+            # Nothing else clears the way: the parked objects go back to their goals (moves that
+            # count), then the waiting objects are tried again.
+            parked.clear()
+            continue
         if move is None:
             if waiting.any():
                 report.gave_up = f"no grasp or place pose free for {int(waiting.sum())} object(s)"
@@ -157,9 +168,12 @@ def _loop(
             refused.add(_key(move.index, move.target))
             continue
         refused.clear()
+        if clearing and result.placed:
+            parked.add(move.index)
         if not move.to_buffer or not retry:
             waiting[:] = False
             blocked.clear()
+            parked.clear()
         moves[move.index] += 1
         if moves[move.index] >= config.max_moves_per_object:
             k = move.index
