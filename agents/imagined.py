@@ -44,7 +44,7 @@ from fetch_tidy.geometry import quat_yaw
 from fetch_tidy.imagine.counters import COUNTERS, Centre, held_to
 from fetch_tidy.motion.ik import ArmIK
 from fetch_tidy.perception.camera import Camera
-from fetch_tidy.perception.geometric import GeometricEstimator, model_shapes
+from fetch_tidy.perception.geometric import GeometricEstimator, ObjectEstimate, model_shapes
 from fetch_tidy.perception.matching import GoalTargets, assign_targets
 from fetch_tidy.perception.reader import TableReader
 from fetch_tidy.scene.builder import MAX_RENDER_SIZE
@@ -255,7 +255,7 @@ class ImaginedGoalAgent:
             names = list(truth.names)
             initial = np.array([(p[0], p[1], quat_yaw(p[3:])) for p in truth.poses()]).reshape(-1, 3)
         else:
-            found = found[: robot.config.max_objects]
+            found = best_fits(found, robot.config.max_objects)
             names = [e.name for e in found]
             initial = np.array([e.pose for e in found]).reshape(-1, 3)
         t_perceive = time.perf_counter() - t1
@@ -336,6 +336,14 @@ class ImaginedGoalAgent:
         if (w, h) == eyes.size:
             return eyes.cam, eyes.reader.image
         return eyes.cam.at_size(w, h), eyes.reader.image.at_size(w, h)
+
+
+def best_fits(found: list[ObjectEstimate], n: int) -> list[ObjectEstimate]:
+    """The ``n`` of ``found`` whose silhouettes fit their blobs best, in their order: where more
+    objects are read than the table holds, the extra is a poor fit (a blob counted twice, a few
+    mislabelled pixels), not whichever class was read last."""
+    keep = sorted(sorted(range(len(found)), key=lambda k: -found[k].iou)[:n])
+    return [found[k] for k in keep]
 
 
 def _settings(cfg: Any) -> ImaginedConfig:

@@ -11,12 +11,13 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from fetch_tidy.agents.imagined import ImaginedConfig, ImaginedGoalAgent
+from fetch_tidy.agents.imagined import ImaginedConfig, ImaginedGoalAgent, best_fits
 from fetch_tidy.agents.skills.belief import Eyes
 from fetch_tidy.agents.skills.pick_place import PickPlaceConfig
 from fetch_tidy.agents.skills.tidy_loop import LoopConfig
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.judge import judge_arrangement
+from fetch_tidy.perception.geometric import ObjectEstimate
 from fetch_tidy.scene.catalog import OBJECT_NAMES, SEG_FIRST_OBJECT
 
 #: What the env knows that a robot does not: the episode's objects, their poses, and the goal.
@@ -157,3 +158,15 @@ def test_the_goal_is_imagined_for_the_objects_the_reading_confirms():
         "dropped 1 004_sugar_box the reading did not confirm",
         "added 1 007_tuna_fish_can the counter missed",
     ]
+
+
+def test_more_objects_read_than_the_table_holds_drop_the_worst_fits():
+    """Nine objects read for a table of eight: the one whose silhouette fits its blob worst goes
+    (here a second tomato soup can, a blob counted twice), not the last class read."""
+    names = ["003_cracker_box", "005_tomato_soup_can", "005_tomato_soup_can"] + ["006_mustard_bottle"] * 5
+    names.append("008_pudding_box")
+    fits = [0.93, 0.28, 0.92, 0.81, 0.9, 0.89, 0.85, 0.8, 0.88]
+    found = [ObjectEstimate(n, np.zeros(3), iou, 50) for n, iou in zip(names, fits, strict=True)]
+    kept = best_fits(found, 8)
+    assert [e.name for e in kept] == [n for k, n in enumerate(names) if k != 1]
+    assert best_fits(found, 20) == found

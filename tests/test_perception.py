@@ -12,7 +12,8 @@ from fetch_tidy.envs import FetchTidyEnv
 from fetch_tidy.geometry import quat_yaw
 from fetch_tidy.perception.camera import Camera
 from fetch_tidy.perception.geometric import Blob, GeometricEstimator, model_shapes, with_counts
-from fetch_tidy.scene.catalog import object_info
+from fetch_tidy.perception.reader import TableReader
+from fetch_tidy.scene.catalog import OBJECT_NAMES, SEG_FIRST_OBJECT, object_info
 
 
 @pytest.fixture(scope="module")
@@ -150,3 +151,29 @@ def test_the_shipped_dope_style_network_recovers_tidy_poses(ycb_dir):
         env.close()
     near = [e for e in errors if e < 0.03]
     assert len(near) >= 0.7 * total and np.median(near) < 0.015
+
+
+def test_a_class_the_image_does_not_count_is_not_read_from_a_few_mislabelled_pixels(env):
+    """Four pixels at a potted meat can's edge labelled gelatin box, too few for the image to count
+    one: the reading with depth finds the objects on the table, and no gelatin box (its top-down map
+    takes its labels from the same mask, and a few cells of a class are no object)."""
+    names = ["010_potted_meat_can", "008_pudding_box", "003_cracker_box"]
+    env.reset(seed=1, options={"objects": names})
+    cam_id = env.scene.camera_ids["top"]
+    cam, depth_cam = (Camera.of(env.model, env.data, cam_id, w, h) for w, h in ((128, 96), (512, 384)))
+    images = env.render_images("top", 128, 96, ("rgb", "segmentation"))
+    mask = images["segmentation"][0].copy()
+    can, gelatin = (SEG_FIRST_OBJECT + OBJECT_NAMES.index(n) for n in ("010_potted_meat_can", "009_gelatin_box"))
+    ys, xs = np.nonzero(mask == can)
+    edge = np.argsort(-ys)[:4]  # the can's lowest pixels in the image: its side, near the table
+    mask[ys[edge], xs[edge]] = gelatin
+    areas = {
+        SEG_FIRST_OBJECT + OBJECT_NAMES.index(n): float((mask == SEG_FIRST_OBJECT + OBJECT_NAMES.index(n)).sum())
+        for n in names
+    }
+    areas[gelatin] = areas[can]
+    reader = TableReader(lambda rgb: mask, cam, env.config.table, areas, model_shapes(env.scene), depth_cam)
+    assert "009_gelatin_box" not in {k for k, v in reader.counts(mask).items() if v}
+    depth = env.render_images("top", 512, 384, ("depth",))["depth"]
+    _, found = reader.read(images["rgb"], depth)
+    assert sorted(e.name for e in found) == sorted(names), [(e.name, round(e.iou, 2)) for e in found]

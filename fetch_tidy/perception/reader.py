@@ -68,11 +68,13 @@ class TableReader:
         resting: bool = True,
     ) -> tuple[npt.NDArray[np.uint8], list[ObjectEstimate]]:
         """(semantic mask, objects) of one view; ``counts`` (objects per class known to be there)
-        default to the ones counted in the image. ``resting``: every object stands on the table
-        (depth points higher than their class's height are dropped); False while one is held up."""
+        default to the ones counted in the image. A class the counts leave out has none: a few
+        cells of the top-down map labelled with it at another object's edge are not an object.
+        ``resting``: every object stands on the table (depth points higher than their class's
+        height are dropped); False while one is held up."""
         mask = self.segment(rgb)
-        if counts is None:
-            counts = self.counts(mask)
+        given = self.counts(mask) if counts is None else counts
+        counts = {name: int(given.get(name, 0)) for name in OBJECT_NAMES}
         if depth is None or self.depth_cam is None:
             return mask, self.image.estimate(mask, counts)
         heights = self.class_heights if resting else None
