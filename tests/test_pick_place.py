@@ -254,24 +254,3 @@ def test_a_side_that_missed_is_tried_after_the_others(env):
     assert [t.outcome for t in report.tries] == ["retry", "placed"], report.tries
     assert report.tries[0].width == pytest.approx(0.074) and report.tries[0].reason.startswith("grasp missed")
     assert report.tries[1].width == pytest.approx(0.091)
-
-
-def test_a_retry_of_a_box_with_one_graspable_side_turns_the_hand(env):
-    """A pudding box lying flat fits the fingers across one side only: after that grasp missed,
-    the next try closes across the same side with the hand half a turn round (the arm reaching
-    the other way), not the same grasp again; after both missed, the first comes back."""
-    env.reset(seed=4, options={"objects": ["008_pudding_box"]})
-    skill = PickPlace(ArmExecutor(SimRobot(env)), env.object_poses, env.object_names, PickPlaceConfig())
-    poses, target = env.object_poses(), (0.62, -0.25, 0.0)
-    first = skill.plan(0, poses, target)
-    assert not isinstance(first, str), first
-    skill.poses.missed(0, first.grasp)
-    second = skill.plan(0, poses, target)
-    assert not isinstance(second, str), second
-    assert second.grasp.side == first.grasp.side and second.grasp.width == pytest.approx(first.grasp.width)
-    assert abs(abs(np.degrees(second.grasp.hand_yaw - first.grasp.hand_yaw)) - 180.0) < 1e-6
-    skill.poses.missed(0, second.grasp)
-    third = skill.plan(0, poses, target)
-    assert not isinstance(third, str) and third.grasp.hand_yaw == pytest.approx(first.grasp.hand_yaw)
-    skill.poses.placed(0)  # it stands somewhere new: what failed before says nothing of it
-    assert skill.plan(0, poses, target).grasp.hand_yaw == pytest.approx(first.grasp.hand_yaw)

@@ -36,10 +36,6 @@ CONTACT_CLEARANCE = 0.002
 #: tried after every roomier one: there a heading error of a few degrees puts a finger on the
 #: object's top (the gelatin box across its long side, 4.5 mm).
 TIGHT_ROOM = 0.01
-#: Hands closer than this (radians) count as the same hand when a failed grasp is looked up: the
-#: object's believed heading may move a few degrees between tries, a side's two hands are half a
-#: turn apart and two sides' a quarter.
-SAME_HAND = math.radians(30)
 #: Why a grasp was refused when its pose touches the table or a neighbour.
 IN_COLLISION = "grasp pose in collision"
 #: The joint values of a place and its pre-place pose, and the hand's quaternion there.
@@ -92,24 +88,14 @@ class MovePoses:
         #: How often grasps across each side (:attr:`Grasp.side`) of each object slot missed or
         #: slipped since the object was last placed: a side that failed is tried after the others.
         self.failed: dict[int, Counter[int]] = {}
-        #: The hand yaws (radians) of those grasps: of one side's two hands (half a turn apart, the
-        #: arm reaching with its wrist turned the other way), one that failed goes after the other.
-        self.failed_hands: dict[int, list[float]] = {}
 
     def missed(self, slot: int, grasp: Grasp) -> None:
-        """The object in ``slot`` slipped from or was missed by ``grasp``: its side goes after the
-        others, and its hand after the side's other hand."""
+        """The object in ``slot`` slipped from or was missed by ``grasp``: its side goes after the others."""
         self.failed.setdefault(slot, Counter())[grasp.side] += 1
-        self.failed_hands.setdefault(slot, []).append(grasp.hand_yaw)
 
     def placed(self, slot: int) -> None:
         """The object in ``slot`` stands somewhere new: its failed sides say nothing of it now."""
         self.failed.pop(slot, None)
-        self.failed_hands.pop(slot, None)
-
-    def hand_failures(self, slot: int, hand_yaw: float) -> int:
-        """How many failed grasps of ``slot`` had the hand within :data:`SAME_HAND` of ``hand_yaw``."""
-        return sum(abs(wrap_angle(hand_yaw - h)) < SAME_HAND for h in self.failed_hands.get(slot, ()))
 
     def free(
         self, q: npt.NDArray[np.float64], opening: float, ignore: tuple[int, ...], clearance: float | None = None
@@ -137,11 +123,9 @@ class MovePoses:
         """The best grasp + place pair with collision-free IK solutions, or why there is none.
 
         Pairs are tried across the sides that failed on this object least often first
-        (:attr:`failed`), then with the hand that failed least often (:meth:`hand_failures`: a
-        retry of a side's grasp turns the hand half a turn, so that an object with one graspable
-        side is not tried the same way again), grasps with room for the fingers
-        (:data:`TIGHT_ROOM`) before tight ones, deepest grasp first, then with the least turn of
-        the hand between pick and place (the carry then needs the smallest wrist motion).
+        (:attr:`failed`), grasps with room for the fingers (:data:`TIGHT_ROOM`) before tight
+        ones, deepest grasp first, then with the least turn of the hand between pick and place
+        (the carry then needs the smallest wrist motion).
         """
         info = object_info(name)
         cfg = self.config
@@ -156,7 +140,6 @@ class MovePoses:
         pairs.sort(
             key=lambda p: (
                 failed[p[0].side],
-                self.hand_failures(slot, p[0].hand_yaw),
                 p[0].room < TIGHT_ROOM,
                 heights.index(p[0].grip_height),
                 abs(wrap_angle(p[1] - p[0].hand_yaw)),
