@@ -1,0 +1,81 @@
+"""The imagined-goal agent's first reading of the table (classes and counts) against the truth, on ``dev`` tables.
+
+Usage::
+
+    python benchmarks/first_reading.py [--tables 200] [--objects 4-8] [--object-names A,B,...] [--tag NAME]
+
+For each ``dev`` table the agent takes its first look as in an episode (:meth:`ImaginedGoalAgent.aim`:
+read the table with depth, no motion) and the classes it read are compared with the objects the
+env placed. A table counts when the two multisets are the same; the wrong ones are listed with what
+was read too many and too few. Writes ``benchmarks/results/first_reading/TAG.json`` and a RESULTS.md
+section per tag. Dev tables only: this chooses perception fixes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections import Counter
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import commit, machine, replace_section, write_json  # noqa: E402
+from tqdm import tqdm  # noqa: E402
+
+from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, make_agent, make_env  # noqa: E402
+from fetch_tidy.agents.skills.robot import SimRobot  # noqa: E402
+from fetch_tidy.stats import Rate  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--tables", type=int, default=200)
+    p.add_argument("--objects", default="4-8", help="objects per table, MIN-MAX")
+    p.add_argument("--object-names", default=None, help="comma-separated classes to draw from (default: the env's)")
+    p.add_argument("--ycb-dir", default=None)
+    p.add_argument("--tag", default="default", help="names this run's store and RESULTS section")
+    args = p.parse_args()
+    lo, hi = (int(v) for v in args.objects.split("-"))
+    names = tuple(args.object_names.split(",")) if args.object_names else None
+    cfg = BenchmarkConfig(
+        agent="imagined", suite="dev", episodes=args.tables, objects=(lo, hi), ycb_dir=args.ycb_dir, object_names=names
+    )
+    env = make_env(cfg, render=False)
+    agent = make_agent(cfg, 0)
+    wrong = []
+    try:
+        for i in tqdm(range(args.tables), desc=f"first reading ({args.tag})"):
+            env.reset(seed=cfg.episode_seed(i))
+            agent.aim(SimRobot(env, None))
+            assert agent.last is not None
+            truth, read = Counter(env.unwrapped.object_names), Counter(agent.last.names)
+            if truth != read:
+                wrong.append({"table": i, "too_many": dict(read - truth), "too_few": dict(truth - read)})
+    finally:
+        agent.close()
+        env.close()
+    rate = Rate(args.tables - len(wrong), args.tables)
+    command = "python benchmarks/first_reading.py " + " ".join(sys.argv[1:])
+    write_json(
+        HERE / "results" / "first_reading" / f"{args.tag}.json",
+        {"command": command, "commit": commit(), "machine": machine(), "tables": args.tables, "wrong": wrong},
+    )
+    info = machine()["packages"]
+    lines = [
+        f"## First reading of the table, dev tables ({args.tag})",
+        "",
+        f"Command: `{command}` at {commit()}  ",
+        f"mujoco {info.get('mujoco')}, torch {info.get('torch')}, ompl {info.get('ompl')}, mink {info.get('mink')}.",
+        "",
+        f"The agent's first look read exactly the table's objects (classes and counts) in {rate}.",
+        "",
+        *(f"- table {w['table']}: read too many {w['too_many'] or '-'}, too few {w['too_few'] or '-'}" for w in wrong),
+    ]
+    replace_section(HERE / "RESULTS.md", f"first-reading-{args.tag}", "\n".join(lines))
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
