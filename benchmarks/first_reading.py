@@ -24,6 +24,7 @@ from tqdm import tqdm  # noqa: E402
 
 from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, make_agent, make_env  # noqa: E402
 from fetch_tidy.agents.skills.robot import SimRobot  # noqa: E402
+from fetch_tidy.errors import ConfigError  # noqa: E402
 from fetch_tidy.stats import Rate  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
@@ -37,12 +38,18 @@ def main() -> None:
     p.add_argument("--ycb-dir", default=None)
     p.add_argument("--tag", default="default", help="names this run's store and RESULTS section")
     args = p.parse_args()
-    lo, hi = (int(v) for v in args.objects.split("-"))
+    try:
+        lo, hi = (int(v) for v in args.objects.split("-"))
+    except ValueError:
+        raise SystemExit(f"--objects {args.objects!r}: give MIN-MAX, e.g. 4-8") from None
     names = tuple(args.object_names.split(",")) if args.object_names else None
-    cfg = BenchmarkConfig(
-        agent="imagined", suite="dev", episodes=args.tables, objects=(lo, hi), ycb_dir=args.ycb_dir, object_names=names
-    )
-    env = make_env(cfg, render=False)
+    try:
+        cfg = BenchmarkConfig(
+            agent="imagined", suite="dev", episodes=args.tables, objects=(lo, hi), ycb_dir=args.ycb_dir, object_names=names
+        )
+        env = make_env(cfg, render=False)
+    except ConfigError as exc:
+        raise SystemExit(str(exc)) from None
     agent = make_agent(cfg, 0)
     wrong = []
     try:
