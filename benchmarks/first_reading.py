@@ -45,7 +45,12 @@ def main() -> None:
     names = tuple(args.object_names.split(",")) if args.object_names else None
     try:
         cfg = BenchmarkConfig(
-            agent="imagined", suite="dev", episodes=args.tables, objects=(lo, hi), ycb_dir=args.ycb_dir, object_names=names
+            agent="imagined",
+            suite="dev",
+            episodes=args.tables,
+            objects=(lo, hi),
+            ycb_dir=args.ycb_dir,
+            object_names=names,
         )
         env = make_env(cfg, render=False)
     except ConfigError as exc:
