@@ -1,15 +1,18 @@
 """How much belief error does a grasp survive? One object alone on dev tables, grasped by the oracle
-with its believed pose shifted on purpose.
+(or the imagined-goal agent) with its believed pose shifted on purpose.
 
 Usage: ``python benchmarks/grasp_rig.py --ycb-dir ../shared/ycb --object 008_pudding_box
-[--tables 10] [--along 0,4,8,12] [--across 0,4] [--turn 0,4,8] [--persist] [--tag NAME] [--workers 2]``;
+[--tables 10] [--along 0,4,8,12] [--across 0,4] [--turn 0,4,8] [--persist] [--agent imagined]
+[--tag NAME] [--workers 2]``;
 the table goes into RESULTS.md (one section per object and tag) and the records into
 ``benchmarks/results/grasp_rig/OBJECT/``.
 
 The oracle knows every object's true pose; here the pose its first grasp is planned from is
 moved by ``along`` millimetres along the object's long side, ``across`` millimetres along its
 short side and turned by ``turn`` degrees (in the object's own frame), as a camera's error would
-move it. Later tries of the move see the truth again. Each setting is played on the same
+move it. Later tries of the move see the truth again; with ``--agent imagined``, they plan from
+what the agent's camera sees after the failed try (how well it finds an object its miss pushed).
+Each setting is played on the same
 ``--tables`` dev tables (the object alone, at the table's drawn pose), and the table reports
 how often the first try held the object through the lift, and how often the move ended placed,
 each with its count and a 95 % interval. Only dev seeds are used: this rig chooses grasp settings.
@@ -68,11 +71,11 @@ def _shifted_candidate(error: tuple[float, float, float], persist: bool) -> Any:
     return candidate
 
 
-def play(job: tuple[str, str | None, int, tuple[float, float, float], bool]) -> dict[str, Any]:
-    name, ycb_dir, index, error, persist = job
+def play(job: tuple[str, str | None, int, tuple[float, float, float], bool, str]) -> dict[str, Any]:
+    name, ycb_dir, index, error, persist, agent = job
     move_poses.MovePoses.candidate = _shifted_candidate(error, persist)  # type: ignore[method-assign]
     cfg = BenchmarkConfig(
-        agent="oracle",
+        agent=agent,
         suite="dev",
         episodes=index + 1,
         objects=(1, 1),
@@ -94,6 +97,7 @@ def play(job: tuple[str, str | None, int, tuple[float, float, float], bool]) -> 
         "widths_m": sorted({t["width_m"] for t in tries if "width_m" in t}),
         "hands_deg": [round(t["hand_yaw_deg"], 1) for t in tries if "hand_yaw_deg" in t],
         "placed": bool(moves[0].get("placed", False)),
+        "moves": len(moves),
         "success": bool(record["success"]),
     }
 
@@ -115,31 +119,36 @@ def _turned(rows: list[dict[str, Any]]) -> str:
 def report(run: dict[str, Any]) -> str:
     """The RESULTS.md section of one rig run: one row per belief error."""
     name, rows, persist = run["object"], run["rows"], run.get("persist", False)
+    agent = run.get("agent", "oracle")
     errors = sorted({tuple(r["error"]) for r in rows})
     which = "Every try" if persist else "The first try"
+    later = "" if persist else ("; later tries plan from what its camera sees" if agent != "oracle" else "")
     lines = [
         f"## Grasp rig: {name} alone, its believed pose moved on purpose"
         + (" for every try" if persist else "")
+        + ("" if agent == "oracle" else f", {agent} agent")
         + (f" (at {run['commit']})" if "commit" in run else ""),
         "",
         f"Command: `{run['command']}`  ",
         f"{run['tables']} dev tables per setting; commit {run.get('commit', 'not recorded')}; "
         f"{describe(run['packages'])}.",
         "",
-        f"{which} of the oracle's move is planned from a pose moved along the object's long side, along its",
-        "short side and turned; how often the first try held, and how often the move ended placed.",
+        f"{which} of the {agent} agent's first move is planned from a pose moved along the object's long side,",
+        f"along its short side and turned{later}; how often the first try held, how often the first move",
+        "ended placed, and how often the table ended tidy (later moves included).",
         "",
-        "| along mm | across mm | turn deg | first try held | move placed | first-try failures "
+        "| along mm | across mm | turn deg | first try held | move placed | table tidy | first-try failures "
         "| moves retried / with the hand turned |",
-        "|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for e in errors:
         mine = [r for r in rows if tuple(r["error"]) == e]
         held = Rate(sum(r["first_outcome"] == "placed" for r in mine), len(mine))
         placed = Rate(sum(r["placed"] for r in mine), len(mine))
+        tidy = Rate(sum(r["success"] for r in mine), len(mine))
         why = Counter(r["first_reason"] for r in mine if r["first_outcome"] != "placed")
         lines.append(
-            f"| {e[0] * 1000:.0f} | {e[1] * 1000:.0f} | {math.degrees(e[2]):.0f} | {held} | {placed} | "
+            f"| {e[0] * 1000:.0f} | {e[1] * 1000:.0f} | {math.degrees(e[2]):.0f} | {held} | {placed} | {tidy} | "
             + (", ".join(f"{k} {v}" for k, v in why.items()) or "-")
             + f" | {_turned(mine)} |"
         )
@@ -155,6 +164,7 @@ def main() -> None:
     p.add_argument("--across", default="0,4", help="shifts along the short side, mm")
     p.add_argument("--turn", default="0,4,8", help="turns, degrees")
     p.add_argument("--persist", action="store_true", help="every try planned from the moved pose, not the first only")
+    p.add_argument("--agent", choices=("oracle", "imagined"), default="oracle", help="who grasps")
     p.add_argument("--tag", default="", help="names this run's store and RESULTS section beside others of the object")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--report", action="store_true", help="only rewrite the RESULTS.md section from the stored run")
@@ -170,7 +180,7 @@ def main() -> None:
             (a / 1000, c / 1000, math.radians(t))
             for a, c, t in itertools.product(_floats(args.along), _floats(args.across), _floats(args.turn))
         ]
-        jobs = [(args.object, args.ycb_dir, i, e, args.persist) for e in errors for i in range(args.tables)]
+        jobs = [(args.object, args.ycb_dir, i, e, args.persist, args.agent) for e in errors for i in range(args.tables)]
         with ProcessPoolExecutor(args.workers) as pool:
             rows = list(tqdm(pool.map(play, jobs), total=len(jobs), desc=f"grasp rig {args.object}"))
         command = "python benchmarks/grasp_rig.py " + " ".join(sys.argv[1:])
@@ -179,6 +189,7 @@ def main() -> None:
             "command": command,
             "tables": args.tables,
             "persist": args.persist,
+            "agent": args.agent,
             "commit": commit(),
             "rows": rows,
             "packages": versions(),
