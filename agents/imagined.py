@@ -223,6 +223,7 @@ class ImaginedGoalAgent:
         if self._ik is None:
             self._ik = ArmIK()
         tracker = BeliefTracker(eyes, names, initial, dict(Counter(names)), table.height, cfg)
+        home = robot.scene.home_qpos[robot.scene.qpos_planning]
         skill = PickPlace(
             ArmExecutor(robot),
             tracker.perceive,
@@ -232,9 +233,9 @@ class ImaginedGoalAgent:
             self._ik,
             scene=robot.scene.believed(names),
             track_held=not cfg.depth,
+            look_from=home,
         )
         tracker.skill = skill
-        home = robot.scene.home_qpos[robot.scene.qpos_planning]
         goal_list = [(float(g[0]), float(g[1]), float(g[2])) for g in goals]
         run_moves(skill, names, tracker.perceive, goal_list, table, cfg.loop, home, report, tracker.after_move)
         return report

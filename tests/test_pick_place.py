@@ -115,6 +115,43 @@ def test_a_missed_grasp_is_tried_again_from_a_fresh_look(env):
     assert abs(report.start[1] - looks[0][1]) < 1e-9  # the record keeps what the move first believed
 
 
+def _move_seen_past_the_hand(env, look_from):
+    """Move the can with a perceiver the hand hides it from: while the grip site is within 12 cm of
+    it (seen from above) the last belief stays. The first look puts it 5 cm off. Returns the tries'
+    outcomes and the joints at each later look."""
+    env.reset(seed=4, options={"objects": ["005_tomato_soup_can", "009_gelatin_box"]})
+    executor = ArmExecutor(SimRobot(env))
+    belief: list[np.ndarray] = []
+    at_look = []
+
+    def perceive():
+        poses = env.object_poses()
+        grip = env.data.site_xpos[env.scene.grip_site]
+        if not belief:
+            poses[0, :2] += [0.0, 0.05]  # a stale first look
+        else:
+            at_look.append(executor.q.copy())
+            if np.hypot(*(grip[:2] - poses[0, :2])) < 0.12:
+                poses[0] = belief[-1][0]  # the hand hides the can: the belief stays
+        belief.append(poses.copy())
+        return poses
+
+    skill = PickPlace(executor, perceive, env.object_names, PickPlaceConfig(), look_from=look_from)
+    report = skill.move(0, (0.62, -0.25, 0.0))
+    return [t.outcome for t in report.tries], at_look
+
+
+def test_after_a_miss_the_hand_leaves_the_view_before_the_next_look(env):
+    """The fingers close on nothing where the stale look put the can and the hand hovers near it;
+    with ``look_from`` the empty hand goes there before looking again, sees the can where it is and
+    places it. Without it, every try goes back to the stale spot."""
+    home = env.scene.home_qpos[env.scene.qpos_planning]
+    tries, at_look = _move_seen_past_the_hand(env, home)
+    assert tries == ["retry", "placed"]
+    assert any(np.abs(q - home).max() < 0.02 for q in at_look)
+    assert _move_seen_past_the_hand(env, None)[0] == ["retry"] * 3
+
+
 def test_where_the_arm_cannot_lift_straight_up_it_lifts_leaning_away(env):
     """A tall box close to the robot, held at its top and to be lifted 30 cm: the arm has no IK
     that far straight up, so the lift leans away from the base (and the record says so)."""

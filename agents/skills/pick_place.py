@@ -116,6 +116,11 @@ class PickPlace:
         track_held: while an object is held, its believed pose follows the hand from where it was
             at the grasp (:meth:`held_pose`), whatever ``perceive`` says; for a perceiver that
             cannot see the object in the hand.
+        look_from: joints (torso + arm) the empty hand goes to after a try that moved the robot
+            and did not place (a missed grasp, a slip), before the next look: out of the cameras'
+            view, so the hand hovering where it missed does not hide the object it may have pushed.
+            None: look from where the try left the hand (a perceiver the arm does not hide from,
+            such as the oracle's).
     """
 
     def __init__(
@@ -128,8 +133,10 @@ class PickPlace:
         ik: ArmIK | None = None,
         scene: Scene | None = None,
         track_held: bool = False,
+        look_from: npt.ArrayLike | None = None,
     ) -> None:
         self.executor = executor
+        self.look_from = None if look_from is None else np.asarray(look_from, dtype=np.float64)
         self._perceive = perceive
         self.config = config or PickPlaceConfig()
         robot = executor.robot
@@ -255,14 +262,27 @@ class PickPlace:
     # -------------------------------------------------------------- execute
     def retract(self, q_home: npt.ArrayLike) -> PlanResult:
         """Take the empty hand back to ``q_home`` (torso + arm), out of the cameras' view."""
+        report = MoveReport(-1, "", (0.0, 0.0, 0.0))
+        self._go_empty(np.asarray(q_home, dtype=np.float64), report)
+        return report.plans[-1]
+
+    def _go_empty(self, q: npt.NDArray[np.float64], report: MoveReport) -> bool:
+        """Take the empty hand to joints ``q`` (torso + arm) along a planned path."""
         self.checker.hold(None)
         self.checker.max_hand_tilt = None
         self.checker.sync(self._world(self.perceive()))
         self.checker.set_fingers(float(self.executor.robot.fingers().mean()))
         self.checker.ignore(())
-        report = MoveReport(-1, "", (0.0, 0.0, 0.0))
-        self._transit(np.asarray(q_home, dtype=np.float64), self.config.speed, report)
-        return report.plans[-1]
+        return self._transit(q, self.config.speed, report)
+
+    def _clear_view(self, report: MoveReport) -> None:
+        """After a failed try, the empty hand to :attr:`look_from` (the try's reason stays the
+        move's; a path not found leaves the hand where it is, and the next look sees what it can)."""
+        assert self.look_from is not None
+        reason = report.reason
+        if np.abs(self.executor.q - self.look_from).max() > 0.01:
+            self._go_empty(self.look_from, report)
+        report.reason = reason
 
     def move(self, slot: int, target: tuple[float, float, float]) -> MoveReport:
         """Take the object in ``slot`` to ``target`` (x, y, yaw on the table)."""
@@ -282,6 +302,8 @@ class PickPlace:
                 report.placed = True
                 self.poses.placed(slot)
                 return report
+            if report.executed and self.look_from is not None:
+                self._clear_view(report)
             if outcome is Outcome.FATAL:
                 return report
             # A missed or slipped grasp: look again (the object may have moved) and retry.
