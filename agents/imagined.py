@@ -234,6 +234,7 @@ class ImaginedGoalAgent:
             scene=robot.scene.believed(names),
             track_held=not cfg.depth,
             look_from=home,
+            look_for=tracker.look_for,
         )
         tracker.skill = skill
         goal_list = [(float(g[0]), float(g[1]), float(g[2])) for g in goals]

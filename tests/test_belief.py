@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
-from fetch_tidy.agents.skills.belief import MAX_FIT_DROP, _update
+from fetch_tidy.agents.skills.belief import MAX_FIT_DROP, BeliefTracker, _update
 from fetch_tidy.envs import FetchTidyEnv
 from fetch_tidy.geometry import yaw_quat
 from fetch_tidy.perception.camera import Camera
@@ -42,6 +44,31 @@ def test_a_lost_object_takes_any_good_enough_look():
     fit[0], lost[0] = 0.95, True
     _update(belief, lost, fit, [BOX], _look(0.65, 0.75), 0.4, 0.08, 0.7)
     assert belief[0, 0] == pytest.approx(0.65) and not lost[0] and fit[0] == pytest.approx(0.75)
+
+
+class _Eyes:
+    """Eyes whose looks read the estimates queued in ``looks``."""
+
+    def __init__(self, looks: list[list[ObjectEstimate]]) -> None:
+        self.looks = looks
+        self.reader = self
+
+    def look(self) -> tuple[None, None]:
+        return None, None
+
+    def read(self, rgb, depth, counts, resting=True):
+        return None, self.looks.pop(0)
+
+
+def test_looking_for_a_pushed_object_takes_it_however_far_it_went_and_says_when_it_is_gone():
+    config = SimpleNamespace(track_gate=0.08, min_iou=0.7, depth=True)
+    eyes = _Eyes([_look(0.61, 0.9), _look(0.75, 0.85), []])
+    tracker = BeliefTracker(eyes, [BOX], np.array([[0.6, 0.1, 0.0]]), {BOX: 1}, 0.4, config)
+    assert tracker.perceive()[0, 0] == pytest.approx(0.61)
+    # 14 cm from its belief, beyond the gate of an ordinary look: a try pushed it there.
+    assert tracker.look_for(0) and tracker.belief[0, 0] == pytest.approx(0.75)
+    # A look that does not find it: it stays lost where it was last seen.
+    assert not tracker.look_for(0) and tracker.lost[0] and tracker.belief[0, 0] == pytest.approx(0.75)
 
 
 @pytest.fixture(scope="module")

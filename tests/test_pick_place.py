@@ -7,6 +7,7 @@ import pytest
 
 from fetch_tidy.agents.oracle import OracleConfig, OracleGoalAgent
 from fetch_tidy.agents.skills.executor import ArmExecutor
+from fetch_tidy.agents.skills.move_record import NOT_SEEN
 from fetch_tidy.agents.skills.pick_place import PickPlace, PickPlaceConfig
 from fetch_tidy.agents.skills.robot import SimRobot
 from fetch_tidy.envs import FetchTidyEnv
@@ -150,6 +151,38 @@ def test_after_a_miss_the_hand_leaves_the_view_before_the_next_look(env):
     assert tries == ["retry", "placed"]
     assert any(np.abs(q - home).max() < 0.02 for q in at_look)
     assert _move_seen_past_the_hand(env, None)[0] == ["retry"] * 3
+
+
+def test_an_object_not_seen_after_a_miss_is_not_grasped_blindly_until_a_look_finds_it(env):
+    """The stale first look makes the fingers miss; the look for the can then does not see it (as
+    if knocked out of view): the move ends after that one try, and the next move is refused without
+    moving the robot. Once a look finds it again, it is picked and placed."""
+    env.reset(seed=4, options={"objects": ["005_tomato_soup_can", "009_gelatin_box"]})
+    looks: list[bool] = []
+    seen = {"now": False}
+
+    def perceive():
+        poses = env.object_poses()
+        if not looks:
+            poses[0, :2] += [0.0, 0.05]  # a stale first look
+        looks.append(True)
+        return poses
+
+    def look_for(slot):
+        assert slot == 0
+        return seen["now"]
+
+    home = env.scene.home_qpos[env.scene.qpos_planning]
+    skill = PickPlace(
+        ArmExecutor(SimRobot(env)), perceive, env.object_names, PickPlaceConfig(), look_from=home, look_for=look_for
+    )
+    first = skill.move(0, (0.62, -0.25, 0.0))
+    assert [t.outcome for t in first.tries] == ["retry"] and first.reason.endswith(NOT_SEEN)
+    steps = skill.executor.steps
+    refused = skill.move(0, (0.62, -0.25, 0.0))
+    assert not refused.executed and refused.reason == NOT_SEEN and skill.executor.steps == steps
+    seen["now"] = True
+    assert skill.move(0, (0.62, -0.25, 0.0)).placed
 
 
 def test_where_the_arm_cannot_lift_straight_up_it_lifts_leaning_away(env):

@@ -113,6 +113,14 @@ class BeliefTracker:
             _see_held(out, held, self.names[held], seen, HELD_GATE, cfg.min_iou)
         return out
 
+    def look_for(self, slot: int) -> bool:
+        """Look for the object in ``slot``, which a failed try may have moved any distance:
+        whether the look found it (until one does, it stays lost)."""
+        self.lost[slot] = True
+        self.fit[slot] = 0.0
+        self.perceive()
+        return not bool(self.lost[slot])
+
     def after_move(self, result: MoveReport) -> None:
         """A placed object is believed at its target; one a failed move touched is lost until seen."""
         if result.placed:

@@ -11,6 +11,8 @@ from fetch_tidy.motion.planner import PlanResult
 
 #: How a move's failure reason starts when no collision-free path was found (read by the failure analysis).
 PLANNING_FAILED = "planning failed"
+#: A move's failure reason when the object was not seen on the table after a failed try.
+NOT_SEEN = "not seen on the table since a failed try"
 
 
 class Outcome(Enum):

@@ -15,7 +15,7 @@ import numpy.typing as npt
 
 from fetch_tidy.agents.base import EpisodeReport
 from fetch_tidy.agents.skills.executor import EpisodeTruncated
-from fetch_tidy.agents.skills.move_record import MoveReport
+from fetch_tidy.agents.skills.move_record import NOT_SEEN, MoveReport
 from fetch_tidy.agents.skills.pick_place import PickPlace, PickPlaceConfig
 from fetch_tidy.errors import ConfigError, SceneError
 from fetch_tidy.geometry import quat_yaw
@@ -152,7 +152,7 @@ def _loop(
             continue
         if move is None:
             if waiting.any():
-                report.gave_up = f"no grasp or place pose free for {int(waiting.sum())} object(s)"
+                report.gave_up = _waiting_why(report, waiting)
             report.gave_up = stuck or report.gave_up
             break
         result = skill.move(move.index, move.target)
@@ -178,6 +178,17 @@ def _loop(
         if moves[move.index] >= config.max_moves_per_object:
             k = move.index
             given_up[k] = not at_goal(names[k], _on_table(observe()[k]), goals[k])
+
+
+def _waiting_why(report: EpisodeReport, waiting: npt.NDArray[np.bool_]) -> str:
+    """Why the loop ended with objects ``waiting``, from the reasons their last moves were refused."""
+    last = {m.slot: m.reason for m in report.moves}
+    unseen = sum(last.get(int(k)) == NOT_SEEN for k in np.flatnonzero(waiting))
+    posed = int(waiting.sum()) - unseen
+    return "; ".join(
+        ([f"no grasp or place pose free for {posed} object(s)"] if posed else [])
+        + ([f"{unseen} object(s) {NOT_SEEN}"] if unseen else [])
+    )
 
 
 def _clear_way(
