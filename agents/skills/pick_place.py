@@ -289,6 +289,10 @@ class PickPlace:
         assert self.look_from is not None
         reason = report.reason
         if np.abs(self.executor.q - self.look_from).max() > 0.01:
+            # Straight up first: what the try dropped or pushed lies under the hand, not where
+            # the checks believe it, and a path planned from low down can sweep it away.
+            pos, quat = self.ik.grip_pose(self.executor.q)
+            self._line(pos + [0, 0, self.config.lift], quat, report, min_fraction=0.0)
             self._go_empty(self.look_from, report)
         report.reason = reason
 
