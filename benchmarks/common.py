@@ -13,6 +13,13 @@ from fetch_tidy import atomic
 from fetch_tidy.versions import versions
 
 _HERE = Path(__file__).resolve().parent
+#: The packages whose versions every result states (its outcomes can depend on them).
+KEY_PACKAGES = ("mujoco", "torch", "ompl", "mink")
+
+
+def key_versions(packages: dict[str, str]) -> str:
+    """``"mujoco 4.0.1, torch 2.13.0+cpu, ompl 2.0.1, mink 1.3.0"`` from a recorded ``versions()``."""
+    return ", ".join(f"{key} {packages.get(key)}" for key in KEY_PACKAGES)
 
 
 def mark(ok: bool) -> str:

@@ -24,8 +24,8 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import commit, machine, mark, replace_section  # noqa: E402
-from held_out import KEYS, copy_results, log_run, rate  # noqa: E402
+from common import commit, key_versions, machine, mark, replace_section  # noqa: E402
+from held_out import copy_results, log_run, rate  # noqa: E402
 
 from fetch_tidy.envs.config import DEFAULT_OBJECTS  # noqa: E402
 
@@ -65,7 +65,7 @@ def main() -> None:
         f"Command: `python benchmarks/drill.py {shlex.join(sys.argv[1:])}` (the oracle on the `{args.suite}` suite, "
         "YCB, 4-8 objects drawn with repeats from the eight default objects and the drill, physical grasping)  ",
         f"Commit {rev}, {when} UTC. Machine: {info['cpu']}, {info['cores']} cores. "
-        + ", ".join(f"{key} {v.get(key)}" for key in KEYS)
+        + key_versions(v)
         + ". Rates with their counts and 95 % Wilson intervals.",
         "",
         "| measure | value | target |",

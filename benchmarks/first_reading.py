@@ -19,7 +19,7 @@ from collections import Counter
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import commit, machine, replace_section, write_json  # noqa: E402
+from common import commit, key_versions, machine, replace_section, write_json  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
 from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, make_agent, make_env  # noqa: E402
@@ -70,16 +70,16 @@ def main() -> None:
         env.close()
     rate = Rate(args.tables - len(wrong), args.tables)
     command = "python benchmarks/first_reading.py " + " ".join(sys.argv[1:])
+    info = machine()
     write_json(
         HERE / "results" / "first_reading" / f"{args.tag}.json",
-        {"command": command, "commit": commit(), "machine": machine(), "tables": args.tables, "wrong": wrong},
+        {"command": command, "commit": commit(), "machine": info, "tables": args.tables, "wrong": wrong},
     )
-    info = machine()["packages"]
     lines = [
         f"## First reading of the table, dev tables ({args.tag})",
         "",
         f"Command: `{command}` at {commit()}  ",
-        f"mujoco {info.get('mujoco')}, torch {info.get('torch')}, ompl {info.get('ompl')}, mink {info.get('mink')}.",
+        f"{key_versions(info['packages'])}.",
         "",
         f"The agent's first look read exactly the table's objects (classes and counts) in {rate}.",
         "",

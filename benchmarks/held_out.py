@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import commit, machine, mark, replace_section  # noqa: E402
+from common import commit, key_versions, machine, mark, replace_section  # noqa: E402
 
 from fetch_tidy import atomic  # noqa: E402
 from fetch_tidy.stats import Rate  # noqa: E402
@@ -41,7 +41,6 @@ from fetch_tidy.stats import Rate  # noqa: E402
 HERE = Path(__file__).resolve().parent
 STORE = HERE / "results" / "held_out"
 BARS = {"oracle_success": 0.98, "oracle_ci_low": 0.95, "placement": 0.995, "imagined_gap": 0.03, "plan_p95_s": 0.3}
-KEYS = ("mujoco", "torch", "ompl", "mink")
 
 
 def run(python: str, agent: str, args: argparse.Namespace, out: Path) -> dict[str, Any]:
@@ -135,7 +134,7 @@ def table(args_line: str) -> str:
         style = run_info.get("style", "rows")  # runs stored before styles were passed through ran rows
         s, v = results["summary"], results["versions"]
         key = (v.get("mujoco", ""), style)
-        versions = ", ".join(f"{key} {v.get(key)}" for key in KEYS)
+        versions = key_versions(v)
         succ = s["rates"]["arrangement_success"]
         ok = ""
         if agent == "oracle":

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import machine, replace_section, write_json  # noqa: E402
+from common import key_versions, machine, replace_section, write_json  # noqa: E402
 
 from fetch_tidy.assignment import match_within_classes  # noqa: E402
 from fetch_tidy.carry import CARRY_SLACK, judge_carry  # noqa: E402
@@ -99,8 +99,7 @@ def main() -> None:
             "## The in_place rule under a few millimetres of perception",
             "",
             f"Command: `{command}`  ",
-            f"Versions: mujoco {info['packages'].get('mujoco')}, torch {info['packages'].get('torch')}, "
-            f"ompl {info['packages'].get('ompl')}, mink {info['packages'].get('mink')}.",
+            f"Versions: {key_versions(info['packages'])}.",
             "",
             "Share of validation scenes whose `in_place` layout puts some object more than "
             f"{100 * POSITION_TOL:.0f} cm (the judge's tolerance) from where the layout of the true positions "

@@ -34,7 +34,7 @@ from pathlib import Path
 from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import machine, replace_section, write_json  # noqa: E402
+from common import key_versions, machine, replace_section, write_json  # noqa: E402
 
 from fetch_tidy.imagine.weights import SHIPPED  # noqa: E402
 
@@ -121,8 +121,7 @@ def section(runs: dict[str, dict[int, dict[str, Any]]], command: str, info: dict
             "## The structural loss over training seeds (validation split)",
             "",
             f"Command: `{command}`  ",
-            f"Versions: mujoco {pkg.get('mujoco')}, torch {pkg.get('torch')}, ompl {pkg.get('ompl')}, "
-            f"mink {pkg.get('mink')}. Every run: {budget}.",
+            f"Versions: {key_versions(pkg)}. Every run: {budget}.",
             "",
             "Mean ± sample standard deviation over seeds " + ", ".join(map(str, seeds)) + ":",
             "",
