@@ -94,11 +94,9 @@ def test_the_oracle_tidies_three_objects(env):
     assert report.moves and all(m.placed for m in report.moves)
 
 
-def test_a_missed_grasp_is_tried_again_from_a_fresh_look(env):
-    """The first look puts the can 5 cm off where it stands: the fingers close on nothing, the
-    skill looks again and picks it from where it really is; the record shows both tries."""
-    env.reset(seed=4, options={"objects": ["005_tomato_soup_can", "009_gelatin_box"]})
-    looks = []
+def _stale_first_look(env, looks):
+    """The env's object poses, but the first look puts the can (slot 0) 5 cm off where it stands;
+    each look's can position is appended to ``looks``."""
 
     def perceive():
         poses = env.object_poses()
@@ -107,6 +105,15 @@ def test_a_missed_grasp_is_tried_again_from_a_fresh_look(env):
         looks.append(poses[0, :2].copy())
         return poses
 
+    return perceive
+
+
+def test_a_missed_grasp_is_tried_again_from_a_fresh_look(env):
+    """The first look puts the can 5 cm off where it stands: the fingers close on nothing, the
+    skill looks again and picks it from where it really is; the record shows both tries."""
+    env.reset(seed=4, options={"objects": ["005_tomato_soup_can", "009_gelatin_box"]})
+    looks: list[np.ndarray] = []
+    perceive = _stale_first_look(env, looks)
     skill = PickPlace(ArmExecutor(SimRobot(env)), perceive, env.object_names, PickPlaceConfig())
     report = skill.move(0, (0.62, -0.25, 0.0))
     assert report.placed, report.reason
@@ -158,15 +165,8 @@ def test_an_object_not_seen_after_a_miss_is_not_grasped_blindly_until_a_look_fin
     if knocked out of view): the move ends after that one try, and the next move is refused without
     moving the robot. Once a look finds it again, it is picked and placed."""
     env.reset(seed=4, options={"objects": ["005_tomato_soup_can", "009_gelatin_box"]})
-    looks: list[bool] = []
+    perceive = _stale_first_look(env, [])
     seen = {"now": False}
-
-    def perceive():
-        poses = env.object_poses()
-        if not looks:
-            poses[0, :2] += [0.0, 0.05]  # a stale first look
-        looks.append(True)
-        return poses
 
     def look_for(slot):
         assert slot == 0
