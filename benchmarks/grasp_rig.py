@@ -122,7 +122,7 @@ def report(run: dict[str, Any]) -> str:
     agent = run.get("agent", "oracle")
     errors = sorted({tuple(r["error"]) for r in rows})
     which = "Every try" if persist else "The first try"
-    later = "" if persist else ("; later tries plan from what its camera sees" if agent != "oracle" else "")
+    later = "; later tries plan from what its camera sees" if agent != "oracle" and not persist else ""
     lines = [
         f"## Grasp rig: {name} alone, its believed pose moved on purpose"
         + (" for every try" if persist else "")
