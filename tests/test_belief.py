@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from fetch_tidy.agents.skills.belief import MAX_FIT_DROP, BeliefTracker, _update
+from fetch_tidy.agents.skills.move_record import Sighting
 from fetch_tidy.envs import FetchTidyEnv
 from fetch_tidy.geometry import yaw_quat
 from fetch_tidy.perception.camera import Camera
@@ -60,15 +61,22 @@ class _Eyes:
         return None, self.looks.pop(0)
 
 
-def test_looking_for_a_pushed_object_takes_it_however_far_it_went_and_says_when_it_is_gone():
+def test_looking_for_a_pushed_object_takes_it_however_far_it_went_and_says_when_it_is_gone_or_lying():
     config = SimpleNamespace(track_gate=0.08, min_iou=0.7, depth=True)
-    eyes = _Eyes([_look(0.61, 0.9), _look(0.75, 0.85), []])
+    lying = [ObjectEstimate(BOX, np.array([0.70, 0.2, 1.0]), 0.0, 900, standing=False)]
+    eyes = _Eyes([_look(0.61, 0.9), _look(0.75, 0.85), [], lying, _look(0.72, 0.9)])
     tracker = BeliefTracker(eyes, [BOX], np.array([[0.6, 0.1, 0.0]]), {BOX: 1}, 0.4, config)
     assert tracker.perceive()[0, 0] == pytest.approx(0.61)
     # 14 cm from its belief, beyond the gate of an ordinary look: a try pushed it there.
-    assert tracker.look_for(0) and tracker.belief[0, 0] == pytest.approx(0.75)
+    assert tracker.look_for(0) is Sighting.SEEN and tracker.belief[0, 0] == pytest.approx(0.75)
     # A look that does not find it: it stays lost where it was last seen.
-    assert not tracker.look_for(0) and tracker.lost[0] and tracker.belief[0, 0] == pytest.approx(0.75)
+    assert tracker.look_for(0) is Sighting.NOT_SEEN and tracker.lost[0]
+    assert tracker.belief[0, 0] == pytest.approx(0.75)
+    # Seen lying down: still lost (no grasp takes it), believed where it lies.
+    assert tracker.look_for(0) is Sighting.LYING and tracker.lost[0]
+    assert tracker.belief[0, :2] == pytest.approx([0.70, 0.2])
+    # Standing again (a later push): found.
+    assert tracker.look_for(0) is Sighting.SEEN and not tracker.lying[0]
 
 
 @pytest.fixture(scope="module")
@@ -106,7 +114,8 @@ def test_cells_under_the_arm_are_hidden_however_low_it_hovers(top_view):
     inside = (cells[:, 0] >= 0) & (cells[:, 0] < grid.size[0]) & (cells[:, 1] >= 0) & (cells[:, 1] < grid.size[1])
     cells = np.unique(cells[inside], axis=0)
     assert len(cells) > 50
-    classes, hidden = class_map(depth, cam, mask, grid, table.height, class_heights={SEG_FIRST_OBJECT: 0.05})
+    view = class_map(depth, cam, mask, grid, table.height, class_heights={SEG_FIRST_OBJECT: 0.05})
+    classes, hidden = view.classes, view.hidden
     assert not classes.any()
     share = hidden[cells[:, 1], cells[:, 0]].mean()
     assert share > 0.9, share

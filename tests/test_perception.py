@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import math
 
+import mujoco
 import numpy as np
 import pytest
 from scipy.optimize import linear_sum_assignment
 
 from fetch_tidy.envs import FetchTidyEnv
-from fetch_tidy.geometry import quat_yaw
+from fetch_tidy.geometry import quat_tilt, quat_yaw
 from fetch_tidy.perception.camera import Camera
 from fetch_tidy.perception.geometric import Blob, GeometricEstimator, model_shapes, with_counts
 from fetch_tidy.perception.reader import TableReader
@@ -177,3 +178,42 @@ def test_a_class_the_image_does_not_count_is_not_read_from_a_few_mislabelled_pix
     depth = env.render_images("top", 512, 384, ("depth",))["depth"]
     _, found = reader.read(images["rgb"], depth)
     assert sorted(e.name for e in found) == sorted(names), [(e.name, round(e.iou, 2)) for e in found]
+
+
+@pytest.mark.parametrize("turn", ["face", "side"])
+def test_a_box_lying_down_is_read_as_one_lying_object_not_as_standing_ones(env, turn):
+    """A cracker box tipped onto its face (6 cm high) or its side (16 cm) beside one standing:
+    its footprint could hold two or three standing boxes, and a standing one fits it well enough
+    to be grasped at (fingers closing on air 15 cm above it). Read with depth, it is one object
+    lying down, and the standing box, the pudding box and the counts are read as they are."""
+    names = ["003_cracker_box", "003_cracker_box", "008_pudding_box"]
+    env.reset(seed=1, options={"objects": names})
+    env.arrange([(0.50, 0.30, 0.0), (0.55, -0.02, 0.0), (0.72, -0.25, 0.5)])
+    slot, d = env.scene.slot_qpos[0], env.data
+    # Turned a quarter about the footprint's short axis (onto a side) or its long one (a face),
+    # set down just above the table (its origin is at the middle of its bottom).
+    axis = (1.0, 0.0, 0.0) if turn == "side" else (0.0, 1.0, 0.0)
+    rest = max(object_info(names[0]).half_extents) if turn == "side" else min(object_info(names[0]).half_extents)
+    d.qpos[slot : slot + 3] = (0.50, 0.30, env.config.table.height + rest + 0.002)
+    d.qpos[slot + 3 : slot + 7] = (math.cos(math.pi / 4), *(math.sin(math.pi / 4) * np.array(axis)))
+    d.qvel[:] = 0.0
+    mujoco.mj_forward(env.model, d)
+    mujoco.mj_step(env.model, d, 600)
+    truth = env.object_poses()
+    assert math.degrees(quat_tilt(truth[0, 3:])) == pytest.approx(90, abs=3)
+    cam_id = env.scene.camera_ids["top"]
+    cam, depth_cam = (Camera.of(env.model, env.data, cam_id, w, h) for w, h in ((128, 96), (512, 384)))
+    images = env.render_images("top", 128, 96, ("rgb", "segmentation"))
+    mask = images["segmentation"][0]
+    areas = {SEG_FIRST_OBJECT + OBJECT_NAMES.index(n): 600.0 for n in names}
+    reader = TableReader(lambda rgb: mask, cam, env.config.table, areas, model_shapes(env.scene), depth_cam)
+    depth = env.render_images("top", 512, 384, ("depth",))["depth"]
+    _, found = reader.read(images["rgb"], depth, {"003_cracker_box": 2, "008_pudding_box": 1})
+    described = [(e.name, np.round(e.pose, 3).tolist(), round(e.iou, 2), e.standing) for e in found]
+    lying = [e for e in found if not e.standing]
+    assert len(found) == 3 and len(lying) == 1, described
+    body = env.model.jnt_bodyid[list(env.model.jnt_qposadr).index(slot)]
+    middle = env.data.xipos[body][:2]  # its centre of mass: the middle of a uniform box
+    assert lying[0].name == "003_cracker_box" and np.linalg.norm(lying[0].pose[:2] - middle) < 0.06, described
+    for e, i in ((e, i) for e in found if e.standing for i in (1, 2) if e.name == names[i]):
+        assert np.linalg.norm(e.pose[:2] - truth[i, :2]) < 0.01, described

@@ -57,6 +57,22 @@ class TableGrid:
         return np.array([self.x0 + (u + 0.5) * self.res, self.y0 + (v + 0.5) * self.res, z])
 
 
+@dataclass(frozen=True)
+class TopView:
+    """The table seen straight down from a depth image (:func:`class_map`).
+
+    Attributes:
+        classes: (H, W) object class id of every grid cell (0 where none stands).
+        hidden: (H, W) cells the camera did not see (no point of the table or of a resting object).
+        heights: (H, W) height above the table of the highest object point in each cell, metres
+            (NaN where no point fell: no object, or a pinhole the class map closed).
+    """
+
+    classes: npt.NDArray[np.uint8]
+    hidden: npt.NDArray[np.bool_]
+    heights: npt.NDArray[np.float32]
+
+
 def class_map(
     depth: npt.NDArray[np.floating],
     cam: Camera,
@@ -66,9 +82,10 @@ def class_map(
     min_height: float = 0.004,
     max_height: float = 0.60,
     class_heights: Mapping[int, float] | None = None,
-) -> tuple[npt.NDArray[np.uint8], npt.NDArray[np.bool_]]:
-    """The object class of every grid cell (0 where none stands), from a depth image, and the
-    cells hidden from the camera (no point of the table or of a resting object seen there).
+) -> TopView:
+    """The object class of every grid cell (0 where none stands), from a depth image, the cells
+    hidden from the camera (no point of the table or of a resting object seen there) and the
+    height of each cell's top.
 
     Args:
         depth: (H, W) metres along the optical axis, seen by ``cam`` (at ``cam.size``).
@@ -114,10 +131,12 @@ def class_map(
     order = np.argsort(height[keep][inside])  # higher points drawn last: the top a cell shows wins
     gi = g[inside][order]
     out[gi[:, 1], gi[:, 0]] = labels[keep][inside][order]
+    tops = np.full((gh, gw), np.nan, np.float32)
+    tops[gi[:, 1], gi[:, 0]] = height[keep][inside][order]
     # Close the pinholes between projected points, class by class, without growing into others.
     closed = out.copy()
     kernel = np.ones((3, 3), np.uint8)
     for cls in np.unique(out[out > 0]):
         grown = cv2.morphologyEx((out == cls).astype(np.uint8), cv2.MORPH_CLOSE, kernel).astype(bool)
         closed[grown & (closed == 0)] = cls
-    return closed, ~seen & (closed == 0)
+    return TopView(closed, ~seen & (closed == 0), tops)

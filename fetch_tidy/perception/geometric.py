@@ -41,13 +41,16 @@ SPLIT_SHARE = 0.6
 @dataclass(frozen=True)
 class ObjectEstimate:
     """One object found in a mask: class name, (x, y, yaw) on the table, the silhouette IoU (over
-    the pixels not hidden), its blob's size, and the share of its silhouette that was hidden."""
+    the pixels not hidden), its blob's size, and the share of its silhouette that was hidden.
+    ``standing`` False: an object lying down (read from depth heights), whose pose is only its
+    blob's middle and long axis, with no fit (``iou`` 0)."""
 
     name: str
     pose: Array
     iou: float
     pixels: int
     hidden: float = 0.0
+    standing: bool = True
 
 
 @dataclass(frozen=True)

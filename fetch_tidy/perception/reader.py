@@ -12,6 +12,7 @@ import numpy.typing as npt
 from fetch_tidy.perception.camera import Camera
 from fetch_tidy.perception.depth import TableGrid, class_map
 from fetch_tidy.perception.geometric import GeometricEstimator, ObjectEstimate
+from fetch_tidy.perception.lying import lying_objects
 from fetch_tidy.scene.catalog import OBJECT_NAMES, SEG_FIRST_OBJECT, object_info
 from fetch_tidy.scene.table import Table
 
@@ -70,13 +71,19 @@ class TableReader:
         """(semantic mask, objects) of one view; ``counts`` (objects per class known to be there)
         default to the ones counted in the image. A class the counts leave out has none: a few
         cells of the top-down map labelled with it at another object's edge are not an object.
-        ``resting``: every object stands on the table (depth points higher than their class's
-        height are dropped); False while one is held up."""
+        ``resting``: every object rests on the table (depth points higher than their class's
+        height are dropped, and an object lying down is read as one, with ``standing`` False:
+        :mod:`~fetch_tidy.perception.lying`); False while one is held up."""
         mask = self.segment(rgb)
         given = self.counts(mask) if counts is None else counts
         counts = {name: int(given.get(name, 0)) for name in OBJECT_NAMES}
         if depth is None or self.depth_cam is None:
             return mask, self.image.estimate(mask, counts)
         heights = self.class_heights if resting else None
-        top, hidden = class_map(depth, self.depth_cam, mask, self.grid, self.table.height, class_heights=heights)
-        return mask, self.top.estimate(top, counts, hidden)
+        view = class_map(depth, self.depth_cam, mask, self.grid, self.table.height, class_heights=heights)
+        if not resting:
+            return mask, self.top.estimate(view.classes, counts, view.hidden)
+        standing, lying = lying_objects(view, counts, self.top)
+        for e in lying:
+            counts[e.name] -= 1
+        return mask, self.top.estimate(standing, counts, view.hidden) + lying
