@@ -7,7 +7,7 @@ import pytest
 
 from fetch_tidy.agents.oracle import OracleConfig, OracleGoalAgent
 from fetch_tidy.agents.skills.executor import ArmExecutor
-from fetch_tidy.agents.skills.move_record import NOT_SEEN
+from fetch_tidy.agents.skills.move_record import Sighting
 from fetch_tidy.agents.skills.pick_place import PickPlace, PickPlaceConfig
 from fetch_tidy.agents.skills.robot import SimRobot
 from fetch_tidy.envs import FetchTidyEnv
@@ -170,17 +170,17 @@ def test_an_object_not_seen_after_a_miss_is_not_grasped_blindly_until_a_look_fin
 
     def look_for(slot):
         assert slot == 0
-        return seen["now"]
+        return Sighting.SEEN if seen["now"] else Sighting.NOT_SEEN
 
     home = env.scene.home_qpos[env.scene.qpos_planning]
     skill = PickPlace(
         ArmExecutor(SimRobot(env)), perceive, env.object_names, PickPlaceConfig(), look_from=home, look_for=look_for
     )
     first = skill.move(0, (0.62, -0.25, 0.0))
-    assert [t.outcome for t in first.tries] == ["retry"] and first.reason.endswith(NOT_SEEN)
+    assert [t.outcome for t in first.tries] == ["retry"] and first.reason.endswith(Sighting.NOT_SEEN.value)
     steps = skill.executor.steps
     refused = skill.move(0, (0.62, -0.25, 0.0))
-    assert not refused.executed and refused.reason == NOT_SEEN and skill.executor.steps == steps
+    assert not refused.executed and refused.reason == Sighting.NOT_SEEN.value and skill.executor.steps == steps
     seen["now"] = True
     assert skill.move(0, (0.62, -0.25, 0.0)).placed
 

@@ -7,7 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from fetch_tidy.agents.base import EpisodeReport
-from fetch_tidy.agents.skills.move_record import NOT_SEEN, MoveReport
+from fetch_tidy.agents.skills.move_record import MoveReport, Sighting
 from fetch_tidy.agents.skills.tidy_loop import LoopConfig, run_moves
 from fetch_tidy.geometry import yaw_quat
 from fetch_tidy.scene.table import Table
@@ -84,23 +84,26 @@ def test_blockers_taken_aside_stay_aside_until_the_object_they_block_has_moved()
     assert not report.gave_up, report.gave_up
 
 
-def test_an_object_lost_from_view_ends_the_loop_saying_so():
-    """The skill refuses every move of the first box (not seen since a failed try) and places the
-    second: the loop ends, and the episode says why the first was left."""
+def test_objects_lost_from_view_or_lying_down_end_the_loop_saying_so():
+    """The skill refuses every move of the first box (not seen since a failed try) and of the
+    second (seen lying on its side) and places the third: the loop ends, and the episode says why
+    the first two were left."""
     table = Table()
-    goals = [(0.55, -0.25, 0.0), (0.55, 0.25, 0.0)]
-    poses = np.array([[x, y, table.height, *yaw_quat(0.0)] for x, y in [(0.60, 0.0), (0.70, 0.1)]])
+    goals = [(0.55, -0.25, 0.0), (0.55, 0.25, 0.0), (0.70, 0.25, 0.0)]
+    poses = np.array([[x, y, table.height, *yaw_quat(0.0)] for x, y in [(0.60, 0.0), (0.70, -0.1), (0.70, 0.1)]])
 
     class Skill(RefusingSkill):
         def move(self, index: int, target: tuple[float, float, float]) -> MoveReport:
             self.calls += 1
             assert self.calls < self.limit, "the loop does not end"
-            if index == 0:
-                return MoveReport(index, "004_sugar_box", target, reason=NOT_SEEN)
+            if index < 2:
+                why = (Sighting.NOT_SEEN, Sighting.LYING)[index]
+                return MoveReport(index, "004_sugar_box", target, reason=why.value)
             poses[index, :2] = target[:2]
             return MoveReport(index, "004_sugar_box", target, placed=True, executed=True)
 
     report, config = EpisodeReport(), LoopConfig(retract=False)
-    run_moves(Skill(2), ["004_sugar_box"] * 2, lambda: poses, goals, table, config, np.zeros(7), report)  # type: ignore[arg-type]
-    assert report.gave_up == f"1 object(s) {NOT_SEEN}", report.gave_up
-    assert any(m.placed and m.slot == 1 for m in report.moves)
+    run_moves(Skill(3), ["004_sugar_box"] * 3, lambda: poses, goals, table, config, np.zeros(7), report)  # type: ignore[arg-type]
+    lost = f"1 object(s) {Sighting.NOT_SEEN.value}; 1 object(s) {Sighting.LYING.value}"
+    assert report.gave_up == lost, report.gave_up
+    assert any(m.placed and m.slot == 2 for m in report.moves)

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from fetch_tidy.agents.skills.move_record import MoveReport
+from fetch_tidy.agents.skills.move_record import MoveReport, Sighting
 from fetch_tidy.agents.skills.pick_place import PickPlace
 from fetch_tidy.agents.skills.robot import Robot
 from fetch_tidy.assignment import match_within_classes
@@ -65,7 +65,8 @@ class BeliefTracker:
     """The believed poses of the episode's objects, kept up to date from the camera.
 
     Objects the arm hides keep their last pose; the held object follows the hand; an object a
-    move lost (dropped, pushed) is found again by the next look.
+    move lost (dropped, pushed) is found again by the next look that sees one of its class
+    standing; one seen lying down stays lost, believed where it lies (:attr:`lying`).
 
     Args:
         eyes: the camera and its table reader.
@@ -88,6 +89,8 @@ class BeliefTracker:
         self.eyes, self.names, self.counts, self.z, self.config = eyes, names, counts, z, config
         self.belief = np.array([[x, y, z, *yaw_quat(yaw)] for x, y, yaw in initial])
         self.lost = np.zeros(len(names), bool)
+        #: Lost objects last seen lying down (a box a slip tipped onto its side): not graspable.
+        self.lying = np.zeros(len(names), bool)
         #: The best fit (IoU) of each object's estimates since a move last touched it (0: none yet).
         self.fit = np.zeros(len(names))
         self.skill: PickPlace | None = None  # set once the skill is built (it asks for poses)
@@ -99,6 +102,7 @@ class BeliefTracker:
         if held is None:
             seen = reader.read(*self.eyes.look(), self.counts)[1]
             _update(self.belief, self.lost, self.fit, self.names, seen, self.z, cfg.track_gate, cfg.min_iou)
+            self._see_lying(seen)
             return self.belief.copy()
         # The object in the hand: where the grasp put it, turned as the camera sees it from
         # above (the top-down map keeps its footprint while it is lifted). Without depth the
@@ -113,13 +117,28 @@ class BeliefTracker:
             _see_held(out, held, self.names[held], seen, HELD_GATE, cfg.min_iou)
         return out
 
-    def look_for(self, slot: int) -> bool:
-        """Look for the object in ``slot``, which a failed try may have moved any distance:
-        whether the look found it (until one does, it stays lost)."""
+    def _see_lying(self, seen: list[ObjectEstimate]) -> None:
+        """Objects still lost after a look, matched to the objects of their class it saw lying
+        down (least summed distance): believed where they lie (so that paths keep clear of them),
+        marked :attr:`lying`; the others not lying."""
+        down = [e for e in seen if not e.standing]
+        idx = np.flatnonzero(self.lost)
+        self.lying[:] = False
+        names = [self.names[i] for i in idx]
+        for m in match_within_classes(names, self.belief[idx, :2], [e.name for e in down], [e.pose[:2] for e in down]):
+            i, (x, y, yaw) = int(idx[m.i]), down[m.j].pose
+            self.belief[i] = (x, y, self.z, *yaw_quat(float(yaw)))
+            self.lying[i] = True
+
+    def look_for(self, slot: int) -> Sighting:
+        """Look for the object in ``slot``, which a failed try may have moved any distance: what
+        the look found (until one finds it standing, it stays lost)."""
         self.lost[slot] = True
         self.fit[slot] = 0.0
         self.perceive()
-        return not bool(self.lost[slot])
+        if not self.lost[slot]:
+            return Sighting.SEEN
+        return Sighting.LYING if self.lying[slot] else Sighting.NOT_SEEN
 
     def after_move(self, result: MoveReport) -> None:
         """A placed object is believed at its target; one a failed move touched is lost until seen."""
@@ -146,7 +165,7 @@ def _update(
     farther than ``gate`` from its match, or fitting more than :data:`MAX_FIT_DROP` worse than the
     object's best fit in ``fit`` (kept up to date here), updates only a lost object."""
     # Only objects seen whole: the arm hiding part of one leaves a fit that matches what is seen.
-    est = [e for e in seen if e.iou >= min_iou and e.hidden <= MAX_HIDDEN]
+    est = [e for e in seen if e.standing and e.iou >= min_iou and e.hidden <= MAX_HIDDEN]
     points = np.array([e.pose[:2] for e in est]).reshape(-1, 2)
     for m in match_within_classes(names, belief[:, :2], [e.name for e in est], points):
         e = est[m.j]

@@ -11,8 +11,15 @@ from fetch_tidy.motion.planner import PlanResult
 
 #: How a move's failure reason starts when no collision-free path was found (read by the failure analysis).
 PLANNING_FAILED = "planning failed"
-#: A move's failure reason when the object was not seen on the table after a failed try.
-NOT_SEEN = "not seen on the table since a failed try"
+
+
+class Sighting(Enum):
+    """What a look for an object a failed try may have moved found; a value other than ``SEEN``'s
+    is the reason a move of it ends."""
+
+    SEEN = ""  # standing where a grasp can take it
+    NOT_SEEN = "not seen on the table since a failed try"  # knocked off, or fallen out of view
+    LYING = "lying on its side since a failed try (a top-down grasp cannot stand it up)"
 
 
 class Outcome(Enum):

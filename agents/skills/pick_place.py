@@ -14,7 +14,7 @@ from fetch_tidy import checks
 from fetch_tidy import constants as C
 from fetch_tidy.agents.skills.executor import ArmExecutor
 from fetch_tidy.agents.skills.move_poses import MovePlan, MovePoses, PlacePoses
-from fetch_tidy.agents.skills.move_record import NOT_SEEN, PLANNING_FAILED, GraspTry, MoveReport, Outcome
+from fetch_tidy.agents.skills.move_record import PLANNING_FAILED, GraspTry, MoveReport, Outcome, Sighting
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.geometry import compose_pose, quat_tilt, quat_yaw, relative_pose
 from fetch_tidy.motion.collision import CollisionChecker
@@ -122,10 +122,12 @@ class PickPlace:
             None: look from where the try left the hand (a perceiver the arm does not hide from,
             such as the oracle's).
         look_for: after a failed try (from ``look_from``), looks for the object in the slot it is
-            given, which the try may have pushed any distance: whether it was seen. One not seen
-            (knocked off the table, fallen where the camera cannot read it) is not tried again at
-            where it was believed: the move ends, and later moves of it are refused until a look
-            finds it. None: every failed try is retried (a perceiver that always sees the truth).
+            given, which the try may have pushed any distance: what it found (:class:`Sighting`).
+            One not seen standing (knocked off the table, fallen where the camera cannot read
+            it, lying on its side) is not tried again at where it was believed: the move ends
+            with what the look found as its reason, and later moves of it are refused until a
+            look finds it standing. None: every failed try is retried (a perceiver that always
+            sees the truth).
     """
 
     def __init__(
@@ -139,12 +141,12 @@ class PickPlace:
         scene: Scene | None = None,
         track_held: bool = False,
         look_from: npt.ArrayLike | None = None,
-        look_for: Callable[[int], bool] | None = None,
+        look_for: Callable[[int], Sighting] | None = None,
     ) -> None:
         self.executor = executor
         self.look_from = None if look_from is None else np.asarray(look_from, dtype=np.float64)
         self.look_for = look_for
-        self._unseen: set[int] = set()  # objects a failed try lost from view, not seen since
+        self._unseen: set[int] = set()  # objects a failed try lost, not seen standing since
         self._perceive = perceive
         self.config = config or PickPlaceConfig()
         robot = executor.robot
@@ -300,8 +302,8 @@ class PickPlace:
         """Take the object in ``slot`` to ``target`` (x, y, yaw on the table)."""
         name = self.names[slot]
         report = MoveReport(slot, name, (float(target[0]), float(target[1]), float(target[2])))
-        if slot in self._unseen and not self._found(slot):
-            report.reason = NOT_SEEN
+        if slot in self._unseen and (sighting := self._sight(slot)) is not Sighting.SEEN:
+            report.reason = sighting.value
             return report
         poses = self.perceive()
         pose = poses[slot]
@@ -322,19 +324,20 @@ class PickPlace:
             if outcome is Outcome.FATAL:
                 return report
             # A missed or slipped grasp: look again (the object may have moved) and retry.
-            if not self._found(slot):
-                report.reason = f"{report.reason}; then {NOT_SEEN}"
+            if (sighting := self._sight(slot)) is not Sighting.SEEN:
+                report.reason = f"{report.reason}; then {sighting.value}"
                 return report
             poses = self.perceive()
         return report
 
-    def _found(self, slot: int) -> bool:
-        """Whether :attr:`look_for` sees the object in ``slot`` (always, without it); kept in :attr:`_unseen`."""
+    def _sight(self, slot: int) -> Sighting:
+        """What :attr:`look_for` finds of the object in ``slot`` (seen, without it); one not seen
+        standing is kept in :attr:`_unseen`."""
         if self.look_for is None:
-            return True
-        found = self.look_for(slot)
-        (self._unseen.discard if found else self._unseen.add)(slot)
-        return found
+            return Sighting.SEEN
+        sighting = self.look_for(slot)
+        (self._unseen.discard if sighting is Sighting.SEEN else self._unseen.add)(slot)
+        return sighting
 
     def plan(self, slot: int, poses: npt.NDArray[np.float64], target: tuple[float, float, float]) -> MovePlan | str:
         """The grasp and poses the next try of moving ``slot`` to ``target`` would take, the objects

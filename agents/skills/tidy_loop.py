@@ -7,6 +7,7 @@ goals, the imagined-goal agent its camera estimates and the targets it read from
 from __future__ import annotations
 
 import logging
+from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -15,7 +16,7 @@ import numpy.typing as npt
 
 from fetch_tidy.agents.base import EpisodeReport
 from fetch_tidy.agents.skills.executor import EpisodeTruncated
-from fetch_tidy.agents.skills.move_record import NOT_SEEN, MoveReport
+from fetch_tidy.agents.skills.move_record import MoveReport, Sighting
 from fetch_tidy.agents.skills.pick_place import PickPlace, PickPlaceConfig
 from fetch_tidy.errors import ConfigError, SceneError
 from fetch_tidy.geometry import quat_yaw
@@ -183,11 +184,12 @@ def _loop(
 def _waiting_why(report: EpisodeReport, waiting: npt.NDArray[np.bool_]) -> str:
     """Why the loop ended with objects ``waiting``, from the reasons their last moves were refused."""
     last = {m.slot: m.reason for m in report.moves}
-    unseen = sum(last.get(int(k)) == NOT_SEEN for k in np.flatnonzero(waiting))
-    posed = int(waiting.sum()) - unseen
+    why = Counter(last.get(int(k)) for k in np.flatnonzero(waiting))
+    lost = {s.value: why.pop(s.value, 0) for s in Sighting if s is not Sighting.SEEN}
+    posed = sum(why.values())
     return "; ".join(
         ([f"no grasp or place pose free for {posed} object(s)"] if posed else [])
-        + ([f"{unseen} object(s) {NOT_SEEN}"] if unseen else [])
+        + [f"{n} object(s) {reason}" for reason, n in lost.items() if n]
     )
 
 
