@@ -7,7 +7,9 @@ Usage::
 For each ``dev`` table the agent takes its first look as in an episode (:meth:`ImaginedGoalAgent.aim`:
 read the table with depth, no motion) and the classes it read are compared with the objects the
 env placed. A table counts when the two multisets are the same; the wrong ones are listed with what
-was read too many and too few. Writes ``benchmarks/results/first_reading/TAG.json`` and a RESULTS.md
+was read too many and too few. Every object stands at an episode's start, so an object the look
+reads lying down (:attr:`ObjectEstimate.standing` False) is a misreading too: those tables are
+counted and listed apart. Writes ``benchmarks/results/first_reading/TAG.json`` and a RESULTS.md
 section per tag. Dev tables only: this chooses perception fixes.
 """
 
@@ -56,24 +58,35 @@ def main() -> None:
     except ConfigError as exc:
         raise SystemExit(str(exc)) from None
     agent = make_agent(cfg, 0)
-    wrong = []
+    wrong, lying = [], []
     try:
         for i in tqdm(range(args.tables), desc=f"first reading ({args.tag})"):
             env.reset(seed=cfg.episode_seed(i))
-            agent.aim(SimRobot(env, None))
+            eyes, _ = agent.aim(SimRobot(env, None))
             assert agent.last is not None
             truth, read = Counter(env.unwrapped.object_names), Counter(agent.last.names)
             if truth != read:
                 wrong.append({"table": i, "too_many": dict(read - truth), "too_few": dict(truth - read)})
+            down = [e.name for e in eyes.reader.read(*eyes.look())[1] if not e.standing]
+            if down:
+                lying.append({"table": i, "lying": down})
     finally:
         agent.close()
         env.close()
     rate = Rate(args.tables - len(wrong), args.tables)
+    standing = Rate(args.tables - len(lying), args.tables)
     command = "python benchmarks/first_reading.py " + " ".join(sys.argv[1:])
     info = machine()
     write_json(
         HERE / "results" / "first_reading" / f"{args.tag}.json",
-        {"command": command, "commit": commit(), "machine": info, "tables": args.tables, "wrong": wrong},
+        {
+            "command": command,
+            "commit": commit(),
+            "machine": info,
+            "tables": args.tables,
+            "wrong": wrong,
+            "lying": lying,
+        },
     )
     lines = [
         f"## First reading of the table, dev tables ({args.tag})",
@@ -84,6 +97,10 @@ def main() -> None:
         f"The agent's first look read exactly the table's objects (classes and counts) in {rate}.",
         "",
         *(f"- table {w['table']}: read too many {w['too_many'] or '-'}, too few {w['too_few'] or '-'}" for w in wrong),
+        "",
+        f"Every object read standing (none lying down) in {standing}.",
+        "",
+        *(f"- table {w['table']}: read lying {', '.join(w['lying'])}" for w in lying),
     ]
     replace_section(HERE / "RESULTS.md", f"first-reading-{args.tag}", "\n".join(lines))
     print("\n".join(lines))
