@@ -95,11 +95,11 @@ def main() -> None:
         f"{key_versions(info['packages'])}.",
         "",
         f"The agent's first look read exactly the table's objects (classes and counts) in {rate}.",
-        "",
+        *([""] if wrong else []),
         *(f"- table {w['table']}: read too many {w['too_many'] or '-'}, too few {w['too_few'] or '-'}" for w in wrong),
         "",
         f"Every object read standing (none lying down) in {standing}.",
-        "",
+        *([""] if lying else []),
         *(f"- table {w['table']}: read lying {', '.join(w['lying'])}" for w in lying),
     ]
     replace_section(HERE / "RESULTS.md", f"first-reading-{args.tag}", "\n".join(lines))
