@@ -45,6 +45,10 @@ def lying_level(name: str) -> float:
     return (object_info(name).height + lies[-1]) / 2 if lies else 0.0
 
 
+#: :func:`lying_level` per class id of the semantic mask (0 for the ids of no object class).
+_LEVELS = np.array([0.0] * SEG_FIRST_OBJECT + [lying_level(n) for n in OBJECT_NAMES], np.float32)
+
+
 def lying_objects(
     view: TopView, counts: Mapping[str, int], top: GeometricEstimator
 ) -> tuple[npt.NDArray[np.uint8], list[ObjectEstimate]]:
@@ -57,14 +61,10 @@ def lying_objects(
     object of another class is dropped, not counted), the largest regions first.
     """
     classes = view.classes
-    limit = np.zeros(int(classes.max()) + 1, np.float32)
-    for i, name in enumerate(OBJECT_NAMES):
-        if SEG_FIRST_OBJECT + i < len(limit):
-            limit[SEG_FIRST_OBJECT + i] = lying_level(name)
     # A cell with no height is a pinhole the class map closed: low where its neighbours are (the
     # opening takes single ones in standing objects' tops).
     with np.errstate(invalid="ignore"):
-        low = ((classes > 0) & ~(view.heights >= limit[classes])).astype(np.uint8)
+        low = ((classes > 0) & ~(view.heights >= _LEVELS[classes])).astype(np.uint8)
     kernel = np.ones((OPEN, OPEN), np.uint8)
     n, labels = cv2.connectedComponents(cv2.morphologyEx(low, cv2.MORPH_OPEN, kernel))
     kept = classes.copy()
@@ -82,6 +82,8 @@ def lying_objects(
         kept[cells] = 0
         e = ObjectEstimate(name, _pose(top.cam, top.table_height, cells), 0.0, int(cells.sum()), standing=False)
         found.append((e.pixels, e))
+    if not found:  # the common look: nothing lying, the map as it was
+        return kept, []
     standing: dict[str, int] = {}
     for b in top.find_blobs(kept):
         standing[b.name] = standing.get(b.name, 0) + b.by_area
