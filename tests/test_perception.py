@@ -154,14 +154,21 @@ def test_the_shipped_dope_style_network_recovers_tidy_poses(ycb_dir):
     assert len(near) >= 0.7 * total and np.median(near) < 0.015
 
 
+def _depth_reading(env, mask, areas):
+    """A reader of the top camera (128x96 RGB, 512x384 depth) that segments any image as
+    ``mask``, and the depth image it reads the table with."""
+    cam_id = env.scene.camera_ids["top"]
+    cam, depth_cam = (Camera.of(env.model, env.data, cam_id, w, h) for w, h in ((128, 96), (512, 384)))
+    reader = TableReader(lambda rgb: mask, cam, env.config.table, areas, model_shapes(env.scene), depth_cam)
+    return reader, env.render_images("top", 512, 384, ("depth",))["depth"]
+
+
 def test_a_class_the_image_does_not_count_is_not_read_from_a_few_mislabelled_pixels(env):
     """Four pixels at a potted meat can's edge labelled gelatin box, too few for the image to count
     one: the reading with depth finds the objects on the table, and no gelatin box (its top-down map
     takes its labels from the same mask, and a few cells of a class are no object)."""
     names = ["010_potted_meat_can", "008_pudding_box", "003_cracker_box"]
     env.reset(seed=1, options={"objects": names})
-    cam_id = env.scene.camera_ids["top"]
-    cam, depth_cam = (Camera.of(env.model, env.data, cam_id, w, h) for w, h in ((128, 96), (512, 384)))
     images = env.render_images("top", 128, 96, ("rgb", "segmentation"))
     mask = images["segmentation"][0].copy()
     can, gelatin = (SEG_FIRST_OBJECT + OBJECT_NAMES.index(n) for n in ("010_potted_meat_can", "009_gelatin_box"))
@@ -173,9 +180,8 @@ def test_a_class_the_image_does_not_count_is_not_read_from_a_few_mislabelled_pix
         for n in names
     }
     areas[gelatin] = areas[can]
-    reader = TableReader(lambda rgb: mask, cam, env.config.table, areas, model_shapes(env.scene), depth_cam)
+    reader, depth = _depth_reading(env, mask, areas)
     assert "009_gelatin_box" not in {k for k, v in reader.counts(mask).items() if v}
-    depth = env.render_images("top", 512, 384, ("depth",))["depth"]
     _, found = reader.read(images["rgb"], depth)
     assert sorted(e.name for e in found) == sorted(names), [(e.name, round(e.iou, 2)) for e in found]
 
@@ -201,13 +207,9 @@ def test_a_box_lying_down_is_read_as_one_lying_object_not_as_standing_ones(env, 
     mujoco.mj_step(env.model, d, 600)
     truth = env.object_poses()
     assert math.degrees(quat_tilt(truth[0, 3:])) == pytest.approx(90, abs=3)
-    cam_id = env.scene.camera_ids["top"]
-    cam, depth_cam = (Camera.of(env.model, env.data, cam_id, w, h) for w, h in ((128, 96), (512, 384)))
     images = env.render_images("top", 128, 96, ("rgb", "segmentation"))
-    mask = images["segmentation"][0]
     areas = {SEG_FIRST_OBJECT + OBJECT_NAMES.index(n): 600.0 for n in names}
-    reader = TableReader(lambda rgb: mask, cam, env.config.table, areas, model_shapes(env.scene), depth_cam)
-    depth = env.render_images("top", 512, 384, ("depth",))["depth"]
+    reader, depth = _depth_reading(env, images["segmentation"][0], areas)
     _, found = reader.read(images["rgb"], depth, {"003_cracker_box": 2, "008_pudding_box": 1})
     described = [(e.name, np.round(e.pose, 3).tolist(), round(e.iou, 2), e.standing) for e in found]
     lying = [e for e in found if not e.standing]
