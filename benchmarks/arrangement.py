@@ -1,6 +1,6 @@
 """The arrangement benchmark suite: the oracle agent on both object sets, physical and attach grasping.
 
-Usage: ``python benchmarks/arrangement.py --ycb-dir ../shared/ycb [--episodes 50] [--workers 2]``.
+Usage: ``python -m benchmarks.arrangement --ycb-dir ../shared/ycb [--episodes 50] [--workers 2]``.
 Runs ``fetch-tidy benchmark`` for each combination (resuming finished episodes from
 ``--work``), copies each run's results.json, results.md and plots into
 ``benchmarks/results/arrangement/SET_GRASP/`` and writes the table into RESULTS.md.
@@ -13,10 +13,8 @@ import shutil
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import machine, mark, replace_section  # noqa: E402
-
-from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, run_benchmark  # noqa: E402
+from benchmarks.common import RESULTS_MD, machine, mark, replace_section
+from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, run_benchmark
 
 BARS = {"success": 0.90, "placement": 0.98, "plan_median_ms": 30.0, "plan_p95_ms": 300.0, "wall_6_s": 60.0}
 
@@ -93,7 +91,7 @@ def main() -> None:
             + f"; grasp retries {s['grasp_retries']} of {s['grasp_attempts']} attempts"
         )
     body = "\n".join(lines)
-    replace_section(Path(__file__).resolve().parent / "RESULTS.md", "arrangement", body)
+    replace_section(RESULTS_MD, "arrangement", body)
     print(body)
 
 

@@ -1,6 +1,6 @@
 """The closed-loop benchmark: the imagined-goal agent beside the oracle agent on the same seeds.
 
-Usage: ``python benchmarks/closed_loop.py --ycb-dir ../shared/ycb [--episodes 50] [--variant-episodes 20]``.
+Usage: ``python -m benchmarks.closed_loop --ycb-dir ../shared/ycb [--episodes 50] [--variant-episodes 20]``.
 Runs ``fetch-tidy benchmark`` for the oracle and for each imagined-goal variant (resuming finished
 episodes from ``--work``), copies each run's results.json, results.md and plots into
 ``benchmarks/results/closed_loop/VARIANT/`` and writes the table into RESULTS.md. The main agent
@@ -16,10 +16,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import machine, mark, replace_section  # noqa: E402
-
-from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, run_benchmark  # noqa: E402
+from benchmarks.common import RESULTS_MD, machine, mark, replace_section
+from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, run_benchmark
 
 BARS = {"success": 0.80, "gap": 0.10, "target_m": 0.02, "wall_s": 90.0}
 
@@ -71,7 +69,7 @@ def main() -> None:
             shutil.copy(work / f, dest / f)
         runs[name] = results
     body = _table(runs, "python " + " ".join(sys.argv), args.workers)
-    replace_section(Path(__file__).resolve().parent / "RESULTS.md", "closed-loop", body)
+    replace_section(RESULTS_MD, "closed-loop", body)
     print(body)
 
 

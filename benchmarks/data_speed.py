@@ -1,6 +1,6 @@
 """Dataset generation speed: pairs/s with all five views at the training size, through the CLI's code path.
 
-Usage: ``python benchmarks/data_speed.py --ycb-dir ../shared/ycb [--pairs 200] [--workers 2] [--repeats 3]``.
+Usage: ``python -m benchmarks.data_speed --ycb-dir ../shared/ycb [--pairs 200] [--workers 2] [--repeats 3]``.
 Each repeat generates a fresh dataset (env construction and worker start-up included) and
 the table reports the median rate.
 """
@@ -17,11 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import machine, measure_section, replace_section, write_json  # noqa: E402
-
-from fetch_tidy.data.generate import DEFAULT_VIEWS, TRAINING_SIZE, GenerateConfig, generate  # noqa: E402
-from fetch_tidy.envs import FetchTidyEnv  # noqa: E402
+from benchmarks.common import RESULTS_MD, machine, measure_section, replace_section, write_json
+from fetch_tidy.data.generate import DEFAULT_VIEWS, TRAINING_SIZE, GenerateConfig, generate
+from fetch_tidy.envs import FetchTidyEnv
 
 TARGET = 10.0
 
@@ -66,7 +64,7 @@ def main() -> None:
             ("runs", ", ".join(f"{r:.1f}" for r in rates), ""),
         ],
     )
-    replace_section(Path(__file__).resolve().parent / "RESULTS.md", "data-speed", body)
+    replace_section(RESULTS_MD, "data-speed", body)
     print(body)
 
 

@@ -1,7 +1,7 @@
 """Speed of FetchTidy-v0: build, construction, reset, env steps vs raw physics, render fps.
 
 Usage:
-    python benchmarks/env_speed.py [--ycb-dir DIR] [--sets proxy,ycb] [--steps 1000] [--out benchmarks/results]
+    python -m benchmarks.env_speed [--ycb-dir DIR] [--sets proxy,ycb] [--steps 1000] [--out benchmarks/results]
 
 Writes ``OUT/env_speed.json`` and the "env-speed" table of ``benchmarks/RESULTS.md``.
 """
@@ -20,11 +20,9 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import machine, replace_section, write_json  # noqa: E402
-
 import fetch_tidy  # noqa: E402,F401
-from fetch_tidy.envs import FetchTidyEnv  # noqa: E402
+from benchmarks.common import RESULTS_MD, machine, replace_section, write_json
+from fetch_tidy.envs import FetchTidyEnv
 
 
 def _timeit(fn, repeat: int) -> list[float]:
@@ -215,7 +213,7 @@ def main() -> None:
     command = "python " + " ".join(sys.argv)
     info = machine()
     write_json(args.out / "env_speed.json", {"command": command, "machine": info, "results": results})
-    replace_section(Path(__file__).resolve().parent / "RESULTS.md", "env-speed", _markdown(results, command, info))
+    replace_section(RESULTS_MD, "env-speed", _markdown(results, command, info))
     print(f"wrote {args.out / 'env_speed.json'} and benchmarks/RESULTS.md")
 
 

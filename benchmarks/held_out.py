@@ -2,7 +2,7 @@
 
 Usage::
 
-    python benchmarks/held_out.py --ycb-dir ../shared/ycb --python .venv/bin/python \\
+    python -m benchmarks.held_out --ycb-dir ../shared/ycb --python .venv/bin/python \\
         [--python /path/to/newest/bin/python] [--agents oracle,imagined] [--imaginer rule|ours]
         [--style rows|columns|in_place] [--estimator geometric|dope] [--episodes 200] [--workers 2]
 
@@ -28,18 +28,15 @@ import json
 import shlex
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 from typing import Any
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import commit, key_versions, machine, mark, replace_section  # noqa: E402
-
-from fetch_tidy import atomic  # noqa: E402
-from fetch_tidy.stats import Rate  # noqa: E402
+from benchmarks.common import OUTPUT, RESULTS_MD, commit, key_versions, machine, mark, replace_section
+from fetch_tidy import atomic
+from fetch_tidy.stats import Rate
 
 HERE = Path(__file__).resolve().parent
-STORE = HERE / "results" / "held_out"
+STORE = OUTPUT / "held_out"
 BARS = {"oracle_success": 0.98, "oracle_ci_low": 0.95, "placement": 0.995, "imagined_gap": 0.03, "plan_p95_s": 0.3}
 
 
@@ -116,7 +113,7 @@ def table(args_line: str) -> str:
     lines = [
         "## Held-out execution (the `test` suite: YCB, 4-8 objects, physical grasping)",
         "",
-        f"Command: `python benchmarks/held_out.py {args_line}`, one run per agent and environment; each row "
+        f"Command: `python -m benchmarks.held_out {args_line}`, one run per agent and environment; each row "
         "gives the commit it ran (stored with its records in `benchmarks/results/held_out/`).  ",
         f"Machines: {'; '.join(ran_on) or 'none recorded'}"
         + (f" ({unknown} earlier runs did not record theirs: 2-core machines). " if unknown else ". ")
@@ -204,7 +201,7 @@ def main() -> None:
         "--ycb-dir ../shared/ycb --python ENV/bin/python --agents AGENT [--imaginer I] [--estimator E] [--style S] "
         "--episodes 200 --workers 2"
     )
-    replace_section(HERE / "RESULTS.md", "held_out", body)
+    replace_section(RESULTS_MD, "held_out", body)
     print(body)
 
 

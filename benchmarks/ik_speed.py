@@ -1,6 +1,6 @@
 """IK speed: wall time of mink top-down solves for grasp poses over the table's reachable band.
 
-Usage: ``python benchmarks/ik_speed.py [--n 300]``. Targets are grip-site points 5 to
+Usage: ``python -m benchmarks.ik_speed [--n 300]``. Targets are grip-site points 5 to
 25 cm above the table at random reachable spots with random gripper yaw, solved from
 the ready seed (as the agents' first seed). Reports the time per converged solve.
 """
@@ -15,15 +15,13 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import machine, measure_section, replace_section, write_json  # noqa: E402
-
-from fetch_tidy.motion.grasps import hand_quat  # noqa: E402
+from benchmarks.common import RESULTS_MD, machine, measure_section, replace_section, write_json
+from fetch_tidy.motion.grasps import hand_quat
 from fetch_tidy.motion.ik import (
-    READY_SEED,  # noqa: E402
-    ArmIK,  # noqa: E402
+    READY_SEED,
+    ArmIK,
 )
-from fetch_tidy.scene.table import Table  # noqa: E402
+from fetch_tidy.scene.table import Table
 
 TARGET_MS = 1.0
 
@@ -80,7 +78,7 @@ def main() -> None:
             ("iterations, median", f"{res['iterations_median']:.0f}", ""),
         ],
     )
-    replace_section(Path(__file__).resolve().parent / "RESULTS.md", "ik-speed", body)
+    replace_section(RESULTS_MD, "ik-speed", body)
     print(body)
 
 

@@ -2,7 +2,7 @@
 
 Usage::
 
-    python benchmarks/imagine.py --data data/rows data/columns --ycb-dir ../shared/ycb [--cards]
+    python -m benchmarks.imagine --data data/rows data/columns --ycb-dir ../shared/ycb [--cards]
 
 Runs ``fetch-tidy evaluate imagine`` (the same code path) with the shipped weights (or
 ``--weights DIR``) into ``benchmarks/results/imagine/``, writes the table and the bars into
@@ -17,13 +17,11 @@ import sys
 from pathlib import Path
 from typing import Any
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import machine, mark, replace_section, write_json  # noqa: E402
-
-from fetch_tidy import atomic  # noqa: E402
-from fetch_tidy.cli import main as cli  # noqa: E402
-from fetch_tidy.data.generate import remake_command  # noqa: E402
-from fetch_tidy.imagine.weights import SHIPPED, load_weights  # noqa: E402
+from benchmarks.common import RESULTS_MD, machine, mark, replace_section, write_json
+from fetch_tidy import atomic
+from fetch_tidy.cli import main as cli
+from fetch_tidy.data.generate import remake_command
+from fetch_tidy.imagine.weights import SHIPPED, load_weights
 
 BARS = {"seg_miou": 0.90, "count_consistency": 0.95, "latency_ms": 100.0}
 #: Which evaluated methods each weights file serves, and the measure its card leads with.
@@ -181,7 +179,7 @@ def main() -> None:
             (args.out / "results.md").read_text(),
         ]
     )
-    replace_section(Path(__file__).resolve().parent / "RESULTS.md", "imagine", body)
+    replace_section(RESULTS_MD, "imagine", body)
     print(body)
     if args.cards:
         # Machine-readable card numbers: the shipped-weights test checks fresh scenes against them.

@@ -2,7 +2,7 @@
 
 Usage::
 
-    python benchmarks/imagine_test.py [--results benchmarks/results/imagine_test/results.json] [--note TEXT]
+    python -m benchmarks.imagine_test [--results benchmarks/results/imagine_test/results.json] [--note TEXT]
 
 Reads the results of the last final reading (``fetch-tidy evaluate imagine --final ... --out
 benchmarks/results/imagine_test``, logged in ``benchmarks/IMAGINE_TEST_LOG.md``); it runs no model
@@ -16,17 +16,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 from typing import Any
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import mark, measure_section, replace_section  # noqa: E402
+from benchmarks.common import OUTPUT, RESULTS_MD, mark, measure_section, replace_section
+from fetch_tidy.stats import Rate
 
-from fetch_tidy.stats import Rate  # noqa: E402
-
-HERE = Path(__file__).resolve().parent
-RESULTS = HERE / "results" / "imagine_test" / "results.json"
+RESULTS = OUTPUT / "imagine_test" / "results.json"
 STYLES = ("rows", "columns", "in_place")
 #: The held-out style: one the shipped arranger learned from a few hundred pairs (fine-tuning).
 HELD_OUT_STYLE = "size"
@@ -108,13 +104,13 @@ def main() -> None:
     )
     body = measure_section(
         "Goal imagination on the frozen test sets (top camera, 128x96)",
-        "python benchmarks/imagine_test.py",
+        "python -m benchmarks.imagine_test",
         about,
         rows_of(results),
     )
     if args.note:
         body += f"\n{args.note}\n"
-    replace_section(HERE / "RESULTS.md", "imagine-test", body)
+    replace_section(RESULTS_MD, "imagine-test", body)
     print(body)
 
 

@@ -1,6 +1,6 @@
 """Pose estimation measured: the geometric estimator on camera images and on goal images.
 
-Usage: ``python benchmarks/perception.py --ycb-dir ../shared/ycb [--scenes 60]``.
+Usage: ``python -m benchmarks.perception --ycb-dir ../shared/ycb [--scenes 60]``.
 
 On fresh scenes (seeds from 20000, YCB, 4-8 objects, the ``top`` camera):
 
@@ -28,14 +28,11 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from fetch_tidy.assignment import match_within_classes  # noqa: E402
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import machine, replace_section, write_json  # noqa: E402
-
-from fetch_tidy.geometry import quat_yaw  # noqa: E402
-from fetch_tidy.scene.catalog import object_info  # noqa: E402
-from fetch_tidy.versions import versions  # noqa: E402
+from benchmarks.common import RESULTS_MD, machine, replace_section, write_json
+from fetch_tidy.assignment import match_within_classes
+from fetch_tidy.geometry import quat_yaw
+from fetch_tidy.scene.catalog import object_info
+from fetch_tidy.versions import versions
 
 DETECTED_M = 0.03
 
@@ -209,7 +206,7 @@ def main() -> None:
             f"| {s['yaw_deg_median']:.1f} deg | {s['add_cm_median']:.2f} cm | {s['add_under_2cm']:.0%} |"
         )
     body = "\n".join(lines) + "\n"
-    replace_section(Path(__file__).resolve().parent / "RESULTS.md", "perception", body)
+    replace_section(RESULTS_MD, "perception", body)
     print(body)
 
 

@@ -3,7 +3,7 @@ against one, measured in one run on this machine.
 
 Usage::
 
-    python benchmarks/scale_out.py --ycb-dir ../shared/ycb [--episodes 8]
+    python -m benchmarks.scale_out --ycb-dir ../shared/ycb [--episodes 8]
 
 Runs the oracle on the first ``--episodes`` seeds of the dev suite three times: on the local
 backend (2 worker processes), on a local Ray instance of 1 CPU and on one of 2 CPUs. Checks that
@@ -21,11 +21,9 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import machine, mark, measure_section, replace_section, write_json  # noqa: E402
-
-from fetch_tidy.agents.harness.benchmark import TIMING_KEYS, BenchmarkConfig, run_benchmark  # noqa: E402
-from fetch_tidy.versions import describe  # noqa: E402
+from benchmarks.common import OUTPUT, RESULTS_MD, machine, mark, measure_section, replace_section, write_json
+from fetch_tidy.agents.harness.benchmark import TIMING_KEYS, BenchmarkConfig, run_benchmark
+from fetch_tidy.versions import describe
 
 BAR = 1.8
 
@@ -64,7 +62,7 @@ def main() -> int:
     rate = {n: args.episodes / r["run"]["wall_time_s"] * 3600 for n, r in results.items()}
     ratio = rate["ray, 2 CPUs"] / rate["ray, 1 CPU"]
     info = machine()
-    command = "python benchmarks/scale_out.py " + " ".join(sys.argv[1:])
+    command = "python -m benchmarks.scale_out " + " ".join(sys.argv[1:])
     success = results["local, 2 workers"]["summary"]["rates"]["arrangement_success"]
     rows = [
         (
@@ -90,8 +88,8 @@ def main() -> int:
         f"ray {metadata.version('ray')}.",
         rows,
     )
-    write_json(Path(__file__).parent / "results" / "scale_out.json", {"rows": rows, "command": command, **info})
-    replace_section(Path(__file__).parent / "RESULTS.md", "scale-out", body)
+    write_json(OUTPUT / "scale_out.json", {"rows": rows, "command": command, **info})
+    replace_section(RESULTS_MD, "scale-out", body)
     print(body)
     return 0 if same else 1
 

@@ -4,7 +4,7 @@ A style whose layout reads the scene (``in_place``: each class's line as near as
 where its objects stand, :func:`fetch_tidy.scene.tidy.place_groups`) asks for a short carry. Its
 canonical goal is one rule's choice among layouts of nearly the same carry: a line that would meet
 another goes to the nearest free spot, and which spot that is flips when the objects' positions
-move by a few millimetres (``benchmarks/in_place_sensitivity.py``). The arrangement judge
+move by a few millimetres (``studies/in_place_sensitivity.py``). The arrangement judge
 (:mod:`fetch_tidy.judge`) holds a table to that one choice; this judge holds it to what the style
 asks. A final table is *tidy near where it stood* when
 
@@ -17,7 +17,7 @@ asks. A final table is *tidy near where it stood* when
 
 :data:`CARRY_SLACK` was chosen on validation scenes: every layout the rule gives from positions
 off by 2-5 mm that moves some object past the position tolerance carries within it
-(``benchmarks/in_place_sensitivity.py``, in ``benchmarks/RESULTS.md``).
+(``studies/in_place_sensitivity.py``, in ``benchmarks/RESULTS.md``).
 """
 
 from __future__ import annotations

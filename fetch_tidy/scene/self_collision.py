@@ -9,7 +9,7 @@ torso and above the base) were two thirds of a settled step's collision time.
 
 What it means: the links still cannot pass through each other, but as the shapes sit inside the
 hulls, two links touch only once their hulls overlap (by up to a few centimetres where a hull
-is much fuller than its shape; ``benchmarks/self_collision_check.py`` measures it). Planning is
+is much fuller than its shape; ``studies/self_collision_check.py`` measures it). Planning is
 unchanged: the planner's collision checker (:mod:`fetch_tidy.motion.collision`) switches the
 shapes off and checks the hulls themselves.
 

@@ -23,7 +23,7 @@ class Table:
         reach_center: (x, y) of the shoulder pan axis, from which reach is measured.
         reach: (min, max) horizontal distance from ``reach_center`` at which the
             gripper can take an object from above (measured with the IK solver,
-            grip point 5 cm above the top: see ``benchmarks/reach_map.py``).
+            grip point 5 cm above the top: see ``studies/reach_map.py``).
         work_half_width: objects are placed with |y| at most this.
         margin: keep-out band along the table's edges.
     """
