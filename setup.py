@@ -1,7 +1,8 @@
 """Package discovery: every package under the four source folders, found, never listed by hand.
 
-The folders ``envs/``, ``agents/`` and ``assets/`` install as ``fetch_tidy.envs``,
-``fetch_tidy.agents`` and ``fetch_tidy.assets``; everything else is in ``pyproject.toml``.
+The folders ``envs/``, ``agents/``, ``harness/`` and ``assets/`` install as ``fetch_tidy.envs``,
+``fetch_tidy.agents``, ``fetch_tidy.harness`` and ``fetch_tidy.assets``, their one import name (each
+refuses to be imported under its folder's bare name); everything else is in ``pyproject.toml``.
 """
 
 from setuptools import find_packages, setup
@@ -10,6 +11,7 @@ ROOTS = {
     "fetch_tidy": "fetch_tidy",
     "fetch_tidy.envs": "envs",
     "fetch_tidy.agents": "agents",
+    "fetch_tidy.harness": "harness",
     "fetch_tidy.assets": "assets",
 }
 

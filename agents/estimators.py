@@ -1,7 +1,7 @@
 """How the imagined-goal agent reads a target pose per object off its imagined goal, by name.
 
 A reader is one file defining an :class:`EstimatorEntry` plus one line below, or an entry
-point of the group ``fetch_tidy.estimators`` in another package (see :mod:`fetch_tidy.registry`).
+point of the group ``fetch_tidy.estimators`` in another package (see :mod:`fetch_tidy.plugins`).
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from typing import Any, Protocol
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.perception.camera import Camera
 from fetch_tidy.perception.matching import GoalTargets, goal_targets, targets_from_estimates
-from fetch_tidy.registry import Registry
+from fetch_tidy.plugins import Registry
 from fetch_tidy.scene.table import Table
 from fetch_tidy.scene.tidy import TidyStyle
 
@@ -71,7 +71,7 @@ class KeypointTargets:
         import torch
 
         from fetch_tidy.imagine.weights import SHIPPED, load_weights
-        from fetch_tidy.perception.keypoints import KeypointEstimator
+        from fetch_tidy.perception.keypoint_estimator import KeypointEstimator
 
         if self._net is None:
             root = SHIPPED if self._weights is None else Path(self._weights)

@@ -187,7 +187,7 @@ class ImaginedGoalAgent:
         w, h = imaginer.size
         cam = robot.camera(cfg.camera, w, h)
         if self._shapes is None:
-            self._shapes = model_shapes(robot.scene)  # the object models the robot knows
+            self._shapes = model_shapes(robot.workspace)  # the object models the robot knows
         dw, dh = cfg.depth_size
         depth_cam = robot.camera(cfg.camera, dw, dh) if cfg.depth else None
         reader = TableReader(
@@ -223,7 +223,7 @@ class ImaginedGoalAgent:
         if self._ik is None:
             self._ik = ArmIK()
         tracker = BeliefTracker(eyes, names, initial, dict(Counter(names)), table.height, cfg)
-        home = robot.scene.home_qpos[robot.scene.qpos_planning]
+        home = robot.arm.home
         skill = PickPlace(
             ArmExecutor(robot),
             tracker.perceive,
@@ -231,7 +231,6 @@ class ImaginedGoalAgent:
             cfg.loop.skill,
             self.seed,
             self._ik,
-            scene=robot.scene.believed(names),
             track_held=not cfg.depth,
             look_from=home,
             look_for=tracker.look_for,

@@ -3,7 +3,7 @@
 The CLI (``--imaginer``), the imagined-goal agent, the demo, ``evaluate imagine`` and the
 benchmark scripts make imaginers only through :func:`make_imaginer`. A new imaginer is one
 file defining an :class:`ImaginerEntry` plus one line below, or an entry point of the
-group ``fetch_tidy.imaginers`` in another package (see :mod:`fetch_tidy.registry`).
+group ``fetch_tidy.imaginers`` in another package (see :mod:`fetch_tidy.plugins`).
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from fetch_tidy.errors import ConfigError
-from fetch_tidy.registry import Registry
+from fetch_tidy.plugins import Registry
 
 #: Env settings the rule imaginer's drawing takes from the scene it imagines for (its object models).
 DRAW_SETTINGS = (

@@ -53,7 +53,7 @@ class OracleGoalAgent:
             self._ik = ArmIK()
         skill = PickPlace(ArmExecutor(robot), truth.poses, truth.names, self.config.skill, self.seed, self._ik)
         report = EpisodeReport()
-        home = robot.scene.home_qpos[robot.scene.qpos_planning]
+        home = robot.arm.home
         run_moves(skill, truth.names, truth.poses, truth.nearest_goals(), robot.config.table, self.config, home, report)
         return report
 

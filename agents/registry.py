@@ -1,9 +1,9 @@
 """The agents the benchmark, the CLI and the demo can run, by name: one registration each.
 
 An agent is one file that defines an :class:`AgentEntry` (how to make its settings
-from a :class:`~fetch_tidy.agents.harness.benchmark.BenchmarkConfig`, the agent from
+from a :class:`~fetch_tidy.harness.benchmark.BenchmarkConfig`, the agent from
 them, and a label), plus one line below, or an entry point of the group
-``fetch_tidy.agents`` in another package (see :mod:`fetch_tidy.registry`).
+``fetch_tidy.agents`` in another package (see :mod:`fetch_tidy.plugins`).
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from fetch_tidy.errors import ConfigError
-from fetch_tidy.registry import Registry
+from fetch_tidy.plugins import Registry
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 
 from benchmarks.common import RESULTS_MD, machine, mark, replace_section
-from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, run_benchmark
+from fetch_tidy.harness.benchmark import BenchmarkConfig, run_benchmark
 
 BARS = {"success": 0.90, "placement": 0.98, "plan_median_ms": 30.0, "plan_p95_ms": 300.0, "wall_6_s": 60.0}
 

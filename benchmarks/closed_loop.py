@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from benchmarks.common import RESULTS_MD, machine, mark, replace_section
-from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, run_benchmark
+from fetch_tidy.harness.benchmark import BenchmarkConfig, run_benchmark
 
 BARS = {"success": 0.80, "gap": 0.10, "target_m": 0.02, "wall_s": 90.0}
 

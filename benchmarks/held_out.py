@@ -155,7 +155,7 @@ def table(args_line: str) -> str:
         )
     lines += [
         "",
-        "*Tidy near where it stood* is the carry judge (`fetch_tidy.carry`), for a style whose layout reads the "
+        "*Tidy near where it stood* is the carry judge (`fetch_tidy.judges.carry`), for a style whose layout reads the "
         "scene: tidy, each class in one line, carried at most a little farther than the canonical layout; for such "
         "a style it is the arrangement success the bar reads (the canonical layout is one rule's choice among "
         "layouts that carry about as far, and flips when positions are off by millimetres). Runs recorded before "

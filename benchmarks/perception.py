@@ -110,7 +110,7 @@ def main() -> None:
     from fetch_tidy.imagine.weights import SHIPPED, load_weights
     from fetch_tidy.perception.camera import Camera
     from fetch_tidy.perception.geometric import model_shapes
-    from fetch_tidy.perception.keypoints import KeypointEstimator
+    from fetch_tidy.perception.keypoint_estimator import KeypointEstimator
     from fetch_tidy.perception.matching import goal_targets, targets_from_estimates
     from fetch_tidy.perception.reader import TableReader
 

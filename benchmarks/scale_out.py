@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from benchmarks.common import OUTPUT, RESULTS_MD, machine, mark, measure_section, replace_section, write_json
-from fetch_tidy.agents.harness.benchmark import TIMING_KEYS, BenchmarkConfig, run_benchmark
+from fetch_tidy.harness.benchmark import TIMING_KEYS, BenchmarkConfig, run_benchmark
 from fetch_tidy.versions import describe
 
 BAR = 1.8

@@ -21,9 +21,9 @@ import numpy as np
 
 from benchmarks.common import STUDIES_MD, machine, replace_section
 from fetch_tidy import constants as C
-from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, run_one
 from fetch_tidy.agents.skills import move_poses
 from fetch_tidy.envs import FetchTidyEnv
+from fetch_tidy.harness.benchmark import BenchmarkConfig, run_one
 from fetch_tidy.motion.grasps import Grasp, grip_heights, wrap_angle
 from fetch_tidy.scene.catalog import object_info
 from fetch_tidy.stats import Rate
@@ -74,7 +74,7 @@ def main() -> None:
         ycb_dir=args.ycb_dir,
         object_names=(CAN,),
     )
-    records: list[dict[str, Any]] = [run_one(cfg, i, None) for i in range(args.episodes)]
+    records: list[dict[str, Any]] = [run_one(cfg, i, None).to_json() for i in range(args.episodes)]
     placed = Rate(sum(all(r["placed"]) for r in records), len(records))
     ended = {
         "upright on the table": sum(r["upright"][0] and r["on_table"][0] for r in records),

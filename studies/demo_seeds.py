@@ -31,7 +31,7 @@ from fetch_tidy.versions import describe, versions
 
 RUNNER = """
 import json, sys
-from fetch_tidy.agents.harness.demo import run_demo
+from fetch_tidy.harness.demo import run_demo
 seed, ycb_dir = int(sys.argv[1]), sys.argv[2] or None
 r = run_demo(seed, None, None, {"object_set": "ycb", "ycb_dir": ycb_dir}, None)
 print("RESULT " + json.dumps({"seed": seed, "objects": r.objects, "success": r.success, "tidy": r.tidy,

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks.common import STUDIES_MD, machine, mark, measure_section, replace_section
-from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, run_benchmark
+from fetch_tidy.harness.benchmark import BenchmarkConfig, run_benchmark
 
 BAR_S = 20.0
 BAR_RATIO = 20.0  # simulated seconds per wall second

@@ -32,10 +32,10 @@ from tqdm import tqdm
 
 from benchmarks.common import machine, write_json
 from fetch_tidy import atomic
-from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, run_one
-from fetch_tidy.agents.harness.suites import MAX_EPISODES
 from fetch_tidy.constants import PREFIX
 from fetch_tidy.errors import ConfigError
+from fetch_tidy.harness.benchmark import BenchmarkConfig, run_one
+from fetch_tidy.harness.suites import MAX_EPISODES
 
 #: Steps to photograph in an episode: step -> (label, the spot (x, y) looked at).
 Shots = dict[int, tuple[str, tuple[float, float]]]
@@ -131,7 +131,7 @@ def _photograph(
         made.append(Photographer(env, wanted))
         return made[-1]
 
-    record = run_one(cfg, index, None, watcher=watcher)
+    record = run_one(cfg, index, None, watcher=watcher).to_json()
     return record, made[0].tiles
 
 
@@ -217,7 +217,7 @@ def _run(job: tuple[BenchmarkConfig, int, str | None]) -> dict[str, Any]:
         made.append(ToppleWatch(env))
         return made[-1]
 
-    record = run_one(cfg, index, video, watcher=watcher)
+    record = run_one(cfg, index, video, watcher=watcher).to_json()
     record["topples"] = made[0].events
     return record
 

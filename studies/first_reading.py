@@ -22,9 +22,9 @@ from collections import Counter
 from tqdm import tqdm
 
 from benchmarks.common import OUTPUT, STUDIES_MD, commit, key_versions, machine, replace_section, write_json
-from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, make_agent, make_env
 from fetch_tidy.agents.skills.robot import SimRobot
 from fetch_tidy.errors import ConfigError
+from fetch_tidy.harness.benchmark import BenchmarkConfig, make_agent, make_env
 from fetch_tidy.stats import Rate
 
 

@@ -24,8 +24,8 @@ import numpy as np
 from PIL import Image, ImageDraw
 
 from fetch_tidy import atomic
-from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, make_agent, make_env
 from fetch_tidy.agents.skills.robot import SimRobot
+from fetch_tidy.harness.benchmark import BenchmarkConfig, make_agent, make_env
 from fetch_tidy.scene.catalog import NUM_SEG_CLASSES, SEG_FIRST_OBJECT
 
 #: Pixels of the strip per pixel of the models' 128x96 image.

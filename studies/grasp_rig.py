@@ -32,10 +32,10 @@ import numpy as np
 from tqdm import tqdm
 
 from benchmarks.common import OUTPUT, STUDIES_MD, commit, replace_section
-from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, run_one
 from fetch_tidy.agents.skills import move_poses
 from fetch_tidy.atomic import read_json, write_json
 from fetch_tidy.geometry import quat_yaw, yaw_quat
+from fetch_tidy.harness.benchmark import BenchmarkConfig, run_one
 from fetch_tidy.scene.catalog import object_info
 from fetch_tidy.stats import Rate
 from fetch_tidy.versions import describe, versions
@@ -81,7 +81,7 @@ def play(job: tuple[str, str | None, int, tuple[float, float, float], bool, str]
         ycb_dir=ycb_dir,
         object_names=(name,),
     )
-    record = run_one(cfg, index, None)
+    record = run_one(cfg, index, None).to_json()
     moves = record.get("move_log") or [{}]
     tries = moves[0].get("tries") or [{}]
     first = tries[0]

@@ -14,7 +14,7 @@ layouts in which some object's goal moves more than the arrangement judge's posi
 (objects of one class matched as the judge matches them). An agent that reads where the objects
 stand from images cannot reach the rule's layout more often than these rates allow at its
 precision, whatever it imagines; the oracle reads the simulator. It also counts how many of the
-moved layouts the carry judge (:mod:`fetch_tidy.carry`) calls tidy near where the objects stood,
+moved layouts the carry judge (:mod:`fetch_tidy.judges.carry`) calls tidy near where the objects stood,
 which is what its slack is chosen on. Writes a RESULTS.md section.
 """
 
@@ -28,10 +28,10 @@ import numpy as np
 
 from benchmarks.common import OUTPUT, STUDIES_MD, key_versions, machine, replace_section, write_json
 from fetch_tidy.assignment import match_within_classes
-from fetch_tidy.carry import CARRY_SLACK, judge_carry
 from fetch_tidy.data.dataset import PairDataset
 from fetch_tidy.errors import ConfigError, SceneError
-from fetch_tidy.judge import POSITION_TOL
+from fetch_tidy.judges.arrangement import POSITION_TOL
+from fetch_tidy.judges.carry import CARRY_SLACK, judge_carry
 from fetch_tidy.scene.catalog import OBJECT_NAMES
 from fetch_tidy.scene.table import Table
 from fetch_tidy.scene.tidy import TidyStyle, tidy_layout
@@ -110,7 +110,8 @@ def main() -> None:
             "An agent that reads where objects stand from images reaches the rule's layout no more often "
             "than this allows at its precision; the oracle reads the simulator.",
             "",
-            "Of those moved layouts, how many the carry judge (`fetch_tidy.carry`: tidy, each class in one line, "
+            "Of those moved layouts, how many the carry judge (`fetch_tidy.judges.carry`: tidy, each class in one "
+            "line, "
             f"carried at most {100 * CARRY_SLACK:.0f} % farther than the layout of the true positions and "
             f"{100 * POSITION_TOL:.0f} cm per object) calls tidy near where the objects stood; its slack is chosen "
             "so that these pass. The first column is the layout of the true positions itself:",

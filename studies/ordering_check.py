@@ -26,10 +26,10 @@ import numpy as np
 from tqdm import tqdm
 
 from fetch_tidy import atomic
-from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, make_env
 from fetch_tidy.agents.privileged import GroundTruth
 from fetch_tidy.errors import SceneError
 from fetch_tidy.geometry import quat_yaw
+from fetch_tidy.harness.benchmark import BenchmarkConfig, make_env
 from fetch_tidy.motion.ordering import Move, next_move
 from fetch_tidy.scene.footprint import Pose2, footprint_corners
 from fetch_tidy.scene.table import Table

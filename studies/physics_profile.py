@@ -37,7 +37,7 @@ import numpy as np
 
 from benchmarks.common import STUDIES_MD, machine, replace_section
 from fetch_tidy import constants as C
-from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, make_env, run_one
+from fetch_tidy.harness.benchmark import BenchmarkConfig, make_env, run_one
 from fetch_tidy.versions import describe, versions
 
 FULL = mujoco.mjtState.mjSTATE_INTEGRATION
@@ -209,7 +209,7 @@ def main() -> None:
     prof = cProfile.Profile()
     t0 = time.perf_counter()
     prof.enable()
-    record = run_one(cfg, args.seed, None, watcher=watcher)
+    record = run_one(cfg, args.seed, None, watcher=watcher).to_json()
     prof.disable()
     total = time.perf_counter() - t0
     print("episode", record["success"], f"{total:.1f} s wall, {record['sim_time_s']:.1f} s simulated")

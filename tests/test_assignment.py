@@ -40,5 +40,5 @@ def test_the_oracle_trades_goals_between_alike_objects_only():
     names = ["005_tomato_soup_can", "009_gelatin_box", "005_tomato_soup_can"]
     poses = np.array([[0.5, 0.1, 0.42, 1, 0, 0, 0], [0.5, -0.1, 0.42, 1, 0, 0, 0], [0.5, -0.2, 0.42, 1, 0, 0, 0]])
     goals = [(0.5, -0.2, 0.0), (0.7, 0.3, 0.0), (0.5, 0.1, 0.0)]
-    truth = GroundTruth(names, lambda: poses, goals, scene=None)  # type: ignore[arg-type]
+    truth = GroundTruth(names, lambda: poses, goals, scene=None, config=None)  # type: ignore[arg-type]
     assert truth.nearest_goals() == [goals[2], goals[1], goals[0]]

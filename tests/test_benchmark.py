@@ -6,9 +6,9 @@ import json
 
 import pytest
 
-from fetch_tidy.agents.harness.benchmark import TIMING_KEYS, BenchmarkConfig, run_benchmark
 from fetch_tidy.cli import main
 from fetch_tidy.errors import ConfigError, ObjectSetError, UnknownNameError
+from fetch_tidy.harness.benchmark import TIMING_KEYS, BenchmarkConfig, run_benchmark
 
 
 def _strip(records):
@@ -97,9 +97,9 @@ def test_bad_benchmark_settings_fail_before_any_episode(tmp_path):
 
 
 def test_each_move_is_logged_with_its_situation_and_tries():
-    from fetch_tidy.agents.harness.benchmark import run_one
+    from fetch_tidy.harness.benchmark import run_one
 
-    record = run_one(BenchmarkConfig(episodes=1, seed=5, objects=(3, 3), object_set="proxy"), 0, None)
+    record = run_one(BenchmarkConfig(episodes=1, seed=5, objects=(3, 3), object_set="proxy"), 0, None).to_json()
     log = record["move_log"]
     assert len(log) == record["moves"] > 0
     assert sum(len(m["tries"]) for m in log) == record["grasp_attempts"]
@@ -116,13 +116,14 @@ def test_each_move_is_logged_with_its_situation_and_tries():
 
 
 def test_an_in_place_episode_is_also_judged_by_its_carry():
-    from fetch_tidy.agents.harness.benchmark import run_one, summarize
+    from fetch_tidy.harness.benchmark import run_one, summarize
 
     cfg = BenchmarkConfig(episodes=1, seed=5, objects=(3, 3), object_set="proxy", style="in_place")
-    record = run_one(cfg, 0, None)
+    typed = run_one(cfg, 0, None)
+    record = typed.to_json()
     assert isinstance(record["tidy_near"], bool)
     assert record["tidy_near"] == (not record["not_near_reasons"])
     if record["success"]:  # at the canonical goal: carried about as far as it
         assert abs(record["carry_m"] - record["canonical_carry_m"]) <= 0.03 * 3
-    rate = summarize([record])["rates"]["tidy_near"]
+    rate = summarize([typed])["rates"]["tidy_near"]
     assert (rate["successes"], rate["n"]) == (int(record["tidy_near"]), 1)

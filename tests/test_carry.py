@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fetch_tidy.carry import CARRY_SLACK, carry, judge_carry
 from fetch_tidy.envs.config import DEFAULT_OBJECTS
-from fetch_tidy.judge import POSITION_TOL, judge_arrangement
+from fetch_tidy.judges.arrangement import POSITION_TOL, judge_arrangement
+from fetch_tidy.judges.carry import CARRY_SLACK, carry, judge_carry
+from fetch_tidy.judges.tidiness import judge_tidiness
 from fetch_tidy.scene.messy import sample_classes, sample_drop_poses
 from fetch_tidy.scene.table import Table
 from fetch_tidy.scene.tidy import TidyStyle, tidy_layout
-from fetch_tidy.tidiness import judge_tidiness
 
 TABLE = Table()
 IN_PLACE = TidyStyle(arrangement="in_place")

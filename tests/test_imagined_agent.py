@@ -16,7 +16,7 @@ from fetch_tidy.agents.skills.belief import Eyes
 from fetch_tidy.agents.skills.pick_place import PickPlaceConfig
 from fetch_tidy.agents.skills.tidy_loop import LoopConfig
 from fetch_tidy.errors import ConfigError
-from fetch_tidy.judge import judge_arrangement
+from fetch_tidy.judges.arrangement import judge_arrangement
 from fetch_tidy.perception.geometric import ObjectEstimate
 from fetch_tidy.scene.catalog import OBJECT_NAMES, SEG_FIRST_OBJECT
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from fetch_tidy.geometry import yaw_quat
-from fetch_tidy.judge import judge_arrangement
+from fetch_tidy.judges.arrangement import judge_arrangement
 from fetch_tidy.scene.table import Table
 from fetch_tidy.scene.tidy import tidy_layout
 

@@ -1,8 +1,10 @@
-"""Imports point one way: library modules never import envs or agents, envs never imports agents."""
+"""Imports point one way: library < envs < agents < harness; no folder is importable under a second name."""
 
 from __future__ import annotations
 
 import ast
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -10,8 +12,9 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 RULES = {
     # folder: forbidden import prefixes (fetch_tidy/cli/, the top of the stack, is exempt)
-    "fetch_tidy": ("fetch_tidy.envs", "fetch_tidy.agents"),
-    "envs": ("fetch_tidy.agents",),
+    "fetch_tidy": ("fetch_tidy.envs", "fetch_tidy.agents", "fetch_tidy.harness"),
+    "envs": ("fetch_tidy.agents", "fetch_tidy.harness"),
+    "agents": ("fetch_tidy.harness",),
 }
 
 
@@ -88,28 +91,52 @@ def test_skills_never_import_the_env_module():
     assert not bad, "\n".join(bad)
 
 
-#: Where an agent may reach the simulator: the robot interface's sim implementation, the oracle's door.
+#: Where anything above the env may reach the simulator: the robot's sim implementation, the privileged door.
 DOORS = (SKILLS / "robot.py", ROOT / "agents" / "privileged.py")
+ABOVE_THE_ENV = (ROOT / "agents", ROOT / "harness", ROOT / "fetch_tidy" / "cli")
 
 
-def test_agents_touch_the_simulator_only_through_the_robot_and_the_oracle_door():
-    """Agents and skills never read ``env.unwrapped``; the harness (it judges) is exempt."""
+def test_nothing_above_the_env_touches_the_simulator_but_the_robot_and_the_door():
+    """Agents, skills, the harness and the command line never read ``env.unwrapped``."""
     bad = []
-    for path in sorted((ROOT / "agents").rglob("*.py")):
-        if path in DOORS or path.is_relative_to(ROOT / "agents" / "harness"):
+    for folder in ABOVE_THE_ENV:
+        for path in sorted(folder.rglob("*.py")):
+            if path in DOORS:
+                continue
+            for node in ast.walk(ast.parse(path.read_text())):
+                if isinstance(node, ast.Attribute) and node.attr == "unwrapped":
+                    bad.append(f"{path.relative_to(ROOT)}:{node.lineno} reads .unwrapped")
+    assert not bad, "\n".join(bad)
+
+
+#: What a skill may read of a MuJoCo model: nothing (the robot's facts come as plain values).
+MODEL_FIELDS = ("actuator_", "dof_", "jnt_", "body_", "geom_")
+
+
+def test_skills_read_no_model_fields():
+    bad = []
+    for path in sorted(SKILLS.glob("*.py")):
+        if path in DOORS:
             continue
         for node in ast.walk(ast.parse(path.read_text())):
-            if isinstance(node, ast.Attribute) and node.attr == "unwrapped":
-                bad.append(f"{path.relative_to(ROOT)}:{node.lineno} reads .unwrapped")
+            if isinstance(node, ast.Attribute) and node.attr.startswith(MODEL_FIELDS):
+                bad.append(f"{path.name}:{node.lineno} reads .{node.attr}")
     assert not bad, "\n".join(bad)
 
 
-def test_the_harness_is_imported_by_no_agent_or_skill():
-    bad = []
-    for path in sorted((ROOT / "agents").rglob("*.py")):
-        if path.is_relative_to(ROOT / "agents" / "harness"):
-            continue
-        bad += [
-            f"{path.relative_to(ROOT)} imports {m}" for m in _imports(path) if m.startswith("fetch_tidy.agents.harness")
-        ]
-    assert not bad, "\n".join(bad)
+@pytest.mark.parametrize("folder", ["agents", "envs", "harness", "assets"])
+def test_a_source_folder_cannot_be_imported_under_its_bare_name(folder):
+    """From the repository root, ``import agents`` would load a second copy of ``fetch_tidy.agents``
+    (its own registries and classes); it fails with a message naming the one import name."""
+    proc = subprocess.run(
+        [sys.executable, "-c", f"import {folder}"], cwd=ROOT, capture_output=True, text=True, check=False
+    )
+    assert proc.returncode != 0
+    assert f"import it as fetch_tidy.{folder}" in proc.stderr
+
+
+def test_the_installed_names_are_the_one_copy():
+    import fetch_tidy.agents.registry as registry
+
+    assert sys.modules["fetch_tidy.agents.registry"] is registry
+    assert not any(name == "agents" or name.startswith("agents.") for name in sys.modules)

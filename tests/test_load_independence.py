@@ -6,7 +6,7 @@ import multiprocessing as mp
 
 import pytest
 
-from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, run_benchmark
+from fetch_tidy.harness.benchmark import BenchmarkConfig, run_benchmark
 
 #: Fields that measure the machine, not the episode.
 TIMES = {"planning_times_s", "planning_wall_time_s", "step_wall_time_s", "episode_wall_time_s"}

@@ -11,7 +11,7 @@ import torch
 
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.imagine.networks.packing import LinePacking, line_coefficients, project_places
-from fetch_tidy.imagine.training.packing import PackFit, fit_style
+from fetch_tidy.imagine.training.fit_packing import PackFit, fit_style
 from fetch_tidy.scene.catalog import OBJECT_NAMES, object_info
 from fetch_tidy.scene.table import Table
 from fetch_tidy.scene.tidy import TidyStyle, _area, _band, tidy_layout
@@ -168,7 +168,7 @@ def test_the_arranger_places_packed_styles_by_the_packing_and_others_by_its_plac
 def test_the_line_length_is_refined_to_break_lines_where_the_examples_do():
     """Gaps fitted a millimetre wide break lines that end just short of the bar; the finer search of
     the line length, counting whole scenes, moves the bar so that they break as the examples do."""
-    from fetch_tidy.imagine.training.packing import _Fit, _Fitter
+    from fetch_tidy.imagine.training.fit_packing import _Fit, _Fitter
 
     rng = np.random.default_rng(5)
     examples = _scenes(rng, 300, (4, 9), "rows")
@@ -191,7 +191,7 @@ def test_the_line_length_is_refined_to_break_lines_where_the_examples_do():
 
 
 def test_each_classes_heading_is_learned_where_the_examples_agree():
-    from fetch_tidy.imagine.training.packing import fit_headings
+    from fetch_tidy.imagine.training.fit_packing import fit_headings
 
     rng = np.random.default_rng(0)
     box, bottle, can = (OBJECT_NAMES.index(n) for n in ("009_gelatin_box", "006_mustard_bottle", "005_tomato_soup_can"))

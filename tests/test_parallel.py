@@ -54,7 +54,7 @@ def test_the_package_and_its_commands_do_not_import_ray():
 
     code = (
         "import sys, fetch_tidy.cli, fetch_tidy.parallel, fetch_tidy.data.generate;"
-        "import fetch_tidy.agents.harness.benchmark, fetch_tidy.imagine.evaluation.evaluate;"
+        "import fetch_tidy.harness.benchmark, fetch_tidy.imagine.evaluation.evaluate;"
         "fetch_tidy.cli.build_parser();"
         "assert 'ray' not in sys.modules, 'ray imported'"
     )

@@ -100,7 +100,7 @@ def test_dope_decoding_recovers_poses_from_perfect_maps(env):
     """Belief maps and fields rendered from the true key points, decoded and solved by EPnP."""
     import torch
 
-    from fetch_tidy.perception.keypoints import KeypointEstimator, project_keypoints, render_targets
+    from fetch_tidy.perception.keypoint_estimator import KeypointEstimator, project_keypoints, render_targets
 
     env.reset(seed=1)
     w, h = 128, 96
@@ -126,7 +126,7 @@ def test_the_shipped_dope_style_network_recovers_tidy_poses(ycb_dir):
 
     from fetch_tidy.imagine.imaginer import GoalImaginer
     from fetch_tidy.imagine.weights import SHIPPED, load_weights
-    from fetch_tidy.perception.keypoints import KeypointEstimator
+    from fetch_tidy.perception.keypoint_estimator import KeypointEstimator
 
     net, _ = load_weights(SHIPPED / "keypoints.pt", "keypoints", torch.device("cpu"))
     seg = GoalImaginer("pix2pix")

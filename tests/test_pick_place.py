@@ -14,7 +14,7 @@ from fetch_tidy.envs import FetchTidyEnv
 from fetch_tidy.envs.config import DEFAULT_OBJECTS
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.geometry import quat_tilt, quat_yaw
-from fetch_tidy.judge import judge_arrangement
+from fetch_tidy.judges.arrangement import judge_arrangement
 
 
 @pytest.fixture

@@ -18,11 +18,11 @@ from pathlib import Path
 
 import pytest
 
-from fetch_tidy.agents.harness.benchmark import TIMING_KEYS, BenchmarkConfig, run_benchmark
 from fetch_tidy.data.generate import GenerateConfig, generate
 from fetch_tidy.data.shards import read_manifest, shard_path
 from fetch_tidy.envs import FetchTidyEnv
 from fetch_tidy.errors import ConfigError
+from fetch_tidy.harness.benchmark import TIMING_KEYS, BenchmarkConfig, run_benchmark
 from fetch_tidy.parallel import BackendConfig
 
 ray = pytest.importorskip("ray", reason="the ray backend's tests need Ray: pip install 'fetch-tidy[ray]'")

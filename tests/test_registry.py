@@ -12,7 +12,7 @@ import pytest
 
 from fetch_tidy.agents.registry import AGENTS
 from fetch_tidy.errors import ConfigError, UnknownNameError
-from fetch_tidy.registry import Registry
+from fetch_tidy.plugins import Registry
 
 # One file: an agent that keeps the arm where it is for one step, through the robot interface.
 STILL_AGENT = """

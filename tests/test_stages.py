@@ -6,22 +6,87 @@ import numpy as np
 import pytest
 
 from fetch_tidy.agents.base import PerceptionRecord
-from fetch_tidy.agents.harness.stages import Failure, FailureStage, cause_stage, diagnose, failure_cause, stage_record
+from fetch_tidy.harness.attribution import attributed, diagnose, stage_record
+from fetch_tidy.harness.records import EpisodeRecord, Failure, FailureStage
 
 NAMES = ["004_sugar_box", "004_sugar_box", "007_tuna_fish_can"]
 
 
+def _move(failure: str) -> dict:
+    """A move that did not place its object, as a version-1 record lists it (its reason's words only)."""
+    name, reason = failure.split(": ", 1)
+    return {
+        "object": name,
+        "slot": 0,
+        "start": [0.5, 0.0, 0.0, 0.0],
+        "target": [0.6, 0.0, 0.0],
+        "to_buffer": False,
+        "nearest_m": None,
+        "placed": False,
+        "reason": reason,
+        "blocked_by": [],
+        "refused": {},
+        "tries": [],
+        "plans": 1,
+        "plans_failed": 0,
+        "other_goals": 0,
+    }
+
+
 def _record(**changes):
+    failures = changes.pop("move_failures", [])
+    perceived = {k: changes.pop(k) for k in list(changes) if k in PERCEIVED}
     base = {
+        "index": 0,
+        "seed": 0,
+        "n_objects": len(NAMES),
+        "tidy": False,
+        "untidy_reasons": [],
+        "placement_rate": 0.0,
+        "yaw_error_deg": [None] * len(NAMES),
+        "upright": [True] * len(NAMES),
+        "on_table": [True] * len(NAMES),
+        "overlaps": [],
+        "moves_deferred": 0,
+        "move_log": [_move(f) for f in failures],
+        "plans": 0,
+        "plans_succeeded": 0,
+        "plans_escalated": 0,
+        "planning_times_s": [],
+        "planning_wall_time_s": 0.0,
+        "planning_wall_clock_nets": 0,
+        "step_wall_time_s": 0.0,
+        "episode_wall_time_s": 0.0,
+        "sim_time_s": 0.0,
         "success": False,
         "objects": NAMES,
         "truncated": False,
         "gave_up": "",
-        "move_failures": [],
         "position_error_m": [0.001, 0.002, 0.08],
         "placed": [True, True, False],
     }
-    return {**base, **changes}
+    if perceived:
+        facts = {
+            "objects_missed": 0,
+            "initial_position_error_m": [],
+            "goal_fixes": [],
+            "count_fixes": [],
+            "imagination_s": 0.0,
+            "perception_s": 0.0,
+        }
+        base.update({**facts, **perceived})
+    return EpisodeRecord.from_json({**base, **changes})
+
+
+PERCEIVED = (
+    "perceived_objects",
+    "perceived_counts_correct",
+    "goal_count_consistent",
+    "target_position_error_m",
+    "initial_position_error_m",
+    "initial_yaw_error_deg",
+    "imagination_s",
+)
 
 
 def _perceiving(**changes):
@@ -71,8 +136,10 @@ CASES = [
 def test_each_failure_is_put_on_its_first_stage(record, stage, cause):
     failure = diagnose(record)
     assert (failure.stage if failure else None) == stage
-    assert failure_cause(record) == cause
-    assert cause_stage(cause) == stage
+    judged = attributed(record)
+    assert judged.failure_cause == cause
+    assert judged.failure_stage == stage
+    assert EpisodeRecord.from_json(judged.to_json()) == judged  # written and read back, stage included
 
 
 def test_perception_comes_before_the_moves_and_time_before_planning():
@@ -101,26 +168,21 @@ def test_stage_record_matches_within_classes_and_counts_misses():
         imagination_s=0.1,
     )
     rec = stage_record(NAMES, seen, initial, goals)
-    assert not rec["perceived_counts_correct"] and rec["objects_missed"] == 1
-    assert sorted(rec["initial_position_error_m"]) == pytest.approx([0.01, 0.02])
-    assert list(rec["initial_yaw_error_deg"]) == ["004_sugar_box"]  # the tuna can is symmetric
-    assert sorted(rec["initial_yaw_error_deg"]["004_sugar_box"]) == pytest.approx([0.0, 3.0])
-    assert sorted(rec["target_position_error_m"]) == pytest.approx([0.0, 0.04])
-    assert rec["goal_fixes"] == ["added 007_tuna_fish_can"] and not rec["goal_count_consistent"]
+    assert not rec.perceived_counts_correct and rec.objects_missed == 1
+    assert sorted(rec.initial_position_error_m) == pytest.approx([0.01, 0.02])
+    assert list(rec.initial_yaw_error_deg) == ["004_sugar_box"]  # the tuna can is symmetric
+    assert sorted(rec.initial_yaw_error_deg["004_sugar_box"]) == pytest.approx([0.0, 3.0])
+    assert sorted(rec.target_position_error_m) == pytest.approx([0.0, 0.04])
+    assert rec.goal_fixes == ["added 007_tuna_fish_can"] and not rec.goal_count_consistent
 
 
 def test_stage_summary_gives_heading_errors_where_records_have_them():
-    from fetch_tidy.agents.harness.benchmark import _stage_summary
+    from fetch_tidy.harness.benchmark import _stage_summary
 
-    staged = {
-        "perceived_counts_correct": True,
-        "initial_position_error_m": [0.001],
-        "goal_count_consistent": True,
-        "target_position_error_m": [0.01],
-        "imagination_s": 0.5,
-    }
+    staged = _perceiving(initial_position_error_m=[0.001], target_position_error_m=[0.01], imagination_s=0.5)
     older = _stage_summary([staged])  # a record from before the heading errors were kept
     assert "initial_yaw_error_median_deg" not in older
-    s = _stage_summary([{**staged, "initial_yaw_error_deg": {"004_sugar_box": [1.0, 2.0], "008_pudding_box": [9.0]}}])
+    turns = {"004_sugar_box": [1.0, 2.0], "008_pudding_box": [9.0]}
+    s = _stage_summary([_perceiving(initial_position_error_m=[0.001], initial_yaw_error_deg=turns)])
     assert s["initial_yaw_error_median_deg"] == pytest.approx(2.0)
     assert 2.0 < s["initial_yaw_error_p99_deg"] <= 9.0

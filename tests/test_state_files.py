@@ -10,13 +10,13 @@ from pathlib import Path
 import pytest
 from conftest import TINY_SETTINGS
 
-from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, run_benchmark
 from fetch_tidy.atomic import atomic_path, read_json
 from fetch_tidy.data.dataset import PairDataset
 from fetch_tidy.data.generate import GenerateConfig, generate
 from fetch_tidy.data.shards import read_manifest, shard_path
 from fetch_tidy.envs import FetchTidyEnv
 from fetch_tidy.errors import StateFileError
+from fetch_tidy.harness.benchmark import BenchmarkConfig, run_benchmark
 
 
 def _generate(out: Path) -> dict:

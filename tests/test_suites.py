@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import pytest
 
-from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, summarize
-from fetch_tidy.agents.harness.suites import MAX_EPISODES, SUITES, suite
 from fetch_tidy.errors import ConfigError
+from fetch_tidy.harness.benchmark import BenchmarkConfig, summarize
+from fetch_tidy.harness.records import EpisodeRecord
+from fetch_tidy.harness.suites import MAX_EPISODES, SUITES, suite
 from fetch_tidy.stats import Rate, wilson
 
 
@@ -41,28 +42,57 @@ def test_wilson_interval_matches_known_values():
     assert str(Rate(196, 200)) == "98 % (196/200; 95 % CI 95-99 %)"
 
 
-def _episode(success: bool, placed: list[bool]) -> dict:
-    return {
-        "success": success,
-        "tidy": success,
-        "placed": placed,
-        "objects": ["004_sugar_box"] * len(placed),
-        "n_objects": len(placed),
-        "planning_times_s": [0.01],
-        "position_error_m": [0.0] * len(placed),
-        "yaw_error_deg": [None] * len(placed),
-        "moves": len(placed),
-        "moves_placed": sum(placed),
-        "moves_deferred": 0,
-        "grasp_attempts": len(placed),
-        "grasp_retries": 0,
+def _episode(success: bool, placed: list[bool]) -> EpisodeRecord:
+    move = {
+        "object": "004_sugar_box",
+        "slot": 0,
+        "start": [0.5, 0.0, 0.0, 0.0],
+        "target": [0.6, 0.0, 0.0],
+        "to_buffer": False,
+        "nearest_m": None,
+        "blocked_by": [],
+        "refused": {},
+        "tries": [],
         "plans": 1,
-        "plans_succeeded": 1,
-        "episode_wall_time_s": 1.0,
-        "sim_time_s": 1.0,
-        "truncated": False,
-        "failure_cause": "" if success else "placement: off its goal",
+        "plans_failed": 0,
+        "other_goals": 0,
     }
+    return EpisodeRecord.from_json(
+        {
+            "success": success,
+            "tidy": success,
+            "placed": placed,
+            "objects": ["004_sugar_box"] * len(placed),
+            "n_objects": len(placed),
+            "planning_times_s": [0.01],
+            "position_error_m": [0.0] * len(placed),
+            "yaw_error_deg": [None] * len(placed),
+            "moves": len(placed),
+            "moves_placed": sum(placed),
+            "moves_deferred": 0,
+            "grasp_attempts": len(placed),
+            "grasp_retries": 0,
+            "plans": 1,
+            "plans_succeeded": 1,
+            "episode_wall_time_s": 1.0,
+            "sim_time_s": 1.0,
+            "truncated": False,
+            "failure_cause": "" if success else "placement: off its goal",
+            "index": 0,
+            "seed": 0,
+            "untidy_reasons": [],
+            "placement_rate": sum(placed) / len(placed),
+            "upright": [True] * len(placed),
+            "on_table": [True] * len(placed),
+            "overlaps": [],
+            "move_log": [{**move, "placed": p, "reason": "" if p else "slipped"} for p in placed],
+            "plans_escalated": 0,
+            "planning_wall_time_s": 0.01,
+            "planning_wall_clock_nets": 0,
+            "step_wall_time_s": 0.5,
+            "gave_up": "",
+        }
+    )
 
 
 def test_the_summary_gives_every_rate_with_its_count_and_interval():

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
+from fetch_tidy.judges.tidiness import judge_tidiness
 from fetch_tidy.scene.table import Table
 from fetch_tidy.scene.tidy import TidyStyle, tidy_layout
-from fetch_tidy.tidiness import judge_tidiness
 
 TABLE = Table()
 NAMES = ["003_cracker_box", "005_tomato_soup_can", "005_tomato_soup_can", "009_gelatin_box", "009_gelatin_box"]

@@ -23,14 +23,10 @@ class ArmExecutor:
 
     def __init__(self, robot: Robot) -> None:
         self.robot = robot
-        sc = robot.scene
         self.dt = robot.control_dt
-        m = sc.model
-        acts = sc.act_planning
         # A position actuator lags a moving setpoint by (kv + joint damping) / kp seconds at steady
         # speed; commanding each joint that far ahead keeps the arm on the planned path.
-        kv = -m.actuator_biasprm[acts, 2] + m.dof_damping[sc.dof_planning]
-        self.lead = kv / m.actuator_gainprm[acts, 0]
+        self.lead = robot.arm.lag()
         self.gripper = 1.0  # command in [-1, 1]
 
     @property

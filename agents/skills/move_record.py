@@ -9,7 +9,8 @@ from enum import Enum
 
 from fetch_tidy.motion.planner import PlanResult
 
-#: How a move's failure reason starts when no collision-free path was found (read by the failure analysis).
+#: How a move's failure reason starts when no collision-free path was found (the move's
+#: ``planning_failed`` says so as a value; records written before it had only these words).
 PLANNING_FAILED = "planning failed"
 
 
@@ -22,7 +23,7 @@ class Sighting(Enum):
     LYING = "lying on its side since a failed try (a top-down grasp cannot stand it up)"
 
 
-class Outcome(Enum):
+class Outcome(str, Enum):
     """How one grasp attempt of a move ended."""
 
     PLACED = "placed"  # the object was set down at its target
@@ -38,7 +39,7 @@ class GraspTry:
         hand_yaw_deg / grip_height / width: the grasp (hand yaw in degrees, grip site above the
             object's bottom and the width between the fingers, metres).
         closed_at: control step at which the fingers closed on the object (-1: they never did).
-        outcome: ``"placed"``, ``"retry"`` or ``"fatal"`` (:class:`Outcome`).
+        outcome: how it ended (:class:`Outcome`; equal to its value, ``"placed"``, ``"retry"`` or ``"fatal"``).
         reason: why the attempt failed ("" when placed).
         lift_deg: the lift's direction, degrees above the horizontal (90: straight up; less where
             the arm could not lift straight up and leaned away from its base).
@@ -48,7 +49,7 @@ class GraspTry:
     grip_height: float
     width: float
     closed_at: int
-    outcome: str
+    outcome: Outcome
     reason: str
     lift_deg: float = 90.0
 
@@ -64,7 +65,9 @@ class MoveReport:
         executed: the robot moved (False when no grasp or place pose was free, nothing was tried).
         blocked_by: when no grasp was free, the objects in the way.
         plans: every planning query of the move.
-        reason: why the move failed ("" when placed).
+        reason: why the move failed ("" when placed); set with :meth:`set_reason`.
+        planning_failed: the move failed because no collision-free path was found (its reason then
+            starts with :data:`PLANNING_FAILED`).
         start: the object's believed pose when the move began: x, y (metres), yaw and tilt (degrees).
         nearest: distance from its centre to the nearest other object's centre, metres.
         refused: grasps and grasp + place pairs turned down while choosing, by reason (all attempts).
@@ -88,6 +91,12 @@ class MoveReport:
     tries: list[GraspTry] = field(default_factory=list)
     to_buffer: bool = False
     other_goals: int = 0
+    planning_failed: bool = False
+
+    def set_reason(self, reason: str, planning: bool = False) -> None:
+        """Say why the move failed (``""``: it has not), and whether that is a planning failure."""
+        self.reason = reason
+        self.planning_failed = planning
 
     @property
     def attempts(self) -> int:

@@ -110,9 +110,9 @@ class PickPlace:
         seed: seed of the motion planner.
         ik: an IK solver to share (building one compiles the robot model).
         names / scene: the believed objects (class per slot) and the scene model the collision
-            checks run in. Default: the env's episode objects and scene (an oracle's belief). An
-            agent that perceives passes its own: a copy of the scene with its believed classes
-            assigned (:func:`believed_scene`). Attach grasping needs the env's own slots.
+            checks run in. Default scene: the robot's own model (:attr:`Robot.workspace`) holding
+            ``names`` in its first slots. Attach grasping welds the env's own slots, so it takes
+            the default (the oracle's names are the env's slots).
         track_held: while an object is held, its believed pose follows the hand from where it was
             at the grasp (:meth:`held_pose`), whatever ``perceive`` says; for a perceiver that
             cannot see the object in the hand.
@@ -152,8 +152,9 @@ class PickPlace:
         robot = executor.robot
         if scene is not None and self.config.grasp == "attach":
             raise ConfigError("grasp='attach' welds the env's own object slots; it needs the env's scene (scene=None)")
-        self.scene = robot.scene if scene is None else scene
         self.names = list(names)
+        # The world the moves are checked in: the robot's own model holding the objects it is told of.
+        self.scene = robot.workspace.believed(self.names) if scene is None else scene
         self.track_held = track_held
         self._held: tuple[int, npt.NDArray[np.float64], npt.NDArray[np.float64]] | None = None
         self._closed_at = -1  # control step at which the fingers last closed in the current attempt
@@ -161,11 +162,7 @@ class PickPlace:
         self.ik = ik or ArmIK()
         self.checker = CollisionChecker(self.scene, self.config.clearance)
         self.checker.held_clearance = self.config.carry_clearance
-        m = self.scene.model
-        jids = m.actuator_trnid[self.scene.act_planning, 0]
-        self.planner = MotionPlanner(
-            self.checker, m.jnt_range[jids, 0], m.jnt_range[jids, 1], self.config.planner, seed
-        )
+        self.planner = MotionPlanner(self.checker, robot.arm.lower, robot.arm.upper, self.config.planner, seed)
         self._vmax = np.array([VELOCITY_LIMITS[n] for n in C.PLANNING_JOINTS])
         self._amax = np.array([ACCELERATION_LIMITS[n] for n in C.PLANNING_JOINTS])
         #: Grasp, place and lift poses of a move, solved and checked against the believed world.
@@ -223,7 +220,7 @@ class PickPlace:
         result = self.planner.plan(self.executor.q, q_goal)
         report.plans.append(result)
         if not result.success:
-            report.reason = f"{PLANNING_FAILED}: {result.reason}"
+            report.set_reason(f"{PLANNING_FAILED}: {result.reason}", planning=True)
             return False
         self.executor.follow(time_parameterize(result.path, self._vmax, self._amax, speed))
         return True
@@ -258,10 +255,10 @@ class PickPlace:
         if not ok:
             total = float(np.linalg.norm(np.asarray(end_pos) - start))
             if total <= 0 or np.linalg.norm(reached - start) < min_fraction * total or len(path) < 2:
-                report.reason = "no IK solution along a straight approach"
+                report.set_reason("no IK solution along a straight approach")
                 return False
         if checked and not all(self.checker.is_free(q) for q in path[1:] if self._risen(q, start) > _CLEAR_OF_TABLE):
-            report.reason = "the straight path is blocked"
+            report.set_reason("the straight path is blocked")
             return False
         slowest = float(np.linalg.norm(reached - start)) / self.config.line_mps
         self.executor.follow(
@@ -289,21 +286,21 @@ class PickPlace:
         """After a failed try, the empty hand to :attr:`look_from` (the try's reason stays the
         move's; a path not found leaves the hand where it is, and the next look sees what it can)."""
         assert self.look_from is not None
-        reason = report.reason
+        reason, planning = report.reason, report.planning_failed
         if np.abs(self.executor.q - self.look_from).max() > 0.01:
             # Straight up first: what the try dropped or pushed lies under the hand, not where
             # the checks believe it, and a path planned from low down can sweep it away.
             pos, quat = self.ik.grip_pose(self.executor.q)
             self._line(pos + [0, 0, self.config.lift], quat, report, min_fraction=0.0)
             self._go_empty(self.look_from, report)
-        report.reason = reason
+        report.set_reason(reason, planning)
 
     def move(self, slot: int, target: tuple[float, float, float]) -> MoveReport:
         """Take the object in ``slot`` to ``target`` (x, y, yaw on the table)."""
         name = self.names[slot]
         report = MoveReport(slot, name, (float(target[0]), float(target[1]), float(target[2])))
         if slot in self._unseen and (sighting := self._sight(slot)) is not Sighting.SEEN:
-            report.reason = sighting.value
+            report.set_reason(sighting.value)
             return report
         poses = self.perceive()
         pose = poses[slot]
@@ -313,7 +310,7 @@ class PickPlace:
         if len(others):
             report.nearest = float(np.linalg.norm(others - pose[:2], axis=1).min())
         for _ in range(self.config.max_attempts):
-            report.reason = ""
+            report.set_reason("")
             outcome = self._attempt(slot, name, poses, target, report)
             if outcome is Outcome.PLACED:
                 report.placed = True
@@ -325,7 +322,7 @@ class PickPlace:
                 return report
             # A missed or slipped grasp: look again (the object may have moved) and retry.
             if (sighting := self._sight(slot)) is not Sighting.SEEN:
-                report.reason = f"{report.reason}; then {sighting.value}"
+                report.set_reason(f"{report.reason}; then {sighting.value}", report.planning_failed)
                 return report
             poses = self.perceive()
         return report
@@ -360,7 +357,7 @@ class PickPlace:
         plan = self.plan(slot, poses, target)
         report.refused.update(self.poses.refusals)
         if isinstance(plan, str):
-            report.reason = plan
+            report.set_reason(plan)
             report.blocked_by = tuple(sorted(self.poses.last_blockers))
             return Outcome.FATAL
         report.executed = True
@@ -377,7 +374,7 @@ class PickPlace:
                 g.grip_height,
                 g.width,
                 self._closed_at,
-                outcome.value,
+                outcome,
                 report.reason,
                 self._lift_elevation,
             )
@@ -401,7 +398,7 @@ class PickPlace:
         ex.set_fingers(0.0, steps=12)
         self._closed_at = ex.steps
         if ex.finger_gap < 0.5 * g.width:
-            report.reason = "grasp missed (fingers closed on nothing)"
+            report.set_reason("grasp missed (fingers closed on nothing)")
             self._line(grasp_pos + [0, 0, cfg.lift], quat, report)
             return Outcome.RETRY
         if cfg.grasp == "attach":
@@ -417,7 +414,7 @@ class PickPlace:
             lifted = self._line(end, quat, report, min_fraction=min(1.0, cfg.lift / lift), checked=elevation < 90)
             if lifted:
                 self._lift_elevation = elevation
-                report.reason = ""
+                report.set_reason("")
                 break
         return self._held_check(lifted, g, "lift", report)
 
@@ -448,7 +445,7 @@ class PickPlace:
             if self._transit(corrected[1], cfg.carry_speed, report):
                 q_place, q_preplace, place_quat = corrected
             else:
-                report.reason = ""
+                report.set_reason("")
         place_pos, _ = self.ik.grip_pose(q_place)
         if not self._line(place_pos, place_quat, report):
             return self._drop(report, Outcome.FATAL)
@@ -470,7 +467,7 @@ class PickPlace:
         a roll joint at its limit, which few paths reach), planned to once. The poses carried to, or None."""
         if self._transit(planned[1], self.config.carry_speed, report):
             return planned
-        if not report.reason.startswith(PLANNING_FAILED):
+        if not report.planning_failed:
             return None
         second = other()
         if second is None or np.abs(second[1] - planned[1]).max() < OTHER_GOAL_MIN_RAD:
@@ -478,7 +475,7 @@ class PickPlace:
         report.other_goals += 1
         if not self._transit(second[1], self.config.carry_speed, report):
             return None
-        report.reason = ""
+        report.set_reason("")
         return second
 
     def _held_check(self, moved: bool, g: Grasp, stage: str, report: MoveReport) -> Outcome | None:
@@ -487,7 +484,7 @@ class PickPlace:
         if not moved:
             return self._drop(report, Outcome.FATAL)
         if self.executor.finger_gap < 0.5 * g.width:
-            report.reason = f"object slipped during the {stage}"
+            report.set_reason(f"object slipped during the {stage}")
             return self._drop(report, Outcome.RETRY)
         return None
 

@@ -1,6 +1,6 @@
 """The ``fetch-tidy`` command line: run and film episodes, benchmark agents, make data, train and
 evaluate goal imagination, fetch assets. One module per command group (``episodes``, ``assets``,
-``dataset``, ``imagination``), their shared argument types in ``args``.
+``data``, ``imagination``), their shared argument types in ``args``.
 
 The command line is the top of the stack: unlike the library modules of
 ``fetch_tidy``, it may use ``fetch_tidy.envs`` and ``fetch_tidy.agents``.
@@ -18,7 +18,7 @@ from fetch_tidy.errors import FetchTidyError
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``fetch-tidy``."""
-    from fetch_tidy.cli import assets, dataset, episodes, imagination
+    from fetch_tidy.cli import assets, data, episodes, imagination
 
     parser = argparse.ArgumentParser(
         prog="fetch-tidy",
@@ -27,7 +27,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("-v", "--verbose", action="store_true", help="log at INFO level")
     sub = parser.add_subparsers(dest="command", required=True)
-    for group in (episodes, assets, dataset, imagination):
+    for group in (episodes, assets, data, imagination):
         group.add_parsers(sub)
     return parser
 

@@ -28,6 +28,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
     import gymnasium as gym
     from tqdm import tqdm
 
+    from fetch_tidy.agents.privileged import GroundTruth
     from fetch_tidy.agents.scripted import HoverAgent
     from fetch_tidy.video import write_mp4
 
@@ -44,9 +45,9 @@ def _cmd_render(args: argparse.Namespace) -> int:
     try:
         options = {"n_objects": args.n_objects} if args.n_objects else None
         obs, info = env.reset(seed=args.seed, options=options)
-        u: Any = env.unwrapped
-        agent = HoverAgent(u.config.max_objects, u.config.table.height)
-        print(f"object set: {info['object_set']}; objects: {', '.join(u.object_names)}")
+        truth = GroundTruth.of(env)
+        agent = HoverAgent(truth.config.max_objects, truth.config.table.height)
+        print(f"object set: {info['object_set']}; objects: {', '.join(truth.names)}")
         t0 = time.perf_counter()
 
         def frames():
@@ -69,15 +70,20 @@ def _cmd_render(args: argparse.Namespace) -> int:
 def _cmd_info(args: argparse.Namespace) -> int:
     import gymnasium as gym
 
+    from fetch_tidy.agents.privileged import GroundTruth
+
     env = gym.make("FetchTidy-v0", object_set=args.object_set, ycb_dir=args.ycb_dir, **count_kwargs(args.n_objects))
     try:
         obs, info = env.reset(seed=args.seed, options={"n_objects": args.n_objects} if args.n_objects else None)
-        u: Any = env.unwrapped
-        print(f"object set: {u.scene.library.describe()}")
-        print(f"objects this episode: {', '.join(u.object_names)}")
-        print(f"cameras: {', '.join(u.scene.camera_ids)}")
-        print(f"control: {u.config.control} at {1 / u.config.control_dt:.0f} Hz; action space {env.action_space}")
-        for k, v in u.observation_space.spaces.items():
+        truth = GroundTruth.of(env)
+        print(f"object set: {truth.scene.library.describe()}")
+        print(f"objects this episode: {', '.join(truth.names)}")
+        print(f"cameras: {', '.join(truth.scene.camera_ids)}")
+        print(
+            f"control: {truth.config.control} at {1 / truth.config.control_dt:.0f} Hz; action space {env.action_space}"
+        )
+        spaces: Any = env.observation_space
+        for k, v in spaces.spaces.items():
             print(f"observation[{k!r}]: {v}")
     finally:
         env.close()
@@ -85,8 +91,8 @@ def _cmd_info(args: argparse.Namespace) -> int:
 
 
 def _cmd_benchmark(args: argparse.Namespace) -> int:
-    from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, run_benchmark
     from fetch_tidy.errors import ConfigError
+    from fetch_tidy.harness.benchmark import BenchmarkConfig, run_benchmark
     from fetch_tidy.stats import Rate
 
     if args.suite is not None and args.seed is not None:
@@ -136,8 +142,8 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from fetch_tidy.agents.harness.demo import run_demo
     from fetch_tidy.agents.imagined import ImaginedConfig
+    from fetch_tidy.harness.demo import run_demo
 
     config = ImaginedConfig(imaginer=args.imaginer, style=args.style)
     env_kwargs: dict[str, Any] = {
@@ -165,7 +171,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _cmd_tidy(args: argparse.Namespace) -> int:
-    from fetch_tidy.agents.harness.benchmark import BenchmarkConfig, run_one
+    from fetch_tidy.harness.benchmark import BenchmarkConfig, run_one
 
     n = args.n_objects
     cfg = BenchmarkConfig(
@@ -183,29 +189,28 @@ def _cmd_tidy(args: argparse.Namespace) -> int:
     video = None if args.no_video else str(args.out)
     # Episode "index" args.seed of base seed 0 runs on env seed args.seed.
     rec = run_one(cfg, args.seed, video, progress=True)
-    placed = sum(rec["placed"])
-    print(f"objects: {', '.join(rec['objects'])}")
+    print(f"objects: {', '.join(rec.objects)}")
     print(
-        f"{'tidy' if rec['success'] else 'NOT tidy'}: {placed} of {rec['n_objects']} objects placed, "
-        f"{rec['moves']} moves, {rec['sim_time_s']:.0f} s simulated, {rec['episode_wall_time_s']:.1f} s wall"
+        f"{'tidy' if rec.success else 'NOT tidy'}: {sum(rec.placed)} of {rec.n_objects} objects placed, "
+        f"{rec.moves} moves, {rec.sim_time_s:.0f} s simulated, {rec.episode_wall_time_s:.1f} s wall"
     )
-    if rec["tidy_near"] is not None:
+    if rec.tidy_near is not None and rec.carry_m is not None and rec.canonical_carry_m is not None:
         near = (
             "tidy near where the objects stood"
-            if rec["tidy_near"]
-            else "not near: " + "; ".join(rec["not_near_reasons"])
+            if rec.tidy_near
+            else "not near: " + "; ".join(rec.not_near_reasons or [])
         )
         print(
-            f"carry judge ({args.style}): {near}; carried {100 * rec['carry_m']:.0f} cm, the canonical layout "
-            f"{100 * rec['canonical_carry_m']:.0f} cm"
+            f"carry judge ({args.style}): {near}; carried {100 * rec.carry_m:.0f} cm, the canonical layout "
+            f"{100 * rec.canonical_carry_m:.0f} cm"
         )
-    for failure in rec["move_failures"]:
+    for failure in rec.move_failures:
         print(f"  failed move: {failure}")
-    if rec["gave_up"]:
-        print(f"  agent stopped: {rec['gave_up']}")
+    if rec.gave_up:
+        print(f"  agent stopped: {rec.gave_up}")
     if video:
         print(f"wrote {Path(video).resolve()} ({time.perf_counter() - t0:.0f} s)")
-    return 0 if rec["success"] else 1
+    return 0 if rec.success else 1
 
 
 def add_parsers(sub: Any) -> None:
@@ -219,10 +224,10 @@ def add_parsers(sub: Any) -> None:
     p.set_defaults(func=_cmd_render)
 
     from fetch_tidy.agents.estimators import ESTIMATORS
-    from fetch_tidy.agents.harness.suites import SUITES
     from fetch_tidy.agents.imagined import INITIAL_POSES
     from fetch_tidy.agents.registry import AGENTS
     from fetch_tidy.agents.skills.pick_place import GRASP_MODES
+    from fetch_tidy.harness.suites import SUITES
     from fetch_tidy.motion.planner import PLANNERS
 
     p = sub.add_parser("tidy", help="tidy one messy table with an agent and film it (MP4)")

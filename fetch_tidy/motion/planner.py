@@ -16,7 +16,7 @@ from ompl import util as ou
 from fetch_tidy import checks
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.motion.collision import CollisionChecker
-from fetch_tidy.registry import Registry
+from fetch_tidy.plugins import Registry
 
 #: Planners by name: each entry makes an OMPL planner from a ``SpaceInformation``. The built-ins
 #: are OMPL's geometric planners; another package adds one under the entry-point group

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from typing import Any, TypeVar
 
 from fetch_tidy.errors import ConfigError
-from fetch_tidy.registry import Registry
+from fetch_tidy.plugins import Registry
 
 J = TypeVar("J")
 R = TypeVar("R")

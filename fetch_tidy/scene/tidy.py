@@ -39,7 +39,7 @@ import numpy.typing as npt
 
 from fetch_tidy import checks
 from fetch_tidy.errors import ConfigError, SceneError
-from fetch_tidy.registry import Registry
+from fetch_tidy.plugins import Registry
 from fetch_tidy.scene.catalog import object_info
 from fetch_tidy.scene.table import Table
 

@@ -6,10 +6,10 @@ The imagined-goal agent reads one target (x, y, yaw) per object from the imagine
 by the camera the scene was rendered with, re-counted toward the table's objects). This does the
 same offline, on a dataset's scenes, and judges the targets twice:
 
-* ``goal_tidy``: the rule-free judge (:func:`~fetch_tidy.tidiness.judge_tidiness`) holds the
+* ``goal_tidy``: the rule-free judge (:func:`~fetch_tidy.judges.tidiness.judge_tidiness`) holds the
   objects standing at their targets to what makes any arrangement tidy, whatever its rule; the
   measure of a style learned from examples, which has no rule to compare with;
-* ``goal_at_canonical``: the arrangement judge (:func:`~fetch_tidy.judge.judge_arrangement`)
+* ``goal_at_canonical``: the arrangement judge (:func:`~fetch_tidy.judges.arrangement.judge_arrangement`)
   holds the true tidy poses to the targets (3 cm, 15 degrees, objects of one class alike): the
   closed loop's own success criterion, with perfect execution.
 
@@ -28,14 +28,14 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from fetch_tidy.judge import judge_arrangement
+from fetch_tidy.judges.arrangement import judge_arrangement
+from fetch_tidy.judges.tidiness import judge_tidiness
 from fetch_tidy.perception.camera import Camera
 from fetch_tidy.perception.geometric import GeometricEstimator
 from fetch_tidy.perception.matching import assign_targets, goal_targets
 from fetch_tidy.scene.catalog import OBJECT_NAMES
 from fetch_tidy.scene.table import Table
 from fetch_tidy.scene.tidy import TidyStyle
-from fetch_tidy.tidiness import judge_tidiness
 
 
 class GoalReading:

@@ -21,7 +21,7 @@ from fetch_tidy.imagine.networks.separation import split_at_places
 from fetch_tidy.imagine.networks.swapping import StructureEncoder, SwapGenerator, TextureEncoder
 from fetch_tidy.imagine.networks.tensors import class_ids, one_hot, style_planes, to_signed, to_unit
 from fetch_tidy.imagine.networks.unet import UNet
-from fetch_tidy.registry import Registry
+from fetch_tidy.plugins import Registry
 from fetch_tidy.scene.catalog import NUM_SEG_CLASSES, OBJECT_NAMES, SEG_FIRST_OBJECT
 from fetch_tidy.scene.tidy import ARRANGEMENTS, oriented_extents
 
@@ -496,7 +496,8 @@ class Translator(nn.Module):
 
 class KeypointNet(nn.Module):
     """RGB (B, 3, H, W) in [0, 1] -> DOPE-style maps (B, 25, H, W): nine belief maps (cuboid corners,
-    centroid) and an (x, y) corner-to-centroid field per corner (see :mod:`fetch_tidy.perception.keypoints`)."""
+    centroid) and an (x, y) corner-to-centroid field per corner
+    (see :mod:`fetch_tidy.perception.keypoint_estimator`)."""
 
     def __init__(self, ngf: int = 16, depth: int = 4) -> None:
         super().__init__()

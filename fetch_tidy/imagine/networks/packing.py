@@ -17,7 +17,7 @@ found there, seen back onto the table through the same camera).
 
 Unlike a network's places, these extrapolate in count by construction: ten objects are packed as
 four are. The numbers, and whether a style is anchored, are learned from example pairs of a style
-(:func:`~fetch_tidy.imagine.training.packing.fit_style`); a style neither form explains is left
+(:func:`~fetch_tidy.imagine.training.fit_packing.fit_style`); a style neither form explains is left
 to the arranger's :class:`~fetch_tidy.imagine.networks.models.Placer`.
 """
 
@@ -290,8 +290,8 @@ class LinePacking(nn.Module):
         self.register_buffer("image_size", torch.zeros(2, dtype=torch.long))
 
     def set_style(self, s: int, fit: dict[str, npt.ArrayLike]) -> None:
-        """Store style ``s``'s fitted numbers (the keys of :func:`~fetch_tidy.imagine.training.packing.fit_style`
-        and of :func:`~fetch_tidy.imagine.training.packing.fit_headings`; without the latter, no
+        """Store style ``s``'s fitted numbers (the keys of :func:`~fetch_tidy.imagine.training.fit_packing.fit_style`
+        and of :func:`~fetch_tidy.imagine.training.fit_packing.fit_headings`; without the latter, no
         heading is known; without ``anchored``, plain lines)."""
         with torch.no_grad():
             for name in PER_STYLE[1:]:

@@ -46,6 +46,7 @@ from fetch_tidy.imagine.networks.packing import PER_STYLE
 from fetch_tidy.imagine.networks.pix2pixhd import NORMS, MultiscaleDiscriminator
 from fetch_tidy.imagine.networks.structure import LatentDiscriminator, StructureTextureEncoder
 from fetch_tidy.imagine.networks.tensors import one_hot
+from fetch_tidy.imagine.training.fit_packing import PackFit, fit_headings, fit_style
 from fetch_tidy.imagine.training.losses import (
     feature_matching,
     latent_loss_d,
@@ -53,7 +54,6 @@ from fetch_tidy.imagine.training.losses import (
     multiscale_gan,
     separation_weights,
 )
-from fetch_tidy.imagine.training.packing import PackFit, fit_headings, fit_style
 from fetch_tidy.imagine.training.trainer import StageTrainer, TrainConfig
 from fetch_tidy.scene.catalog import NUM_SEG_CLASSES, OBJECT_NAMES, SEG_FIRST_OBJECT
 from fetch_tidy.scene.tidy import STYLES

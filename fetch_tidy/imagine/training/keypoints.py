@@ -15,7 +15,7 @@ from tqdm import tqdm
 
 from fetch_tidy.imagine.networks.models import KeypointNet
 from fetch_tidy.imagine.training.trainer import SingleNetTrainer, TrainConfig
-from fetch_tidy.perception.keypoints import N_POINTS, project_keypoints, render_targets
+from fetch_tidy.perception.keypoint_estimator import N_POINTS, project_keypoints, render_targets
 from fetch_tidy.scene.catalog import OBJECT_NAMES
 
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from fetch_tidy import checks
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.imagine.training.trainer import StageTrainer
-from fetch_tidy.registry import Registry
+from fetch_tidy.plugins import Registry
 
 
 @dataclass(frozen=True)

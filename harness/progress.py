@@ -9,6 +9,8 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from fetch_tidy.agents.privileged import GroundTruth
+
 #: Metres above the table at which an object counts as lifted by the hand.
 LIFTED = 0.03
 
@@ -30,11 +32,11 @@ class EpisodeProgress:
     """
 
     def __init__(self, env: Any, then: StepHook | None = None, enabled: bool = True, every: int = 10) -> None:
-        self._core = env.unwrapped
+        self._truth = GroundTruth.of(env)  # for people watching; the agent never sees it
         self._then = then
         self._every = every
         self._steps = 0
-        n = len(self._core.object_names)
+        n = len(self._truth.names)
         self.bar = tqdm(
             total=n, unit="obj", desc="objects at their goal", disable=not enabled, leave=True, mininterval=1.0
         )
@@ -42,14 +44,14 @@ class EpisodeProgress:
     def __call__(self, obs: dict[str, Any], info: dict[str, Any]) -> None:
         self._steps += 1
         if self._steps % self._every == 0 and not self.bar.disable:
-            core = self._core
-            n = len(core.object_names)
-            placed = _at_a_goal(core)
+            truth = self._truth
+            n = len(truth.names)
+            placed = _at_a_goal(truth)
             # Object origins are at their bottom centre: a resting object is at the table's height.
-            heights = core.object_poses()[:, 2] - core.config.table.height
+            heights = truth.poses()[:, 2] - truth.config.table.height
             lifted = int(np.argmax(heights)) if n and heights.max() > LIFTED else None
-            doing = f"carrying {core.object_names[lifted]}" if lifted is not None else "planning, reaching or placing"
-            self.bar.set_postfix_str(f"{self._steps * core.config.control_dt:.0f} s simulated, {doing}", refresh=False)
+            doing = f"carrying {truth.names[lifted]}" if lifted is not None else "planning, reaching or placing"
+            self.bar.set_postfix_str(f"{self._steps * truth.config.control_dt:.0f} s simulated, {doing}", refresh=False)
             self.bar.update(placed - self.bar.n)  # redraws at most once a second
         if self._then is not None:
             self._then(obs, info)
@@ -71,14 +73,14 @@ def watch(agent: Any, env: Any, obs: dict[str, Any], then: StepHook | None, enab
     return report, time.perf_counter() - t0
 
 
-def _at_a_goal(core: Any) -> int:
+def _at_a_goal(truth: GroundTruth) -> int:
     """Objects within the env's goal threshold of a goal of their class (objects of one class are alike)."""
-    positions = core.object_poses()[:, :2]
-    goals = np.asarray(core.goal_poses)[:, :2]
-    names = np.array(core.object_names)
+    positions = truth.poses()[:, :2]
+    goals = np.asarray(truth.goals)[:, :2]
+    names = np.array(truth.names)
     count = 0
-    for name in set(core.object_names):
+    for name in set(truth.names):
         mine = names == name
         d = np.linalg.norm(positions[mine, None] - goals[None, mine], axis=-1)
-        count += min(int((d.min(axis=1) < core.config.distance_threshold).sum()), int(mine.sum()))
+        count += min(int((d.min(axis=1) < truth.config.distance_threshold).sum()), int(mine.sum()))
     return count

@@ -13,7 +13,7 @@ It knows no layout rule, only what makes any arrangement tidy. A table is tidy w
   ``lines="class"`` (a style whose lines stand where each class stood, such as ``in_place``,
   need not line up with each other) each class's objects stand in one line instead.
 
-``fetch_tidy.judge`` is the other judge: it holds objects to the canonical goal of the env.
+``fetch_tidy.judges.arrangement`` is the other judge: it holds objects to the canonical goal of the env.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ import numpy as np
 import numpy.typing as npt
 
 from fetch_tidy.geometry import quat_tilt, quat_yaw
-from fetch_tidy.judge import UPRIGHT_TOL
+from fetch_tidy.judges.arrangement import UPRIGHT_TOL
 from fetch_tidy.scene.catalog import object_info
 from fetch_tidy.scene.footprint import footprint_corners, footprints_overlap
 from fetch_tidy.scene.table import Table

@@ -16,10 +16,11 @@ import numpy as np
 import numpy.typing as npt
 
 from fetch_tidy.agents.base import episode_steps
-from fetch_tidy.agents.harness.progress import watch
-from fetch_tidy.agents.harness.stages import judge_final
 from fetch_tidy.agents.imagined import Imagination, ImaginedConfig, ImaginedGoalAgent
+from fetch_tidy.agents.privileged import GroundTruth
 from fetch_tidy.data.sheet import colorize
+from fetch_tidy.harness.progress import watch
+from fetch_tidy.judges.final import judge_final
 from fetch_tidy.video import write_mp4
 
 #: Size of the execution view; the goal panel beside it is half as wide.
@@ -93,7 +94,7 @@ def run_demo(
     try:
         options = {"n_objects": n_objects} if n_objects else None
         obs, _ = env.reset(seed=seed, options=options)
-        core: Any = env.unwrapped
+        truth = GroundTruth.of(env)  # to judge and describe by, never handed to the agent
         count = [0]
 
         def on_step(obs: dict[str, Any], info: dict[str, Any]) -> None:
@@ -102,7 +103,7 @@ def run_demo(
                 frames.append(np.hstack([env.render(), goal_panel(agent.last)]))
 
         report, wall = watch(agent, env, obs, on_step, progress)
-        names, _, verdict, tidy = judge_final(core)
+        names, _, verdict, tidy = judge_final(truth)
         seen = report.perception
         im = agent.last
         video = None
@@ -126,7 +127,7 @@ def run_demo(
             goal_count_consistent=seen is not None and seen.goal_count_consistent,
             goal_fixes=[] if seen is None else list(seen.goal_fixes),
             video=video,
-            object_set=core.scene.library.describe(),
+            object_set=truth.scene.library.describe(),
         )
     finally:
         agent.close()

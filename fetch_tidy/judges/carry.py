@@ -5,10 +5,10 @@ where its objects stand, :func:`fetch_tidy.scene.tidy.place_groups`) asks for a 
 canonical goal is one rule's choice among layouts of nearly the same carry: a line that would meet
 another goes to the nearest free spot, and which spot that is flips when the objects' positions
 move by a few millimetres (``studies/in_place_sensitivity.py``). The arrangement judge
-(:mod:`fetch_tidy.judge`) holds a table to that one choice; this judge holds it to what the style
+(:mod:`fetch_tidy.judges.arrangement`) holds a table to that one choice; this judge holds it to what the style
 asks. A final table is *tidy near where it stood* when
 
-* it is tidy by the rule-free judge, each class in one line (:func:`~fetch_tidy.tidiness.judge_tidiness`
+* it is tidy by the rule-free judge, each class in one line (:func:`~fetch_tidy.judges.tidiness.judge_tidiness`
   with ``lines="class"``: lines of different classes need not line up), and
 * its carry, the least summed horizontal distance from where the objects stood to where they
   stand (objects of one class are alike, so they are matched as the arrangement judge matches
@@ -29,9 +29,9 @@ import numpy as np
 import numpy.typing as npt
 
 from fetch_tidy.assignment import match_within_classes
-from fetch_tidy.judge import POSITION_TOL
+from fetch_tidy.judges.arrangement import POSITION_TOL
+from fetch_tidy.judges.tidiness import judge_tidiness
 from fetch_tidy.scene.table import Table
-from fetch_tidy.tidiness import judge_tidiness
 
 #: How much farther than the canonical layout a table tidied in place may carry, as a share.
 CARRY_SLACK = 0.2

@@ -8,8 +8,8 @@ from typing import Any
 import numpy as np
 
 from fetch_tidy.atomic import atomic_path, write_text
-from fetch_tidy.carry import CARRY_SLACK
-from fetch_tidy.judge import POSITION_TOL
+from fetch_tidy.judges.arrangement import POSITION_TOL
+from fetch_tidy.judges.carry import CARRY_SLACK
 from fetch_tidy.stats import Rate
 from fetch_tidy.versions import describe
 

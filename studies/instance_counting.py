@@ -1,6 +1,6 @@
 """Object counting on true masks: the learned instance stage against connected components (the baseline).
 
-Usage: ``python -m studies.counting --data DIR [DIR ...] [--weights DIR]``
+Usage: ``python -m studies.instance_counting --data DIR [DIR ...] [--weights DIR]``
 
 On the val split of train sets (what choices are made on; a frozen test set's numbers come
 from ``fetch-tidy evaluate imagine --final``, its ``ground_truth`` row), for the true messy and

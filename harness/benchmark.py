@@ -26,12 +26,14 @@ from tqdm import tqdm
 
 from fetch_tidy import checks
 from fetch_tidy.agents.base import episode_steps
-from fetch_tidy.agents.harness.progress import watch
-from fetch_tidy.agents.harness.suites import MAX_EPISODES, suite
+from fetch_tidy.agents.privileged import GroundTruth
 from fetch_tidy.agents.registry import AGENTS
 from fetch_tidy.agents.skills.robot import StepHook
 from fetch_tidy.atomic import read_json, write_bytes, write_json
 from fetch_tidy.errors import ConfigError, StateFileError
+from fetch_tidy.harness.progress import watch
+from fetch_tidy.harness.records import TIMING_FIELDS, EpisodeRecord, MoveRecord, StageFacts
+from fetch_tidy.harness.suites import MAX_EPISODES, suite
 from fetch_tidy.parallel import BackendConfig, Resources
 from fetch_tidy.scene.catalog import validate_names
 from fetch_tidy.stats import Rate
@@ -40,7 +42,7 @@ from fetch_tidy.versions import versions
 log = logging.getLogger(__name__)
 
 #: Fields of an episode record that are timings (or a path) and differ between runs of one command.
-TIMING_KEYS = ("planning_times_s", "planning_wall_time_s", "step_wall_time_s", "episode_wall_time_s", "video")
+TIMING_KEYS = TIMING_FIELDS
 
 
 @dataclass(frozen=True)
@@ -51,7 +53,7 @@ class BenchmarkConfig:
         agent: agent name, one of :data:`~fetch_tidy.agents.registry.AGENTS`.
         episodes: number of episodes.
         seed: base seed; episode ``i`` runs on seed ``seed * 1000 + i``.
-        suite: a named suite (:data:`~fetch_tidy.agents.harness.suites.SUITES`: ``dev`` to develop
+        suite: a named suite (:data:`~fetch_tidy.harness.suites.SUITES`: ``dev`` to develop
             on, ``test`` only to report on) instead of a base seed; it sets ``seed``.
         objects: (min, max) objects per episode.
         object_set: ``auto``, ``ycb`` or ``proxy``.
@@ -175,13 +177,14 @@ def run_one(
     video_path: str | None,
     progress: bool = False,
     watcher: Callable[[Any], StepHook] | None = None,
-) -> dict[str, Any]:
-    """Run and judge episode ``index``; the per-episode record written to results.json.
+) -> EpisodeRecord:
+    """Run and judge episode ``index``; its record (``results.json`` holds its :meth:`~EpisodeRecord.to_json`).
 
     ``progress`` shows a bar of the episode (``fetch-tidy tidy``); benchmark workers run without.
     ``watcher``, given the env once it is reset, returns a hook called after each of its steps
     (e.g. the failure analysis photographing a grasp)."""
-    from fetch_tidy.agents.harness.stages import failure_cause, judge_final, judge_near, stage_record
+    from fetch_tidy.harness.attribution import attributed, stage_record
+    from fetch_tidy.judges.final import judge_final, judge_near
 
     seed = cfg.episode_seed(index)
     env = make_env(cfg, render=video_path is not None)
@@ -189,31 +192,22 @@ def run_one(
     try:
         camera = _Film(env, video_path)
         obs, info = env.reset(seed=seed)
-        core = env.unwrapped
-        initial = core.object_poses()  # for the report only: the agent never gets it
+        truth = GroundTruth.of(env)  # to judge by, never handed to the agent
+        initial = truth.poses()
         camera.shoot()
         agent = make_agent(cfg, seed)
         hook = camera.on_step if watcher is None else _chain(camera.on_step, watcher(env))
         report, wall = watch(agent, env, obs, hook, progress)
-        names, final, verdict, tidy = judge_final(core)
-        near = judge_near(cfg.style, names, initial, final, core)
+        names, final, verdict, tidy = judge_final(truth)
+        near = judge_near(cfg.style, names, initial, final, truth)
         seen = report.perception
-        stages = {} if seen is None else stage_record(names, seen, initial, core.goal_poses)
+        stages = None if seen is None else stage_record(names, seen, initial, truth.goals)
         camera.finish()
     finally:
         env.close()
         if agent is not None and hasattr(agent, "close"):
             agent.close()
-    record = {
-        "index": index,
-        "seed": seed,
-        **_record(names, verdict, tidy, report, wall),
-        **near,
-        "video": video_path,
-        **stages,
-    }
-    record["failure_cause"] = failure_cause(record)
-    return record
+    return attributed(_record(index, seed, names, verdict, tidy, report, wall, near, video_path, stages))
 
 
 def _chain(first: StepHook | None, then: StepHook) -> StepHook:
@@ -252,75 +246,58 @@ class _Film:
             write_mp4(self.frames, self.path, fps=16)
 
 
-def _record(names: list[str], verdict: Any, tidy: Any, report: Any, wall: float) -> dict[str, Any]:
-    """The judged outcome and the agent's moves, plans and times of one episode."""
+def _record(
+    index: int,
+    seed: int,
+    names: list[str],
+    verdict: Any,
+    tidy: Any,
+    report: Any,
+    wall: float,
+    near: dict[str, Any],
+    video: str | None,
+    stages: StageFacts | None,
+) -> EpisodeRecord:
+    """The judged outcome and the agent's moves, plans and times of one episode (no failure stage yet)."""
     plans = report.plans
-    return {
-        "n_objects": len(names),
-        "objects": names,
-        "success": verdict.success,
-        "tidy": tidy.tidy,
-        "untidy_reasons": list(tidy.reasons),
-        "placement_rate": verdict.placement_rate,
-        "placed": [o.placed for o in verdict.objects],
-        "position_error_m": [round(o.position_error, 5) for o in verdict.objects],
-        "yaw_error_deg": [None if o.yaw_error_deg is None else round(o.yaw_error_deg, 2) for o in verdict.objects],
-        "upright": [o.upright for o in verdict.objects],
-        "on_table": [o.on_table for o in verdict.objects],
-        "overlaps": verdict.overlaps,
-        "moves": len(report.moves),
-        "moves_placed": sum(m.placed for m in report.moves),
-        "moves_deferred": sum(not m.executed for m in report.moves),
-        "grasp_attempts": sum(m.attempts for m in report.moves),
-        "grasp_retries": sum(max(0, m.attempts - 1) for m in report.moves),
-        "move_failures": [f"{m.name}: {m.reason}" for m in report.moves if not m.placed],
-        "move_log": [_move_entry(m) for m in report.moves],
-        "plans": len(plans),
-        "plans_succeeded": sum(p.success for p in plans),
-        "plans_escalated": sum(p.success and p.attempts > 1 for p in plans),
-        "planning_times_s": [round(p.planning_time, 6) for p in plans],
-        "planning_wall_time_s": round(sum(p.planning_time for p in plans), 4),
-        "planning_wall_clock_nets": sum(p.wall_clock_nets for p in plans),
-        "step_wall_time_s": round(report.step_wall_time, 4),
-        "episode_wall_time_s": round(wall, 3),
-        "sim_time_s": round(report.sim_time, 2),
-        "truncated": report.truncated,
-        "gave_up": report.gave_up,
-    }
+    return EpisodeRecord(
+        index=index,
+        seed=seed,
+        n_objects=len(names),
+        objects=names,
+        success=verdict.success,
+        tidy=tidy.tidy,
+        untidy_reasons=list(tidy.reasons),
+        placement_rate=verdict.placement_rate,
+        placed=[o.placed for o in verdict.objects],
+        position_error_m=[round(o.position_error, 5) for o in verdict.objects],
+        yaw_error_deg=[None if o.yaw_error_deg is None else round(o.yaw_error_deg, 2) for o in verdict.objects],
+        upright=[o.upright for o in verdict.objects],
+        on_table=[o.on_table for o in verdict.objects],
+        overlaps=verdict.overlaps,
+        moves_deferred=sum(not m.executed for m in report.moves),
+        move_log=[MoveRecord.of(m) for m in report.moves],
+        plans=len(plans),
+        plans_succeeded=sum(p.success for p in plans),
+        plans_escalated=sum(p.success and p.attempts > 1 for p in plans),
+        planning_times_s=[round(p.planning_time, 6) for p in plans],
+        planning_wall_time_s=round(sum(p.planning_time for p in plans), 4),
+        planning_wall_clock_nets=sum(p.wall_clock_nets for p in plans),
+        step_wall_time_s=round(report.step_wall_time, 4),
+        episode_wall_time_s=round(wall, 3),
+        sim_time_s=round(report.sim_time, 2),
+        truncated=report.truncated,
+        gave_up=report.gave_up,
+        carry_m=near["carry_m"],
+        canonical_carry_m=near["canonical_carry_m"],
+        tidy_near=near["tidy_near"],
+        not_near_reasons=near.get("not_near_reasons"),
+        video=video,
+        stages=stages,
+    )
 
 
-def _move_entry(m: Any) -> dict[str, Any]:
-    """One move of the episode record: the object, where it stood, what was refused and tried."""
-    return {
-        "object": m.name,
-        "slot": m.slot,
-        "start": [round(v, 4 if i < 2 else 1) for i, v in enumerate(m.start)],
-        "target": [round(v, 4) for v in m.target],
-        "to_buffer": m.to_buffer,
-        "nearest_m": None if m.nearest == float("inf") else round(m.nearest, 4),
-        "placed": m.placed,
-        "reason": m.reason,
-        "blocked_by": list(m.blocked_by),
-        "refused": dict(sorted(m.refused.items())),
-        "tries": [
-            {
-                "hand_yaw_deg": round(t.hand_yaw_deg, 1),
-                "grip_height_m": round(t.grip_height, 4),
-                "width_m": round(t.width, 4),
-                "closed_at_step": t.closed_at,
-                "outcome": t.outcome,
-                "reason": t.reason,
-                "lift_deg": t.lift_deg,
-            }
-            for t in m.tries
-        ],
-        "plans": len(m.plans),
-        "plans_failed": sum(not p.success for p in m.plans),
-        "other_goals": m.other_goals,
-    }
-
-
-def _episode_task(job: tuple[BenchmarkConfig, int, str | None]) -> tuple[dict[str, Any], bytes | None]:
+def _episode_task(job: tuple[BenchmarkConfig, int, str | None]) -> tuple[EpisodeRecord, bytes | None]:
     """Run one episode; its record and its MP4's bytes (filmed into a scratch file where the task runs:
     the driver, which may be on another machine, writes both)."""
     cfg, index, video = job
@@ -329,8 +306,7 @@ def _episode_task(job: tuple[BenchmarkConfig, int, str | None]) -> tuple[dict[st
     with tempfile.TemporaryDirectory(prefix="fetch-tidy-film-") as scratch:
         film = Path(scratch) / Path(video).name
         record = run_one(cfg, index, str(film))
-        record["video"] = video
-        return record, film.read_bytes()
+        return dataclasses.replace(record, video=video), film.read_bytes()
 
 
 def run_benchmark(cfg: BenchmarkConfig, out: str | Path, progress: bool = True) -> dict[str, Any]:
@@ -347,13 +323,13 @@ def run_benchmark(cfg: BenchmarkConfig, out: str | Path, progress: bool = True) 
         if read_json(key_file, what) != cfg.key():
             raise ConfigError(f"{out} holds a run with other settings ({key_file}); choose another --out or delete it")
     write_json(key_file, cfg.key())
-    records: dict[int, dict[str, Any]] = {}
+    records: dict[int, EpisodeRecord] = {}
     jobs: list[tuple[BenchmarkConfig, int, str | None]] = []
     for i in range(cfg.episodes):
         f = ep_dir / f"ep{i:04d}.json"
         if f.exists():
             try:
-                records[i] = read_json(f)
+                records[i] = EpisodeRecord.from_json(read_json(f))
                 continue
             except StateFileError as exc:
                 log.warning("%s; running that episode again", exc)
@@ -369,12 +345,12 @@ def run_benchmark(cfg: BenchmarkConfig, out: str | Path, progress: bool = True) 
         bar = tqdm(total=cfg.episodes, initial=len(records), desc=f"{cfg.agent} {cfg.object_set}", disable=not progress)
         # Each episode in a process of its own: its result depends on its seed alone.
         for _, (rec, mp4) in backend.run(_episode_task, jobs, Resources(cpus=1), fresh_process=True):
-            if mp4 is not None:
-                write_bytes(rec["video"], mp4)
-            write_json(ep_dir / f"ep{rec['index']:04d}.json", rec, indent=None)  # atomic: complete or absent
-            records[rec["index"]] = rec
+            if mp4 is not None and rec.video is not None:
+                write_bytes(rec.video, mp4)
+            write_json(ep_dir / f"ep{rec.index:04d}.json", rec.to_json(), indent=None)  # atomic: complete or absent
+            records[rec.index] = rec
             bar.update(1)
-            bar.set_postfix(success=f"{np.mean([r['success'] for r in records.values()]):.0%}")
+            bar.set_postfix(success=f"{np.mean([r.success for r in records.values()]):.0%}")
         bar.close()
         wall = time.perf_counter() - t0
     episodes = [records[i] for i in range(cfg.episodes)]
@@ -388,89 +364,85 @@ def run_benchmark(cfg: BenchmarkConfig, out: str | Path, progress: bool = True) 
         },
         "versions": versions(),
         "summary": summarize(episodes),
-        "episodes": episodes,
+        "episodes": [e.to_json() for e in episodes],
     }
     write_json(out / "results.json", results)
-    from fetch_tidy.agents.harness.report import write_report
+    from fetch_tidy.harness.report import write_report
 
     write_report(results, out)
     return results
 
 
-def summarize(episodes: list[dict[str, Any]]) -> dict[str, Any]:
+def summarize(episodes: list[EpisodeRecord]) -> dict[str, Any]:
     """Totals over episodes: success rates, errors, planning and episode times."""
-    times = np.array([t for e in episodes for t in e["planning_times_s"]] or [np.nan])
-    placed = [p for e in episodes for p in e["placed"]]
-    pos = [x for e in episodes for x in e["position_error_m"]]
-    yaw = [x for e in episodes for x in e["yaw_error_deg"] if x is not None]
-    moves = sum(e["moves"] for e in episodes)
-    attempts = sum(e["grasp_attempts"] for e in episodes)
-    plans = sum(e["plans"] for e in episodes)
+    times = np.array([t for e in episodes for t in e.planning_times_s] or [np.nan])
+    placed = [p for e in episodes for p in e.placed]
+    pos = [x for e in episodes for x in e.position_error_m]
+    yaw = [x for e in episodes for x in e.yaw_error_deg if x is not None]
+    moves = sum(e.moves for e in episodes)
+    deferred = sum(e.moves_deferred for e in episodes)
+    plans = sum(e.plans for e in episodes)
     by_count: dict[str, dict[str, float]] = {}
-    for n in sorted({e["n_objects"] for e in episodes}):
-        sel = [e for e in episodes if e["n_objects"] == n]
+    for n in sorted({e.n_objects for e in episodes}):
+        sel = [e for e in episodes if e.n_objects == n]
         by_count[str(n)] = {
             "episodes": len(sel),
-            "arrangement_success_rate": float(np.mean([e["success"] for e in sel])),
-            "object_placement_rate": float(np.mean([p for e in sel for p in e["placed"]])),
-            "episode_wall_time_median_s": float(np.median([e["episode_wall_time_s"] for e in sel])),
+            "arrangement_success_rate": float(np.mean([e.success for e in sel])),
+            "object_placement_rate": float(np.mean([p for e in sel for p in e.placed])),
+            "episode_wall_time_median_s": float(np.median([e.episode_wall_time_s for e in sel])),
         }
     by_class: dict[str, Rate] = {}
-    for name in sorted({o for e in episodes for o in e["objects"]}):
-        flags = [p for e in episodes for o, p in zip(e["objects"], e["placed"], strict=True) if o == name]
+    for name in sorted({o for e in episodes for o in e.objects}):
+        flags = [p for e in episodes for o, p in zip(e.objects, e.placed, strict=True) if o == name]
         by_class[name] = Rate(sum(bool(f) for f in flags), len(flags))
-    started = moves - sum(e.get("moves_deferred", 0) for e in episodes)
     rates = {
-        "arrangement_success": Rate(sum(bool(e["success"]) for e in episodes), len(episodes)),
+        "arrangement_success": Rate(sum(bool(e.success) for e in episodes), len(episodes)),
         "object_placement": Rate(sum(bool(p) for p in placed), len(placed)),
-        "tidy": Rate(sum(bool(e.get("tidy", False)) for e in episodes), len(episodes)),
-        "pick_success": Rate(sum(e["moves_placed"] for e in episodes), max(0, started)),
+        "tidy": Rate(sum(bool(e.tidy) for e in episodes), len(episodes)),
+        "pick_success": Rate(sum(e.moves_placed for e in episodes), max(0, moves - deferred)),
     }
-    judged_near = [e["tidy_near"] for e in episodes if e.get("tidy_near") is not None]
+    judged_near = [e.tidy_near for e in episodes if e.tidy_near is not None]
     if judged_near:  # a style that reads the scene, and records that hold the carry judge's verdict
         rates["tidy_near"] = Rate(sum(judged_near), len(judged_near))
     return {
         "episodes": len(episodes),
         "objects": len(placed),
         "rates": {k: r.as_dict() for k, r in rates.items()},
-        "arrangement_success_rate": float(np.mean([e["success"] for e in episodes])),
+        "arrangement_success_rate": float(np.mean([e.success for e in episodes])),
         "object_placement_rate": float(np.mean(placed)),
         "position_error_median_m": float(np.median(pos)),
         "yaw_error_median_deg": float(np.median(yaw)) if yaw else None,
-        "pick_success_rate": sum(e["moves_placed"] for e in episodes)
-        / max(1, moves - sum(e.get("moves_deferred", 0) for e in episodes)),
-        "moves_deferred": sum(e.get("moves_deferred", 0) for e in episodes),
-        "grasp_attempts": attempts,
-        "grasp_retries": sum(e["grasp_retries"] for e in episodes),
+        "pick_success_rate": sum(e.moves_placed for e in episodes) / max(1, moves - deferred),
+        "moves_deferred": deferred,
+        "grasp_attempts": sum(e.grasp_attempts for e in episodes),
+        "grasp_retries": sum(e.grasp_retries for e in episodes),
         "planning_queries": plans,
-        "planning_success_rate": sum(e["plans_succeeded"] for e in episodes) / max(1, plans),
+        "planning_success_rate": sum(e.plans_succeeded for e in episodes) / max(1, plans),
         "planning_time_median_s": float(np.nanmedian(times)),
         "planning_time_p95_s": float(np.nanpercentile(times, 95)),
-        "episode_wall_time_median_s": float(np.median([e["episode_wall_time_s"] for e in episodes])),
-        "sim_time_median_s": float(np.median([e["sim_time_s"] for e in episodes])),
-        "truncated_episodes": sum(e["truncated"] for e in episodes),
+        "episode_wall_time_median_s": float(np.median([e.episode_wall_time_s for e in episodes])),
+        "sim_time_median_s": float(np.median([e.sim_time_s for e in episodes])),
+        "truncated_episodes": sum(e.truncated for e in episodes),
         "by_object_count": by_count,
         "placement_rate_by_class": {k: r.value for k, r in by_class.items()},
         "placement_by_class": {k: r.as_dict() for k, r in by_class.items()},
-        "tidy_rate": float(np.mean([e.get("tidy", False) for e in episodes])),
-        "failure_causes": dict(
-            Counter(_stage_name(e.get("failure_cause", "")) for e in episodes if e.get("failure_cause"))
-        ),
+        "tidy_rate": float(np.mean([e.tidy for e in episodes])),
+        "failure_causes": dict(Counter(e.failure_stage.value for e in episodes if e.failure_stage is not None)),
         **_stage_summary(episodes),
     }
 
 
-def _stage_summary(episodes: list[dict[str, Any]]) -> dict[str, Any]:
+def _stage_summary(episodes: list[EpisodeRecord]) -> dict[str, Any]:
     """Totals of the imagined agent's stages (empty for the oracle)."""
-    staged = [e for e in episodes if "perceived_counts_correct" in e]
+    staged = [e.stages for e in episodes if e.stages is not None]
     if not staged:
         return {}
-    init = [x for e in staged for x in e["initial_position_error_m"]] or [np.nan]
-    tgt = [x for e in staged for x in e["target_position_error_m"]] or [np.nan]
+    init = [x for s in staged for x in s.initial_position_error_m] or [np.nan]
+    tgt = [x for s in staged for x in s.target_position_error_m] or [np.nan]
     # Records written before the heading errors were kept have none.
-    turn = [x for e in staged for xs in e.get("initial_yaw_error_deg", {}).values() for x in xs]
+    turn = [x for s in staged for xs in (s.initial_yaw_error_deg or {}).values() for x in xs]
     return {
-        "perception_count_rate": float(np.mean([e["perceived_counts_correct"] for e in staged])),
+        "perception_count_rate": float(np.mean([s.perceived_counts_correct for s in staged])),
         "initial_position_error_median_m": float(np.nanmedian(init)),
         **(
             {
@@ -480,15 +452,8 @@ def _stage_summary(episodes: list[dict[str, Any]]) -> dict[str, Any]:
             if turn
             else {}
         ),
-        "goal_count_consistency": float(np.mean([e["goal_count_consistent"] for e in staged])),
+        "goal_count_consistency": float(np.mean([s.goal_count_consistent for s in staged])),
         "target_position_error_median_m": float(np.nanmedian(tgt)),
         "target_position_error_p90_m": float(np.nanpercentile(tgt, 90)),
-        "imagination_time_median_s": float(np.median([e["imagination_s"] for e in staged])),
+        "imagination_time_median_s": float(np.median([s.imagination_s for s in staged])),
     }
-
-
-def _stage_name(cause: str) -> str:
-    from fetch_tidy.agents.harness.stages import cause_stage
-
-    stage = cause_stage(cause)
-    return "" if stage is None else stage.value
