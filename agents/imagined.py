@@ -30,10 +30,8 @@ import numpy.typing as npt
 
 from fetch_tidy import checks
 from fetch_tidy.agents.base import EpisodeReport, PerceptionRecord
-from fetch_tidy.agents.estimators import ESTIMATORS, GoalView, TargetReader
-from fetch_tidy.agents.imaginers import IMAGINERS, ImaginerRequest, make_imaginer
 from fetch_tidy.agents.privileged import GroundTruth
-from fetch_tidy.agents.registry import AgentEntry, loop_settings
+from fetch_tidy.agents.registry import AgentEntry, AgentOption, loop_settings
 from fetch_tidy.agents.skills.belief import BeliefTracker, Eyes
 from fetch_tidy.agents.skills.executor import ArmExecutor
 from fetch_tidy.agents.skills.pick_place import PickPlace
@@ -42,18 +40,16 @@ from fetch_tidy.agents.skills.tidy_loop import LoopConfig, run_moves
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.geometry import quat_yaw
 from fetch_tidy.imagine.counters import COUNTERS, Centre, held_to
+from fetch_tidy.imagine.imaginers import IMAGINERS, ImaginerRequest, make_imaginer
 from fetch_tidy.motion.ik import ArmIK
 from fetch_tidy.perception.camera import Camera
+from fetch_tidy.perception.estimators import ESTIMATORS, TABLE_READERS, GoalView, ReaderRequest, TargetReader
 from fetch_tidy.perception.geometric import GeometricEstimator, ObjectEstimate, model_shapes
 from fetch_tidy.perception.matching import GoalTargets, assign_targets
-from fetch_tidy.perception.reader import TableReader
 from fetch_tidy.scene.builder import MAX_RENDER_SIZE
 from fetch_tidy.scene.catalog import OBJECT_NAMES, SEG_FIRST_OBJECT, object_info
-from fetch_tidy.scene.tidy import STYLES, TidyStyle
+from fetch_tidy.scene.tidy import DEFAULT_STYLE, STYLES, TidyStyle
 
-#: Goal imaginers the agent can use.
-#: How target poses are read from the imagined goal: silhouettes of its mask, or the DOPE-style
-#: network on its RGB (belief maps + EPnP).
 #: Where the initial object poses come from.
 INITIAL_POSES = ("perceived", "simulator")
 
@@ -64,12 +60,16 @@ class ImaginedConfig:
 
     Attributes:
         imaginer: goal imaginer, one of :data:`IMAGINERS`: ``ours`` (the default: the learned
-            arranger, as the other learned ones in :class:`~fetch_tidy.imagine.imaginer.GoalImaginer`;
+            arranger, as the other learned ones in :class:`~fetch_tidy.imagine.arranging.ArrangingImaginer`;
             it imagines the styles its weights learned) or ``rule`` (segment, count, draw the env's
             tidy rule: every built-in style).
         estimator: how target poses are read from the imagined goal, one of :data:`ESTIMATORS`
             (``geometric``: the mask's silhouettes; ``dope``: the DOPE-style network on the imagined
-            RGB). The table itself is always read by the geometric estimator (``depth`` says how).
+            RGB).
+        reader: how the objects on the table are read from the camera's images, one of
+            :data:`~fetch_tidy.perception.estimators.TABLE_READERS` (``geometric``: model
+            silhouettes fitted to the segmentation's blobs, or to the top-down map of the depth
+            image; ``depth`` says which).
         initial_poses: ``perceived`` (camera, the default) or ``simulator`` (privileged variant).
         style: the tidy style asked for (``rows``, ``columns``, ``size`` with the shipped weights;
             ``in_place`` only with ``rule``).
@@ -93,8 +93,9 @@ class ImaginedConfig:
 
     imaginer: str = "ours"
     estimator: str = "geometric"
+    reader: str = "geometric"
     initial_poses: str = "perceived"
-    style: str = "rows"
+    style: str = DEFAULT_STYLE
     weights: str | None = None
     counter: str = "components"
     camera: str = "top"
@@ -109,6 +110,7 @@ class ImaginedConfig:
         for label, value, allowed in (
             ("imaginer", self.imaginer, IMAGINERS.names()),
             ("estimator", self.estimator, ESTIMATORS.names()),
+            ("reader", self.reader, TABLE_READERS.names()),
             ("initial_poses", self.initial_poses, INITIAL_POSES),
             ("style", self.style, STYLES.names()),
             ("counter", self.counter, COUNTERS),
@@ -190,9 +192,10 @@ class ImaginedGoalAgent:
             self._shapes = model_shapes(robot.workspace)  # the object models the robot knows
         dw, dh = cfg.depth_size
         depth_cam = robot.camera(cfg.camera, dw, dh) if cfg.depth else None
-        reader = TableReader(
+        request = ReaderRequest(
             imaginer.segment_rgb, cam, robot.config.table, imaginer.object_area, self._shapes, depth_cam
         )
+        reader = TABLE_READERS.get(cfg.reader).make(request)
         return Eyes(robot, cfg.camera, (w, h), cfg.depth_size if cfg.depth else None, cam, reader)
 
     # ------------------------------------------------------------- episode
@@ -347,22 +350,37 @@ def best_fits(found: list[ObjectEstimate], n: int) -> list[ObjectEstimate]:
     return [found[k] for k in keep]
 
 
+#: The settings of its own the imagined agent declares (``fetch-tidy benchmark --imaginer rule ...``).
+OPTIONS = (
+    AgentOption("imaginer", "ours", "goal imaginer (default ours)", IMAGINERS.names),
+    AgentOption("estimator", "geometric", "pose estimator of the imagined goal (default geometric)", ESTIMATORS.names),
+    AgentOption("reader", "geometric", "table reader of the camera's images (default geometric)", TABLE_READERS.names),
+    AgentOption(
+        "initial_poses",
+        "perceived",
+        "initial object poses from the camera (default) or the simulator (privileged)",
+        INITIAL_POSES,
+    ),
+    AgentOption("depth", True, "read poses with the depth image (default); --no-depth: from the RGB masks only"),
+)
+
+
 def _settings(cfg: Any) -> ImaginedConfig:
-    """The imagined-goal agent's settings from a benchmark config's fields."""
-    return ImaginedConfig(
-        imaginer=cfg.imaginer,
-        estimator=cfg.estimator,
-        initial_poses=cfg.initial_poses,
-        style=cfg.style,
-        depth=cfg.depth,
-        loop=loop_settings(cfg),
-    )
+    """The imagined-goal agent's settings from a benchmark config (its style, grasp, planner and options)."""
+    return ImaginedConfig(style=cfg.style, loop=loop_settings(cfg), **cfg.options)
 
 
 def _label(cfg: Any) -> str:
-    extra = ", simulator initial poses" if cfg.initial_poses == "simulator" else ""
-    return f"imagined ({cfg.imaginer}, {cfg.estimator}, {'depth' if cfg.depth else 'RGB only'}{extra})"
+    o = cfg.options
+    extra = ", simulator initial poses" if o["initial_poses"] == "simulator" else ""
+    reader = "" if o["reader"] == "geometric" else f", {o['reader']} reader"
+    return f"imagined ({o['imaginer']}, {o['estimator']}, {'depth' if o['depth'] else 'RGB only'}{reader}{extra})"
 
 
 #: Its registration (:data:`fetch_tidy.agents.registry.AGENTS`).
-ENTRY = AgentEntry(settings=_settings, make=lambda config, seed: ImaginedGoalAgent(config, seed=seed), label=_label)
+ENTRY = AgentEntry(
+    settings=_settings,
+    make=lambda config, seed: ImaginedGoalAgent(config, seed=seed),
+    label=_label,
+    options=OPTIONS,
+)

@@ -51,7 +51,7 @@ def main() -> None:
         if name not in VARIANTS:
             raise SystemExit(f"unknown variant {name!r}; allowed: {', '.join(VARIANTS)}")
         settings, main_run, cap = VARIANTS[name]
-        cfg = BenchmarkConfig(
+        cfg = BenchmarkConfig.of(
             episodes=args.episodes if main_run else min(args.episodes, cap or args.variant_episodes),
             seed=args.seed,
             objects=(4, 8),

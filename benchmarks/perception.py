@@ -105,8 +105,8 @@ def main() -> None:
 
     import torch
 
-    from fetch_tidy.agents.imaginers import ImaginerRequest, make_imaginer
     from fetch_tidy.envs import FetchTidyEnv
+    from fetch_tidy.imagine.imaginers import ImaginerRequest, make_imaginer
     from fetch_tidy.imagine.weights import SHIPPED, load_weights
     from fetch_tidy.perception.camera import Camera
     from fetch_tidy.perception.geometric import model_shapes

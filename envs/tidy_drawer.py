@@ -1,4 +1,6 @@
-"""Draws tidy scenes with FetchTidy-v0's own renderer: the rule-based imaginer's ``draw``."""
+"""Draws tidy scenes with FetchTidy-v0's own renderer: the rule-based imaginer's ``draw``, and the
+rule imaginer's registration (its drawing is the robot's own simulation of a tidy table: its object
+models, no episode state)."""
 
 from __future__ import annotations
 
@@ -7,7 +9,21 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from fetch_tidy.imagine.imaginers import ImaginerEntry, ImaginerRequest
+from fetch_tidy.imagine.rule_based import RuleImaginer
 from fetch_tidy.scene.tidy import TidyStyle
+
+#: Env settings the rule imaginer's drawing takes from the scene it imagines for (its object models).
+DRAW_SETTINGS = (
+    "object_set",
+    "ycb_dir",
+    "cache_dir",
+    "texture_size",
+    "mesh_faces",
+    "table",
+    "min_objects",
+    "max_objects",
+)
 
 
 class EnvDrawer:
@@ -43,3 +59,18 @@ class EnvDrawer:
         for env in self._envs.values():
             env.close()
         self._envs.clear()
+
+
+def _rule(request: ImaginerRequest) -> RuleImaginer:
+    settings = {k: v for k, v in request.env.items() if k in DRAW_SETTINGS and v is not None}
+    for key in ("ycb_dir", "cache_dir"):
+        if key in settings:
+            settings[key] = str(settings[key])
+    drawer = EnvDrawer({**settings, "control": "joint", "arm_start": "tucked"}, view=request.view)
+    imaginer = RuleImaginer(drawer, request.weights, request.style, request.max_objects, counter=request.counter)
+    drawer.size = request.size or imaginer.size
+    return imaginer
+
+
+#: The rule imaginer's registration (:data:`~fetch_tidy.imagine.imaginers.IMAGINERS`): every style the env knows.
+RULE = ImaginerEntry(_rule)

@@ -16,8 +16,8 @@ import logging
 import tempfile
 import time
 from collections import Counter
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +36,7 @@ from fetch_tidy.harness.records import TIMING_FIELDS, EpisodeRecord, MoveRecord,
 from fetch_tidy.harness.suites import MAX_EPISODES, suite
 from fetch_tidy.parallel import BackendConfig, Resources
 from fetch_tidy.scene.catalog import validate_names
+from fetch_tidy.scene.tidy import DEFAULT_STYLE
 from fetch_tidy.stats import Rate
 from fetch_tidy.versions import versions
 
@@ -68,9 +69,11 @@ class BenchmarkConfig:
         planner: OMPL planner name.
         object_names: object classes to draw from (None: the env's default set).
         style: the env's tidy style (its canonical goal), and the one the imagined agent is asked for.
-        imaginer / estimator / initial_poses / depth: the imagined agent's variant
-            (see :class:`~fetch_tidy.agents.imagined.ImaginedConfig`); each agent's entry reads
-            the fields it uses.
+        options: the settings the agent declares of its own (its entry's
+            :class:`~fetch_tidy.agents.registry.AgentOption`, e.g. the imagined agent's ``imaginer``,
+            ``estimator``, ``reader``, ``initial_poses``, ``depth``); those not given take their
+            defaults, so after construction it holds every one of them. :meth:`of` takes them as
+            keywords beside the fields.
     """
 
     agent: str = "oracle"
@@ -85,14 +88,34 @@ class BenchmarkConfig:
     video_episodes: tuple[int, ...] = ()
     planner: str = "RRTConnect"
     object_names: tuple[str, ...] | None = None
-    style: str = "rows"
-    imaginer: str = "ours"
-    estimator: str = "geometric"
-    initial_poses: str = "perceived"
-    depth: bool = True
+    style: str = DEFAULT_STYLE
     suite: str | None = None
     backend: str = "local"
     address: str | None = None
+    options: Mapping[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def of(cls, **settings: Any) -> BenchmarkConfig:
+        """A config from flat settings: its fields, and the agent's options beside them
+        (``BenchmarkConfig.of(agent="imagined", imaginer="rule")``)."""
+        names = {f.name for f in dataclasses.fields(cls)} - {"options"}
+        fields = {k: v for k, v in settings.items() if k in names}
+        options = {**settings.get("options", {}), **{k: v for k, v in settings.items() if k not in names | {"options"}}}
+        for key in ("objects", "video_episodes", "object_names"):
+            if isinstance(fields.get(key), list):
+                fields[key] = tuple(fields[key])
+        return cls(**fields, options=options)
+
+    @classmethod
+    def from_key(cls, key: Mapping[str, Any], **overrides: Any) -> BenchmarkConfig:
+        """The config a stored :meth:`key` (or a results file's ``settings``) was made from, with
+        ``overrides``; options its agent does not declare are left out (an older key holds the
+        imagined agent's for every agent)."""
+        settings = {**key, **overrides}
+        declared = {o.name for o in AGENTS.get(str(settings.get("agent", "oracle"))).options}
+        names = {f.name for f in dataclasses.fields(cls)}
+        kept = {k: v for k, v in settings.items() if k in names or k in declared}
+        return cls.of(**kept)
 
     def __post_init__(self) -> None:
         if self.suite is not None:
@@ -103,6 +126,9 @@ class BenchmarkConfig:
                 raise ConfigError(f"episodes={self.episodes}; a suite holds at most {MAX_EPISODES}")
             object.__setattr__(self, "seed", named.base_seed)
         checks.choice("agent", self.agent, AGENTS.names())
+        if not isinstance(self.options, Mapping):
+            raise ConfigError(f"options={self.options!r}; need a mapping of the agent's option names to values")
+        object.__setattr__(self, "options", AGENTS.get(self.agent).resolve(self.agent, self.options))
         self.agent_config()  # bad variants fail here, with their message
         if self.episodes < 1 or self.videos < 0:
             raise ConfigError("episodes must be >= 1, videos >= 0")
@@ -132,9 +158,15 @@ class BenchmarkConfig:
         """Seed of episode ``index``."""
         return self.seed * 1000 + index
 
+    def flat(self) -> dict[str, Any]:
+        """Every setting, the agent's options beside the fields (what ``results.json`` records)."""
+        d = dataclasses.asdict(self)
+        d.update(d.pop("options"))
+        return d
+
     def key(self) -> dict[str, Any]:
         """The settings that decide results (a resumed run must match them)."""
-        d = dataclasses.asdict(self)
+        d = self.flat()
         for k in ("workers", "videos", "video_episodes", "episodes", "backend", "address"):
             d.pop(k)
         result: dict[str, Any] = json.loads(json.dumps(d))  # as stored: tuples become lists
@@ -156,7 +188,7 @@ def make_env(cfg: BenchmarkConfig, render: bool) -> Any:
     }
     if cfg.object_names is not None:
         kwargs["objects"] = cfg.object_names
-    if cfg.style != "rows":
+    if cfg.style != DEFAULT_STYLE:
         from fetch_tidy.scene.tidy import TidyStyle
 
         kwargs["tidy_style"] = TidyStyle(arrangement=cfg.style)
@@ -309,6 +341,17 @@ def _episode_task(job: tuple[BenchmarkConfig, int, str | None]) -> tuple[Episode
         return dataclasses.replace(record, video=video), film.read_bytes()
 
 
+def _same_run(stored: Any, cfg: BenchmarkConfig) -> bool:
+    """Whether a stored :meth:`~BenchmarkConfig.key` is that of ``cfg`` (a key from before the
+    agents declared their options holds every agent's; those its agent lacks do not count)."""
+    if not isinstance(stored, dict):
+        return False
+    try:
+        return BenchmarkConfig.from_key(stored).key() == cfg.key()
+    except (ConfigError, TypeError):
+        return False
+
+
 def run_benchmark(cfg: BenchmarkConfig, out: str | Path, progress: bool = True) -> dict[str, Any]:
     """Run (or resume) the benchmark into ``out``; return the results written to ``out/results.json``."""
     out = Path(out)
@@ -320,7 +363,7 @@ def run_benchmark(cfg: BenchmarkConfig, out: str | Path, progress: bool = True) 
         what = (
             f"delete {key_file} only if the episodes in {ep_dir} were made by this same command, else use another --out"
         )
-        if read_json(key_file, what) != cfg.key():
+        if not _same_run(read_json(key_file, what), cfg):
             raise ConfigError(f"{out} holds a run with other settings ({key_file}); choose another --out or delete it")
     write_json(key_file, cfg.key())
     records: dict[int, EpisodeRecord] = {}
@@ -355,7 +398,7 @@ def run_benchmark(cfg: BenchmarkConfig, out: str | Path, progress: bool = True) 
         wall = time.perf_counter() - t0
     episodes = [records[i] for i in range(cfg.episodes)]
     results = {
-        "settings": dataclasses.asdict(cfg),
+        "settings": cfg.flat(),
         "run": {
             **ran_on,
             "episodes_run": len(jobs),

@@ -323,7 +323,7 @@ def main() -> None:
     records = [json.loads(f.read_text()) for f in sorted((args.run / "episodes").glob("ep*.json"))]
     failed = [r for r in records if not r["success"]]
     if args.replay and failed:
-        cfg = BenchmarkConfig(**{**settings, "objects": tuple(settings["objects"]), "episodes": MAX_EPISODES})
+        cfg = BenchmarkConfig.from_key(settings, episodes=MAX_EPISODES)
         jobs = [(cfg, r["index"], None) for r in failed]  # the records, with their move logs
         for k, again in enumerate(tqdm(_fresh(jobs, args.workers), total=len(jobs), desc="replaying failures")):
             again["replay_matches"] = (again["success"], again["failure_cause"]) == (False, failed[k]["failure_cause"])

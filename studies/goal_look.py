@@ -96,7 +96,7 @@ def main() -> None:
         raise SystemExit(f"{args.run} is not a dev-suite run (suite={settings.get('suite')!r}); analyse dev runs only")
     if settings.get("agent") != "imagined":
         raise SystemExit(f"{args.run} ran the {settings.get('agent')} agent; only the imagined agent imagines a goal")
-    cfg = BenchmarkConfig(**{**settings, "objects": tuple(settings["objects"])})
+    cfg = BenchmarkConfig.from_key(settings)
     args.out.mkdir(parents=True, exist_ok=True)
     for index in (int(i) for i in args.episodes.split(",")):
         path = args.run / "episodes" / f"ep{index:04d}.json"

@@ -101,3 +101,28 @@ def tiny_pairs(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     """Two tiny paired datasets (proxy objects, top view, 48x32): tidy styles ``rows`` and ``columns``."""
     root = tmp_path_factory.mktemp("pairs")
     return _tiny_dataset(root / "rows", "rows", 1), _tiny_dataset(root / "columns", "columns", 2)
+
+
+@pytest.fixture(scope="session")
+def tiny_weights(tiny_pairs: tuple[Path, Path], tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A weights folder of every stage, each trained two steps on :func:`tiny_pairs` (48x32 images):
+    weights that run, not weights that imagine well."""
+    from fetch_tidy.imagine.training.export import export_weights
+    from fetch_tidy.imagine.training.stages import trainer_class
+
+    root = tmp_path_factory.mktemp("tiny_weights")
+    weights = root / "weights"
+    tiny = {
+        "segment": {"ngf": 4},
+        "instances": {"ngf": 4},
+        "arrange": {"ngf": 4, "ndf": 4},
+        "texture": {"ch": 16, "patch": 8},
+        "pix2pix": {"ngf": 4},
+        "cyclegan": {"ngf": 4},
+    }
+    for stage, kw in tiny.items():
+        cls = trainer_class(stage)
+        cls(tiny_pairs, root / stage, cls.config_class(steps=2, batch=2, **kw)).train(progress=False)
+        export_weights(root / stage, weights / f"{stage}.pt")
+    (weights / "arrange_no_latent.pt").write_bytes((weights / "arrange.pt").read_bytes())
+    return weights

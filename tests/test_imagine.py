@@ -85,8 +85,11 @@ def test_a_short_training_run_lowers_the_loss():
 
 
 def test_every_inference_network_runs_forward_and_backward():
-    from fetch_tidy.imagine.networks.models import Arranger, Segmenter, TextureRestorer, Translator
+    from fetch_tidy.imagine.networks.arranger import Arranger
+    from fetch_tidy.imagine.networks.segmenter import Segmenter
     from fetch_tidy.imagine.networks.swapping import CooccurrenceDiscriminator, random_patches
+    from fetch_tidy.imagine.networks.texture import TextureRestorer
+    from fetch_tidy.imagine.networks.translator import Translator
 
     torch.manual_seed(0)
     rgb = torch.rand(2, 3, 32, 48)
@@ -120,7 +123,7 @@ def test_every_inference_network_runs_forward_and_backward():
 
 
 def test_the_arrangement_input_carries_the_style():
-    from fetch_tidy.imagine.networks.models import Arranger
+    from fetch_tidy.imagine.networks.arranger import Arranger
 
     torch.manual_seed(0)
     arr = Arranger(ngf=4)
@@ -133,7 +136,7 @@ def test_the_arrangement_input_carries_the_style():
 def test_objects_are_placed_one_peak_each_on_their_class_plane():
     import numpy as np
 
-    from fetch_tidy.imagine.networks.models import object_tokens, placement_planes
+    from fetch_tidy.imagine.networks.tokens import object_tokens, placement_planes
     from fetch_tidy.imagine.training.arrange import pair_objects
     from fetch_tidy.scene.catalog import SEG_FIRST_OBJECT
 
@@ -163,7 +166,8 @@ def test_the_arranger_needs_the_found_objects_and_places_every_one():
     import pytest
 
     from fetch_tidy.errors import ConfigError
-    from fetch_tidy.imagine.networks.models import Arranger, object_tokens, scene_tokens
+    from fetch_tidy.imagine.networks.arranger import Arranger
+    from fetch_tidy.imagine.networks.tokens import object_tokens, scene_tokens
 
     torch.manual_seed(0)
     arr = Arranger(ngf=4)
@@ -186,7 +190,8 @@ def test_the_arranger_needs_the_found_objects_and_places_every_one():
 
 
 def test_the_placer_sees_each_scene_as_a_set_of_its_own_objects():
-    from fetch_tidy.imagine.networks.models import Placer, object_tokens
+    from fetch_tidy.imagine.networks.placer import Placer
+    from fetch_tidy.imagine.networks.tokens import object_tokens
 
     torch.manual_seed(0)
     placer = Placer(width=32, layers=2)
@@ -218,7 +223,8 @@ def test_a_placer_that_reads_the_scene_moves_objects_with_where_they_stand():
     import pytest
 
     from fetch_tidy.errors import ConfigError
-    from fetch_tidy.imagine.networks.models import Arranger, scene_tokens
+    from fetch_tidy.imagine.networks.arranger import Arranger
+    from fetch_tidy.imagine.networks.tokens import scene_tokens
     from fetch_tidy.scene.catalog import SEG_FIRST_OBJECT, SEG_TABLE
 
     torch.manual_seed(0)
@@ -246,7 +252,8 @@ def test_a_placer_that_reads_the_scene_moves_objects_with_where_they_stand():
 
 
 def test_a_line_order_placer_counts_what_comes_before_each_object_in_its_styles_order():
-    from fetch_tidy.imagine.networks.models import KEY_SCALE, MAX_COUNT, Placer, object_tokens
+    from fetch_tidy.imagine.networks.placer import Placer
+    from fetch_tidy.imagine.networks.tokens import KEY_SCALE, MAX_COUNT, object_tokens
     from fetch_tidy.scene.catalog import OBJECT_NAMES
     from fetch_tidy.scene.tidy import oriented_extents
 
@@ -321,7 +328,7 @@ def test_a_bar_drawn_for_two_places_of_one_class_is_split_between_them():
 
 
 def test_the_arranger_splits_only_blobs_that_hold_several_of_its_places():
-    from fetch_tidy.imagine.networks.models import Arranger
+    from fetch_tidy.imagine.networks.arranger import Arranger
     from fetch_tidy.scene.catalog import SEG_TABLE
 
     torch.manual_seed(0)
@@ -342,7 +349,7 @@ def test_the_arranger_splits_only_blobs_that_hold_several_of_its_places():
 
 def test_an_objects_scene_features_give_its_centroid_not_the_pixel_it_was_found_at():
     """A heatmap finds an object at a whole pixel; where it stands is the centroid of its pixels."""
-    from fetch_tidy.imagine.networks.models import instance_features
+    from fetch_tidy.imagine.networks.tokens import instance_features
 
     mask = np.zeros((20, 30), np.uint8)
     mask[4:8, 10:14] = 5  # centroid (11.5, 5.5)

@@ -11,7 +11,7 @@ import torch
 from conftest import _tiny_dataset
 
 from fetch_tidy.counting import count_objects
-from fetch_tidy.errors import ConfigError
+from fetch_tidy.errors import ConfigError, UnknownNameError
 from fetch_tidy.imagine.evaluation.metrics import centroid_errors, confusion, miou, object_areas, psnr, ssim
 from fetch_tidy.imagine.rule_based import RuleImaginer, names_of
 from fetch_tidy.scene.catalog import OBJECT_NAMES, SEG_FIRST_OBJECT, SEG_TABLE
@@ -59,7 +59,7 @@ def test_mask_and_image_metrics():
 
 
 def test_the_rule_based_imaginer_draws_the_counted_objects(tmp_path):
-    from fetch_tidy.imagine.networks.models import Segmenter
+    from fetch_tidy.imagine.networks.segmenter import Segmenter
 
     assert names_of(Counter({B: 2, A: 1}), 8) == [OBJECT_NAMES[0], OBJECT_NAMES[1], OBJECT_NAMES[1]]
     assert len(names_of(Counter({A: 10}), 8)) == 8
@@ -87,13 +87,17 @@ def _write_weights(folder, name, kind, net, kwargs):
 
 
 def test_imaginer_input_is_checked(tmp_path):
-    from fetch_tidy.imagine.imaginer import GoalImaginer
-    from fetch_tidy.imagine.networks.models import Arranger, Segmenter, TextureRestorer
+    from fetch_tidy.imagine.arranging import ArrangingImaginer
+    from fetch_tidy.imagine.imaginers import ImaginerRequest, make_imaginer
+    from fetch_tidy.imagine.networks.arranger import Arranger
+    from fetch_tidy.imagine.networks.segmenter import Segmenter
+    from fetch_tidy.imagine.networks.texture import TextureRestorer
+    from fetch_tidy.imagine.translating import TranslatingImaginer
 
     _write_weights(tmp_path, "segment.pt", "segmenter", Segmenter(ngf=4), {"ngf": 4})
     _write_weights(tmp_path, "arrange.pt", "arranger", Arranger(ngf=4), {"ngf": 4, "style_names": list(ARRANGEMENTS)})
     _write_weights(tmp_path, "texture.pt", "texture", TextureRestorer(ch=16), {"ch": 16})
-    im = GoalImaginer("ours", weights=tmp_path, device="cpu", counter="components")
+    im = ArrangingImaginer("ours", weights=tmp_path, device="cpu", counter="components")
     one = im.imagine(np.zeros((32, 48, 3), np.uint8))
     assert one.tidy_mask.shape == (32, 48) and one.tidy_rgb.shape == (32, 48, 3) and one.tidy_rgb.dtype == np.uint8
     big = im.imagine(np.zeros((3, 64, 96, 3), np.uint8))  # same aspect ratio: resized
@@ -104,31 +108,17 @@ def test_imaginer_input_is_checked(tmp_path):
         im.imagine(np.zeros((32, 32, 3), np.uint8))
     with pytest.raises(ConfigError, match="tidy style"):
         im.imagine(np.zeros((32, 48, 3), np.uint8), style="zigzag")
-    with pytest.raises(ConfigError, match="method"):
-        GoalImaginer("dalle", weights=tmp_path)
+    with pytest.raises(UnknownNameError, match="unknown imaginer .dalle."):
+        make_imaginer("dalle", ImaginerRequest(weights=tmp_path))
     with pytest.raises(ConfigError, match="does not exist"):
-        GoalImaginer("pix2pix", weights=tmp_path)
+        TranslatingImaginer("pix2pix", weights=tmp_path)
 
 
-def test_evaluate_imagine_command_writes_every_method_and_the_figures(tiny_pairs, tmp_path):
+def test_evaluate_imagine_command_writes_every_method_and_the_figures(tiny_pairs, tiny_weights, tmp_path):
     from fetch_tidy.cli import main
-    from fetch_tidy.imagine.training.export import export_weights
-    from fetch_tidy.imagine.training.stages import trainer_class
 
-    weights = tmp_path / "weights"
-    tiny = {
-        "segment": {"ngf": 4},
-        "instances": {"ngf": 4},
-        "arrange": {"ngf": 4, "ndf": 4},
-        "texture": {"ch": 16, "patch": 8},
-        "pix2pix": {"ngf": 4},
-        "cyclegan": {"ngf": 4},
-    }
-    for stage, kw in tiny.items():
-        cls = trainer_class(stage)
-        cls(tiny_pairs, tmp_path / stage, cls.config_class(steps=2, batch=2, **kw)).train(progress=False)
-        export_weights(tmp_path / stage, weights / f"{stage}.pt")
-    (weights / "arrange_no_latent.pt").write_bytes((weights / "arrange.pt").read_bytes())
+    weights = tiny_weights
+
     out = tmp_path / "eval"
     args = ["evaluate", "imagine", "--data", *map(str, tiny_pairs), "--out", str(out), "--weights", str(weights)]
     assert main([*args, "--latency-images", "2"]) == 0

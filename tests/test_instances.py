@@ -8,7 +8,7 @@ import torch
 
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.imagine.counters import ComponentCounter, held_to, make_counter
-from fetch_tidy.imagine.networks.models import heatmap_peaks
+from fetch_tidy.imagine.networks.instances import heatmap_peaks
 from fetch_tidy.imagine.training.instances import InstancesConfig, InstancesTrainer, boundary_noise, centre_targets
 from fetch_tidy.scene.catalog import SEG_FIRST_OBJECT, SEG_TABLE
 

@@ -26,12 +26,12 @@ names = [m.name for m in pkgutil.walk_packages(fetch_tidy.__path__, "fetch_tidy.
 for name in names:
     importlib.import_module(name)
 from fetch_tidy.envs import FetchTidyEnv
-from fetch_tidy.imagine.imaginer import GoalImaginer
+from fetch_tidy.imagine.arranging import ArrangingImaginer
 from fetch_tidy.counting import count_objects
 env = FetchTidyEnv(control="joint", arm_start="tucked", cache_dir=sys.argv[2])
 env.reset(seed=11)
 assert "compact copy" in env.scene.library.describe(), env.scene.library.describe()
-imaginer = GoalImaginer("ours")
+imaginer = ArrangingImaginer("ours")
 w, h = imaginer.size
 goal = imaginer.imagine(env.render_images("top", w, h, ("rgb",))["rgb"])
 found = sum(count_objects(goal.tidy_mask, imaginer.object_area).values())

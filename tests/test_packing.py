@@ -145,7 +145,7 @@ def test_only_fitted_styles_get_packed_places():
 
 
 def test_the_arranger_places_packed_styles_by_the_packing_and_others_by_its_placer():
-    from fetch_tidy.imagine.networks.models import Arranger
+    from fetch_tidy.imagine.networks.arranger import Arranger
 
     net = Arranger(ngf=4, style_names=["rows", "in_place"], packing=True).eval()
     assert net.packing is not None
@@ -302,7 +302,7 @@ def test_a_style_whose_lines_stand_where_the_objects_are_is_learned_as_anchored_
     with pytest.raises(ConfigError, match="where"):
         packing(*tokens)
 
-    from fetch_tidy.imagine.networks.models import Arranger
+    from fetch_tidy.imagine.networks.arranger import Arranger
 
     net = Arranger(ngf=4, style_names=["in_place"], packing=True).eval()
     assert net.packing is not None

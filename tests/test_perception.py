@@ -124,12 +124,12 @@ def test_the_shipped_dope_style_network_recovers_tidy_poses(ycb_dir):
     """On real-mesh tidy renders it finds at least 70 % of the objects within 3 cm (table-plane EPnP)."""
     import torch
 
-    from fetch_tidy.imagine.imaginer import GoalImaginer
+    from fetch_tidy.imagine.translating import TranslatingImaginer
     from fetch_tidy.imagine.weights import SHIPPED, load_weights
     from fetch_tidy.perception.keypoint_estimator import KeypointEstimator
 
     net, _ = load_weights(SHIPPED / "keypoints.pt", "keypoints", torch.device("cpu"))
-    seg = GoalImaginer("pix2pix")
+    seg = TranslatingImaginer("pix2pix")
     env = FetchTidyEnv(object_set="ycb", ycb_dir=str(ycb_dir), control="joint", arm_start="tucked")
     errors, total = [], 0
     try:

@@ -11,29 +11,37 @@ import textwrap
 import pytest
 
 from fetch_tidy.agents.registry import AGENTS
+from fetch_tidy.envs.config import FetchTidyConfig
 from fetch_tidy.errors import ConfigError, UnknownNameError
 from fetch_tidy.plugins import Registry
 
-# One file: an agent that keeps the arm where it is for one step, through the robot interface.
+# One file: an agent that keeps the arm where it is for a number of steps (its own setting),
+# through the robot interface.
 STILL_AGENT = """
 from fetch_tidy.agents.base import EpisodeReport
-from fetch_tidy.agents.registry import AgentEntry
+from fetch_tidy.agents.registry import AgentEntry, AgentOption
 from fetch_tidy.agents.skills.robot import SimRobot
 
 
 class StillAgent:
     name = "still"
 
-    def __init__(self, seed):
-        self.seed = seed
+    def __init__(self, hold, seed):
+        self.hold, self.seed = hold, seed
 
     def run_episode(self, env, obs, on_step=None):
         robot = SimRobot(env, on_step)
-        robot.step(robot.joints(), 1.0)
-        return EpisodeReport(steps=robot.steps, sim_time=robot.control_dt, gave_up="it only holds still")
+        for _ in range(self.hold):
+            robot.step(robot.joints(), 1.0)
+        return EpisodeReport(steps=robot.steps, sim_time=robot.steps * robot.control_dt, gave_up="it only holds still")
 
 
-ENTRY = AgentEntry(settings=lambda cfg: None, make=lambda settings, seed: StillAgent(seed), label=lambda cfg: "still")
+ENTRY = AgentEntry(
+    settings=lambda cfg: cfg.options["hold"],
+    make=lambda hold, seed: StillAgent(hold, seed),
+    label=lambda cfg: f"still for {cfg.options['hold']} steps",
+    options=(AgentOption("hold", 1, "control steps to hold still (default 1)"),),
+)
 """
 
 
@@ -50,17 +58,19 @@ def _plugin(tmp_path, module: str, source: str, group: str, name: str):
     return plugin
 
 
-def _benchmark(plugin, out, args: list[str]) -> dict:
-    """``fetch-tidy benchmark ARGS`` in a process that sees ``plugin``; its results.json."""
+def _cli(plugin, args: list[str], ok: bool = True) -> subprocess.CompletedProcess[str]:
+    """``fetch-tidy ARGS`` in a process that sees ``plugin``; it must exit 0 (``ok``) or 2."""
     env = {**os.environ, "PYTHONPATH": str(plugin), "MUJOCO_GL": "egl"}
     run = subprocess.run(
-        [sys.executable, "-m", "fetch_tidy.cli", "benchmark", *args, "--out", str(out)],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=600,
+        [sys.executable, "-m", "fetch_tidy.cli", *args], env=env, capture_output=True, text=True, timeout=600
     )
-    assert run.returncode == 0, run.stderr[-3000:]
+    assert run.returncode == (0 if ok else 2), run.stderr[-3000:]
+    return run
+
+
+def _benchmark(plugin, out, args: list[str]) -> dict:
+    """``fetch-tidy benchmark ARGS`` in a process that sees ``plugin``; its results.json."""
+    _cli(plugin, ["benchmark", *args, "--out", str(out)])
     return json.loads((out / "results.json").read_text())
 
 
@@ -74,33 +84,109 @@ def test_the_built_in_agents_are_registered_and_unknown_names_are_listed():
         reg.register("one", 2)
 
 
-def test_a_new_agent_is_one_file_plus_one_registration_and_runs_through_the_benchmark_cli(tmp_path):
+def test_a_new_agent_with_a_setting_is_one_file_plus_one_registration_and_runs_through_the_benchmark_cli(tmp_path):
     plugin = _plugin(tmp_path, "still_agent", STILL_AGENT, "fetch_tidy.agents", "still")
     args = ["--agent", "still", "--episodes", "2", "--objects", "2-3", "--object-set", "proxy", "--workers", "2"]
-    results = _benchmark(plugin, tmp_path / "run", args)
+    results = _benchmark(plugin, tmp_path / "run", [*args, "--hold", "3"])
     assert [e["index"] for e in results["episodes"]] == [0, 1]
     assert all(not e["success"] and e["gave_up"] == "it only holds still" for e in results["episodes"])
-    assert results["settings"]["agent"] == "still"
+    dt = FetchTidyConfig().control_dt
+    assert all(e["sim_time_s"] == pytest.approx(3 * dt, abs=1e-3) for e in results["episodes"])  # its setting held
+    assert results["settings"]["agent"] == "still" and results["settings"]["hold"] == 3
+    # its flag is listed, checked, and refused for an agent that does not take it
+    assert "--hold HOLD" in _cli(plugin, ["benchmark", "--help"]).stdout
+    bad = _cli(plugin, ["benchmark", "--agent", "oracle", "--hold", "3", "--out", str(tmp_path / "x")], ok=False)
+    assert "agent 'oracle' has no option 'hold'; its options: none" in bad.stderr
+    assert "invalid int value" in _cli(plugin, ["benchmark", "--agent", "still", "--hold", "x"], ok=False).stderr
 
 
-# One file: an imaginer that imagines what the rule imaginer does (its own name, its own registration).
+def test_agent_options_are_checked_and_take_their_defaults():
+    from fetch_tidy.harness.benchmark import BenchmarkConfig
+
+    cfg = BenchmarkConfig.of(agent="imagined", imaginer="rule", depth=False)
+    assert cfg.options == {
+        "imaginer": "rule",
+        "estimator": "geometric",
+        "reader": "geometric",
+        "initial_poses": "perceived",
+        "depth": False,
+    }
+    assert cfg.agent_config().imaginer == "rule" and cfg.label() == "imagined (rule, geometric, RGB only)"
+    assert cfg.key()["imaginer"] == "rule" and "options" not in cfg.key()  # stored flat, as before
+    with pytest.raises(ConfigError, match="option depth='no'; must be True or False"):
+        BenchmarkConfig.of(agent="imagined", depth="no")
+    with pytest.raises(ConfigError, match="option imaginer='psychic'; allowed: rule, ours"):
+        BenchmarkConfig.of(agent="imagined", imaginer="psychic")
+    with pytest.raises(ConfigError, match="agent 'oracle' has no option 'imaginer'"):
+        BenchmarkConfig.of(agent="oracle", imaginer="rule")
+    # A key stored before the agents declared their options holds the imagined agent's for every agent.
+    old = {**BenchmarkConfig().key(), "imaginer": "ours", "estimator": "geometric", "depth": True}
+    assert BenchmarkConfig.from_key(old).key() == BenchmarkConfig().key()
+
+
+# One file: an imaginer of the library's own kind (it imports nothing but fetch_tidy.imagine): the
+# learned arranger's goal, its messy-image segmentation withheld (so it counts as one that does not segment).
 ECHO_IMAGINER = """
-from fetch_tidy.agents.imaginers import ImaginerEntry, make_imaginer
+import numpy as np
 
-ENTRY = ImaginerEntry(make=lambda request: make_imaginer("rule", request), styles=("rows",))
+from fetch_tidy.imagine.imaginer import ImaginedGoal
+from fetch_tidy.imagine.imaginers import ImaginerEntry, ImaginerRequest, make_imaginer
+
+
+class Echo:
+    def __init__(self, request):
+        self.inner = make_imaginer("ours", request)
+        self.size, self.object_area, self.counter = self.inner.size, self.inner.object_area, self.inner.counter
+
+    def imagine(self, rgb, style=None, found=None):
+        goal = self.inner.imagine(rgb, style, found)
+        return ImaginedGoal(np.zeros_like(goal.semantic_mask), goal.tidy_mask, goal.tidy_rgb, goal.headings)
+
+    def can_imagine(self, style):
+        return self.inner.can_imagine(style)
+
+    def segment_rgb(self, rgb):
+        return self.inner.segment_rgb(rgb)
+
+    def close(self):
+        self.inner.close()
+
+
+ENTRY = ImaginerEntry(make=Echo, segments=False)
 """
 
 
-def test_a_new_imaginer_is_one_file_plus_one_registration_and_drives_the_agent(tmp_path):
+def test_a_new_imaginer_in_the_library_is_one_file_plus_one_registration(tmp_path, tiny_pairs, tiny_weights):
     plugin = _plugin(tmp_path, "echo_imaginer", ECHO_IMAGINER, "fetch_tidy.imaginers", "echo")
+    imports = [line.split()[1] for line in ECHO_IMAGINER.splitlines() if line.startswith("from fetch_tidy")]
+    above = ("fetch_tidy.envs", "fetch_tidy.agents", "fetch_tidy.harness")  # what the library may not import
+    assert imports and not [m for m in imports if m.startswith(above)]
+    # fetch-tidy imagine
+    png = tmp_path / "echo.png"
+    out = _cli(plugin, ["imagine", "--imaginer", "echo", "--object-set", "ycb", "--out", str(png)]).stdout
+    assert "imagined (echo, rows" in out and png.stat().st_size > 1000
+    # fetch-tidy evaluate imagine: scored beside ours, its figures' columns from the registry
+    run = tmp_path / "eval"
+    args = ["evaluate", "imagine", "--data", *map(str, tiny_pairs), "--weights", str(tiny_weights)]
+    _cli(plugin, [*args, "--imaginers", "ours,echo", "--latency-images", "0", "--out", str(run)])
+    summary = json.loads((run / "results.json").read_text())["summary"]
+    assert summary["echo"]["tidy_miou"] == summary["ours"]["tidy_miou"] and summary["echo"]["scenes"] == 4
+    assert summary["echo"]["seg_miou"] is None and summary["ours"]["seg_miou"] is not None
+    import cv2
+
+    columns = {name: cv2.imread(str(run / name)).shape[1] for name in ("fig18_rgb.png", "fig19_masks.png")}
+    assert columns == {"fig18_rgb.png": 4 * 48 * 2, "fig19_masks.png": 3 * 48 * 2}  # input, ours, (echo), truth
+    # fetch-tidy benchmark: the imagined agent tidies with it
     args = ["--agent", "imagined", "--imaginer", "echo", "--episodes", "1", "--objects", "2-2", "--object-set", "ycb"]
-    (episode,) = _benchmark(plugin, tmp_path / "run", args)["episodes"]
+    results = _benchmark(plugin, tmp_path / "run", args)
+    (episode,) = results["episodes"]
+    assert results["settings"]["imaginer"] == "echo"
     assert episode["goal_count_consistent"] and episode["perceived_counts_correct"]
 
 
 # One file: a target reader that aims every object at the spot the geometric reader gives the first.
 HUDDLE_ESTIMATOR = """
-from fetch_tidy.agents.estimators import ESTIMATORS, EstimatorEntry
+from fetch_tidy.perception.estimators import ESTIMATORS, EstimatorEntry
 
 
 class Huddle:
@@ -132,13 +218,15 @@ def test_a_new_estimator_is_one_file_plus_one_registration_and_runs_through_the_
 FRONT_STYLE = """
 import numpy as np
 
+from fetch_tidy.scene.tidy import StyleEntry
+
 
 def front_line(names, table, style):
     ys = np.linspace(-0.2, 0.2, len(names)) if len(names) > 1 else np.zeros(1)
     return np.array([(0.55, y, 0.0) for y in ys])
 
 
-ENTRY = front_line
+ENTRY = StyleEntry(front_line, summary="every object in one line along the front edge")
 """
 
 
@@ -162,11 +250,19 @@ def test_a_new_tidy_style_is_one_file_plus_one_registration(tmp_path):
     out = _python(plugin, code)
     assert "('rows', 'columns', 'size', 'in_place', 'front') [-0.2, 0.2] 4" in out
     # the shipped networks keep the styles they learned: asking one for the new style is a clear error
-    code = "from fetch_tidy.imagine.imaginer import GoalImaginer; GoalImaginer('ours', style='front')"
+    code = "from fetch_tidy.imagine.arranging import ArrangingImaginer; ArrangingImaginer('ours', style='front')"
     env = {**os.environ, "PYTHONPATH": str(plugin)}
     run = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
     assert run.returncode != 0 and "style 'front'" in run.stderr
     assert "learned rows, columns, size, in_place;" in run.stderr
+    # the rule imaginer draws it, and the oracle tidies the env's goal in it
+    png = tmp_path / "front.png"
+    args = ["imagine", "--imaginer", "rule", "--style", "front", "--object-set", "ycb", "--n-objects", "2"]
+    assert "imagined (rule, front" in _cli(plugin, [*args, "--out", str(png)]).stdout
+    args = ["--agent", "oracle", "--style", "front", "--episodes", "1", "--objects", "2-2", "--object-set", "proxy"]
+    results = _benchmark(plugin, tmp_path / "run", args)
+    (episode,) = results["episodes"]
+    assert results["settings"]["style"] == "front" and episode["success"]
 
 
 # One file: a planner, OMPL's RRT-Connect with a shorter range.

@@ -17,9 +17,9 @@ import pytest
 from fetch_tidy.data.generate import GenerateConfig, generate
 from fetch_tidy.envs import FetchTidyEnv
 from fetch_tidy.errors import ConfigError
+from fetch_tidy.imagine.arranging import ArrangingImaginer
 from fetch_tidy.imagine.evaluation.evaluate import evaluate
 from fetch_tidy.imagine.evaluation.test_set import FrozenTestSet
-from fetch_tidy.imagine.imaginer import GoalImaginer
 from fetch_tidy.imagine.weights import SHIPPED, load_weights
 from fetch_tidy.scene.tidy import TidyStyle
 
@@ -59,7 +59,7 @@ def test_every_shipped_weights_file_loads_and_has_a_card():
 
 def test_shipped_weights_reach_their_cards_numbers(fresh_scenes, tmp_path):
     cards = json.loads((SHIPPED / "metrics.json").read_text())
-    im = GoalImaginer("ours", device="cpu")
+    im = ArrangingImaginer("ours", device="cpu")
     res = evaluate(
         fresh_scenes,
         tmp_path,
@@ -76,8 +76,8 @@ def test_shipped_weights_reach_their_cards_numbers(fresh_scenes, tmp_path):
 
 def test_a_goal_asked_for_at_a_larger_size_is_the_same_goal_with_finer_edges(fresh_scenes):
     rgb = FrozenTestSet(fresh_scenes[0]).pair(0)["rgb"][0, 0]
-    small = GoalImaginer("ours", device="cpu").imagine(rgb)
-    large = GoalImaginer("ours", device="cpu", goal_size=(256, 192)).imagine(rgb)
+    small = ArrangingImaginer("ours", device="cpu").imagine(rgb)
+    large = ArrangingImaginer("ours", device="cpu", goal_size=(256, 192)).imagine(rgb)
     assert small.tidy_mask.shape == (96, 128) and large.tidy_mask.shape == (192, 256)
     assert large.tidy_rgb.shape == small.tidy_rgb.shape  # only the mask is resized
     # Each model pixel is four goal pixels; they agree with it wherever it is not on an edge.
@@ -85,14 +85,14 @@ def test_a_goal_asked_for_at_a_larger_size_is_the_same_goal_with_finer_edges(fre
     assert agree > 0.95
     assert set(np.unique(large.tidy_mask)) == set(np.unique(small.tidy_mask))
     with pytest.raises(ConfigError, match="goal_size"):
-        GoalImaginer("ours", device="cpu", goal_size=(0, 96))
+        ArrangingImaginer("ours", device="cpu", goal_size=(0, 96))
 
 
 def test_the_goal_is_imagined_for_the_objects_it_is_given(fresh_scenes):
     """Given the objects (e.g. the counter's, held to what a robot read with depth), the imaginer
     imagines a goal holding those and no others; found objects for another batch are refused."""
     rgb = FrozenTestSet(fresh_scenes[0]).pair(0)["rgb"][0, 0]
-    im = GoalImaginer("ours", device="cpu")
+    im = ArrangingImaginer("ours", device="cpu")
     counted = im.counter.centres(im.segment_rgb(rgb))[0]
     assert len(counted) >= 4
     fewer = counted[:-1]  # as if the reading had not confirmed the last object the counter found
@@ -111,7 +111,7 @@ def test_the_learned_goal_carries_the_headings_its_style_was_taught(fresh_scenes
     reader of its few-pixel silhouette need not guess; a style the weights never learned is refused
     with what to do instead."""
     rgb = FrozenTestSet(fresh_scenes[0]).pair(0)["rgb"][0, 0]
-    im = GoalImaginer("ours", device="cpu")
+    im = ArrangingImaginer("ours", device="cpu")
     rows, columns = (im.imagine(rgb, style=s).headings for s in ("rows", "columns"))
     assert "005_tomato_soup_can" not in rows  # a can looks the same at every heading
     box = "009_gelatin_box"
@@ -119,7 +119,7 @@ def test_the_learned_goal_carries_the_headings_its_style_was_taught(fresh_scenes
     in_place = im.imagine(rgb, style="in_place").headings  # in_place stands its objects as rows does
     assert in_place.keys() == rows.keys() and all(abs(in_place[k] - rows[k]) < 1e-6 for k in rows)
     with pytest.raises(ConfigError, match="--imaginer rule"):
-        GoalImaginer("no_latent", device="cpu").imagine(rgb, style="in_place")
+        ArrangingImaginer("no_latent", device="cpu", arrangement="arrange_no_latent.pt").imagine(rgb, style="in_place")
 
 
 def test_goals_read_as_the_robot_reads_them_tell_a_tidy_table_from_a_messy_one(fresh_scenes, ycb_dir):
@@ -162,8 +162,8 @@ def test_the_dope_style_reader_reads_a_goal_whose_mask_is_larger_than_its_rgb(fr
     goal at the model's size, near the true tidy poses."""
     from collections import Counter
 
-    from fetch_tidy.agents.estimators import ESTIMATORS, GoalView
     from fetch_tidy.perception.camera import Camera
+    from fetch_tidy.perception.estimators import ESTIMATORS, GoalView
     from fetch_tidy.scene.catalog import OBJECT_NAMES
     from fetch_tidy.scene.table import Table
 
@@ -176,7 +176,7 @@ def test_the_dope_style_reader_reads_a_goal_whose_mask_is_larger_than_its_rgb(fr
     reader = ESTIMATORS.get("dope").make(None)
     read = []
     for size in (None, (256, 192)):
-        imaginer = GoalImaginer("ours", device="cpu", goal_size=size)
+        imaginer = ArrangingImaginer("ours", device="cpu", goal_size=size)
         goal = imaginer.imagine(p["rgb"][0, 0])
         h, w = goal.tidy_mask.shape
         view = GoalView(goal, imaginer, camera.at_size(w, h), None, Table(), dict(Counter(names)), TidyStyle())

@@ -10,8 +10,8 @@ import pytest
 import torch
 
 from fetch_tidy.errors import WeightsError
+from fetch_tidy.imagine.arranging import ArrangingImaginer
 from fetch_tidy.imagine.checkpoints import read_checkpoint
-from fetch_tidy.imagine.imaginer import GoalImaginer
 from fetch_tidy.imagine.weights import SHIPPED, load_weights
 
 
@@ -33,7 +33,7 @@ def test_a_pickled_program_in_a_weights_file_is_refused_without_running(tmp_path
     with pytest.raises(WeightsError, match="never loads"):
         read_checkpoint(bad / "segment.pt")
     with pytest.raises(WeightsError, match="never loads"):
-        GoalImaginer("ours", weights=bad)
+        ArrangingImaginer("ours", weights=bad)
     assert not marker.exists()
 
 

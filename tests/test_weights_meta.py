@@ -6,8 +6,10 @@ import pytest
 import torch
 
 from fetch_tidy.errors import ConfigError, WeightsError
-from fetch_tidy.imagine.imaginer import GoalImaginer
-from fetch_tidy.imagine.networks.models import Arranger, Translator
+from fetch_tidy.imagine.arranging import ArrangingImaginer
+from fetch_tidy.imagine.networks.arranger import Arranger
+from fetch_tidy.imagine.networks.translator import Translator
+from fetch_tidy.imagine.translating import TranslatingImaginer
 from fetch_tidy.imagine.weights import LEGACY_STYLE_NAMES, SHIPPED, load_weights
 from fetch_tidy.scene.catalog import OBJECT_NAMES
 from fetch_tidy.scene.tidy import ARRANGEMENTS
@@ -16,12 +18,13 @@ from fetch_tidy.scene.tidy import ARRANGEMENTS
 def test_shipped_styled_networks_know_the_styles_they_learned(tmp_path):
     net, _ = load_weights(SHIPPED / "arrange.pt", "arranger")
     assert net.style_names == ARRANGEMENTS  # a style input for every style the env knows
-    ours, pix2pix = GoalImaginer("ours"), GoalImaginer("pix2pix")
+    ours, pix2pix = ArrangingImaginer("ours"), TranslatingImaginer("pix2pix")
     assert ours.styles == ("rows", "columns", "size", "in_place")  # asked only for the styles its data held
-    assert pix2pix.styles == ("rows", "columns") and GoalImaginer("no_latent").styles == ("rows", "columns", "size")
+    no_latent = ArrangingImaginer("no_latent", arrangement="arrange_no_latent.pt")
+    assert pix2pix.styles == ("rows", "columns") and no_latent.styles == ("rows", "columns", "size")
     assert ours.can_imagine("in_place") and not pix2pix.can_imagine("size")
     with pytest.raises(ConfigError, match="learned rows, columns;"):
-        GoalImaginer("pix2pix", style="size")
+        TranslatingImaginer("pix2pix", style="size")
     # A file from before the env knew in_place names no styles: it has the three of then.
     payload = torch.load(SHIPPED / "pix2pix.pt", weights_only=True)
     payload["kwargs"].pop("style_names")

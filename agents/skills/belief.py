@@ -15,8 +15,8 @@ from fetch_tidy.agents.skills.robot import Robot
 from fetch_tidy.assignment import match_within_classes
 from fetch_tidy.geometry import quat_yaw, yaw_quat
 from fetch_tidy.perception.camera import Camera
+from fetch_tidy.perception.estimators import TableReading
 from fetch_tidy.perception.geometric import ObjectEstimate
-from fetch_tidy.perception.reader import TableReader
 from fetch_tidy.scene.catalog import object_info
 
 #: A resting object's estimate updates the belief only when at most this share of its silhouette is hidden.
@@ -39,7 +39,7 @@ class Eyes:
     size: tuple[int, int]
     depth_size: tuple[int, int] | None  # None: RGB only
     cam: Camera
-    reader: TableReader
+    reader: TableReading
 
     def seen_at(self, names: Sequence[str], xy: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """(N, 2) pixels of the RGB image where objects ``names`` standing at table points ``xy``

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -106,12 +107,47 @@ def object_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ycb-dir", type=Path, default=None, help=YCB_DIR_HELP)
 
 
-def imagined_args(p: argparse.ArgumentParser) -> None:
-    from fetch_tidy.agents.imaginers import IMAGINERS
-    from fetch_tidy.scene.tidy import STYLES
+def style_arg(p: argparse.ArgumentParser) -> None:
+    from fetch_tidy.scene.tidy import DEFAULT_STYLE, STYLES
 
-    p.add_argument("--imaginer", default="ours", choices=IMAGINERS.names(), help="goal imaginer (default ours)")
-    p.add_argument("--style", default="rows", choices=STYLES.names(), help="tidy style asked for (default rows)")
+    p.add_argument(
+        "--style", default=DEFAULT_STYLE, choices=STYLES.names(), help=f"tidy style asked for (default {DEFAULT_STYLE})"
+    )
+
+
+def agent_args(p: argparse.ArgumentParser, agents: Sequence[str] | None = None) -> None:
+    """A flag for every option the registered ``agents`` (default: all) declare
+    (:class:`~fetch_tidy.agents.registry.AgentOption`); only the flags given reach
+    :func:`agent_options`, so each agent's own defaults hold and a flag its agent does not take
+    is a clear error."""
+    from fetch_tidy.agents.registry import AGENTS
+
+    group = p.add_argument_group("agent options (each agent takes those it declares)")
+    names: list[str] = []
+    for agent in agents or AGENTS.names():
+        for option in AGENTS.get(agent).options:
+            if option.name in names:
+                continue
+            names.append(option.name)
+            flag = "--" + option.name.replace("_", "-")
+            kwargs: dict[str, Any] = {
+                "dest": option.name,
+                "default": argparse.SUPPRESS,
+                "help": f"{agent}: {option.help}",
+            }
+            if isinstance(option.default, bool):
+                kwargs["action"] = argparse.BooleanOptionalAction
+            elif isinstance(option.default, (int, float)):
+                kwargs["type"] = type(option.default)
+            else:
+                kwargs["choices"] = option.allowed()
+            group.add_argument(flag, **kwargs)
+    p.set_defaults(agent_option_names=tuple(names))
+
+
+def agent_options(args: argparse.Namespace) -> dict[str, Any]:
+    """The agent options given on the command line (see :func:`agent_args`)."""
+    return {name: getattr(args, name) for name in args.agent_option_names if hasattr(args, name)}
 
 
 def env_args(p: argparse.ArgumentParser) -> None:

@@ -84,7 +84,7 @@ def _cmd_data_show(args: argparse.Namespace) -> int:
 def add_parsers(sub: Any) -> None:
     """The dataset commands."""
     from fetch_tidy.data.protocol import MULTISETS, ROLES
-    from fetch_tidy.scene.tidy import STYLES
+    from fetch_tidy.scene.tidy import DEFAULT_STYLE, STYLES
 
     p = sub.add_parser("data", help="the paired messy/tidy scene dataset")
     dsub = p.add_subparsers(dest="data_command", required=True)
@@ -98,7 +98,10 @@ def add_parsers(sub: Any) -> None:
     g.add_argument("--objects", type=object_range, default=(4, 8), help="objects per scene, MIN-MAX (default 4-8)")
     backend_args(g, "shards")
     g.add_argument(
-        "--style", default="rows", choices=STYLES.names(), help="tidy style of the tidy scenes (default rows)"
+        "--style",
+        default=DEFAULT_STYLE,
+        choices=STYLES.names(),
+        help=f"tidy style of the tidy scenes (default {DEFAULT_STYLE})",
     )
     g.add_argument(
         "--role",

@@ -10,16 +10,18 @@ from typing import Any
 from fetch_tidy.cli.args import (
     MP4,
     YCB_DIR_HELP,
+    agent_args,
+    agent_options,
     backend_args,
     count_kwargs,
     env_args,
-    imagined_args,
     object_args,
     object_range,
     out_dir,
     positive_int,
     seed_arg,
     size_arg,
+    style_arg,
     videos_arg,
 )
 
@@ -113,11 +115,8 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
         planner=args.planner,
         object_names=tuple(args.object_names.split(",")) if args.object_names else None,
         style=args.style,
-        imaginer=args.imaginer,
-        estimator=args.estimator,
-        initial_poses=args.initial_poses,
-        depth=not args.no_depth,
         suite=args.suite,
+        options=agent_options(args),
     )
     t0 = time.perf_counter()
     results = run_benchmark(cfg, args.out)
@@ -145,22 +144,22 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     from fetch_tidy.agents.imagined import ImaginedConfig
     from fetch_tidy.harness.demo import run_demo
 
-    config = ImaginedConfig(imaginer=args.imaginer, style=args.style)
+    config = ImaginedConfig(style=args.style, **agent_options(args))
     env_kwargs: dict[str, Any] = {
         "object_set": args.object_set,
         "ycb_dir": None if args.ycb_dir is None else str(args.ycb_dir),
         **count_kwargs(args.n_objects),
     }
-    if args.style != "rows":
-        from fetch_tidy.scene.tidy import TidyStyle
+    from fetch_tidy.scene.tidy import DEFAULT_STYLE, TidyStyle
 
+    if args.style != DEFAULT_STYLE:
         env_kwargs["tidy_style"] = TidyStyle(arrangement=args.style)
     r = run_demo(args.seed, args.n_objects, config, env_kwargs, None if args.no_video else args.out, progress=True)
     print(f"object set: {r.object_set}")
     print(f"objects: {', '.join(r.objects)}")
     repairs = "; ".join(r.goal_fixes) if r.goal_fixes else "none needed"
     held = "holds" if r.goal_count_consistent else "did NOT hold"
-    print(f"imagined goal ({args.imaginer}): {held} the table's objects; repairs: {repairs}")
+    print(f"imagined goal ({config.imaginer}): {held} the table's objects; repairs: {repairs}")
     print(
         f"{'tidy' if r.success else 'NOT tidy'} (the env's goal): {r.placed} of {len(r.objects)} placed; "
         f"rule-free judge: {'tidy' if r.tidy else 'not tidy'}; {r.sim_s:.0f} s simulated, {r.wall_s:.1f} s wall"
@@ -183,7 +182,7 @@ def _cmd_tidy(args: argparse.Namespace) -> int:
         ycb_dir=None if args.ycb_dir is None else str(args.ycb_dir),
         grasp=args.grasp,
         style=args.style,
-        imaginer=args.imaginer,
+        options=agent_options(args),
     )
     t0 = time.perf_counter()
     video = None if args.no_video else str(args.out)
@@ -223,8 +222,6 @@ def add_parsers(sub: Any) -> None:
     p.add_argument("--size", type=size_arg, default=(640, 480), help="frame size WxH (default 640x480)")
     p.set_defaults(func=_cmd_render)
 
-    from fetch_tidy.agents.estimators import ESTIMATORS
-    from fetch_tidy.agents.imagined import INITIAL_POSES
     from fetch_tidy.agents.registry import AGENTS
     from fetch_tidy.agents.skills.pick_place import GRASP_MODES
     from fetch_tidy.harness.suites import SUITES
@@ -234,7 +231,8 @@ def add_parsers(sub: Any) -> None:
     env_args(p)
     p.add_argument("--agent", default="oracle", choices=AGENTS.names(), help="agent (default oracle)")
     p.add_argument("--grasp", default="physical", choices=GRASP_MODES, help="grasping (default physical friction)")
-    imagined_args(p)
+    style_arg(p)
+    agent_args(p)
     p.add_argument("--out", type=MP4, default="out/tidy.mp4", help="MP4 to write (default out/tidy.mp4)")
     p.add_argument("--no-video", action="store_true", help="do not render (faster)")
     p.set_defaults(func=_cmd_tidy)
@@ -261,17 +259,8 @@ def add_parsers(sub: Any) -> None:
         default=(0, ()),
         help="film the first K episodes as MP4 (K), or the listed episodes (I,J or one as I,); default none",
     )
-    imagined_args(p)
-    p.add_argument(
-        "--estimator", default="geometric", choices=ESTIMATORS.names(), help="pose estimator (imagined agent)"
-    )
-    p.add_argument(
-        "--initial-poses",
-        default="perceived",
-        choices=INITIAL_POSES,
-        help="imagined agent: initial object poses from the camera (default) or the simulator (privileged)",
-    )
-    p.add_argument("--no-depth", action="store_true", help="imagined agent: poses from the RGB masks only")
+    style_arg(p)
+    agent_args(p)
     p.add_argument("--out", type=out_dir, default="out/benchmark", help="output folder (default out/benchmark)")
     p.set_defaults(func=_cmd_benchmark)
 
@@ -280,7 +269,8 @@ def add_parsers(sub: Any) -> None:
     p.add_argument("--ycb-dir", type=Path, default=None, help=YCB_DIR_HELP)
     p.add_argument("--seed", type=seed_arg, default=0, help="episode seed")
     p.add_argument("--n-objects", type=positive_int, default=None, help="objects on the table (default 4-8)")
-    imagined_args(p)
+    style_arg(p)
+    agent_args(p, agents=("imagined",))
     p.add_argument("--out", type=MP4, default="out/demo.mp4", help="MP4 to write (default out/demo.mp4)")
     p.add_argument("--no-video", action="store_true", help="do not film (faster)")
     p.set_defaults(func=_cmd_demo)

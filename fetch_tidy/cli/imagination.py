@@ -81,9 +81,9 @@ def _cmd_imagine(args: argparse.Namespace) -> int:
     import numpy as np
     from tqdm import tqdm
 
-    from fetch_tidy.agents.imaginers import ImaginerRequest, make_imaginer
     from fetch_tidy.data.sheet import colorize
     from fetch_tidy.envs import FetchTidyEnv
+    from fetch_tidy.imagine.imaginers import ImaginerRequest, make_imaginer
     from fetch_tidy.imagine.rule_based import names_of
     from fetch_tidy.scene.tidy import TidyStyle
 
@@ -139,9 +139,9 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
 
 def _cmd_evaluate_imagine(args: argparse.Namespace) -> int:
-    from fetch_tidy.agents.imaginers import IMAGINERS, ImaginerRequest
     from fetch_tidy.data.shards import read_manifest
     from fetch_tidy.imagine.evaluation.evaluate import evaluate
+    from fetch_tidy.imagine.imaginers import IMAGINERS, ImaginerRequest
     from fetch_tidy.parallel import BackendConfig
 
     names = [m for m in args.imaginers.split(",") if m]
@@ -201,7 +201,7 @@ def _cmd_evaluate_imagine(args: argparse.Namespace) -> int:
 def build_imaginers(names: tuple[str, ...], request: Any) -> dict[str, Any]:
     """The imaginers ``names``, each made for ``request`` (an ``ImaginerRequest``): what every process
     that scores a chunk of ``evaluate imagine`` builds."""
-    from fetch_tidy.agents.imaginers import make_imaginer
+    from fetch_tidy.imagine.imaginers import make_imaginer
 
     return {m: make_imaginer(m, request) for m in names}
 
@@ -244,8 +244,9 @@ def _final_reading(args: argparse.Namespace, names: list[str]) -> tuple[str, dic
 
 def add_parsers(sub: Any) -> None:
     """The goal-imagination commands."""
-    from fetch_tidy.agents.imaginers import IMAGINERS
     from fetch_tidy.imagine.counters import COUNTERS
+    from fetch_tidy.imagine.imaginers import IMAGINERS
+    from fetch_tidy.scene.tidy import DEFAULT_STYLE
 
     p = sub.add_parser("train", help="train a goal-imagination stage or baseline (resumes from --out's checkpoint)")
     tsub = p.add_subparsers(dest="stage", required=True)
@@ -307,7 +308,7 @@ def add_parsers(sub: Any) -> None:
     p.add_argument(
         "--imaginer", "--method", default="ours", choices=IMAGINERS.names(), help="goal imaginer (default ours)"
     )
-    p.add_argument("--style", default="rows", help="tidy style (default rows)")
+    p.add_argument("--style", default=DEFAULT_STYLE, help=f"tidy style (default {DEFAULT_STYLE})")
     p.add_argument("--weights", type=Path, default=None, help="folder of weights files (default: the shipped ones)")
     p.add_argument("--out", type=IMAGE, default="out/imagine.png", help="PNG (default out/imagine.png)")
     p.set_defaults(func=_cmd_imagine)

@@ -18,6 +18,7 @@ from fetch_tidy import checks
 from fetch_tidy.data.protocol import split_of
 from fetch_tidy.data.shards import read_manifest, read_shard
 from fetch_tidy.errors import ConfigError
+from fetch_tidy.scene.tidy import DEFAULT_STYLE
 
 #: Splits of a ``train`` set.
 SPLITS = ("train", "val", "all")
@@ -86,7 +87,7 @@ class PairDataset(Dataset):
     @property
     def tidy_style(self) -> str:
         """The tidy style the dataset's tidy scenes follow (``rows`` for datasets that predate styles)."""
-        return str(self.manifest["env"].get("tidy_style", "rows"))
+        return str(self.manifest["env"].get("tidy_style", DEFAULT_STYLE))
 
     def preload(self, keys: tuple[str, ...] = ("rgb", "semantic", "instance", "depth")) -> PairDataset:
         """Read the split's arrays of ``keys`` into memory once (training draws random pairs, and

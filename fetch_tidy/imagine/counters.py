@@ -5,7 +5,7 @@ batch of masks (B, H, W). The imaginers count their input with it, and the evalu
 imagined (and the true) tidy masks with it, so one counter is measured everywhere it is used.
 
 * ``learned`` (:class:`LearnedCounter`): the instance stage (``instances.pt``,
-  :class:`~fetch_tidy.imagine.networks.models.InstanceNet`), one heatmap peak per object;
+  :class:`~fetch_tidy.imagine.networks.instances.InstanceNet`), one heatmap peak per object;
 * ``components`` (:class:`ComponentCounter`): connected components per class, a blob split by
   the typical area of one object (:func:`fetch_tidy.counting.count_objects`).
 """
@@ -107,7 +107,7 @@ class LearnedCounter(_FromCentres):
     @torch.no_grad()
     def centres(self, masks: npt.ArrayLike) -> list[list[tuple[int, float, float]]]:
         """(class id, x, y) pixels of every object found in each mask."""
-        from fetch_tidy.imagine.networks.models import heatmap_peaks
+        from fetch_tidy.imagine.networks.instances import heatmap_peaks
 
         arr = _batch(masks)
         h, w = arr.shape[1:]

@@ -1,15 +1,12 @@
-"""Goal imagination at inference: camera image -> semantic mask -> tidy mask -> tidy RGB.
+"""What the goal imaginers share: the goal they return, the segmenter every one of them holds, and
+the learned ones' weights-given styles.
 
-``GoalImaginer(method).imagine(rgb)`` runs the shipped (or given) weights on CPU by default, a
-GPU when one is present. Methods:
-
-* ``ours``: segmentation -> arrangement (pix2pixHD + structural loss) -> texture (swapping AE);
-* ``no_latent``: the same with the arrangement model trained without the structural loss;
-* ``pix2pix`` / ``cyclegan``: the baselines, messy RGB -> tidy RGB directly; their tidy mask is
-  the segmentation of the image they imagine.
-
-The models see the ``top`` camera at the training size (128x96); other sizes of the same aspect
-ratio are resized to it.
+The imaginers themselves are one class each (:mod:`~fetch_tidy.imagine.arranging`: segment,
+arrange, paint; :mod:`~fetch_tidy.imagine.translating`: image-to-image baselines;
+:mod:`~fetch_tidy.imagine.rule_based`: the tidy rule drawn), made by name through
+:func:`fetch_tidy.imagine.imaginers.make_imaginer`. The learned ones run the shipped (or given)
+weights on CPU by default, a GPU when one is present. The models see the ``top`` camera at the
+training size (128x96); other sizes of the same aspect ratio are resized to it.
 """
 
 from __future__ import annotations
@@ -27,18 +24,10 @@ import torch
 from fetch_tidy import checks
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.imagine.counters import Centre, ObjectCounter, make_counter
-from fetch_tidy.imagine.networks.models import Arranger
-from fetch_tidy.imagine.networks.tensors import class_ids, style_index
+from fetch_tidy.imagine.networks.tensors import style_index
 from fetch_tidy.imagine.weights import SHIPPED, load_weights
 from fetch_tidy.scene.catalog import OBJECT_NAMES, SEG_FIRST_OBJECT
-
-#: Learned methods and the weights files each needs (beside ``segment.pt``).
-METHODS: dict[str, tuple[str, ...]] = {
-    "ours": ("arrange.pt", "texture.pt"),
-    "no_latent": ("arrange_no_latent.pt", "texture.pt"),
-    "pix2pix": ("pix2pix.pt",),
-    "cyclegan": ("cyclegan.pt",),
-}
+from fetch_tidy.scene.tidy import DEFAULT_STYLE
 
 
 @dataclass
@@ -102,7 +91,7 @@ class SegmentingImaginer:
     def __init__(
         self,
         weights: str | Path | None = None,
-        style: str = "rows",
+        style: str = DEFAULT_STYLE,
         device: str | torch.device | None = None,
         counter: str = "learned",
     ) -> None:
@@ -174,58 +163,49 @@ class SegmentingImaginer:
 MAX_GOAL_SCALE = 16
 
 
-class GoalImaginer(SegmentingImaginer):
-    """Imagines the tidy table from a camera image with a learned method.
+class LearnedImaginer(SegmentingImaginer):
+    """A segmenting imaginer whose next stages are networks of a weights folder: the tidy styles
+    it can imagine are those its weights file says it learned, and its goal mask may be asked at a
+    larger size than the model's.
 
     Args:
-        method: one of :data:`METHODS`.
-        weights: folder of weights files (default: the shipped ones).
-        style: default tidy style, one its weights learned (``styles``; the shipped ones learned
-            ``rows`` and ``columns``).
-        device: torch device (default: a GPU when present, else the CPU).
-        counter: how the input's objects are counted (see :class:`SegmentingImaginer`).
-        goal_size: (width, height) of the tidy mask it gives: the class scores are resized
-            (bilinear) to it before each pixel's class is picked, so that a reader of the goal sees
-            edges between the model's pixels (at 128x96 a flat box is some 6 pixels across, too few
-            to tell its heading from a quarter turn); None: the model's size. The semantic mask
-            and the tidy RGB stay at the model's size.
+        name: its registered name, for messages.
+        weights, style, device, counter: as :class:`SegmentingImaginer`.
+        goal_size: (width, height) of the tidy mask it gives (at most :data:`MAX_GOAL_SCALE` times
+            the model's size per side); None: the model's size.
     """
+
+    #: The ``fetch-tidy train`` stage that teaches its styles (for messages).
+    stage = "arrange"
 
     def __init__(
         self,
-        method: str = "ours",
+        name: str,
         weights: str | Path | None = None,
-        style: str = "rows",
+        style: str = DEFAULT_STYLE,
         device: str | torch.device | None = None,
         counter: str = "learned",
         goal_size: tuple[int, int] | None = None,
     ) -> None:
-        if method not in METHODS:
-            raise ConfigError(f"method {method!r}; allowed: {', '.join(METHODS)} (the rule-based one is RuleImaginer)")
         super().__init__(weights, style, device, counter)
-        self.method = method
+        self.name = name
         if goal_size is not None:
             most = (MAX_GOAL_SCALE * self.size[0], MAX_GOAL_SCALE * self.size[1])
             goal_size = checks.size("goal_size", goal_size, most)
         self.goal_size = goal_size
-        root = self.root
-        files = METHODS[method]
-        if method in ("ours", "no_latent"):
-            arranger, styled_meta = load_weights(root / files[0], "arranger", self.device)
-            assert isinstance(arranger, Arranger)
-            self.arranger: Arranger = arranger
-            self.texture, _ = load_weights(root / files[1], "texture", self.device)
-            styled: Any = self.arranger
-        else:
-            self.translator, styled_meta = load_weights(root / files[0], "translator", self.device)
-            styled = self.translator
+        self.style_inputs: tuple[str, ...] = ()
+        self.styles: tuple[str, ...] = ()
+
+    def _learned_styles(self, styled: Any, meta: dict[str, Any]) -> None:
+        """Take the styles of network ``styled`` and its weights file's ``meta``; refuse the default
+        style if they do not hold it."""
         #: The style inputs of the network, in the order of their indices.
-        self.style_inputs: tuple[str, ...] = tuple(styled.style_names)
-        learned = set(styled_meta.get("styles") or self.style_inputs)
+        self.style_inputs = tuple(styled.style_names)
+        learned = set(meta.get("styles") or self.style_inputs)
         #: The tidy styles it can be asked for: those its training data held (a network has an input
         #: for every style the env knew when it was trained, learned or not).
-        self.styles: tuple[str, ...] = tuple(s for s in self.style_inputs if s in learned)
-        self._check_style(style)
+        self.styles = tuple(s for s in self.style_inputs if s in learned)
+        self._check_style(self.style)
 
     def can_imagine(self, style: str) -> bool:
         return style in self.styles
@@ -234,40 +214,15 @@ class GoalImaginer(SegmentingImaginer):
         """Refuse a style its weights did not learn, saying which they did and what else to do."""
         style_index(style)  # a style the env does not know at all
         if style not in self.styles:
-            stage = "arrange" if self.method in ("ours", "no_latent") else self.method
             raise ConfigError(
-                f"style {style!r}: the {self.method} imaginer's weights ({self.root}) learned "
-                f"{', '.join(self.styles)}; teach it from example pairs (fetch-tidy train {stage} "
+                f"style {style!r}: the {self.name} imaginer's weights ({self.root}) learned "
+                f"{', '.join(self.styles)}; teach it from example pairs (fetch-tidy train {self.stage} "
                 "--resume-from shipped --data DIR) or use the rule imaginer (--imaginer rule)"
             )
 
-    @torch.no_grad()
-    def imagine(self, rgb: npt.ArrayLike, style: str | None = None, found: Sequence[Any] | None = None) -> ImaginedGoal:
-        """Imagine the tidy goal of one image (H, W, 3) or a batch (B, H, W, 3), uint8 RGB.
-
-        ``found``: the objects to imagine the goal of, (class id, x, y) pixels at the model's size
-        (one image: its list; a batch: a list per image), e.g. the counter's centres held to what a
-        robot read with depth (:func:`~fetch_tidy.imagine.counters.held_to`); default: the
-        counter's. The image-to-image baselines do not count, and ignore it."""
-        batch, x, single = self._inputs(rgb)
-        self._check_style(style or self.style)
-        index = style_index(style or self.style, self.style_inputs)
-        sty = torch.full((len(batch),), index, dtype=torch.long, device=self.device)
-        seg = self.segment(x)
-        if self.method in ("ours", "no_latent"):
-            scores, placed = self.arranger.draw(seg, sty, self._found(seg.cpu().numpy(), found, single))
-            tidy_mask = self.arranger.tidy_mask(scores, placed)
-            tidy_rgb = self.texture(tidy_mask, x)  # painted at the model's size
-            if self.goal_size is not None and self.goal_size != self.size:
-                tidy_mask = self.arranger.tidy_mask(scores, placed, self.goal_size)
-        else:
-            tidy_rgb = self.translator(x, sty)
-            tidy_mask = class_ids(self.segmenter(tidy_rgb), self.goal_size)
-        packing = getattr(self.arranger, "packing", None) if self.method in ("ours", "no_latent") else None
-        out = ImaginedGoal(
-            seg.to(torch.uint8).cpu().numpy(),
-            tidy_mask.to(torch.uint8).cpu().numpy(),
-            (tidy_rgb * 255).round().to(torch.uint8).permute(0, 2, 3, 1).cpu().numpy(),
-            packing.headings(index) if packing is not None else {},
-        )
-        return self._result(out, single)
+    def _style_batch(self, style: str | None, n: int) -> tuple[int, torch.Tensor]:
+        """The index of ``style`` (None: the default) among the network's style inputs, and a batch of it."""
+        style = style or self.style
+        self._check_style(style)
+        index = style_index(style, self.style_inputs)
+        return index, torch.full((n,), index, dtype=torch.long, device=self.device)

@@ -21,7 +21,7 @@ import torch
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.imagine.imaginer import ImaginedGoal, SegmentingImaginer
 from fetch_tidy.scene.catalog import OBJECT_NAMES, SEG_FIRST_OBJECT
-from fetch_tidy.scene.tidy import STYLES, reads_scene
+from fetch_tidy.scene.tidy import DEFAULT_STYLE, STYLES, reads_scene
 
 #: draw(object names, tidy style) -> (semantic mask (H, W) uint8, RGB (H, W, 3) uint8) of the tidy scene.
 Drawer = Callable[[list[str], str], tuple[npt.NDArray[np.uint8], npt.NDArray[np.uint8]]]
@@ -51,7 +51,7 @@ class RuleImaginer(SegmentingImaginer):
         self,
         draw: Drawer,
         weights: str | Path | None = None,
-        style: str = "rows",
+        style: str = DEFAULT_STYLE,
         max_objects: int = 8,
         device: str | torch.device | None = None,
         counter: str = "learned",
@@ -72,8 +72,9 @@ class RuleImaginer(SegmentingImaginer):
 
     @torch.no_grad()
     def imagine(self, rgb: npt.ArrayLike, style: str | None = None, found: Sequence[Any] | None = None) -> ImaginedGoal:
-        """Imagine the tidy goal of one image or a batch (see :meth:`GoalImaginer.imagine`; ``found``
-        as there: the objects to draw, instead of the ones counted)."""
+        """Imagine the tidy goal of one image or a batch (see
+        :meth:`~fetch_tidy.imagine.arranging.ArrangingImaginer.imagine`; ``found`` as there: the
+        objects to draw, instead of the ones counted)."""
         _no_scene_style(style or self.style)
         batch, x, single = self._inputs(rgb)
         seg = self.segment(x).to(torch.uint8).cpu().numpy()

@@ -15,6 +15,8 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
@@ -24,7 +26,9 @@ from torch.nn import functional as F
 
 from fetch_tidy.geometry import quat_mat
 from fetch_tidy.perception.camera import Camera
+from fetch_tidy.perception.estimators import EstimatorEntry, GoalView
 from fetch_tidy.perception.geometric import ObjectEstimate
+from fetch_tidy.perception.matching import GoalTargets, targets_from_estimates
 from fetch_tidy.scene.catalog import OBJECT_NAMES, SEG_FIRST_OBJECT, object_info
 
 Array = npt.NDArray[np.float64]
@@ -198,3 +202,38 @@ def _join(
         if err < best_err and all(_angle(p, field, o) >= err or np.allclose(o, centre) for o in centres):
             best, best_err = p, err
     return best
+
+
+class KeypointTargets:
+    """The DOPE-style network on the imagined RGB (cuboid corners, EPnP on the table plane)."""
+
+    def __init__(self, weights: str | Path | None) -> None:
+        self._weights = weights
+        self._net: Any = None  # loaded on first use, kept for later episodes
+
+    def read(self, view: GoalView) -> GoalTargets:
+        import cv2
+        import torch
+
+        from fetch_tidy.imagine.weights import SHIPPED, load_weights
+
+        if self._net is None:
+            root = SHIPPED if self._weights is None else Path(self._weights)
+            self._net, _ = load_weights(root / "keypoints.pt", "keypoints", torch.device("cpu"))
+        # The network sees images at the size it learned: a goal drawn larger is scaled down. The
+        # RGB and the mask are scaled each on its own: a learned imaginer gives its mask at the
+        # agent's goal size and its RGB at the model's.
+        w, h = view.imaginer.size
+        rgb, mask = view.goal.tidy_rgb, view.goal.tidy_mask
+        if rgb.shape[:2] != (h, w):
+            rgb = cv2.resize(rgb, (w, h), interpolation=cv2.INTER_AREA)
+        if mask.shape[:2] != (h, w):
+            mask = cv2.resize(mask, (w, h), interpolation=cv2.INTER_NEAREST)
+        camera = view.camera.at_size(w, h)
+        estimator = KeypointEstimator(self._net, view.imaginer.segment_rgb, camera, view.table.height)
+        found = estimator.estimate(rgb, mask)
+        return targets_from_estimates(found, view.table, view.counts, view.style)
+
+
+#: Its registration (:data:`~fetch_tidy.perception.estimators.ESTIMATORS`).
+DOPE = EstimatorEntry(KeypointTargets)

@@ -24,6 +24,7 @@ import numpy.typing as npt
 
 from fetch_tidy.assignment import match_within_classes
 from fetch_tidy.counting import split_blob
+from fetch_tidy.perception.estimators import EstimatorEntry, GoalView
 from fetch_tidy.perception.geometric import Blob, GeometricEstimator, ObjectEstimate, with_counts
 from fetch_tidy.scene.catalog import object_info
 from fetch_tidy.scene.footprint import footprints_overlap
@@ -209,3 +210,16 @@ def assign_targets(names: Sequence[str], positions: npt.ArrayLike, targets: Goal
     for m in match_within_classes(names, pos, targets.names, targets.poses[:, :2]):
         out[m.i] = targets.poses[m.j]
     return out
+
+
+class GeometricTargets:
+    """Fits each object's model to its blob of the imagined mask (the geometric estimator)."""
+
+    def read(self, view: GoalView) -> GoalTargets:
+        goal = view.goal  # an imaginer of another package may give a goal without headings
+        headings = getattr(goal, "headings", None)
+        return goal_targets(goal.tidy_mask, view.geometric, view.table, view.counts, view.style, headings=headings)
+
+
+#: Its registration (:data:`~fetch_tidy.perception.estimators.ESTIMATORS`).
+GEOMETRIC = EstimatorEntry(lambda weights: GeometricTargets())

@@ -11,6 +11,7 @@ import numpy.typing as npt
 
 from fetch_tidy.perception.camera import Camera
 from fetch_tidy.perception.depth import TableGrid, class_map
+from fetch_tidy.perception.estimators import ReaderEntry, ReaderRequest
 from fetch_tidy.perception.geometric import GeometricEstimator, ObjectEstimate
 from fetch_tidy.perception.lying import lying_objects
 from fetch_tidy.scene.catalog import OBJECT_NAMES, SEG_FIRST_OBJECT, object_info
@@ -87,3 +88,13 @@ class TableReader:
         for e in lying:
             counts[e.name] -= 1
         return mask, self.top.estimate(standing, counts, view.hidden) + lying
+
+
+def _geometric(request: ReaderRequest) -> TableReader:
+    return TableReader(
+        request.segment, request.camera, request.table, request.areas, request.shapes, request.depth_camera
+    )
+
+
+#: Its registration (:data:`~fetch_tidy.perception.estimators.TABLE_READERS`).
+GEOMETRIC = ReaderEntry(_geometric)

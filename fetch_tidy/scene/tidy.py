@@ -18,9 +18,10 @@ class's group as one straight line across the table (along y) centred as near as
 to where its objects stand now, its objects in the left-to-right order they stand in (the
 shortest carries): the one built-in style whose layout depends on where the objects are.
 
-Styles are a registry (:data:`STYLES`): a style is a function ``(names, table, style) -> (n, 3)``
-goals, registered by name here or from another package under the entry-point group
-``fetch_tidy.styles``. A style whose layout depends on where the objects stand takes a keyword
+Styles are a registry (:data:`STYLES`) of :class:`StyleEntry`: a layout function
+``(names, table, style) -> (n, 3)`` goals and whether it reads the scene, registered by name here
+or from another package under the entry-point group ``fetch_tidy.styles``. A style whose layout
+depends on where the objects stand says so (``reads_scene=True``) and its layout takes a keyword
 ``at`` too: their current (x, y), (n, 2), or None where the layout is only checked to fit (the
 scene sampler); :func:`reads_scene` tells such styles apart. The learned imaginers' weights files store the styles
 they were trained with, so a new style never breaks a shipped file.
@@ -28,8 +29,6 @@ they were trained with, so a new style never breaks a shipped file.
 
 from __future__ import annotations
 
-import functools
-import inspect
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -45,6 +44,8 @@ from fetch_tidy.scene.table import Table
 
 #: The built-in tidy styles, by name (every style, plugins included: :data:`STYLES`).
 ARRANGEMENTS = ("rows", "columns", "size", "in_place")
+#: The style asked for where none is named: the canonical one.
+DEFAULT_STYLE = "rows"
 
 #: Where a scene's objects stand now, (n, 2) x and y (or None where a layout is only checked to fit).
 Positions = npt.NDArray[np.float64] | None
@@ -62,7 +63,7 @@ class TidyStyle:
     gap: float = 0.03
     group_gap: float = 0.06
     row_gap: float = 0.06
-    arrangement: str = "rows"
+    arrangement: str = DEFAULT_STYLE
 
     def __post_init__(self) -> None:
         checks.choice("tidy arrangement", self.arrangement, STYLES.names())
@@ -97,8 +98,8 @@ def tidy_layout(
         here = np.asarray(at, dtype=np.float64)
         if here.shape != (len(names), 2) or not np.isfinite(here).all():
             raise ConfigError(f"at: need finite (x, y) of each of the {len(names)} objects; got shape {here.shape}")
-    layout = STYLES.get(style.arrangement)
-    goals = layout(names, table, style, at=here) if reads_scene(style.arrangement) else layout(names, table, style)
+    entry = STYLES.get(style.arrangement)
+    goals = entry.layout(names, table, style, at=here) if entry.reads_scene else entry.layout(names, table, style)
     out = np.asarray(goals, dtype=np.float64).reshape(len(names), 3)
     for k, (gx, gy, _) in enumerate(out):
         if not table.reachable(gx, gy):
@@ -257,20 +258,34 @@ def _reachable(table: Table, xy: npt.NDArray[np.float64]) -> npt.NDArray[np.bool
     )
 
 
+@dataclass(frozen=True)
+class StyleEntry:
+    """One tidy style: its layout (:data:`Layout`) and whether the layout depends on where the
+    objects stand (then it takes ``at=``: :data:`Positions`), with a line saying what it does."""
+
+    layout: Layout
+    reads_scene: bool = False
+    summary: str = ""
+
+
+def _check(entry: object) -> None:
+    if not isinstance(entry, StyleEntry):
+        raise ConfigError(f"a tidy style registration must be a StyleEntry, not {type(entry).__name__}")
+
+
 #: Tidy styles by name: the built-ins, then plugins (entry-point group ``fetch_tidy.styles``).
-STYLES: Registry[Layout] = Registry("tidy style", group="fetch_tidy.styles")
-for _name, _layout in zip(ARRANGEMENTS, (rows, columns, by_size, in_place), strict=True):
-    STYLES.register(_name, _layout)
+STYLES: Registry[StyleEntry] = Registry("tidy style", group="fetch_tidy.styles", check=_check)
+STYLES.register("rows", StyleEntry(rows, summary="class groups in rows across the table, in catalogue order"))
+STYLES.register("columns", StyleEntry(columns, summary="class groups in lines front to back, side by side"))
+STYLES.register("size", StyleEntry(by_size, summary="rows sorted by footprint, largest first"))
+STYLES.register(
+    "in_place", StyleEntry(in_place, reads_scene=True, summary="each class's line near where its objects stand")
+)
 
 
 def reads_scene(arrangement: str) -> bool:
-    """Whether the layout of style ``arrangement`` depends on where the objects stand (it takes ``at``)."""
-    return _takes_at(STYLES.get(arrangement))
-
-
-@functools.cache
-def _takes_at(layout: Layout) -> bool:
-    return "at" in inspect.signature(layout).parameters
+    """Whether the layout of style ``arrangement`` depends on where the objects stand (its entry says)."""
+    return STYLES.get(arrangement).reads_scene
 
 
 def _area(name: str) -> float:

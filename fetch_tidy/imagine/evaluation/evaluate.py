@@ -21,7 +21,7 @@ from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any
 
 import cv2
 import numpy as np
@@ -38,26 +38,16 @@ from fetch_tidy.imagine.evaluation.goal_reading import GoalReading
 from fetch_tidy.imagine.evaluation.metrics import centroid_errors, confusion, miou, psnr, ssim
 from fetch_tidy.imagine.evaluation.test_set import FrozenTestSet
 from fetch_tidy.imagine.imaginer import ImaginedGoal
+from fetch_tidy.imagine.imaginers import IMAGINERS, Imaginer
 from fetch_tidy.parallel import BackendConfig, Resources
 from fetch_tidy.scene.catalog import SEG_FIRST_OBJECT
 from fetch_tidy.versions import versions
 
-#: Methods whose ``semantic_mask`` is not part of how they imagine (the image-to-image baselines).
-NO_SEGMENTATION = ("pix2pix", "cyclegan")
 
-
-class Imaginer(Protocol):
-    """What :func:`evaluate` runs: ``imagine(rgb batch, style) -> ImaginedGoal``, on the sets whose
-    style it ``can_imagine``; its ``counter`` and ``object_area`` count the objects of every goal."""
-
-    counter: ObjectCounter
-    object_area: Mapping[int, float]
-
-    def imagine(self, rgb: npt.ArrayLike, style: str | None = None) -> ImaginedGoal: ...
-
-    def can_imagine(self, style: str) -> bool: ...
-
-    def close(self) -> None: ...
+def segments(method: str) -> bool:
+    """Whether the goals of ``method`` carry a segmentation of their own (its registration's
+    ``segments``; an imaginer not registered by that name is scored as one that segments)."""
+    return method not in IMAGINERS.names() or IMAGINERS.get(method).segments
 
 
 #: Builds the imaginers to evaluate, by method name, in whichever process scores a chunk; picklable
@@ -336,11 +326,11 @@ def evaluate(
             "role": ds.role,
             "multisets": gen.get("multisets", "all"),
             "objects": f"{env.get('min_objects')}-{env.get('max_objects')}",
-            "summary": {m: tallies[m].summary(m not in NO_SEGMENTATION) for m in tallies},
+            "summary": {m: tallies[m].summary(segments(m)) for m in tallies},
         }
     methods = [*done[0]["methods"], "ground_truth"]
     summary = {
-        m: {**totals[m].summary(m not in NO_SEGMENTATION), "latency_ms": latency.get(m)}
+        m: {**totals[m].summary(segments(m)), "latency_ms": latency.get(m)}
         for m in methods
         if m in totals  # a method that could imagine none of the sets' styles has no row
     }
@@ -437,8 +427,8 @@ def _grid(rows: list[list[npt.NDArray[np.uint8]]], labels: list[str]) -> npt.NDA
 
 def _figures(figures: list[dict[str, Any]], outdir: Path) -> None:
     rgb_rows, mask_rows = [], []
-    rgb_methods = [m for m in ("pix2pix", "cyclegan", "no_latent", "ours", "rule") if m in figures[0]["goals"]]
-    mask_methods = [m for m in ("no_latent", "ours", "rule") if m in figures[0]["goals"]]
+    rgb_methods = [m for m in figures[0]["goals"] if m != "ground_truth"]  # in the order they were evaluated
+    mask_methods = [m for m in rgb_methods if segments(m)]
     for f in figures:
         gt, goals = f["gt"], f["goals"]
         for i in range(f["k"]):

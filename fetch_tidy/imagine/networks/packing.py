@@ -18,7 +18,7 @@ found there, seen back onto the table through the same camera).
 Unlike a network's places, these extrapolate in count by construction: ten objects are packed as
 four are. The numbers, and whether a style is anchored, are learned from example pairs of a style
 (:func:`~fetch_tidy.imagine.training.fit_packing.fit_style`); a style neither form explains is left
-to the arranger's :class:`~fetch_tidy.imagine.networks.models.Placer`.
+to the arranger's :class:`~fetch_tidy.imagine.networks.placer.Placer`.
 """
 
 from __future__ import annotations
@@ -116,7 +116,7 @@ def back_project(
     camera: npt.NDArray[np.float64], size: tuple[int, int], xy: npt.ArrayLike, z: npt.ArrayLike
 ) -> npt.NDArray[np.float64]:
     """Table (x, y) seen at image places ``xy`` (N, 2; the coordinates of
-    :func:`~fetch_tidy.imagine.networks.models.coord_planes`) on planes of height ``z`` (N,), through
+    :func:`~fetch_tidy.imagine.networks.tokens.coord_planes`) on planes of height ``z`` (N,), through
     ``camera`` (3, 4: world point to pixels of images of ``size``, (width, height))."""
     pts = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
     heights = np.broadcast_to(np.asarray(z, dtype=np.float64), (len(pts),))
@@ -230,7 +230,7 @@ def project_places(
     camera: torch.Tensor,
     size: tuple[int, int],
 ) -> torch.Tensor:
-    """(T, 2) image places (the coordinates of :func:`~fetch_tidy.imagine.networks.models.coord_planes`)
+    """(T, 2) image places (the coordinates of :func:`~fetch_tidy.imagine.networks.tokens.coord_planes`)
     of tokens with line coefficients ``coef`` (T, :data:`N_COEF`) under their style's frame
     (``angle``, ``sign``: (T,)), ``spacing`` (T, 3: gap, group gap, line gap), ``centre`` (T, 2),
     ``lift`` (T,: the share of its height at which an object's middle is seen); ``camera`` (3, 4)
@@ -325,7 +325,7 @@ class LinePacking(nn.Module):
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """((T, 2) places, (T,) whether each has one: its scene's style is fitted) of the tokens
         (image index, class index, rank within class) of scenes of tidy ``style`` (B,); ``where``
-        (T, :data:`~fetch_tidy.imagine.networks.models.SCENE_FEATURES`): where each token's object
+        (T, :data:`~fetch_tidy.imagine.networks.tokens.SCENE_FEATURES`): where each token's object
         stands in the messy image (needed by an anchored style)."""
         out = torch.zeros(len(img), 2, dtype=torch.float64)
         has = self.fitted[style[img]] if len(img) else torch.zeros(0, dtype=torch.bool)

@@ -27,7 +27,7 @@ def split_at_places(mask: torch.Tensor, img: torch.Tensor, cls: torch.Tensor, xy
     """Class-id masks (B, H, W) with every blob of one class that holds several of its places split
     between them by a line of table pixels. ``img``, ``cls`` (class index, from the first object
     class) and ``xy`` ((T, 2), in the image coordinates of
-    :func:`~fetch_tidy.imagine.networks.models.coord_planes`, so at any mask size) give each place."""
+    :func:`~fetch_tidy.imagine.networks.tokens.coord_planes`, so at any mask size) give each place."""
     b, h, w = mask.shape
     if len(img) == 0:
         return mask

@@ -2,7 +2,7 @@
 
 Per step, on a batch of pairs (one view, one or more tidy styles):
 
-* the placer (:class:`~fetch_tidy.imagine.networks.models.Placer`) learns where each object of a pair lies
+* the placer (:class:`~fetch_tidy.imagine.networks.placer.Placer`) learns where each object of a pair lies
   in its tidy image (mean squared error of the places, ``place_updates`` times a step on
   ``place_batch`` pairs drawn apart from the batch, with its own optimiser at ``place_lr``, decayed
   on a cosine to 2 % of it over ``place_decay_steps`` steps, then held there: a small network
@@ -35,17 +35,12 @@ from tqdm import tqdm
 from fetch_tidy import checks
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.geometry import quat_yaw
-from fetch_tidy.imagine.networks.models import (
-    MAX_COUNT,
-    SCENE_FEATURES,
-    Arranger,
-    instance_features,
-    placement_planes,
-)
+from fetch_tidy.imagine.networks.arranger import Arranger
 from fetch_tidy.imagine.networks.packing import PER_STYLE
 from fetch_tidy.imagine.networks.pix2pixhd import NORMS, MultiscaleDiscriminator
 from fetch_tidy.imagine.networks.structure import LatentDiscriminator, StructureTextureEncoder
 from fetch_tidy.imagine.networks.tensors import one_hot
+from fetch_tidy.imagine.networks.tokens import MAX_COUNT, SCENE_FEATURES, instance_features, placement_planes
 from fetch_tidy.imagine.training.fit_packing import PackFit, fit_headings, fit_style
 from fetch_tidy.imagine.training.losses import (
     feature_matching,
@@ -64,7 +59,7 @@ class ArrangeTrainConfig(TrainConfig):
     """Arrangement settings: loss weights (thesis lambda1 = lambda_fm, lambda2 = lambda_latent) and widths.
 
     ``line_order``: the placer learns an order key per style and class (see
-    :class:`~fetch_tidy.imagine.networks.models.Placer`; off by default: on the validation split it
+    :class:`~fetch_tidy.imagine.networks.placer.Placer`; off by default: on the validation split it
     helped a held-out style and hurt counts past the trained range). ``fresh_placer``: with
     ``init_from``, the placer starts anew and only the generator comes from the file (a placer of
     other settings, e.g. with a line order, then learns from the start). ``packing``: the arranger
@@ -120,7 +115,7 @@ class _MaskDecoder(nn.Module):
 
 
 class ArrangeTrainer(StageTrainer):
-    """Trains :class:`~fetch_tidy.imagine.networks.models.Arranger` with the thesis's objective."""
+    """Trains :class:`~fetch_tidy.imagine.networks.arranger.Arranger` with the thesis's objective."""
 
     stage = "arrange"
     config_class = ArrangeTrainConfig
@@ -407,7 +402,7 @@ def pair_objects(
 ) -> tuple[list[int], list[int], list[tuple[float, float]], Any]:
     """(class index, rank within class, tidy place, messy-scene features) of every object of a pair
     that its tidy image (``instance[1]``) shows, in slot order (the order the tidy rules line a
-    class up in). The features (:func:`~fetch_tidy.imagine.networks.models.instance_features`)
+    class up in). The features (:func:`~fetch_tidy.imagine.networks.tokens.instance_features`)
     are read from the messy masks at the object's true messy centre, as a counter finds it at
     inference; an object the messy image does not show has zeros (its "present" feature 0)."""
     h, w = instance.shape[1:]

@@ -12,9 +12,9 @@ from typing import Any
 import torch
 from torch.nn import functional as F
 
-from fetch_tidy.imagine.networks.models import Translator
 from fetch_tidy.imagine.networks.pix2pixhd import PatchDiscriminator
 from fetch_tidy.imagine.networks.tensors import style_planes, to_signed
+from fetch_tidy.imagine.networks.translator import Translator
 from fetch_tidy.imagine.training.losses import lsgan
 from fetch_tidy.imagine.training.trainer import StageTrainer, TrainConfig
 from fetch_tidy.scene.tidy import STYLES

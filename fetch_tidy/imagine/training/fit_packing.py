@@ -363,7 +363,7 @@ def fit_style(
     (1 or 0), ``median_px`` and ``share_within`` on the kept-out fifth, ``objects``) of a style from
     its example scenes; ``camera`` (3, 4) maps world points to pixels of images of ``size`` (width,
     height). Lines are fitted first; where they do not explain the examples and ``where`` (each
-    example's messy-scene features, :func:`~fetch_tidy.imagine.networks.models.instance_features`)
+    example's messy-scene features, :func:`~fetch_tidy.imagine.networks.tokens.instance_features`)
     is given, anchored lines are fitted too, and the form that explains more kept-out objects is
     kept (the report's ``lines_share_within``: the lines' share)."""
     cfg = cfg or PackFit()

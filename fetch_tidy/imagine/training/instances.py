@@ -15,7 +15,7 @@ import torch
 from torch.nn import functional as F
 
 from fetch_tidy.counting import MIN_AREA
-from fetch_tidy.imagine.networks.models import InstanceNet
+from fetch_tidy.imagine.networks.instances import InstanceNet
 from fetch_tidy.imagine.training.trainer import SingleNetTrainer, TrainConfig
 from fetch_tidy.scene.catalog import NUM_SEG_CLASSES, SEG_FIRST_OBJECT
 
@@ -76,7 +76,7 @@ def boundary_noise(mask: torch.Tensor, share: float, gen: torch.Generator) -> to
 
 
 class InstancesTrainer(SingleNetTrainer):
-    """Trains :class:`~fetch_tidy.imagine.networks.models.InstanceNet` on both scenes of every pair."""
+    """Trains :class:`~fetch_tidy.imagine.networks.instances.InstanceNet` on both scenes of every pair."""
 
     stage = "instances"
     config_class = InstancesConfig

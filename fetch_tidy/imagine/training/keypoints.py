@@ -13,7 +13,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from fetch_tidy.imagine.networks.models import KeypointNet
+from fetch_tidy.imagine.networks.keypoint_net import KeypointNet
 from fetch_tidy.imagine.training.trainer import SingleNetTrainer, TrainConfig
 from fetch_tidy.perception.keypoint_estimator import N_POINTS, project_keypoints, render_targets
 from fetch_tidy.scene.catalog import OBJECT_NAMES
@@ -30,7 +30,7 @@ class KeypointConfig(TrainConfig):
 
 
 class KeypointTrainer(SingleNetTrainer):
-    """Trains :class:`~fetch_tidy.imagine.networks.models.KeypointNet` on both scenes of every pair."""
+    """Trains :class:`~fetch_tidy.imagine.networks.keypoint_net.KeypointNet` on both scenes of every pair."""
 
     stage = "keypoints"
     config_class = KeypointConfig

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import torch
 from torch.nn import functional as F
 
-from fetch_tidy.imagine.networks.models import Segmenter
+from fetch_tidy.imagine.networks.segmenter import Segmenter
 from fetch_tidy.imagine.training.trainer import SingleNetTrainer, TrainConfig
 
 
@@ -24,7 +24,7 @@ class SegmentConfig(TrainConfig):
 
 
 class SegmentTrainer(SingleNetTrainer):
-    """Trains :class:`~fetch_tidy.imagine.networks.models.Segmenter` on both scenes of every pair."""
+    """Trains :class:`~fetch_tidy.imagine.networks.segmenter.Segmenter` on both scenes of every pair."""
 
     stage = "segment"
     config_class = SegmentConfig

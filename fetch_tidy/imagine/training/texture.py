@@ -19,10 +19,10 @@ from typing import Any
 import torch
 from torch.nn import functional as F
 
-from fetch_tidy.imagine.networks.models import TextureRestorer
 from fetch_tidy.imagine.networks.pix2pixhd import PatchDiscriminator
 from fetch_tidy.imagine.networks.swapping import CooccurrenceDiscriminator, random_patches
 from fetch_tidy.imagine.networks.tensors import to_signed
+from fetch_tidy.imagine.networks.texture import TextureRestorer
 from fetch_tidy.imagine.training.losses import lsgan
 from fetch_tidy.imagine.training.trainer import StageTrainer, TrainConfig
 
@@ -41,7 +41,7 @@ class TextureConfig(TrainConfig):
 
 
 class TextureTrainer(StageTrainer):
-    """Trains :class:`~fetch_tidy.imagine.networks.models.TextureRestorer`."""
+    """Trains :class:`~fetch_tidy.imagine.networks.texture.TextureRestorer`."""
 
     stage = "texture"
     config_class = TextureConfig
