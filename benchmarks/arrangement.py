@@ -12,6 +12,7 @@ import argparse
 import shutil
 import sys
 from pathlib import Path
+from typing import Any
 
 from benchmarks.common import RESULTS_MD, machine, mark, replace_section
 from fetch_tidy.harness.benchmark import BenchmarkConfig, run_benchmark
@@ -49,13 +50,20 @@ def main() -> None:
             for name in ("results.json", "results.md", "success_vs_objects.png", "time_breakdown.png"):
                 shutil.copy(work / name, dest / name)
             rows.append((object_set, grasp, results["summary"]))
+    body = _section(rows, args.workers)
+    replace_section(RESULTS_MD, "arrangement", body)
+    print(body)
+
+
+def _section(rows: list[tuple[str, str, dict[str, Any]]], workers: int) -> str:
+    """The "arrangement" section of RESULTS.md: one row per set and grasp, then the weakest classes."""
     info = machine()
     command = "python " + " ".join(sys.argv)
     lines = [
         "## Arrangement benchmark (oracle goals, 4-8 objects)",
         "",
         f"Command: `{command}`  ",
-        f"Machine: {info['cpu']}, {info['cores']} cores; `--workers {args.workers}`. Per-run tables, plots and "
+        f"Machine: {info['cpu']}, {info['cores']} cores; `--workers {workers}`. Per-run tables, plots and "
         "per-episode records: `benchmarks/results/arrangement/SET_GRASP/`.",
         "",
         "Bars apply to physical grasping; attach (a weld while held, as in the thesis) is shown for comparison.",
@@ -90,9 +98,7 @@ def main() -> None:
             + ", ".join(f"{k.split('_', 1)[1]} {v:.0%}" for k, v in worst)
             + f"; grasp retries {s['grasp_retries']} of {s['grasp_attempts']} attempts"
         )
-    body = "\n".join(lines)
-    replace_section(RESULTS_MD, "arrangement", body)
-    print(body)
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

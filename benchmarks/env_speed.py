@@ -16,6 +16,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -37,6 +38,14 @@ def _timeit(fn, repeat: int) -> list[float]:
 def bench_set(kind: str, ycb_dir: Path | None, steps: int, cache: Path) -> dict[str, float]:
     """Every measurement for one object set; 8 objects in each scene."""
     kw = dict(object_set=kind, ycb_dir=ycb_dir, min_objects=8, max_objects=8, cache_dir=cache)
+    res = _construction(kind, ycb_dir, cache, kw)
+    res.update(_stepping(kw, steps))
+    res.update(_rendering(kw))
+    return res
+
+
+def _construction(kind: str, ycb_dir: Path | None, cache: Path, kw: dict[str, Any]) -> dict[str, float]:
+    """Env construction: the first (filling the texture cache), again in this process, and in fresh processes."""
     t = time.perf_counter()
     FetchTidyEnv(**kw).close()  # first build: fills the texture cache
     first_build = time.perf_counter() - t
@@ -54,16 +63,19 @@ def bench_set(kind: str, ycb_dir: Path | None, steps: int, cache: Path) -> dict[
         for _ in range(3)
     ]
     res["env_construction_cached_s"] = min(fresh)
+    return res
 
+
+def _stepping(kw: dict[str, Any], steps: int) -> dict[str, float]:
+    """Resets, joint-space steps against bare mj_step over the same controls, the env's own Python
+    work per step, and end-effector steps."""
     env = FetchTidyEnv(**kw, control="joint")
     resets = []
     for seed in range(20):
         t = time.perf_counter()
         env.reset(seed=seed)
         resets.append(time.perf_counter() - t)
-    res["reset_median_ms"] = 1e3 * statistics.median(resets)
-    res["reset_max_ms"] = 1e3 * max(resets)
-
+    res = {"reset_median_ms": 1e3 * statistics.median(resets), "reset_max_ms": 1e3 * max(resets)}
     # Env steps with a smooth joint-space motion (the arm sweeping), then raw mj_step over the same model.
     env.reset(seed=0)
     rng = np.random.default_rng(0)
@@ -72,6 +84,22 @@ def bench_set(kind: str, ycb_dir: Path | None, steps: int, cache: Path) -> dict[
         np.clip(env.data.qpos[env.scene.qpos_planning] + rng.normal(0, 0.3, 8), lo[:8], hi[:8]) for _ in range(20)
     ]
     actions = [np.append(targets[(i // 50) % 20], 1.0).astype(np.float32) for i in range(steps)]
+    res.update(_joint_steps(env, actions))
+    env.close()
+
+    env = FetchTidyEnv(**kw, control="ee")
+    env.reset(seed=0)
+    ee_actions = rng.uniform(-1, 1, (steps // 2, 4)).astype(np.float32)
+    t = time.perf_counter()
+    for a in ee_actions:
+        env.step(a)
+    res["ee_env_steps_per_s"] = len(ee_actions) / (time.perf_counter() - t)
+    env.close()
+    return res
+
+
+def _joint_steps(env: Any, actions: list[Any]) -> dict[str, float]:
+    """``actions`` through the env against the controls it applied replayed into bare mj_step."""
     m, d, sub = env.model, env.data, env.config.n_substeps
     applied = []  # the controls the env applies, replayed into bare mj_step below
     for a in actions:
@@ -98,6 +126,7 @@ def bench_set(kind: str, ycb_dir: Path | None, steps: int, cache: Path) -> dict[
     for _ in range(3):
         env_time = min(env_time, run_env())
         raw_time = min(raw_time, run_raw())
+    res: dict[str, float] = {}
     # The env's own Python work per step, with the physics call stubbed out: noise-free overhead.
     env.reset(seed=0)
     real_step = mujoco.mj_step
@@ -109,21 +138,17 @@ def bench_set(kind: str, ycb_dir: Path | None, steps: int, cache: Path) -> dict[
         res["joint_python_us_per_step"] = 1e6 * (time.perf_counter() - t) / len(actions)
     finally:
         mujoco.mj_step = real_step
+    steps = len(actions)
     res["joint_env_steps_per_s"] = steps / env_time
     res["raw_physics_env_steps_per_s"] = steps / raw_time
     res["raw_mj_step_per_s"] = steps * sub / raw_time
     res["joint_overhead_ratio"] = env_time / raw_time
-    env.close()
+    return res
 
-    env = FetchTidyEnv(**kw, control="ee")
-    env.reset(seed=0)
-    ee_actions = rng.uniform(-1, 1, (steps // 2, 4)).astype(np.float32)
-    t = time.perf_counter()
-    for a in ee_actions:
-        env.step(a)
-    res["ee_env_steps_per_s"] = len(ee_actions) / (time.perf_counter() - t)
-    env.close()
 
+def _rendering(kw: dict[str, Any]) -> dict[str, float]:
+    """Frames per second of RGB and RGB-D renders at the video and the head camera's sizes."""
+    res: dict[str, float] = {}
     env = FetchTidyEnv(**kw)
     env.reset(seed=0)
     for cam, (w, h), key in (("render", (640, 480), "render_fps_640x480"), ("head", (128, 96), "render_fps_128x96")):

@@ -124,6 +124,22 @@ def table(args_line: str) -> str:
         "| failure causes |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
+    lines += _rows(runs)
+    lines += [
+        "",
+        "*Tidy near where it stood* is the carry judge (`fetch_tidy.judges.carry`), for a style whose layout reads the "
+        "scene: tidy, each class in one line, carried at most a little farther than the canonical layout; for such "
+        "a style it is the arrangement success the bar reads (the canonical layout is one rule's choice among "
+        "layouts that carry about as far, and flips when positions are off by millimetres). Runs recorded before "
+        "it was kept, and the styles it does not judge, show n/a.",
+    ]
+    return "\n".join(lines)
+
+
+def _rows(runs: list[tuple[bool, str, dict[str, Any], dict[str, Any]]]) -> list[str]:
+    """One table row per stored run, oracle runs first (an imagined row reads its gap to the oracle
+    run of the same MuJoCo release and style)."""
+    lines: list[str] = []
     oracle: dict[tuple[str, str], float] = {}
     oracle_near: dict[tuple[str, str], float] = {}
     for _, _, run_info, results in runs:
@@ -153,15 +169,7 @@ def table(args_line: str) -> str:
             f"| {rate(place)} {mark(place['rate'] >= BARS['placement'])} | {rate(s['rates']['pick_success'])} "
             f"| {p95 * 1e3:.0f} ms {mark(p95 <= BARS['plan_p95_s'])} | {carried} | {causes} |"
         )
-    lines += [
-        "",
-        "*Tidy near where it stood* is the carry judge (`fetch_tidy.judges.carry`), for a style whose layout reads the "
-        "scene: tidy, each class in one line, carried at most a little farther than the canonical layout; for such "
-        "a style it is the arrangement success the bar reads (the canonical layout is one rule's choice among "
-        "layouts that carry about as far, and flips when positions are off by millimetres). Runs recorded before "
-        "it was kept, and the styles it does not judge, show n/a.",
-    ]
-    return "\n".join(lines)
+    return lines
 
 
 def near(summary: dict[str, Any], oracle: float | None = None) -> str:

@@ -78,6 +78,22 @@ def _started_from(src: dict[str, Any]) -> str:
     return "- **Started from:** " + "; which started from ".join(steps) + "."
 
 
+def _metric_rows(results: dict[str, Any], methods: tuple[str, ...] | list[str]) -> list[str]:
+    """The card's metrics table rows: every method over all sets, then per set."""
+    lines = []
+    parts = [(p["style"], p["summary"]) for p in results["by_set"].values()]
+    for style, summ in [("all", results["summary"]), *parts]:
+        for m in methods:
+            s = summ[m]
+            seg = "-" if s["seg_miou"] is None else f"{s['seg_miou']:.3f}"
+            cen = "-" if s["centroid_error_px"] is None else f"{s['centroid_error_px']:.2f}"
+            lines.append(
+                f"| {m} | {style} | {seg} | {s['tidy_miou']:.3f} | {100 * s['count_consistency']:.1f} % | {cen} | "
+                f"{s['psnr']:.2f} | {s['ssim']:.3f} |"
+            )
+    return lines
+
+
 def write_card(path: Path, results: dict[str, Any], command: str) -> Path:
     """A model card (markdown) beside the weights file ``path``."""
     _, meta = load_weights(path)
@@ -114,16 +130,7 @@ def write_card(path: Path, results: dict[str, Any], command: str) -> Path:
         "| method | style | seg mIoU | tidy mIoU | count consistency | centroid error (px) | PSNR | SSIM |",
         "|---|---|---|---|---|---|---|---|",
     ]
-    parts = [(p["style"], p["summary"]) for p in results["by_set"].values()]
-    for style, summ in [("all", results["summary"]), *parts]:
-        for m in methods:
-            s = summ[m]
-            seg = "-" if s["seg_miou"] is None else f"{s['seg_miou']:.3f}"
-            cen = "-" if s["centroid_error_px"] is None else f"{s['centroid_error_px']:.2f}"
-            lines.append(
-                f"| {m} | {style} | {seg} | {s['tidy_miou']:.3f} | {100 * s['count_consistency']:.1f} % | {cen} | "
-                f"{s['psnr']:.2f} | {s['ssim']:.3f} |"
-            )
+    lines += _metric_rows(results, methods)
     lines += [
         "",
         f"Leading measure for this network: `{lead}`. Measured by `{command}`.",

@@ -94,94 +94,69 @@ def summary(rows: list[dict]) -> dict[str, float]:
     }
 
 
-def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--ycb-dir", default=None)
-    p.add_argument("--scenes", type=int, default=60)
-    p.add_argument("--imaginers", default="rule,ours,no_latent,pix2pix,cyclegan")
-    p.add_argument("--out", type=Path, default=Path("benchmarks/results/perception"))
-    p.add_argument("--keypoints", type=Path, default=None, help="DOPE-style weights (default: the shipped ones)")
-    args = p.parse_args()
-
-    import torch
-
-    from fetch_tidy.envs import FetchTidyEnv
-    from fetch_tidy.imagine.imaginers import ImaginerRequest, make_imaginer
-    from fetch_tidy.imagine.weights import SHIPPED, load_weights
-    from fetch_tidy.perception.camera import Camera
-    from fetch_tidy.perception.geometric import model_shapes
+def _read_messy(ctx: dict[str, Any], img: dict[str, Any], depth: Any, names: list[str], truth: Any) -> None:
+    """Score the table readers (learned or true segmentation, with or without depth) and the
+    DOPE-style estimator on the messy table; into ``ctx``'s rows and times."""
     from fetch_tidy.perception.keypoint_estimator import KeypointEstimator
+    from fetch_tidy.perception.reader import TableReader
+
+    seg_model, cam, dcam, table, shapes = ctx["seg"], ctx["cam"], ctx["dcam"], ctx["table"], ctx["shapes"]
+    rows, times = ctx["rows"], ctx["times"]
+    true_seg = img["segmentation"][0].astype(np.uint8)
+    for seg_name, segment in (("learned", seg_model.segment_rgb), ("true", lambda _r, s=true_seg: s)):
+        for use_depth in (True, False):
+            reader = TableReader(segment, cam, table, seg_model.object_area, shapes, dcam if use_depth else None)
+            t0 = time.perf_counter()
+            _, est = reader.read(img["rgb"], depth if use_depth else None)
+            key = f"messy, {seg_name} segmentation, {'depth' if use_depth else 'RGB mask'}"
+            times.setdefault(key, []).append(time.perf_counter() - t0)
+            rows.setdefault(key, []).extend(score(names, [(e.name, e.pose) for e in est], truth, shapes))
+    for planar in (False, True):
+        key = f"messy, DOPE-style, RGB, {'EPnP + table plane' if planar else 'EPnP 6-DoF'}"
+        ctx["dope"] = KeypointEstimator(ctx["kp_net"], seg_model.segment_rgb, cam, table.height, planar=planar)
+        t0 = time.perf_counter()
+        est_d = ctx["dope"].estimate(img["rgb"])
+        times.setdefault(key, []).append(time.perf_counter() - t0)
+        rows.setdefault(key, []).extend(score(names, [(e.name, e.pose) for e in est_d], truth, shapes))
+
+
+def _read_goals(ctx: dict[str, Any], env: Any, rgb_messy: Any, names: list[str]) -> None:
+    """Score the targets read off the true tidy table and off each imagined goal, against the env's
+    canonical goal; into ``ctx``'s rows (the env is left arranged at its goal)."""
     from fetch_tidy.perception.matching import goal_targets, targets_from_estimates
     from fetch_tidy.perception.reader import TableReader
 
-    env_kwargs = {"object_set": "ycb", "ycb_dir": args.ycb_dir, "control": "joint", "arm_start": "tucked"}
-    env = FetchTidyEnv(**env_kwargs)
-    request = ImaginerRequest(env=env_kwargs, size=(128, 96))
-    imaginers: dict[str, Any] = {name: make_imaginer(name, request) for name in args.imaginers.split(",")}
-    seg_model = imaginers.get("ours") or make_imaginer("pix2pix", request)
-    shapes = model_shapes(env.scene)
-    table = env.config.table
+    seg_model, cam, table, shapes, rows = ctx["seg"], ctx["cam"], ctx["table"], ctx["shapes"], ctx["rows"]
     w, h = seg_model.size
-    cid = env.scene.camera_ids["top"]
-    rows: dict[str, list[dict]] = {}
-    times: dict[str, list[float]] = {}
-    kp_net, _ = load_weights(args.keypoints or SHIPPED / "keypoints.pt", "keypoints", torch.device("cpu"))
-    for k in tqdm(range(args.scenes), desc="perception"):
-        env.reset(seed=20000 + k)
-        names = list(env.object_names)
-        truth = np.array([(q[0], q[1], quat_yaw(q[3:])) for q in env.object_poses()])
-        cam = Camera.of(env.model, env.data, cid, w, h)
-        dcam = Camera.of(env.model, env.data, cid, 512, 384)
-        img = env.render_images("top", w, h, ("rgb", "segmentation"))
-        depth = env.render_images("top", 512, 384, ("depth",))["depth"]
-        true_seg = img["segmentation"][0].astype(np.uint8)
-        for seg_name, segment in (("learned", seg_model.segment_rgb), ("true", lambda _r, s=true_seg: s)):
-            for use_depth in (True, False):
-                reader = TableReader(segment, cam, table, seg_model.object_area, shapes, dcam if use_depth else None)
-                t0 = time.perf_counter()
-                _, est = reader.read(img["rgb"], depth if use_depth else None)
-                key = f"messy, {seg_name} segmentation, {'depth' if use_depth else 'RGB mask'}"
-                times.setdefault(key, []).append(time.perf_counter() - t0)
-                rows.setdefault(key, []).extend(score(names, [(e.name, e.pose) for e in est], truth, shapes))
-        for planar in (False, True):
-            key = f"messy, DOPE-style, RGB, {'EPnP + table plane' if planar else 'EPnP 6-DoF'}"
-            dope = KeypointEstimator(kp_net, seg_model.segment_rgb, cam, table.height, planar=planar)
-            t0 = time.perf_counter()
-            est_d = dope.estimate(img["rgb"])
-            times.setdefault(key, []).append(time.perf_counter() - t0)
-            rows.setdefault(key, []).extend(score(names, [(e.name, e.pose) for e in est_d], truth, shapes))
-        counts = dict(Counter(names))
-        goals = np.asarray(env.goal_poses)
-        rgb_messy = img["rgb"]
-        env.arrange(env.goal_poses)
-        tidy = env.render_images("top", w, h, ("rgb", "segmentation"))
-        estimator = TableReader(seg_model.segment_rgb, cam, table, seg_model.object_area, shapes).image
-        imagined = {n: im.imagine(rgb_messy) for n, im in imaginers.items()}
-        goals_rgb = {"tidy, true RGB": (tidy["rgb"], None)}
-        goals_rgb.update({f"imagined by {n}": (g.tidy_rgb, g.tidy_mask) for n, g in imagined.items()})
-        for key, (rgb_goal, mask_goal) in goals_rgb.items():
-            t = targets_from_estimates(dope.estimate(rgb_goal, mask_goal), table, counts)
-            rows.setdefault(key + ", DOPE-style (EPnP + table plane)", []).extend(
+    counts = dict(Counter(names))
+    goals = np.asarray(env.goal_poses)
+    env.arrange(env.goal_poses)
+    tidy = env.render_images("top", w, h, ("rgb", "segmentation"))
+    estimator = TableReader(seg_model.segment_rgb, cam, table, seg_model.object_area, shapes).image
+    imagined = {n: im.imagine(rgb_messy) for n, im in ctx["imaginers"].items()}
+    goals_rgb = {"tidy, true RGB": (tidy["rgb"], None)}
+    goals_rgb.update({f"imagined by {n}": (g.tidy_rgb, g.tidy_mask) for n, g in imagined.items()})
+    for key, (rgb_goal, mask_goal) in goals_rgb.items():
+        t = targets_from_estimates(ctx["dope"].estimate(rgb_goal, mask_goal), table, counts)
+        rows.setdefault(key + ", DOPE-style (EPnP + table plane)", []).extend(
+            score(names, list(zip(t.names, t.poses, strict=True)), goals, shapes)
+        )
+    for key, mask in (
+        ("tidy, true mask", tidy["segmentation"][0].astype(np.uint8)),
+        ("tidy, segmented RGB", seg_model.segment_rgb(tidy["rgb"])),
+        *((f"imagined by {n}", g.tidy_mask) for n, g in imagined.items()),
+    ):
+        t = goal_targets(mask, estimator, table, counts)
+        rows.setdefault(key, []).extend(score(names, list(zip(t.names, t.poses, strict=True)), goals, shapes))
+        rows.setdefault(key + ", count-consistent goals only", [])
+        if t.count_consistent:
+            rows[key + ", count-consistent goals only"].extend(
                 score(names, list(zip(t.names, t.poses, strict=True)), goals, shapes)
             )
-        for key, mask in (
-            ("tidy, true mask", tidy["segmentation"][0].astype(np.uint8)),
-            ("tidy, segmented RGB", seg_model.segment_rgb(tidy["rgb"])),
-            *((f"imagined by {n}", g.tidy_mask) for n, g in imagined.items()),
-        ):
-            t = goal_targets(mask, estimator, table, counts)
-            rows.setdefault(key, []).extend(score(names, list(zip(t.names, t.poses, strict=True)), goals, shapes))
-            rows.setdefault(key + ", count-consistent goals only", [])
-            if t.count_consistent:
-                rows[key + ", count-consistent goals only"].extend(
-                    score(names, list(zip(t.names, t.poses, strict=True)), goals, shapes)
-                )
-    for imaginer in imaginers.values():
-        imaginer.close()
-    env.close()
-    table_rows = {k: summary(v) for k, v in rows.items() if v}
-    for k, v in times.items():
-        table_rows[k]["seconds_per_image"] = float(np.median(v))
+
+
+def _write(args: argparse.Namespace, table_rows: dict[str, dict[str, Any]]) -> None:
+    """results.json, and the section of RESULTS.md."""
     args.out.mkdir(parents=True, exist_ok=True)
     write_json(args.out / "results.json", {"scenes": args.scenes, "versions": versions(), "summary": table_rows})
     info = machine()
@@ -208,6 +183,52 @@ def main() -> None:
     body = "\n".join(lines) + "\n"
     replace_section(RESULTS_MD, "perception", body)
     print(body)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--ycb-dir", default=None)
+    p.add_argument("--scenes", type=int, default=60)
+    p.add_argument("--imaginers", default="rule,ours,no_latent,pix2pix,cyclegan")
+    p.add_argument("--out", type=Path, default=Path("benchmarks/results/perception"))
+    p.add_argument("--keypoints", type=Path, default=None, help="DOPE-style weights (default: the shipped ones)")
+    args = p.parse_args()
+
+    import torch
+
+    from fetch_tidy.envs import FetchTidyEnv
+    from fetch_tidy.imagine.imaginers import ImaginerRequest, make_imaginer
+    from fetch_tidy.imagine.weights import SHIPPED, load_weights
+    from fetch_tidy.perception.camera import Camera
+    from fetch_tidy.perception.geometric import model_shapes
+
+    env_kwargs = {"object_set": "ycb", "ycb_dir": args.ycb_dir, "control": "joint", "arm_start": "tucked"}
+    env = FetchTidyEnv(**env_kwargs)
+    request = ImaginerRequest(env=env_kwargs, size=(128, 96))
+    imaginers: dict[str, Any] = {name: make_imaginer(name, request) for name in args.imaginers.split(",")}
+    seg_model = imaginers.get("ours") or make_imaginer("pix2pix", request)
+    kp_net, _ = load_weights(args.keypoints or SHIPPED / "keypoints.pt", "keypoints", torch.device("cpu"))
+    ctx: dict[str, Any] = {"seg": seg_model, "table": env.config.table, "shapes": model_shapes(env.scene)}
+    ctx.update(imaginers=imaginers, kp_net=kp_net, rows={}, times={})
+    w, h = seg_model.size
+    cid = env.scene.camera_ids["top"]
+    for k in tqdm(range(args.scenes), desc="perception"):
+        env.reset(seed=20000 + k)
+        names = list(env.object_names)
+        truth = np.array([(q[0], q[1], quat_yaw(q[3:])) for q in env.object_poses()])
+        ctx["cam"] = Camera.of(env.model, env.data, cid, w, h)
+        ctx["dcam"] = Camera.of(env.model, env.data, cid, 512, 384)
+        img = env.render_images("top", w, h, ("rgb", "segmentation"))
+        depth = env.render_images("top", 512, 384, ("depth",))["depth"]
+        _read_messy(ctx, img, depth, names, truth)
+        _read_goals(ctx, env, img["rgb"], names)
+    for imaginer in imaginers.values():
+        imaginer.close()
+    env.close()
+    table_rows = {k: summary(v) for k, v in ctx["rows"].items() if v}
+    for k, v in ctx["times"].items():
+        table_rows[k]["seconds_per_image"] = float(np.median(v))
+    _write(args, table_rows)
 
 
 if __name__ == "__main__":

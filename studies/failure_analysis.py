@@ -249,7 +249,12 @@ def tables(failed: list[dict[str, Any]], n_episodes: int, all_records: list[dict
     by_cause = Counter(cause_group(r["failure_cause"]) for r in failed)
     lines += ["## Final cause (the benchmark's stage and reason)", "", "| cause | episodes |", "|---|---|"]
     lines += [f"| {c} | {n} |" for c, n in by_cause.most_common()]
-    roots = Counter()
+    lines += _first_wrong(failed) + _topples(failed) + _episodes(failed) + _retries(all_records)
+    return "\n".join(lines) + "\n"
+
+
+def _first_wrong(failed: list[dict[str, Any]]) -> list[str]:
+    roots: Counter[str] = Counter()
     root_objects: dict[str, Counter[str]] = defaultdict(Counter)
     for r in failed:
         first = first_failed_try(r)
@@ -259,30 +264,39 @@ def tables(failed: list[dict[str, Any]], n_episodes: int, all_records: list[dict
         why = (t["reason"] if t else move["reason"]) or "?"
         roots[why] += 1
         root_objects[why][move["object"]] += 1
-    if roots:
-        lines += ["", "## First thing that went wrong (first failed try or refused move)", ""]
-        lines += ["| what | episodes | objects |", "|---|---|---|"]
-        for why, n in roots.most_common():
-            objs = ", ".join(f"{o} {k}" for o, k in root_objects[why].most_common())
-            lines += [f"| {why} | {n} | {objs} |"]
+    if not roots:
+        return []
+    lines = ["", "## First thing that went wrong (first failed try or refused move)", ""]
+    lines += ["| what | episodes | objects |", "|---|---|---|"]
+    for why, n in roots.most_common():
+        objs = ", ".join(f"{o} {k}" for o, k in root_objects[why].most_common())
+        lines += [f"| {why} | {n} | {objs} |"]
+    return lines
+
+
+def _topples(failed: list[dict[str, Any]]) -> list[str]:
     topples = [e for r in failed for e in r.get("topples", [])[:1]]
-    if topples:
-        lines += ["", "## The first object that fell over in each failed episode, and what touched it last", ""]
-        lines += [
-            "| last touched by | episodes | objects | steps between touch and fall (median) |",
-            "|---|---|---|---|",
-        ]
-        by: dict[str, list[dict[str, Any]]] = defaultdict(list)
-        for e in topples:
-            by[re.sub(r" \(slot \d+\)", "", e["last_touched_by"])].append(e)
-        for who, es in sorted(by.items(), key=lambda kv: -len(kv[1])):
-            objs = ", ".join(f"{o} {k}" for o, k in Counter(e["object"] for e in es).most_common())
-            gaps = [e["touched_steps_before"] for e in es if e["touched_steps_before"] is not None]
-            gap = f"{np.median(gaps):.0f}" if gaps else "-"
-            lines += [f"| {who} | {len(es)} | {objs} | {gap} |"]
-        fell = sum(bool(r.get("topples")) for r in failed)
-        lines += ["", f"An object fell over in {fell} of the {len(failed)} failed episodes replayed."]
-    lines += ["", "## Failed episodes", "", "| episode | seed | objects | first failure | situation | refused |"]
+    if not topples:
+        return []
+    lines = ["", "## The first object that fell over in each failed episode, and what touched it last", ""]
+    lines += [
+        "| last touched by | episodes | objects | steps between touch and fall (median) |",
+        "|---|---|---|---|",
+    ]
+    by: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    for e in topples:
+        by[re.sub(r" \(slot \d+\)", "", e["last_touched_by"])].append(e)
+    for who, es in sorted(by.items(), key=lambda kv: -len(kv[1])):
+        objs = ", ".join(f"{o} {k}" for o, k in Counter(e["object"] for e in es).most_common())
+        gaps = [e["touched_steps_before"] for e in es if e["touched_steps_before"] is not None]
+        gap = f"{np.median(gaps):.0f}" if gaps else "-"
+        lines += [f"| {who} | {len(es)} | {objs} | {gap} |"]
+    fell = sum(bool(r.get("topples")) for r in failed)
+    return lines + ["", f"An object fell over in {fell} of the {len(failed)} failed episodes replayed."]
+
+
+def _episodes(failed: list[dict[str, Any]]) -> list[str]:
+    lines = ["", "## Failed episodes", "", "| episode | seed | objects | first failure | situation | refused |"]
     lines += ["|---|---|---|---|---|---|"]
     for r in failed:
         first = first_failed_try(r)
@@ -296,17 +310,21 @@ def tables(failed: list[dict[str, Any]], n_episodes: int, all_records: list[dict
         refused = ", ".join(f"{k} {v}" for k, v in move["refused"].items()) or "-"
         flag = "" if r.get("replay_matches", True) else " (replay differs)"
         lines += [f"| {r['index']}{flag} | {r['seed']} | {r['n_objects']} | {what} | {situation(move)} | {refused} |"]
+    return lines
+
+
+def _retries(all_records: list[dict[str, Any]]) -> list[str]:
     retries: Counter[str] = Counter()
     grasps: Counter[str] = Counter()
     for r in all_records:
         for move in r.get("move_log", []):
             grasps[move["object"]] += len(move["tries"])
             retries[move["object"]] += sum(t["outcome"] == "retry" for t in move["tries"])
-    if grasps:
-        lines += ["", "## Grasp attempts that had to be retried, by object (all episodes with a move log)", ""]
-        lines += ["| object | attempts | retried |", "|---|---|---|"]
-        lines += [f"| {o} | {grasps[o]} | {retries[o]} |" for o in sorted(grasps)]
-    return "\n".join(lines) + "\n"
+    if not grasps:
+        return []
+    lines = ["", "## Grasp attempts that had to be retried, by object (all episodes with a move log)", ""]
+    lines += ["| object | attempts | retried |", "|---|---|---|"]
+    return lines + [f"| {o} | {grasps[o]} | {retries[o]} |" for o in sorted(grasps)]
 
 
 def main() -> None:

@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections import Counter
+from typing import Any
 
 from tqdm import tqdm
 
@@ -53,10 +54,18 @@ def main() -> None:
         env = make_env(cfg, render=False)
     except ConfigError as exc:
         raise SystemExit(str(exc)) from None
+    wrong, lying = _read_tables(cfg, env, args.tables, args.tag)
+    _write(args, wrong, lying)
+
+
+def _read_tables(cfg: Any, env: Any, tables: int, tag: str) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """The tables whose first reading got the classes or counts wrong, and those where it read an
+    object lying down."""
     agent = make_agent(cfg, 0)
-    wrong, lying = [], []
+    wrong: list[dict[str, Any]] = []
+    lying: list[dict[str, Any]] = []
     try:
-        for i in tqdm(range(args.tables), desc=f"first reading ({args.tag})"):
+        for i in tqdm(range(tables), desc=f"first reading ({tag})"):
             env.reset(seed=cfg.episode_seed(i))
             eyes, _ = agent.aim(SimRobot(env, None))
             assert agent.last is not None
@@ -69,6 +78,11 @@ def main() -> None:
     finally:
         agent.close()
         env.close()
+    return wrong, lying
+
+
+def _write(args: argparse.Namespace, wrong: list[dict[str, Any]], lying: list[dict[str, Any]]) -> None:
+    """The run's store and its section of the studies' RESULTS.md."""
     rate = Rate(args.tables - len(wrong), args.tables)
     standing = Rate(args.tables - len(lying), args.tables)
     command = "python -m studies.first_reading " + " ".join(sys.argv[1:])

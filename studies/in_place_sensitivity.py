@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -67,13 +68,7 @@ def main() -> None:
         ds = PairDataset(root, "val")
         if ds.tidy_style != "in_place":
             raise ConfigError(f"{root}: a {ds.tidy_style} dataset; this measures in_place")
-        scenes = []
-        for i in ds.pairs:
-            pair = ds.pair(i)
-            keep = pair["classes"] >= 0
-            names = [OBJECT_NAMES[int(c)] for c in pair["classes"][keep]]
-            at = np.asarray(pair["poses"][0][keep][:, :2], dtype=np.float64)
-            scenes.append((names, at, tidy_layout(names, table, TidyStyle(arrangement="in_place"), at=at)))
+        scenes = _scenes(ds, table)
         counts, kept = {}, {}
         for sigma in sigmas:
             got = [outcome(nm, at, base, at + rng.normal(0, sigma / 1000, at.shape), table) for nm, at, base in scenes]
@@ -92,7 +87,25 @@ def main() -> None:
     command = "python " + " ".join(sys.argv)
     info = machine()
     write_json(OUT, {"command": command, "machine": info, "moved": record})
-    body = "\n".join(
+    body = _body(command, info, sigmas, rows, near_rows)
+    replace_section(STUDIES_MD, "in_place_sensitivity", body)
+    print(body)
+
+
+def _scenes(ds: PairDataset, table: Table) -> list[tuple[list[str], Any, Any]]:
+    """(names, messy positions, in_place layout of them) of every pair of ``ds``."""
+    scenes = []
+    for i in ds.pairs:
+        pair = ds.pair(i)
+        keep = pair["classes"] >= 0
+        names = [OBJECT_NAMES[int(c)] for c in pair["classes"][keep]]
+        at = np.asarray(pair["poses"][0][keep][:, :2], dtype=np.float64)
+        scenes.append((names, at, tidy_layout(names, table, TidyStyle(arrangement="in_place"), at=at)))
+    return scenes
+
+
+def _body(command: str, info: dict[str, Any], sigmas: list[float], rows: list[str], near_rows: list[str]) -> str:
+    return "\n".join(
         [
             "## The in_place rule under a few millimetres of perception",
             "",
@@ -121,8 +134,6 @@ def main() -> None:
             *near_rows,
         ]
     )
-    replace_section(STUDIES_MD, "in_place_sensitivity", body)
-    print(body)
 
 
 if __name__ == "__main__":

@@ -17,7 +17,9 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -43,19 +45,12 @@ def lines_of(across: np.ndarray) -> tuple[int, ...]:
     return tuple(int(i) for i in np.unique(np.round(across, 4), return_inverse=True)[1])
 
 
-def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--sets", type=int, default=5000, help="object sets per style and count range")
-    p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--weights", type=Path, default=SHIPPED)
-    args = p.parse_args()
-    arranger, meta = load_weights(args.weights / "arrange.pt", "arranger")
-    packing = arranger.packing
-    if packing is None:
-        raise SystemExit(f"{args.weights / 'arrange.pt'} has no line packing")
+def _count_breaks(packing: Any, style_names: Sequence[str], sets: int, seed: int) -> list[dict[str, Any]]:
+    """Per fitted line style and count range: how many of ``sets`` fresh object sets the packing
+    splits into lines otherwise than the rule."""
     table = Table()
     rows = []
-    for s, style in enumerate(arranger.style_names):
+    for s, style in enumerate(style_names):
         if not bool(packing.fitted[s]) or bool(packing.anchored[s]):
             continue
         key = packing.key[s].numpy()
@@ -64,10 +59,10 @@ def main() -> None:
         tidy = TidyStyle(arrangement=style)
         # the table axis the lines stack along: lines that run along x (angle 0) stack along y
         axis = 1 if float(torch.cos(packing.angle[s])) ** 2 > 0.5 else 0
-        rng = np.random.default_rng(args.seed)
+        rng = np.random.default_rng(seed)
         for lo, hi in COUNTS:
             wrong = n = 0
-            while n < args.sets:
+            while n < sets:
                 try:
                     names = sample_classes(rng, POOL, int(rng.integers(lo, hi + 1)), table, tidy)
                 except SceneError:
@@ -89,6 +84,20 @@ def main() -> None:
                     "line_length_m": width,
                 }
             )
+    return rows
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--sets", type=int, default=5000, help="object sets per style and count range")
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--weights", type=Path, default=SHIPPED)
+    args = p.parse_args()
+    arranger, meta = load_weights(args.weights / "arrange.pt", "arranger")
+    packing = arranger.packing
+    if packing is None:
+        raise SystemExit(f"{args.weights / 'arrange.pt'} has no line packing")
+    rows = _count_breaks(packing, arranger.style_names, args.sets, args.seed)
     write_json(
         OUT,
         {

@@ -227,6 +227,24 @@ def main() -> None:
     for label, (rm, rd, start), wall in zip(labels, runs, walls, strict=True):
         rows.append((label, {"wall_us": wall, **step_profile(rm, rd, start, args.steps, args.warmup)}))
     env.close()
+    lines = _step_table(args, rows)
+    parts = episode_parts(pstats.Stats(prof), total)
+    lines += [
+        "",
+        f"Where one {args.agent} episode's wall time goes (dev episode {args.seed}, 8 objects, "
+        f"{total:.1f} s wall for {record['sim_time_s']:.1f} s simulated; profiled, which slows it):",
+        "",
+        "| part | seconds | share |",
+        "|---|---|---|",
+    ]
+    lines += [f"| {k} | {v:.1f} | {100 * v / total:.0f} % |" for k, v in parts]
+    body = "\n".join(lines)
+    replace_section(STUDIES_MD, "physics-profile", body)
+    print(body)
+
+
+def _step_table(args: argparse.Namespace, rows: list[tuple[str, dict[str, Any]]]) -> list[str]:
+    """The per-scene ``mj_step`` table (the last row the reference scene)."""
     ref = rows[-1][1]
     info = machine()
     lines = [
@@ -250,19 +268,7 @@ def main() -> None:
             f"| {r['contacts']:.1f} "
             f"| {r['constraint_rows']:.0f} | " + " | ".join(f"{r[s]:.0f}" for s in STAGES) + " |"
         )
-    parts = episode_parts(pstats.Stats(prof), total)
-    lines += [
-        "",
-        f"Where one {args.agent} episode's wall time goes (dev episode {args.seed}, 8 objects, "
-        f"{total:.1f} s wall for {record['sim_time_s']:.1f} s simulated; profiled, which slows it):",
-        "",
-        "| part | seconds | share |",
-        "|---|---|---|",
-    ]
-    lines += [f"| {k} | {v:.1f} | {100 * v / total:.0f} % |" for k, v in parts]
-    body = "\n".join(lines)
-    replace_section(STUDIES_MD, "physics-profile", body)
-    print(body)
+    return lines
 
 
 if __name__ == "__main__":

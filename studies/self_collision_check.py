@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -111,13 +112,9 @@ def picture(qpos: np.ndarray, path: Path) -> None:
     atomic.write_image(path, np.concatenate(rows, axis=0))
 
 
-def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--configs", type=int, default=20000)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--picture", type=Path, default=OUTPUT / "self_shapes.png")
-    args = p.parse_args()
-    m = fetch_spec().compile()
+def _distances(m: Any, configs: int, seed: int) -> tuple[Any, Any, int, Any]:
+    """Hull and shape distances of every colliding link pair over ``configs`` arm configurations
+    (half uniform in the joint limits, half near the tuck); with the pair count and the home pose."""
     d = mujoco.MjData(m)
     pairs = colliding_pairs(m)
     is_shape = is_self_shape(m)
@@ -127,9 +124,9 @@ def main() -> None:
     home = d.qpos.copy()
     for name, q in HOME_QPOS.items():
         home[m.jnt_qposadr[m.joint(name).id]] = q
-    rng = np.random.default_rng(args.seed)
+    rng = np.random.default_rng(seed)
     dh, ds = [], []
-    for k in tqdm(range(args.configs), desc="configurations", unit="cfg"):
+    for k in tqdm(range(configs), desc="configurations", unit="cfg"):
         d.qpos[:] = home
         for j in joints:
             lo, hi = m.jnt_range[j]
@@ -140,17 +137,19 @@ def main() -> None:
         for a, b in pairs:
             dh.append(distance(m, d, hull[a], hull[b]))
             ds.append(distance(m, d, shape[a], shape[b]))
-    h, s = np.array(dh), np.array(ds)
+    return np.array(dh), np.array(ds), len(pairs), home
+
+
+def _distance_rows(h: Any, s: Any, n_pairs: int, configs: int) -> list[str]:
     overlap = h < -SELF_TOLERANCE
     caught = overlap & (s < 0)
     missed = overlap & ~(s < 0)
     touching = s < 0
-    n_pairs = len(pairs)
-    lines = [
+    return [
         "## Self-collision shapes against the link hulls (`studies/self_collision_check.py`)",
         "",
         f"Command: `python -m studies.self_collision_check{''.join(' ' + a for a in sys.argv[1:])}`  ",
-        f"{args.configs} configurations (half uniform in the joint limits, half near the tuck), {n_pairs} link "
+        f"{configs} configurations (half uniform in the joint limits, half near the tuck), {n_pairs} link "
         f"pairs each: {len(h)} pair distances. Fit tolerance {1000 * FIT_TOLERANCE:.0f} mm, the planner's self "
         f"tolerance {1000 * SELF_TOLERANCE:.0f} mm.",
         "",
@@ -166,12 +165,14 @@ def main() -> None:
         f"| pair distances where the shapes touch | {int(touching.sum())} |",
         "| largest hull gap where the shapes touch (should be <= 2x the fit tolerance) | "
         + (f"{1000 * h[touching].max():.1f} mm |" if touching.any() else "none |"),
-        "",
-        "| link | shape | hull volume filled |",
-        "|---|---|---|",
     ]
+
+
+def _shape_rows(m: Any) -> list[str]:
+    """How much of each link's hull its self-collision shape fills."""
     from scipy.spatial import ConvexHull
 
+    lines = ["| link | shape | hull volume filled |", "|---|---|---|"]
     for sh in SHAPES:
         pts = link_hull_points(m, m.body(sh.body).id)
         assert pts is not None
@@ -182,6 +183,18 @@ def main() -> None:
             vol = np.pi * r**2 * 2 * half + (4.0 / 3.0 * np.pi * r**3 if sh.kind == "capsule" else 0.0)
             what = f"{sh.kind} r {100 * r:.1f} cm, {200 * half:.1f} cm long"
         lines.append(f"| {sh.body.removeprefix(C.PREFIX)} | {what} | {100 * vol / ConvexHull(pts).volume:.0f} % |")
+    return lines
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--configs", type=int, default=20000)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--picture", type=Path, default=OUTPUT / "self_shapes.png")
+    args = p.parse_args()
+    m = fetch_spec().compile()
+    h, s, n_pairs, home = _distances(m, args.configs, args.seed)
+    lines = [*_distance_rows(h, s, n_pairs, args.configs), "", *_shape_rows(m)]
     picture(home, args.picture)
     lines += ["", f"Picture: `{args.picture.name}` in `benchmarks/results/` (top: as drawn; bottom: the shapes)."]
     body = "\n".join(lines)

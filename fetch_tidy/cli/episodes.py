@@ -214,6 +214,16 @@ def _cmd_tidy(args: argparse.Namespace) -> int:
 
 def add_parsers(sub: Any) -> None:
     """The episode commands."""
+    _render_parser(sub)
+    _tidy_parser(sub)
+    _benchmark_parser(sub)
+    _demo_parser(sub)
+    p = sub.add_parser("info", help="describe the env: object set, cameras, spaces")
+    env_args(p)
+    p.set_defaults(func=_cmd_info)
+
+
+def _render_parser(sub: Any) -> None:
     p = sub.add_parser("render", help="run an episode headless and write it to an MP4")
     env_args(p)
     p.add_argument("--out", type=MP4, default="out/episode.mp4", help="MP4 to write (default out/episode.mp4)")
@@ -222,10 +232,10 @@ def add_parsers(sub: Any) -> None:
     p.add_argument("--size", type=size_arg, default=(640, 480), help="frame size WxH (default 640x480)")
     p.set_defaults(func=_cmd_render)
 
+
+def _tidy_parser(sub: Any) -> None:
     from fetch_tidy.agents.registry import AGENTS
     from fetch_tidy.agents.skills.pick_place import GRASP_MODES
-    from fetch_tidy.harness.suites import SUITES
-    from fetch_tidy.motion.planner import PLANNERS
 
     p = sub.add_parser("tidy", help="tidy one messy table with an agent and film it (MP4)")
     env_args(p)
@@ -236,6 +246,13 @@ def add_parsers(sub: Any) -> None:
     p.add_argument("--out", type=MP4, default="out/tidy.mp4", help="MP4 to write (default out/tidy.mp4)")
     p.add_argument("--no-video", action="store_true", help="do not render (faster)")
     p.set_defaults(func=_cmd_tidy)
+
+
+def _benchmark_parser(sub: Any) -> None:
+    from fetch_tidy.agents.registry import AGENTS
+    from fetch_tidy.agents.skills.pick_place import GRASP_MODES
+    from fetch_tidy.harness.suites import SUITES
+    from fetch_tidy.motion.planner import PLANNERS
 
     p = sub.add_parser("benchmark", help="run an agent on seeded episodes and report arrangement success")
     p.add_argument("--agent", default="oracle", choices=AGENTS.names(), help="agent to run (default oracle)")
@@ -264,6 +281,8 @@ def add_parsers(sub: Any) -> None:
     p.add_argument("--out", type=out_dir, default="out/benchmark", help="output folder (default out/benchmark)")
     p.set_defaults(func=_cmd_benchmark)
 
+
+def _demo_parser(sub: Any) -> None:
     p = sub.add_parser("demo", help="the imagined-goal agent tidies one fresh table: MP4 and the result")
     p.add_argument("--object-set", default="ycb", choices=("ycb",), help="object models (the models learned YCB)")
     p.add_argument("--ycb-dir", type=Path, default=None, help=YCB_DIR_HELP)
@@ -274,7 +293,3 @@ def add_parsers(sub: Any) -> None:
     p.add_argument("--out", type=MP4, default="out/demo.mp4", help="MP4 to write (default out/demo.mp4)")
     p.add_argument("--no-video", action="store_true", help="do not film (faster)")
     p.set_defaults(func=_cmd_demo)
-
-    p = sub.add_parser("info", help="describe the env: object set, cameras, spaces")
-    env_args(p)
-    p.set_defaults(func=_cmd_info)

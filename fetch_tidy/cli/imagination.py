@@ -244,10 +244,13 @@ def _final_reading(args: argparse.Namespace, names: list[str]) -> tuple[str, dic
 
 def add_parsers(sub: Any) -> None:
     """The goal-imagination commands."""
-    from fetch_tidy.imagine.counters import COUNTERS
-    from fetch_tidy.imagine.imaginers import IMAGINERS
-    from fetch_tidy.scene.tidy import DEFAULT_STYLE
+    _train_parser(sub)
+    _imagine_parser(sub)
+    _export_parser(sub)
+    _evaluate_parser(sub)
 
+
+def _train_parser(sub: Any) -> None:
     p = sub.add_parser("train", help="train a goal-imagination stage or baseline (resumes from --out's checkpoint)")
     tsub = p.add_subparsers(dest="stage", required=True)
     from fetch_tidy.imagine.training.stages import STAGES
@@ -303,6 +306,11 @@ def add_parsers(sub: Any) -> None:
         )
         t.set_defaults(func=_cmd_train)
 
+
+def _imagine_parser(sub: Any) -> None:
+    from fetch_tidy.imagine.imaginers import IMAGINERS
+    from fetch_tidy.scene.tidy import DEFAULT_STYLE
+
     p = sub.add_parser("imagine", help="imagine the tidy goal of a fresh messy scene (top camera) and write a PNG")
     env_args(p)
     p.add_argument(
@@ -313,10 +321,16 @@ def add_parsers(sub: Any) -> None:
     p.add_argument("--out", type=IMAGE, default="out/imagine.png", help="PNG (default out/imagine.png)")
     p.set_defaults(func=_cmd_imagine)
 
+
+def _export_parser(sub: Any) -> None:
     p = sub.add_parser("export", help="write a training run's inference network as a weights file")
     p.add_argument("run", type=Path, help="training run folder (fetch-tidy train ... --out RUN)")
     p.add_argument("--out", type=out_file(".pt"), required=True, help="weights file to write, e.g. weights/arrange.pt")
     p.set_defaults(func=_cmd_export)
+
+
+def _evaluate_parser(sub: Any) -> None:
+    from fetch_tidy.imagine.counters import COUNTERS
 
     p = sub.add_parser("evaluate", help="measure goal imagination on val splits, or (--final) frozen test sets")
     esub = p.add_subparsers(dest="what", required=True)

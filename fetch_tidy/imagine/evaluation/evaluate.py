@@ -272,62 +272,15 @@ def evaluate(
     """
     outdir = Path(out)
     outdir.mkdir(parents=True, exist_ok=True)
-    token = uuid.uuid4().hex
     threads = torch.get_num_threads()
+    token = uuid.uuid4().hex
     base = _Job(token, imaginers, "", final, view, shapes=shapes, figure_rows=figure_rows, torch_threads=threads)
-    jobs: list[_Job] = []
-    sets: list[tuple[str, PairDataset, list[int]]] = []
-    for root in roots:
-        ds = _open(root, final)
-        views = list(ds.manifest["generation"]["views"])
-        if view not in views:
-            raise ConfigError(f"view {view!r} is not in {root}; it has {', '.join(views)}")
-        n = len(ds.pairs[:limit])
-        first = len(jobs)
-        jobs += [replace(base, root=str(root), lo=lo, hi=min(n, lo + CHUNK_SCENES)) for lo in range(0, n, CHUNK_SCENES)]
-        sets.append((str(root), ds, list(range(first, len(jobs)))))
+    jobs, sets = _chunks(roots, base, final, view, limit)
     split = "test" if final else "val"
-    if not jobs:
-        raise ConfigError(f"the {split} splits are empty")
-    scenes = sum(j.hi - j.lo for j in jobs)
-    done: dict[int, dict[str, Any]] = {}
-    latency: dict[str, float | None] = {}
-    with (backend or BackendConfig("local")).make() as runner:
-        ran_on = runner.describe()
-        t0 = time.perf_counter()
-        bar = tqdm(total=scenes, unit="scene", desc=f"evaluate ({split})", disable=not progress)
-        resources = Resources(cpus=threads, gpus=gpus_per_task)
-        try:
-            for i, result in runner.run(_evaluation_task, jobs, resources):
-                done[i] = result
-                bar.update(jobs[i].hi - jobs[i].lo)
-            if latency_images > 0:  # timed once every scoring task is done, so that none shares the cores
-                timing = replace(base, root=str(roots[0]), latency=latency_images, shapes=None)
-                for _, result in runner.run(_evaluation_task, [timing], resources):
-                    latency = result["latency"]
-        finally:
-            bar.close()
-            _release()
-        ran_on.update(tasks=len(jobs) + (latency_images > 0), wall_time_s=round(time.perf_counter() - t0, 2))
-    totals: dict[str, _Tally] = {}
-    by_set: dict[str, dict[str, Any]] = {}
-    figures: list[dict[str, Any]] = []
-    for root, ds, chunk_ids in sets:
-        tallies: dict[str, _Tally] = {}
-        for i in chunk_ids:  # in chunk order: the same lists, so the same means, on every backend
-            for m, t in done[i]["tallies"].items():
-                tallies.setdefault(m, _Tally()).merge(t)
-                totals.setdefault(m, _Tally()).merge(t)
-            if done[i]["figure"] is not None:
-                figures.append(done[i]["figure"])
-        gen, env = ds.manifest["generation"], ds.manifest["env"]
-        by_set[Path(root).name] = {
-            "style": ds.tidy_style,
-            "role": ds.role,
-            "multisets": gen.get("multisets", "all"),
-            "objects": f"{env.get('min_objects')}-{env.get('max_objects')}",
-            "summary": {m: tallies[m].summary(segments(m)) for m in tallies},
-        }
+    timing = replace(base, root=str(roots[0]), latency=latency_images, shapes=None) if latency_images > 0 else None
+    resources = Resources(cpus=threads, gpus=gpus_per_task)
+    done, latency, ran_on = _score(jobs, timing, backend, resources, f"evaluate ({split})", progress)
+    totals, by_set, figures = _gather(sets, done)
     methods = [*done[0]["methods"], "ground_truth"]
     summary = {
         m: {**totals[m].summary(segments(m)), "latency_ms": latency.get(m)}
@@ -356,6 +309,82 @@ def evaluate(
     if figures:
         _figures(figures, outdir)
     return results
+
+
+def _chunks(
+    roots: Sequence[str | Path], base: _Job, final: bool, view: str, limit: int | None
+) -> tuple[list[_Job], list[tuple[str, PairDataset, list[int]]]]:
+    """The scoring tasks of every set (chunks of :data:`CHUNK_SCENES`), and each set with its tasks' indices."""
+    jobs: list[_Job] = []
+    sets: list[tuple[str, PairDataset, list[int]]] = []
+    for root in roots:
+        ds = _open(root, final)
+        views = list(ds.manifest["generation"]["views"])
+        if view not in views:
+            raise ConfigError(f"view {view!r} is not in {root}; it has {', '.join(views)}")
+        n = len(ds.pairs[:limit])
+        first = len(jobs)
+        jobs += [replace(base, root=str(root), lo=lo, hi=min(n, lo + CHUNK_SCENES)) for lo in range(0, n, CHUNK_SCENES)]
+        sets.append((str(root), ds, list(range(first, len(jobs)))))
+    if not jobs:
+        raise ConfigError(f"the {'test' if final else 'val'} splits are empty")
+    return jobs, sets
+
+
+def _score(
+    jobs: list[_Job],
+    timing: _Job | None,
+    backend: BackendConfig | None,
+    resources: Resources,
+    desc: str,
+    progress: bool,
+) -> tuple[dict[int, dict[str, Any]], dict[str, float | None], dict[str, Any]]:
+    """Run the scoring tasks, then (``timing``) the latency task; their results by task index, the
+    latencies, and where they ran."""
+    done: dict[int, dict[str, Any]] = {}
+    latency: dict[str, float | None] = {}
+    with (backend or BackendConfig("local")).make() as runner:
+        ran_on = runner.describe()
+        t0 = time.perf_counter()
+        bar = tqdm(total=sum(j.hi - j.lo for j in jobs), unit="scene", desc=desc, disable=not progress)
+        try:
+            for i, result in runner.run(_evaluation_task, jobs, resources):
+                done[i] = result
+                bar.update(jobs[i].hi - jobs[i].lo)
+            if timing is not None:  # timed once every scoring task is done, so that none shares the cores
+                for _, result in runner.run(_evaluation_task, [timing], resources):
+                    latency = result["latency"]
+        finally:
+            bar.close()
+            _release()
+        ran_on.update(tasks=len(jobs) + (timing is not None), wall_time_s=round(time.perf_counter() - t0, 2))
+    return done, latency, ran_on
+
+
+def _gather(
+    sets: list[tuple[str, PairDataset, list[int]]], done: dict[int, dict[str, Any]]
+) -> tuple[dict[str, _Tally], dict[str, dict[str, Any]], list[dict[str, Any]]]:
+    """The tallies of all sets, each set's summary, and the figures' scenes."""
+    totals: dict[str, _Tally] = {}
+    by_set: dict[str, dict[str, Any]] = {}
+    figures: list[dict[str, Any]] = []
+    for root, ds, chunk_ids in sets:
+        tallies: dict[str, _Tally] = {}
+        for i in chunk_ids:  # in chunk order: the same lists, so the same means, on every backend
+            for m, t in done[i]["tallies"].items():
+                tallies.setdefault(m, _Tally()).merge(t)
+                totals.setdefault(m, _Tally()).merge(t)
+            if done[i]["figure"] is not None:
+                figures.append(done[i]["figure"])
+        gen, env = ds.manifest["generation"], ds.manifest["env"]
+        by_set[Path(root).name] = {
+            "style": ds.tidy_style,
+            "role": ds.role,
+            "multisets": gen.get("multisets", "all"),
+            "objects": f"{env.get('min_objects')}-{env.get('max_objects')}",
+            "summary": {m: tallies[m].summary(segments(m)) for m in tallies},
+        }
+    return totals, by_set, figures
 
 
 def _judge(reading: GoalReading, goal: ImaginedGoal, gt: Mapping[str, Any]) -> list[tuple[bool, bool]]:
