@@ -101,7 +101,7 @@ AGENTS.register("imagined", "fetch_tidy.agents.imagined:ENTRY")
 
 def loop_settings(cfg: Any) -> Any:
     """The move loop's settings a benchmark config asks for (grasp mode, planner)."""
-    from fetch_tidy.agents.skills.pick_place import PickPlaceConfig
+    from fetch_tidy.agents.skills.pick_place_config import PickPlaceConfig
     from fetch_tidy.agents.skills.tidy_loop import LoopConfig
     from fetch_tidy.motion.planner import PlannerConfig
 

@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from fetch_tidy.envs.fetch_tidy_env import OBS_GRIP_POS, OBS_ROBOT_DIM
+from fetch_tidy.envs.spaces import OBS_GRIP_POS, OBS_ROBOT_DIM
 
 
 class HoverAgent:

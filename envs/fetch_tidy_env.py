@@ -16,34 +16,24 @@ from gymnasium import spaces
 from fetch_tidy import checks
 from fetch_tidy import constants as C
 from fetch_tidy.envs.config import IMAGE_MODALITIES, FetchTidyConfig
+from fetch_tidy.envs.messy_start import draw_names, drop_objects, settle, unstable
 from fetch_tidy.envs.rewards import compute_reward, goal_distances, reward_from_distances
+from fetch_tidy.envs.spaces import action_space, check_render_mode, observation_space, ready_pose
 from fetch_tidy.errors import ConfigError, InvalidActionError, SceneError
-from fetch_tidy.geometry import quat_tilt, relative_pose, yaw_quat
-from fetch_tidy.motion.ik import READY_SEED, TOP_DOWN_QUAT, ArmIK
+from fetch_tidy.geometry import relative_pose, yaw_quat
+from fetch_tidy.motion.ik import TOP_DOWN_QUAT, ArmIK
 from fetch_tidy.rendering import SceneRenderer
 from fetch_tidy.scene.asset_cache import default_cache_dir
 from fetch_tidy.scene.builder import Scene, build_scene
-from fetch_tidy.scene.catalog import NUM_SEG_CLASSES, OBJECT_NAMES, SEG_FIRST_OBJECT
+from fetch_tidy.scene.catalog import OBJECT_NAMES
 from fetch_tidy.scene.fetch_robot import VELOCITY_LIMITS
-from fetch_tidy.scene.messy import sample_classes, sample_drop_poses
 from fetch_tidy.scene.object_sets import find_ycb_dir, load_library
 from fetch_tidy.scene.tidy import oriented_extents, tidy_layout
 
 log = logging.getLogger(__name__)
 
-_UNSTABLE = (
-    (mujoco.mjtWarning.mjWARN_BADQACC, "bad qacc (simulation unstable)"),
-    (mujoco.mjtWarning.mjWARN_BADQVEL, "bad qvel (simulation unstable)"),
-    (mujoco.mjtWarning.mjWARN_BADQPOS, "bad qpos (simulation unstable)"),
-)
-_UNSTABLE_IDS = np.array([int(w) for w, _ in _UNSTABLE])
-_UPRIGHT_TILT = 0.2  # radians; more than this counts as toppled
-#: Length of the robot part of ``observation``; object slots follow, 8 values each.
-OBS_ROBOT_DIM = 21
 #: Keys ``reset(options=...)`` takes.
 RESET_OPTIONS = ("objects", "n_objects")
-#: Where the grip-site position sits in ``observation``.
-OBS_GRIP_POS = slice(18, 21)
 
 
 class FetchTidyEnv(gym.Env):
@@ -75,14 +65,7 @@ class FetchTidyEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
 
     def __init__(self, render_mode: str | None = None, config: FetchTidyConfig | None = None, **kwargs: Any) -> None:
-        if render_mode == "human":
-            raise ConfigError(
-                "render_mode='human': FetchTidy-v0 renders headless and opens no window; use "
-                "render_mode='rgb_array' and show the frames of env.render() yourself (or wrap that env in "
-                "gymnasium.wrappers.HumanRendering on a machine with a display)"
-            )
-        if render_mode not in (None, "rgb_array"):
-            raise ConfigError(f"render_mode={render_mode!r}; allowed: None, 'rgb_array'")
+        check_render_mode(render_mode)
         self.config = cfg = FetchTidyConfig.from_kwargs(config, **kwargs)
         self.render_mode = render_mode
         self.metadata = {"render_modes": ["rgb_array"], "render_fps": round(1.0 / cfg.control_dt)}
@@ -108,37 +91,12 @@ class FetchTidyEnv(gym.Env):
         self._home_qpos = sc.home_qpos.copy()
         if cfg.arm_start == "ready" or (cfg.arm_start == "auto" and cfg.control == "ee"):
             self._ik = ArmIK()
-            t = cfg.table
-            ready = self._ik.solve([t.x_range[0] + 0.12, t.center[1], t.height + 0.30], seed=READY_SEED)
-            if not ready.converged:
-                raise SceneError(
-                    f"no IK solution for the ready pose above this table ({ready.position_error:.3f} m off)"
-                )
-            self._home_qpos[sc.qpos_planning] = ready.q
+            self._home_qpos[sc.qpos_planning] = ready_pose(self._ik, cfg.table)
         # Every actuator holds its joint where the home pose puts it.
         self._home_ctrl = self._home_qpos[m.jnt_qposadr[m.actuator_trnid[:, 0]]]
         self._max_slew = np.array([VELOCITY_LIMITS[n] for n in C.PLANNING_JOINTS]) * cfg.control_dt
-        obs_dim = OBS_ROBOT_DIM + 8 * n
-        obs_spaces: dict[str, spaces.Space[Any]] = {
-            "observation": spaces.Box(-np.inf, np.inf, (obs_dim,), np.float64),
-            "achieved_goal": spaces.Box(-np.inf, np.inf, (3 * n,), np.float64),
-            "desired_goal": spaces.Box(-np.inf, np.inf, (3 * n,), np.float64),
-        }
-        w, h = cfg.obs_size
-        if "rgb" in cfg.image_obs:
-            obs_spaces["rgb"] = spaces.Box(0, 255, (h, w, 3), np.uint8)
-        if "depth" in cfg.image_obs:
-            obs_spaces["depth"] = spaces.Box(0.0, np.inf, (h, w, 1), np.float32)
-        if "segmentation" in cfg.image_obs:
-            obs_spaces["segmentation"] = spaces.Box(0, max(NUM_SEG_CLASSES, SEG_FIRST_OBJECT + n), (h, w, 2), np.int32)
-        self.observation_space = spaces.Dict(obs_spaces)
-        self.action_space: spaces.Box
-        if cfg.control == "joint":
-            lo = np.append(self._ctrl_lo, -1.0)
-            hi = np.append(self._ctrl_hi, 1.0)
-            self.action_space = spaces.Box(lo.astype(np.float32), hi.astype(np.float32), dtype=np.float32)
-        else:
-            self.action_space = spaces.Box(-1.0, 1.0, (4,), np.float32)
+        self.observation_space = observation_space(cfg)
+        self.action_space: spaces.Box = action_space(cfg, self._ctrl_lo, self._ctrl_hi)
         self.object_names: list[str] = []
         self._pose_idx = np.zeros((0, 7), np.int64)  # qpos indices (n_objects, 7) of the objects' poses
         self._position_idx = np.zeros(0, np.int64)  # the same of their positions, flat (3 * n_objects,)
@@ -165,8 +123,8 @@ class FetchTidyEnv(gym.Env):
         if unknown:
             raise ConfigError(f"reset options {unknown} are unknown; allowed: {', '.join(RESET_OPTIONS)}")
         for _ in range(20):
-            names = self._draw_names(options)
-            if self._drop(names):
+            names = draw_names(cfg, self.scene.classes, self.np_random, options)
+            if drop_objects(cfg, self.scene, self.data, self.np_random, names, (self._home_qpos, self._home_ctrl)):
                 try:  # a style that reads the scene lays out the objects where they settled
                     goals = tidy_layout(names, cfg.table, cfg.tidy_style, at=self._settled_xy(len(names)))
                 except SceneError:
@@ -193,67 +151,6 @@ class FetchTidyEnv(gym.Env):
         """(x, y) of the first ``n`` slots' objects as they stand."""
         return np.array([self.data.qpos[a : a + 2] for a in self.scene.slot_qpos[:n]])
 
-    def _draw_names(self, options: dict[str, Any]) -> list[str]:
-        cfg = self.config
-        if "objects" in options:
-            names = [str(n) for n in checks.sequence("options['objects']", options["objects"], "['004_sugar_box']")]
-            unknown = [n for n in names if n not in self.scene.classes]
-            if unknown or not 1 <= len(names) <= cfg.max_objects:
-                raise SceneError(
-                    f"options['objects']={names}: need 1 to {cfg.max_objects} names "
-                    f"from {', '.join(self.scene.classes)}"
-                )
-            return names
-        n = options.get("n_objects")
-        if n is None:
-            n = int(self.np_random.integers(cfg.min_objects, cfg.max_objects + 1))
-        else:
-            n = checks.integer("options['n_objects']", n, cfg.min_objects, cfg.max_objects)
-        return sample_classes(self.np_random, cfg.objects, int(n), cfg.table, cfg.tidy_style)
-
-    def _drop(self, names: list[str]) -> bool:
-        """Drop ``names`` at random spots and settle; False if one toppled (unless allowed) or left the table."""
-        cfg, sc, m, d = self.config, self.scene, self.model, self.data
-        poses = sample_drop_poses(self.np_random, names, cfg.table)
-        mujoco.mj_resetData(m, d)  # also turns every attach weld off
-        d.qpos[:] = self._home_qpos
-        d.ctrl[:] = self._home_ctrl
-        for slot in range(sc.max_objects):
-            sc.assign(slot, names[slot] if slot < len(names) else None)
-        for slot, (x, y, yaw) in enumerate(poses):
-            a = sc.slot_qpos[slot]
-            if cfg.allow_toppled:
-                q = self.np_random.normal(size=4)
-                q /= np.linalg.norm(q)
-                z = cfg.table.height + 0.15  # high enough for any orientation to clear the top
-            else:
-                q, z = yaw_quat(yaw), cfg.table.height + 0.003
-            d.qpos[a : a + 3] = (x, y, z)
-            d.qpos[a + 3 : a + 7] = q
-        mujoco.mj_forward(m, d)
-        self._settle(len(names))
-        d.time = 0.0
-        t = cfg.table
-        for slot in range(len(names)):
-            a = sc.slot_qpos[slot]
-            com = d.xipos[sc.slot_bodies[slot]]
-            if not (t.height < com[2] < t.height + 0.25 and t.covers(com[0], com[1])):
-                return False
-            if not cfg.allow_toppled and quat_tilt(d.qpos[a + 3 : a + 7]) > _UPRIGHT_TILT:
-                return False
-        return not self._unstable()
-
-    def _settle(self, n: int) -> None:
-        """Step until the first ``n`` objects move slower than ``settle_speed`` (or ``settle_max_steps``)."""
-        cfg, sc, m, d = self.config, self.scene, self.model, self.data
-        dofs = np.concatenate([np.arange(s, s + 6) for s in sc.slot_dof[:n]])
-        steps = 0
-        while steps < cfg.settle_max_steps:
-            mujoco.mj_step(m, d, nstep=10)
-            steps += 10
-            if np.abs(d.qvel[dofs]).max() < cfg.settle_speed and steps >= 20:
-                break
-
     def arrange(self, poses: npt.ArrayLike) -> None:
         """Stand this episode's objects upright at ``poses`` ((n, 3): x, y, yaw) and let them settle.
 
@@ -272,7 +169,7 @@ class FetchTidyEnv(gym.Env):
             d.qpos[a : a + 3] = (x, y, t.height + 0.003)
             d.qpos[a + 3 : a + 7] = yaw_quat(yaw)
         mujoco.mj_forward(self.model, d)
-        self._settle(n)
+        settle(self.config, self.scene, self.data, n)
         d.time = time0
         self._evaluate()
 
@@ -293,7 +190,7 @@ class FetchTidyEnv(gym.Env):
         d.ctrl[sc.act_planning] = current + np.minimum(np.maximum(target - current, -self._max_slew), self._max_slew)
         d.ctrl[sc.act_fingers] = (a[-1] + 1.0) / 2.0 * C.FINGER_OPEN
         mujoco.mj_step(self.model, d, nstep=self.config.n_substeps)
-        reason = self._unstable()
+        reason = unstable(self.data)
         self._evaluate()
         obs = self._obs()
         info = self._info()
@@ -343,15 +240,6 @@ class FetchTidyEnv(gym.Env):
         target = d.site_xpos[sc.grip_site] + delta * cfg.ee_step
         vel = self._ik.velocity(q, target, TOP_DOWN_QUAT, cfg.control_dt)
         return np.clip(q + vel * cfg.control_dt, self._ctrl_lo, self._ctrl_hi)
-
-    def _unstable(self) -> str | None:
-        d = self.data
-        counts = d.warning.number[_UNSTABLE_IDS]  # one read of the three counters
-        if not counts.any():
-            return None
-        for w, _ in _UNSTABLE:
-            d.warning[w].number = 0
-        return _UNSTABLE[int(np.flatnonzero(counts)[0])][1]
 
     # ------------------------------------------------------------- observation
     def _achieved(self) -> npt.NDArray[np.float64]:

@@ -15,7 +15,6 @@ import json
 import logging
 import tempfile
 import time
-from collections import Counter
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,13 +30,14 @@ from fetch_tidy.agents.registry import AGENTS
 from fetch_tidy.agents.skills.robot import StepHook
 from fetch_tidy.atomic import read_json, write_bytes, write_json
 from fetch_tidy.errors import ConfigError, StateFileError
+from fetch_tidy.harness.film import Film, chain
 from fetch_tidy.harness.progress import watch
 from fetch_tidy.harness.records import TIMING_FIELDS, EpisodeRecord, MoveRecord, StageFacts
 from fetch_tidy.harness.suites import MAX_EPISODES, suite
+from fetch_tidy.harness.summary import summarize
 from fetch_tidy.parallel import BackendConfig, Resources
 from fetch_tidy.scene.catalog import validate_names
 from fetch_tidy.scene.tidy import DEFAULT_STYLE
-from fetch_tidy.stats import Rate
 from fetch_tidy.versions import versions
 
 log = logging.getLogger(__name__)
@@ -222,13 +222,13 @@ def run_one(
     env = make_env(cfg, render=video_path is not None)
     agent = None
     try:
-        camera = _Film(env, video_path)
+        camera = Film(env, video_path)
         obs, info = env.reset(seed=seed)
         truth = GroundTruth.of(env)  # to judge by, never handed to the agent
         initial = truth.poses()
         camera.shoot()
         agent = make_agent(cfg, seed)
-        hook = camera.on_step if watcher is None else _chain(camera.on_step, watcher(env))
+        hook = camera.on_step if watcher is None else chain(camera.on_step, watcher(env))
         report, wall = watch(agent, env, obs, hook, progress)
         names, final, verdict, tidy = judge_final(truth)
         near = judge_near(cfg.style, names, initial, final, truth)
@@ -240,42 +240,6 @@ def run_one(
         if agent is not None and hasattr(agent, "close"):
             agent.close()
     return attributed(_record(index, seed, names, verdict, tidy, report, wall, near, video_path, stages))
-
-
-def _chain(first: StepHook | None, then: StepHook) -> StepHook:
-    def hook(obs: dict[str, Any], info: dict[str, Any]) -> None:
-        if first is not None:
-            first(obs, info)
-        then(obs, info)
-
-    return hook
-
-
-class _Film:
-    """Frames of an episode for its MP4 (nothing when ``path`` is None): the first and last scene
-    and every third 25 Hz control step (~8 frames per simulated second, played twice real time)."""
-
-    def __init__(self, env: Any, path: str | None) -> None:
-        self.env, self.path = env, path
-        self.frames: list[np.ndarray] = []
-        self.count = 0
-        self.on_step: Callable[[dict[str, Any], dict[str, Any]], None] | None = None if path is None else self._step
-
-    def _step(self, obs: dict[str, Any], info: dict[str, Any]) -> None:
-        self.count += 1
-        if self.count % 3 == 0:
-            self.frames.append(self.env.render())
-
-    def shoot(self) -> None:
-        if self.path is not None:
-            self.frames.append(self.env.render())
-
-    def finish(self) -> None:
-        from fetch_tidy.video import write_mp4
-
-        if self.path is not None:
-            self.shoot()
-            write_mp4(self.frames, self.path, fps=16)
 
 
 def _record(
@@ -352,24 +316,27 @@ def _same_run(stored: Any, cfg: BenchmarkConfig) -> bool:
         return False
 
 
-def run_benchmark(cfg: BenchmarkConfig, out: str | Path, progress: bool = True) -> dict[str, Any]:
-    """Run (or resume) the benchmark into ``out``; return the results written to ``out/results.json``."""
-    out = Path(out)
-    ep_dir = out / "episodes"
-    ep_dir.mkdir(parents=True, exist_ok=True)
-    make_env(cfg, render=False).close()  # bad settings (objects, YCB folder) fail here, with their message
+def _claim(out: Path, cfg: BenchmarkConfig) -> None:
+    """Write ``cfg``'s key to ``out/settings.json``; a folder holding another run's is refused."""
     key_file = out / "settings.json"
     if key_file.exists():
         what = (
-            f"delete {key_file} only if the episodes in {ep_dir} were made by this same command, else use another --out"
+            f"delete {key_file} only if the episodes in {out / 'episodes'} were made by this same command, "
+            "else use another --out"
         )
         if not _same_run(read_json(key_file, what), cfg):
             raise ConfigError(f"{out} holds a run with other settings ({key_file}); choose another --out or delete it")
     write_json(key_file, cfg.key())
+
+
+def _pending(
+    cfg: BenchmarkConfig, out: Path
+) -> tuple[dict[int, EpisodeRecord], list[tuple[BenchmarkConfig, int, str | None]]]:
+    """The records already in ``out/episodes`` (a broken one is run again) and the jobs of the others."""
     records: dict[int, EpisodeRecord] = {}
     jobs: list[tuple[BenchmarkConfig, int, str | None]] = []
     for i in range(cfg.episodes):
-        f = ep_dir / f"ep{i:04d}.json"
+        f = out / "episodes" / f"ep{i:04d}.json"
         if f.exists():
             try:
                 records[i] = EpisodeRecord.from_json(read_json(f))
@@ -379,6 +346,17 @@ def run_benchmark(cfg: BenchmarkConfig, out: str | Path, progress: bool = True) 
         filmed = i < cfg.videos or i in cfg.video_episodes
         video = str(out / "videos" / f"ep{i:04d}_seed{cfg.episode_seed(i)}.mp4") if filmed else None
         jobs.append((cfg, i, video))
+    return records, jobs
+
+
+def run_benchmark(cfg: BenchmarkConfig, out: str | Path, progress: bool = True) -> dict[str, Any]:
+    """Run (or resume) the benchmark into ``out``; return the results written to ``out/results.json``."""
+    out = Path(out)
+    ep_dir = out / "episodes"
+    ep_dir.mkdir(parents=True, exist_ok=True)
+    make_env(cfg, render=False).close()  # bad settings (objects, YCB folder) fail here, with their message
+    _claim(out, cfg)
+    records, jobs = _pending(cfg, out)
     if records:
         log.info("resuming: %d of %d episodes already done", len(records), cfg.episodes)
     t_start = time.perf_counter()
@@ -414,89 +392,3 @@ def run_benchmark(cfg: BenchmarkConfig, out: str | Path, progress: bool = True) 
 
     write_report(results, out)
     return results
-
-
-def summarize(episodes: list[EpisodeRecord]) -> dict[str, Any]:
-    """Totals over episodes: success rates, errors, planning and episode times."""
-    times = np.array([t for e in episodes for t in e.planning_times_s] or [np.nan])
-    placed = [p for e in episodes for p in e.placed]
-    pos = [x for e in episodes for x in e.position_error_m]
-    yaw = [x for e in episodes for x in e.yaw_error_deg if x is not None]
-    moves = sum(e.moves for e in episodes)
-    deferred = sum(e.moves_deferred for e in episodes)
-    plans = sum(e.plans for e in episodes)
-    by_count: dict[str, dict[str, float]] = {}
-    for n in sorted({e.n_objects for e in episodes}):
-        sel = [e for e in episodes if e.n_objects == n]
-        by_count[str(n)] = {
-            "episodes": len(sel),
-            "arrangement_success_rate": float(np.mean([e.success for e in sel])),
-            "object_placement_rate": float(np.mean([p for e in sel for p in e.placed])),
-            "episode_wall_time_median_s": float(np.median([e.episode_wall_time_s for e in sel])),
-        }
-    by_class: dict[str, Rate] = {}
-    for name in sorted({o for e in episodes for o in e.objects}):
-        flags = [p for e in episodes for o, p in zip(e.objects, e.placed, strict=True) if o == name]
-        by_class[name] = Rate(sum(bool(f) for f in flags), len(flags))
-    rates = {
-        "arrangement_success": Rate(sum(bool(e.success) for e in episodes), len(episodes)),
-        "object_placement": Rate(sum(bool(p) for p in placed), len(placed)),
-        "tidy": Rate(sum(bool(e.tidy) for e in episodes), len(episodes)),
-        "pick_success": Rate(sum(e.moves_placed for e in episodes), max(0, moves - deferred)),
-    }
-    judged_near = [e.tidy_near for e in episodes if e.tidy_near is not None]
-    if judged_near:  # a style that reads the scene, and records that hold the carry judge's verdict
-        rates["tidy_near"] = Rate(sum(judged_near), len(judged_near))
-    return {
-        "episodes": len(episodes),
-        "objects": len(placed),
-        "rates": {k: r.as_dict() for k, r in rates.items()},
-        "arrangement_success_rate": float(np.mean([e.success for e in episodes])),
-        "object_placement_rate": float(np.mean(placed)),
-        "position_error_median_m": float(np.median(pos)),
-        "yaw_error_median_deg": float(np.median(yaw)) if yaw else None,
-        "pick_success_rate": sum(e.moves_placed for e in episodes) / max(1, moves - deferred),
-        "moves_deferred": deferred,
-        "grasp_attempts": sum(e.grasp_attempts for e in episodes),
-        "grasp_retries": sum(e.grasp_retries for e in episodes),
-        "planning_queries": plans,
-        "planning_success_rate": sum(e.plans_succeeded for e in episodes) / max(1, plans),
-        "planning_time_median_s": float(np.nanmedian(times)),
-        "planning_time_p95_s": float(np.nanpercentile(times, 95)),
-        "episode_wall_time_median_s": float(np.median([e.episode_wall_time_s for e in episodes])),
-        "sim_time_median_s": float(np.median([e.sim_time_s for e in episodes])),
-        "truncated_episodes": sum(e.truncated for e in episodes),
-        "by_object_count": by_count,
-        "placement_rate_by_class": {k: r.value for k, r in by_class.items()},
-        "placement_by_class": {k: r.as_dict() for k, r in by_class.items()},
-        "tidy_rate": float(np.mean([e.tidy for e in episodes])),
-        "failure_causes": dict(Counter(e.failure_stage.value for e in episodes if e.failure_stage is not None)),
-        **_stage_summary(episodes),
-    }
-
-
-def _stage_summary(episodes: list[EpisodeRecord]) -> dict[str, Any]:
-    """Totals of the imagined agent's stages (empty for the oracle)."""
-    staged = [e.stages for e in episodes if e.stages is not None]
-    if not staged:
-        return {}
-    init = [x for s in staged for x in s.initial_position_error_m] or [np.nan]
-    tgt = [x for s in staged for x in s.target_position_error_m] or [np.nan]
-    # Records written before the heading errors were kept have none.
-    turn = [x for s in staged for xs in (s.initial_yaw_error_deg or {}).values() for x in xs]
-    return {
-        "perception_count_rate": float(np.mean([s.perceived_counts_correct for s in staged])),
-        "initial_position_error_median_m": float(np.nanmedian(init)),
-        **(
-            {
-                "initial_yaw_error_median_deg": float(np.median(turn)),
-                "initial_yaw_error_p99_deg": float(np.percentile(turn, 99)),
-            }
-            if turn
-            else {}
-        ),
-        "goal_count_consistency": float(np.mean([s.goal_count_consistent for s in staged])),
-        "target_position_error_median_m": float(np.nanmedian(tgt)),
-        "target_position_error_p90_m": float(np.nanpercentile(tgt, 90)),
-        "imagination_time_median_s": float(np.median([s.imagination_s for s in staged])),
-    }

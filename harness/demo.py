@@ -108,15 +108,11 @@ def run_demo(
         im = agent.last
         video = None
         if out is not None and im is not None:
-            ending = np.hstack([env.render(), goal_panel(im)])
             text = (
                 f"{'TIDY' if verdict.success else 'NOT TIDY'}: {sum(o.placed for o in verdict.objects)} of "
                 f"{len(names)} placed, {report.sim_time:.0f} s simulated"
             )
-            ending = _label(ending, text)
-            frames = [intro_frame(im)] * (2 * FPS) + frames + [ending] * (2 * FPS)
-            video = Path(out)
-            write_mp4(frames, video, fps=FPS)
+            video = _write_video(Path(out), frames, im, _label(np.hstack([env.render(), goal_panel(im)]), text))
         return DemoResult(
             objects=names,
             success=verdict.success,
@@ -132,3 +128,11 @@ def run_demo(
     finally:
         agent.close()
         env.close()
+
+
+def _write_video(
+    path: Path, frames: list[npt.NDArray[np.uint8]], im: Imagination, ending: npt.NDArray[np.uint8]
+) -> Path:
+    """The demo's MP4: two seconds of what the robot saw and imagined, the episode, two seconds of its end."""
+    write_mp4([intro_frame(im)] * (2 * FPS) + frames + [ending] * (2 * FPS), path, fps=FPS)
+    return path

@@ -39,7 +39,7 @@ from fetch_tidy.imagine.counters import COUNTERS, ObjectCounter, make_counter
 from fetch_tidy.imagine.networks.arranger import Arranger
 from fetch_tidy.imagine.networks.tensors import style_index
 from fetch_tidy.imagine.networks.tokens import placement_planes
-from fetch_tidy.imagine.training.arrange import pair_objects
+from fetch_tidy.imagine.training.pair_tokens import pair_objects
 from fetch_tidy.imagine.weights import SHIPPED, load_weights
 from fetch_tidy.scene.catalog import NUM_SEG_CLASSES, SEG_FIRST_OBJECT
 

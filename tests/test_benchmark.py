@@ -116,7 +116,8 @@ def test_each_move_is_logged_with_its_situation_and_tries():
 
 
 def test_an_in_place_episode_is_also_judged_by_its_carry():
-    from fetch_tidy.harness.benchmark import run_one, summarize
+    from fetch_tidy.harness.benchmark import run_one
+    from fetch_tidy.harness.summary import summarize
 
     cfg = BenchmarkConfig(episodes=1, seed=5, objects=(3, 3), object_set="proxy", style="in_place")
     typed = run_one(cfg, 0, None)

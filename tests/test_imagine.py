@@ -137,7 +137,7 @@ def test_objects_are_placed_one_peak_each_on_their_class_plane():
     import numpy as np
 
     from fetch_tidy.imagine.networks.tokens import object_tokens, placement_planes
-    from fetch_tidy.imagine.training.arrange import pair_objects
+    from fetch_tidy.imagine.training.pair_tokens import pair_objects
     from fetch_tidy.scene.catalog import SEG_FIRST_OBJECT
 
     inst = np.zeros((32, 48), np.uint8)

@@ -13,7 +13,7 @@ import pytest
 
 from fetch_tidy.agents.imagined import ImaginedConfig, ImaginedGoalAgent, best_fits
 from fetch_tidy.agents.skills.belief import Eyes
-from fetch_tidy.agents.skills.pick_place import PickPlaceConfig
+from fetch_tidy.agents.skills.pick_place_config import PickPlaceConfig
 from fetch_tidy.agents.skills.tidy_loop import LoopConfig
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.judges.arrangement import judge_arrangement

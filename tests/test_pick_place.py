@@ -8,7 +8,8 @@ import pytest
 from fetch_tidy.agents.oracle import OracleConfig, OracleGoalAgent
 from fetch_tidy.agents.skills.executor import ArmExecutor
 from fetch_tidy.agents.skills.move_record import Sighting
-from fetch_tidy.agents.skills.pick_place import PickPlace, PickPlaceConfig
+from fetch_tidy.agents.skills.pick_place import PickPlace
+from fetch_tidy.agents.skills.pick_place_config import PickPlaceConfig
 from fetch_tidy.agents.skills.robot import SimRobot
 from fetch_tidy.envs import FetchTidyEnv
 from fetch_tidy.envs.config import DEFAULT_OBJECTS

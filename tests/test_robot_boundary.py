@@ -6,7 +6,8 @@ import numpy as np
 
 from fetch_tidy import constants as C
 from fetch_tidy.agents.skills.executor import ArmExecutor
-from fetch_tidy.agents.skills.pick_place import PickPlace, PickPlaceConfig
+from fetch_tidy.agents.skills.pick_place import PickPlace
+from fetch_tidy.agents.skills.pick_place_config import PickPlaceConfig
 from fetch_tidy.agents.skills.robot import ArmFacts, SimRobot
 from fetch_tidy.envs import FetchTidyEnv
 from fetch_tidy.envs.config import FetchTidyConfig

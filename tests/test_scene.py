@@ -8,7 +8,7 @@ import pytest
 
 from fetch_tidy import constants as C
 from fetch_tidy.envs import FetchTidyEnv
-from fetch_tidy.scene import builder
+from fetch_tidy.scene import spec_parts
 
 
 @pytest.fixture(scope="module")
@@ -74,4 +74,4 @@ def test_unused_slots_are_hidden_and_do_not_collide(env):
     m = env.model
     for slot in range(4, env.config.max_objects):
         geoms = np.flatnonzero(m.geom_bodyid == env.scene.slot_bodies[slot])
-        assert np.all(m.geom_contype[geoms] == 0) and np.all(m.geom_group[geoms] == builder.GROUP_HIDDEN)
+        assert np.all(m.geom_contype[geoms] == 0) and np.all(m.geom_group[geoms] == spec_parts.GROUP_HIDDEN)

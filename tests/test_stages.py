@@ -177,12 +177,12 @@ def test_stage_record_matches_within_classes_and_counts_misses():
 
 
 def test_stage_summary_gives_heading_errors_where_records_have_them():
-    from fetch_tidy.harness.benchmark import _stage_summary
+    from fetch_tidy.harness.summary import stage_summary
 
     staged = _perceiving(initial_position_error_m=[0.001], target_position_error_m=[0.01], imagination_s=0.5)
-    older = _stage_summary([staged])  # a record from before the heading errors were kept
+    older = stage_summary([staged])  # a record from before the heading errors were kept
     assert "initial_yaw_error_median_deg" not in older
     turns = {"004_sugar_box": [1.0, 2.0], "008_pudding_box": [9.0]}
-    s = _stage_summary([_perceiving(initial_position_error_m=[0.001], initial_yaw_error_deg=turns)])
+    s = stage_summary([_perceiving(initial_position_error_m=[0.001], initial_yaw_error_deg=turns)])
     assert s["initial_yaw_error_median_deg"] == pytest.approx(2.0)
     assert 2.0 < s["initial_yaw_error_p99_deg"] <= 9.0

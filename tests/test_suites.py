@@ -5,9 +5,10 @@ from __future__ import annotations
 import pytest
 
 from fetch_tidy.errors import ConfigError
-from fetch_tidy.harness.benchmark import BenchmarkConfig, summarize
+from fetch_tidy.harness.benchmark import BenchmarkConfig
 from fetch_tidy.harness.records import EpisodeRecord
 from fetch_tidy.harness.suites import MAX_EPISODES, SUITES, suite
+from fetch_tidy.harness.summary import summarize
 from fetch_tidy.stats import Rate, wilson
 
 

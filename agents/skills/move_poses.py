@@ -27,7 +27,7 @@ from fetch_tidy.scene.catalog import object_info
 from fetch_tidy.scene.table import Table
 
 if TYPE_CHECKING:
-    from fetch_tidy.agents.skills.pick_place import PickPlaceConfig
+    from fetch_tidy.agents.skills.pick_place_config import PickPlaceConfig
 
 #: Clearance (metres) checked at the grasp and place poses, where the fingers work close to
 #: the table and neighbours (they get there on straight lines, not planned transits).

@@ -4,17 +4,17 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
 from functools import partial
 
 import numpy as np
 import numpy.typing as npt
 
-from fetch_tidy import checks
 from fetch_tidy import constants as C
+from fetch_tidy.agents.skills.arm_motion import ArmMotion
 from fetch_tidy.agents.skills.executor import ArmExecutor
 from fetch_tidy.agents.skills.move_poses import MovePlan, MovePoses, PlacePoses
-from fetch_tidy.agents.skills.move_record import PLANNING_FAILED, GraspTry, MoveReport, Outcome, Sighting
+from fetch_tidy.agents.skills.move_record import GraspTry, MoveReport, Outcome, Sighting
+from fetch_tidy.agents.skills.pick_place_config import PickPlaceConfig
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.geometry import compose_pose, quat_tilt, quat_yaw, relative_pose
 from fetch_tidy.motion.collision import CollisionChecker
@@ -24,19 +24,13 @@ from fetch_tidy.motion.grasps import (
     hand_quat,
 )
 from fetch_tidy.motion.ik import ArmIK
-from fetch_tidy.motion.planner import MotionPlanner, PlannerConfig, PlanResult
-from fetch_tidy.motion.trajectory import time_parameterize
+from fetch_tidy.motion.planner import MotionPlanner, PlanResult
 from fetch_tidy.scene.builder import Scene
 from fetch_tidy.scene.catalog import object_info
-from fetch_tidy.scene.fetch_robot import ACCELERATION_LIMITS, VELOCITY_LIMITS
 
-GRASP_MODES = ("physical", "attach")
 #: Directions a held object is lifted in, degrees above the horizontal: straight up first; where
 #: the arm cannot go straight up (an object close to the robot), up and away from its base.
 LIFT_ELEVATIONS = (90.0, 60.0, 45.0)
-#: A checked straight path counts collisions once it has risen this far (metres): below, a lifted
-#: object is still within the carry clearance of the table it stood on.
-_CLEAR_OF_TABLE = 0.035
 #: Another arm configuration of a place pose is tried only if some joint differs by more than this (radians).
 OTHER_GOAL_MIN_RAD = 0.2
 
@@ -47,53 +41,6 @@ def _lift_vector(at: npt.NDArray[np.float64], height: float, elevation_deg: floa
     e = math.radians(elevation_deg)
     radial = np.array([at[0], at[1], 0.0]) / max(1e-9, float(np.hypot(at[0], at[1])))
     return height * (np.array([0.0, 0.0, 1.0]) + radial * math.cos(e) / math.sin(e))
-
-
-@dataclass(frozen=True)
-class PickPlaceConfig:
-    """Settings of :class:`PickPlace`.
-
-    Attributes:
-        grasp: ``"physical"`` (friction only, the default) or ``"attach"`` (a weld while
-            held, for comparison with the thesis's Gazebo set-up).
-        max_attempts: grasp attempts per move (a missed or slipped grasp is retried).
-        approach: fingertips start the descent this far above the object's top, metres.
-        lift: the held object is lifted at least this far before the transit, and higher
-            when needed to clear the tallest other object by 3 cm, metres.
-        place_drop: the object is released this far above the table, metres.
-        speed / carry_speed: fractions of the joint limits for free transits and transits
-            while holding (and the hand's last correction before a place).
-        line_mps: top speed of the grip site along straight approaches, lifts and retreats,
-            m/s; the joints stay within their full limits (the torso's 0.1 m/s among them).
-        clearance: distance kept from the table and objects while planning, metres.
-        carry_clearance: distance kept between a held object and the world, metres.
-        carry_tilt: largest tilt of the gripper from pointing down while holding, radians.
-        planner: motion planner settings.
-    """
-
-    grasp: str = "physical"
-    max_attempts: int = 3
-    approach: float = 0.05
-    lift: float = 0.10
-    place_drop: float = 0.004
-    speed: float = 1.0
-    line_mps: float = 0.05
-    carry_speed: float = 0.6
-    clearance: float = 0.01
-    carry_clearance: float = 0.025
-    carry_tilt: float = 0.3
-    planner: PlannerConfig = field(default_factory=PlannerConfig)
-
-    def __post_init__(self) -> None:
-        checks.choice("grasp", self.grasp, GRASP_MODES)
-        if self.max_attempts < 1:
-            raise ConfigError(f"max_attempts={self.max_attempts}; must be >= 1")
-        for name in ("speed", "carry_speed"):
-            v = getattr(self, name)
-            if not 0 < v <= 1:
-                raise ConfigError(f"{name}={v}; allowed: (0, 1]")
-        if not 0 < self.line_mps <= 1:
-            raise ConfigError(f"line_mps={self.line_mps}; allowed: (0, 1] m/s")
 
 
 class PickPlace:
@@ -163,8 +110,8 @@ class PickPlace:
         self.checker = CollisionChecker(self.scene, self.config.clearance)
         self.checker.held_clearance = self.config.carry_clearance
         self.planner = MotionPlanner(self.checker, robot.arm.lower, robot.arm.upper, self.config.planner, seed)
-        self._vmax = np.array([VELOCITY_LIMITS[n] for n in C.PLANNING_JOINTS])
-        self._amax = np.array([ACCELERATION_LIMITS[n] for n in C.PLANNING_JOINTS])
+        #: The arm's motions: planned transits and straight lines of the grip site.
+        self.motion = ArmMotion(executor, self.ik, self.checker, self.planner, self.config.line_mps)
         #: Grasp, place and lift poses of a move, solved and checked against the believed world.
         self.poses = MovePoses(
             robot.config.table, self.ik, self.checker, self.config, lambda: self.executor.q, self.names
@@ -215,57 +162,6 @@ class PickPlace:
             q[sc.slot_qpos[slot] : sc.slot_qpos[slot] + 7] = pose
         return q
 
-    def _transit(self, q_goal: npt.NDArray[np.float64], speed: float, report: MoveReport) -> bool:
-        self._escape(report)
-        result = self.planner.plan(self.executor.q, q_goal)
-        report.plans.append(result)
-        if not result.success:
-            report.set_reason(f"{PLANNING_FAILED}: {result.reason}", planning=True)
-            return False
-        self.executor.follow(time_parameterize(result.path, self._vmax, self._amax, speed))
-        return True
-
-    def _risen(self, q: npt.NDArray[np.float64], start: npt.NDArray[np.float64]) -> float:
-        """How far ``q`` puts the grip site above ``start``, metres."""
-        return float(self.ik.grip_pose(q)[0][2] - start[2])
-
-    def _escape(self, report: MoveReport) -> None:
-        """Rise straight up (at most 15 cm) while the hand starts too close to something (e.g. after a drop)."""
-        for _ in range(3):
-            if self.checker.is_free(self.executor.q):
-                return
-            pos, quat = self.ik.grip_pose(self.executor.q)
-            if not self._line(pos + [0, 0, 0.05], quat, report):
-                return
-
-    def _line(
-        self,
-        end_pos: npt.ArrayLike,
-        quat: npt.NDArray[np.float64],
-        report: MoveReport,
-        min_fraction: float = 1.0,
-        checked: bool = False,
-    ) -> bool:
-        """Move the grip site straight to ``end_pos``; with ``min_fraction`` < 1, going part of the
-        way (at least that fraction, e.g. a lift near the edge of the reach) is enough; with
-        ``checked``, only when every waypoint is collision-free."""
-        start, _ = self.ik.grip_pose(self.executor.q)
-        path, ok = self.ik.line(self.executor.q, end_pos, quat)
-        reached, _ = self.ik.grip_pose(path[-1])
-        if not ok:
-            total = float(np.linalg.norm(np.asarray(end_pos) - start))
-            if total <= 0 or np.linalg.norm(reached - start) < min_fraction * total or len(path) < 2:
-                report.set_reason("no IK solution along a straight approach")
-                return False
-        if checked and not all(self.checker.is_free(q) for q in path[1:] if self._risen(q, start) > _CLEAR_OF_TABLE):
-            report.set_reason("the straight path is blocked")
-            return False
-        slowest = float(np.linalg.norm(reached - start)) / self.config.line_mps
-        self.executor.follow(
-            time_parameterize(path, self._vmax, self._amax, stop_at_waypoints=False, min_duration=slowest), 0.005
-        )
-        return True
-
     # -------------------------------------------------------------- execute
     def retract(self, q_home: npt.ArrayLike) -> PlanResult:
         """Take the empty hand back to ``q_home`` (torso + arm), out of the cameras' view."""
@@ -280,7 +176,7 @@ class PickPlace:
         self.checker.sync(self._world(self.perceive()))
         self.checker.set_fingers(float(self.executor.robot.fingers().mean()))
         self.checker.ignore(())
-        return self._transit(q, self.config.speed, report)
+        return self.motion.transit(q, self.config.speed, report)
 
     def _clear_view(self, report: MoveReport) -> None:
         """After a failed try, the empty hand to :attr:`look_from` (the try's reason stays the
@@ -291,7 +187,7 @@ class PickPlace:
             # Straight up first: what the try dropped or pushed lies under the hand, not where
             # the checks believe it, and a path planned from low down can sweep it away.
             pos, quat = self.ik.grip_pose(self.executor.q)
-            self._line(pos + [0, 0, self.config.lift], quat, report, min_fraction=0.0)
+            self.motion.line(pos + [0, 0, self.config.lift], quat, report, min_fraction=0.0)
             self._go_empty(self.look_from, report)
         report.set_reason(reason, planning)
 
@@ -388,18 +284,18 @@ class PickPlace:
         ex.set_fingers(g.opening, steps=0)
         self.checker.set_fingers(g.opening)
         self.checker.ignore(())
-        if not self._transit(plan.q_pre, cfg.speed, report):
+        if not self.motion.transit(plan.q_pre, cfg.speed, report):
             return Outcome.FATAL
         ex.set_fingers(g.opening, steps=4)
         quat = hand_quat(g.hand_yaw)
         grasp_pos, _ = self.ik.grip_pose(plan.q_grasp)
-        if not self._line(grasp_pos, quat, report):
+        if not self.motion.line(grasp_pos, quat, report):
             return Outcome.FATAL
         ex.set_fingers(0.0, steps=12)
         self._closed_at = ex.steps
         if ex.finger_gap < 0.5 * g.width:
             report.set_reason("grasp missed (fingers closed on nothing)")
-            self._line(grasp_pos + [0, 0, cfg.lift], quat, report)
+            self.motion.line(grasp_pos + [0, 0, cfg.lift], quat, report)
             return Outcome.RETRY
         if cfg.grasp == "attach":
             self.executor.attach(slot)
@@ -411,7 +307,7 @@ class PickPlace:
         for elevation in LIFT_ELEVATIONS:
             end = grasp_pos + _lift_vector(grasp_pos, lift, elevation)
             # Straight up is clear of the neighbours; a leaning lift is checked first.
-            lifted = self._line(end, quat, report, min_fraction=min(1.0, cfg.lift / lift), checked=elevation < 90)
+            lifted = self.motion.line(end, quat, report, min_fraction=min(1.0, cfg.lift / lift), checked=elevation < 90)
             if lifted:
                 self._lift_elevation = elevation
                 report.set_reason("")
@@ -442,12 +338,12 @@ class PickPlace:
         corrected = self.poses.replan_place(slot, name, g, target, poses)
         self._check_holding(slot, g, poses)
         if corrected is not None and np.abs(corrected[1] - ex.q).max() > 0.005:
-            if self._transit(corrected[1], cfg.carry_speed, report):
+            if self.motion.transit(corrected[1], cfg.carry_speed, report):
                 q_place, q_preplace, place_quat = corrected
             else:
                 report.set_reason("")
         place_pos, _ = self.ik.grip_pose(q_place)
-        if not self._line(place_pos, place_quat, report):
+        if not self.motion.line(place_pos, place_quat, report):
             return self._drop(report, Outcome.FATAL)
         self.executor.attach(None)
         ex.set_fingers(g.opening, steps=10)
@@ -455,7 +351,7 @@ class PickPlace:
         self.checker.hold(None)
         self.checker.max_hand_tilt = None
         rise = object_info(name).height + cfg.approach + FINGERTIP_BELOW_GRIP - g.grip_height
-        self._line(place_pos + [0, 0, rise], place_quat, report)
+        self.motion.line(place_pos + [0, 0, rise], place_quat, report)
         return Outcome.PLACED
 
     def _carry(
@@ -465,7 +361,7 @@ class PickPlace:
         quaternion). Where no path is found, ``other`` gives the place poses solved again from the
         ready pose: another arm configuration of the same place pose (IK from the grasp can end with
         a roll joint at its limit, which few paths reach), planned to once. The poses carried to, or None."""
-        if self._transit(planned[1], self.config.carry_speed, report):
+        if self.motion.transit(planned[1], self.config.carry_speed, report):
             return planned
         if not report.planning_failed:
             return None
@@ -473,7 +369,7 @@ class PickPlace:
         if second is None or np.abs(second[1] - planned[1]).max() < OTHER_GOAL_MIN_RAD:
             return None
         report.other_goals += 1
-        if not self._transit(second[1], self.config.carry_speed, report):
+        if not self.motion.transit(second[1], self.config.carry_speed, report):
             return None
         report.set_reason("")
         return second

@@ -17,7 +17,8 @@ import numpy.typing as npt
 from fetch_tidy.agents.base import EpisodeReport
 from fetch_tidy.agents.skills.executor import EpisodeTruncated
 from fetch_tidy.agents.skills.move_record import MoveReport, Sighting
-from fetch_tidy.agents.skills.pick_place import PickPlace, PickPlaceConfig
+from fetch_tidy.agents.skills.pick_place import PickPlace
+from fetch_tidy.agents.skills.pick_place_config import PickPlaceConfig
 from fetch_tidy.errors import ConfigError, SceneError
 from fetch_tidy.geometry import quat_yaw
 from fetch_tidy.motion.ordering import Move, at_goal, buffer_spot, next_move
@@ -98,6 +99,30 @@ def run_moves(
     report.steps, report.sim_time, report.step_wall_time = ex.steps, ex.steps * ex.dt, ex.step_time
 
 
+@dataclass
+class _LoopState:
+    """What one pass of :func:`_loop` keeps between moves (the first four shared with :func:`run_moves`).
+
+    Attributes:
+        moves: moves made per object.
+        given_up: objects given up on.
+        waiting: objects the skill could not start on, set aside until another has moved.
+        blocked: objects in the way of the waiting ones.
+        retry: waiting objects to try again right after a blocker was moved away.
+        refused: moves refused since the last executed one.
+        parked: blockers taken to a buffer spot to clear a waiting object's way: they stay there
+            while it waits (taking one back before the others in the way have gone blocks it again).
+    """
+
+    moves: npt.NDArray[np.int64]
+    given_up: npt.NDArray[np.bool_]
+    waiting: npt.NDArray[np.bool_]
+    blocked: set[int]
+    retry: list[int] = field(default_factory=list)
+    refused: set[tuple[int, Pose2]] = field(default_factory=set)
+    parked: set[int] = field(default_factory=set)
+
+
 def _loop(
     skill: PickPlace,
     names: list[str],
@@ -117,39 +142,14 @@ def _loop(
     A refused move (nothing was free, the robot did not move) changes nothing on the table, so it
     is not asked for again until some move has been executed: each pass without one either sets
     another object waiting or tries a move not refused yet, so the loop always ends."""
-    retry: list[int] = []  # waiting objects to try again right after a blocker was moved away
-    refused: set[tuple[int, Pose2]] = set()  # moves refused since the last executed one
-    # Blockers taken to a buffer spot to clear a waiting object's way: they stay there while it
-    # waits (taking one back before the others in the way have gone blocks it again).
-    parked: set[int] = set()
+    state = _LoopState(moves, given_up, waiting, blocked)
     while True:
         flat = [_on_table(p) for p in observe()]
-        move: Move | None = None
-        while retry and move is None:
-            k = retry.pop(0)
-            if not at_goal(names[k], flat[k], goals[k]) and _key(k, goals[k]) not in refused:
-                move = Move(k, goals[k], False)
-        stuck, clearing = "", False
-        if move is None:
-            done = (given_up | waiting).tolist()
-            for j in parked:
-                done[j] = True
-            try:
-                move = next_move(names, flat, list(goals), table, config.clearance, done)
-            except SceneError as exc:
-                stuck = str(exc)
-        if move is None and waiting.any():
-            # Stuck: a grasp is blocked by objects that will not move by themselves (e.g. already
-            # at their goal). Take one of them to a buffer spot, then retry the blocked ones.
-            move = _clear_way(names, flat, list(goals), table, blocked, given_up, config.clearance, refused)
-            if move is not None:
-                blocked.discard(move.index)
-                retry = [int(k) for k in np.flatnonzero(waiting)]
-                clearing = True
-        if move is None and parked:
+        move, stuck, clearing = _choose(state, names, flat, goals, table, config)
+        if move is None and state.parked:
             # Nothing else clears the way: the parked objects go back to their goals (moves that
             # count), then the waiting objects are tried again.
-            parked.clear()
+            state.parked.clear()
             continue
         if move is None:
             if waiting.any():
@@ -163,22 +163,60 @@ def _loop(
             after_move(result)
         if not result.placed:
             log.info("move of %s failed: %s", result.name, result.reason)
-        if not result.placed and not result.executed:
-            waiting[move.index] = True
-            blocked.update(result.blocked_by)
-            refused.add(_key(move.index, move.target))
-            continue
-        refused.clear()
-        if clearing and result.placed:
-            parked.add(move.index)
-        if not move.to_buffer or not retry:
-            waiting[:] = False
-            blocked.clear()
-            parked.clear()
-        moves[move.index] += 1
-        if moves[move.index] >= config.max_moves_per_object:
+        if _settle(state, move, result, clearing) and moves[move.index] >= config.max_moves_per_object:
             k = move.index
             given_up[k] = not at_goal(names[k], _on_table(observe()[k]), goals[k])
+
+
+def _choose(
+    state: _LoopState, names: list[str], flat: list[Pose2], goals: Sequence[Pose2], table: Table, config: LoopConfig
+) -> tuple[Move | None, str, bool]:
+    """The next move: a waiting object to retry, else the ordering's next, else (objects waiting)
+    a blocker to take aside; with why the ordering found none, and whether the move clears a way."""
+    move: Move | None = None
+    while state.retry and move is None:
+        k = state.retry.pop(0)
+        if not at_goal(names[k], flat[k], goals[k]) and _key(k, goals[k]) not in state.refused:
+            move = Move(k, goals[k], False)
+    stuck, clearing = "", False
+    if move is None:
+        done = (state.given_up | state.waiting).tolist()
+        for j in state.parked:
+            done[j] = True
+        try:
+            move = next_move(names, flat, list(goals), table, config.clearance, done)
+        except SceneError as exc:
+            stuck = str(exc)
+    if move is None and state.waiting.any():
+        # Stuck: a grasp is blocked by objects that will not move by themselves (e.g. already
+        # at their goal). Take one of them to a buffer spot, then retry the blocked ones.
+        move = _clear_way(
+            names, flat, list(goals), table, state.blocked, state.given_up, config.clearance, state.refused
+        )
+        if move is not None:
+            state.blocked.discard(move.index)
+            state.retry = [int(k) for k in np.flatnonzero(state.waiting)]
+            clearing = True
+    return move, stuck, clearing
+
+
+def _settle(state: _LoopState, move: Move, result: MoveReport, clearing: bool) -> bool:
+    """Book a move's result: a refused one sets its object waiting; an executed one clears what
+    waited (unless it took a blocker aside for objects still to retry) and counts. Whether it counted."""
+    if not result.placed and not result.executed:
+        state.waiting[move.index] = True
+        state.blocked.update(result.blocked_by)
+        state.refused.add(_key(move.index, move.target))
+        return False
+    state.refused.clear()
+    if clearing and result.placed:
+        state.parked.add(move.index)
+    if not move.to_buffer or not state.retry:
+        state.waiting[:] = False
+        state.blocked.clear()
+        state.parked.clear()
+    state.moves[move.index] += 1
+    return True
 
 
 def _waiting_why(report: EpisodeReport, waiting: npt.NDArray[np.bool_]) -> str:

@@ -235,7 +235,7 @@ def _render_parser(sub: Any) -> None:
 
 def _tidy_parser(sub: Any) -> None:
     from fetch_tidy.agents.registry import AGENTS
-    from fetch_tidy.agents.skills.pick_place import GRASP_MODES
+    from fetch_tidy.agents.skills.pick_place_config import GRASP_MODES
 
     p = sub.add_parser("tidy", help="tidy one messy table with an agent and film it (MP4)")
     env_args(p)
@@ -250,7 +250,7 @@ def _tidy_parser(sub: Any) -> None:
 
 def _benchmark_parser(sub: Any) -> None:
     from fetch_tidy.agents.registry import AGENTS
-    from fetch_tidy.agents.skills.pick_place import GRASP_MODES
+    from fetch_tidy.agents.skills.pick_place_config import GRASP_MODES
     from fetch_tidy.harness.suites import SUITES
     from fetch_tidy.motion.planner import PLANNERS
 

@@ -98,6 +98,27 @@ def class_map(
             (plus 2 cm) is dropped: for objects resting on the table, it is something else
             mislabelled (the arm over the table, which the segmenter rarely saw).
     """
+    pw, labels = _points(depth, cam, mask)
+    height = pw[:, 2] - table_height
+    keep = (height > min_height) & (height < max_height) & (labels >= SEG_FIRST_OBJECT)
+    if class_heights is not None:
+        limit = np.full(int(labels.max()) + 1, max_height)
+        for cls, h_cls in class_heights.items():
+            if cls < len(limit):
+                limit[cls] = h_cls + 0.02
+        keep &= height < limit[labels]
+    # Cells the camera saw down to the table or to a resting object; the others are hidden (the
+    # arm, or an object held up, stands in the way). The arm's own points never count as seen,
+    # however low it hovers: what they cover is hidden.
+    seen = _seen(grid, pw[(height > -0.01) & (height < RESTING_MAX) & (labels != SEG_ROBOT)])
+    closed, tops = _draw(grid, pw[keep], labels[keep], height[keep])
+    return TopView(closed, ~seen & (closed == 0), tops)
+
+
+def _points(
+    depth: npt.NDArray[np.floating], cam: Camera, mask: npt.NDArray[np.integer]
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.integer]]:
+    """The world point of every depth pixel and its label in ``mask`` (nearest pixel)."""
     d = np.asarray(depth, dtype=np.float64)
     h, w = d.shape
     if (w, h) != tuple(cam.size):
@@ -107,36 +128,37 @@ def class_map(
     pw = (pc - t) @ R  # camera -> world: R^T (p - t)
     mh, mw = mask.shape
     labels = np.asarray(mask)[(np.arange(h) * mh // h)[:, None], (np.arange(w) * mw // w)[None, :]].ravel()
-    height = pw[:, 2] - table_height
-    keep = (height > min_height) & (height < max_height) & (labels >= SEG_FIRST_OBJECT)
-    if class_heights is not None:
-        limit = np.full(int(labels.max()) + 1, max_height)
-        for cls, h_cls in class_heights.items():
-            if cls < len(limit):
-                limit[cls] = h_cls + 0.02
-        keep &= height < limit[labels]
+    return pw, labels
+
+
+def _seen(grid: TableGrid, points: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
+    """The grid cells ``points`` fall in, their pinholes closed."""
     gw, gh = grid.size
-    # Cells the camera saw down to the table or to a resting object; the others are hidden (the
-    # arm, or an object held up, stands in the way). The arm's own points never count as seen,
-    # however low it hovers: what they cover is hidden.
-    low_pts = (height > -0.01) & (height < RESTING_MAX) & (labels != SEG_ROBOT)
-    low = np.round(grid.project(pw[low_pts])).astype(np.int64)
+    low = np.round(grid.project(points)).astype(np.int64)
     low = low[(low[:, 0] >= 0) & (low[:, 0] < gw) & (low[:, 1] >= 0) & (low[:, 1] < gh)]
     hits = np.zeros((gh, gw), np.uint8)
     hits[low[:, 1], low[:, 0]] = 1
-    seen = cv2.morphologyEx(hits, cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8)) > 0
-    g = np.round(grid.project(pw[keep])).astype(np.int64)
+    seen: npt.NDArray[np.bool_] = cv2.morphologyEx(hits, cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8)) > 0
+    return seen
+
+
+def _draw(
+    grid: TableGrid, points: npt.NDArray[np.float64], labels: npt.NDArray[np.integer], height: npt.NDArray[np.float64]
+) -> tuple[npt.NDArray[np.uint8], npt.NDArray[np.float32]]:
+    """The class of the highest point in each cell (pinholes closed class by class) and that height."""
+    gw, gh = grid.size
+    g = np.round(grid.project(points)).astype(np.int64)
     inside = (g[:, 0] >= 0) & (g[:, 0] < gw) & (g[:, 1] >= 0) & (g[:, 1] < gh)
     out = np.zeros((gh, gw), np.uint8)
-    order = np.argsort(height[keep][inside])  # higher points drawn last: the top a cell shows wins
+    order = np.argsort(height[inside])  # higher points drawn last: the top a cell shows wins
     gi = g[inside][order]
-    out[gi[:, 1], gi[:, 0]] = labels[keep][inside][order]
+    out[gi[:, 1], gi[:, 0]] = labels[inside][order]
     tops = np.full((gh, gw), np.nan, np.float32)
-    tops[gi[:, 1], gi[:, 0]] = height[keep][inside][order]
+    tops[gi[:, 1], gi[:, 0]] = height[inside][order]
     # Close the pinholes between projected points, class by class, without growing into others.
     closed = out.copy()
     kernel = np.ones((3, 3), np.uint8)
     for cls in np.unique(out[out > 0]):
         grown = cv2.morphologyEx((out == cls).astype(np.uint8), cv2.MORPH_CLOSE, kernel).astype(bool)
         closed[grown & (closed == 0)] = cls
-    return TopView(closed, ~seen & (closed == 0), tops)
+    return closed, tops

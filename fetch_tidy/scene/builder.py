@@ -24,15 +24,22 @@ import numpy.typing as npt
 
 from fetch_tidy import constants as C
 from fetch_tidy.errors import ConfigError
-from fetch_tidy.geometry import look_at_quat
 from fetch_tidy.scene.catalog import OBJECT_NAMES, SEG_FIRST_OBJECT, SEG_ROBOT, SEG_TABLE
 from fetch_tidy.scene.fetch_robot import fetch_spec
 from fetch_tidy.scene.geom_points import body_points
-from fetch_tidy.scene.object_model import ObjectModel, Part
+from fetch_tidy.scene.object_model import ObjectModel
 from fetch_tidy.scene.object_sets import ObjectLibrary
+from fetch_tidy.scene.spec_parts import (
+    GROUP_COLLISION,
+    GROUP_HIDDEN,
+    GROUP_SHOWN,
+    add_assets,
+    add_environment,
+    add_part,
+    edit_robot_cameras,
+)
 from fetch_tidy.scene.table import Table
 
-GROUP_SHOWN, GROUP_COLLISION, GROUP_HIDDEN = 1, 3, 5
 TIMESTEP = 0.002
 #: Largest (width, height) any camera of a scene renders at (the off-screen buffer).
 MAX_RENDER_SIZE = (1920, 1440)
@@ -53,34 +60,6 @@ HOME_QPOS: dict[str, float] = {
     C.FINGER_JOINTS[0]: C.FINGER_OPEN,
     C.FINGER_JOINTS[1]: C.FINGER_OPEN,
 }
-
-_GEOM_TYPES = {
-    "box": mujoco.mjtGeom.mjGEOM_BOX,
-    "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER,
-    "sphere": mujoco.mjtGeom.mjGEOM_SPHERE,
-    "capsule": mujoco.mjtGeom.mjGEOM_CAPSULE,
-    "mesh": mujoco.mjtGeom.mjGEOM_MESH,
-}
-
-
-def scene_camera_poses(table: Table) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """Position and look-at target of the four fixed scene cameras and the render camera.
-
-    ``front`` stands across the table facing the robot, ``top`` above the table's
-    near edge looking down over the robot's head, ``left`` and ``right`` at the
-    robot's left (+y) and right (-y) of the table.
-    """
-    cx, cy = table.center
-    z = table.height
-    target = np.array([cx, cy, z])
-    d = 0.95
-    return {
-        "front": (np.array([cx + d, cy, z + 0.75]), target),
-        "left": (np.array([cx, cy + d + 0.1, z + 0.75]), target),
-        "top": (np.array([cx - 0.3, cy, z + 1.35]), target),
-        "right": (np.array([cx, cy - d - 0.1, z + 0.75]), target),
-        C.RENDER_CAMERA: (np.array([cx + 1.15, cy + 1.05, z + 0.95]), np.array([cx - 0.3, cy, z + 0.3])),
-    }
 
 
 @dataclass
@@ -202,101 +181,6 @@ def _inertial(model: ObjectModel) -> tuple[float, np.ndarray, np.ndarray]:
     return m, com, inertia
 
 
-def _add_part(body: mujoco.MjsBody, part: Part, name: str, group: int, colliding: bool, material: str | None) -> None:
-    g = body.add_geom()
-    g.name = name
-    g.type = _GEOM_TYPES[part.type]
-    if part.size:
-        g.size = list(part.size) + [0.0] * (3 - len(part.size))
-    g.pos = list(part.pos)
-    g.quat = list(part.quat)
-    g.rgba = list(part.rgba)
-    if part.mesh is not None:
-        g.meshname = f"mesh/{part.mesh}"
-    if material is not None:
-        g.material = material
-    g.group = group
-    g.contype = 1 if colliding else 0
-    g.conaffinity = 1 if colliding else 0
-    g.mass = 0.0
-    g.density = 0.0
-
-
-def _add_assets(spec: mujoco.MjSpec, library: ObjectLibrary) -> dict[str, str]:
-    materials = {}
-    for model in library.models.values():
-        for key, asset in model.meshes.items():
-            mesh = spec.add_mesh()
-            mesh.name = f"mesh/{key}"
-            mesh.file = str(asset.file)
-            mesh.maxhullvert = 64  # collision hull only; the drawn mesh keeps every face
-            if asset.texture is not None:
-                tex = spec.add_texture()
-                tex.name = f"tex/{key}"
-                tex.type = mujoco.mjtTexture.mjTEXTURE_2D
-                tex.file = str(asset.texture)
-                mat = spec.add_material()
-                mat.name = f"mat/{key}"
-                mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = tex.name
-                mat.specular = 0.2
-                mat.shininess = 0.2
-                materials[key] = mat.name
-    return materials
-
-
-def _add_environment(spec: mujoco.MjSpec, table: Table) -> None:
-    wb = spec.worldbody
-    floor = wb.add_geom()
-    floor.name = "floor"
-    floor.type = mujoco.mjtGeom.mjGEOM_PLANE
-    floor.size = [4.0, 4.0, 0.1]
-    floor.rgba = [0.42, 0.40, 0.38, 1.0]
-    tbody = wb.add_body()
-    tbody.name = "table"
-    tbody.pos = [table.center[0], table.center[1], table.height / 2]
-    top = tbody.add_geom()
-    top.name = "table_top"
-    top.type = mujoco.mjtGeom.mjGEOM_BOX
-    top.size = [table.half_size[0], table.half_size[1], table.height / 2]
-    top.rgba = [0.62, 0.47, 0.33, 1.0]
-    for name, direction, diffuse in (("key_light", [-0.3, 0.2, -1.0], 0.7), ("fill_light", [0.4, -0.5, -0.6], 0.3)):
-        light = wb.add_light()
-        light.name = name
-        light.type = mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
-        light.pos = [table.center[0], table.center[1], 3.0]
-        light.dir = direction
-        light.diffuse = [diffuse] * 3
-        light.specular = [0.1] * 3
-        light.castshadow = False
-    sky = spec.add_texture()
-    sky.name = "sky"
-    sky.type = mujoco.mjtTexture.mjTEXTURE_SKYBOX
-    sky.builtin = mujoco.mjtBuiltin.mjBUILTIN_GRADIENT
-    sky.rgb1 = [0.78, 0.82, 0.88]
-    sky.rgb2 = [0.35, 0.38, 0.42]
-    sky.width = sky.height = 64
-    spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
-    spec.visual.headlight.diffuse = [0.25, 0.25, 0.25]
-    spec.visual.headlight.specular = [0.0, 0.0, 0.0]
-    for name, (pos, target) in scene_camera_poses(table).items():
-        cam = wb.add_camera()
-        cam.name = name
-        cam.pos = list(pos)
-        cam.quat = list(look_at_quat(pos, target))
-        cam.fovy = 50.0 if name != C.RENDER_CAMERA else 55.0
-
-
-def _edit_robot_cameras(spec: mujoco.MjSpec) -> None:
-    for cam in list(spec.cameras):
-        if cam.name == "head_camera_rgb":
-            cam.name = C.HEAD_CAMERA
-            cam.fovy = 55.0
-        elif cam.name == "gripper_camera_rgb":
-            cam.name = C.GRIPPER_CAMERA
-        else:
-            spec.delete(cam)
-
-
 def build_scene(
     library: ObjectLibrary, table: Table, max_objects: int, max_render_size: tuple[int, int] = MAX_RENDER_SIZE
 ) -> Scene:
@@ -312,6 +196,19 @@ def build_scene(
         raise ConfigError(f"max_objects={max_objects}; allowed: 1 to 10")
     spec = fetch_spec()
     spec.compiler.alignfree = False  # body frame = footprint centre, as Scene.assign relies on
+    _set_options(spec, max_render_size)
+    edit_robot_cameras(spec)
+    add_environment(spec, table)
+    materials = add_assets(spec, library)
+    classes = tuple(library.models)
+    for slot in range(max_objects):
+        _add_slot(spec, slot, library, materials)
+    model = spec.compile()
+    return _index(model, library, table, max_objects, classes)
+
+
+def _set_options(spec: mujoco.MjSpec, max_render_size: tuple[int, int]) -> None:
+    """The physics and rendering options of every scene."""
     spec.option.timestep = TIMESTEP
     # Full implicit: implicitfast blew up on objects the arm sets spinning (random-action rollouts).
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICIT
@@ -327,40 +224,36 @@ def build_scene(
     spec.visual.global_.offwidth = int(max_render_size[0])
     spec.visual.global_.offheight = int(max_render_size[1])
     spec.visual.quality.shadowsize = 0
-    _edit_robot_cameras(spec)
-    _add_environment(spec, table)
-    materials = _add_assets(spec, library)
-    classes = tuple(library.models)
-    for slot in range(max_objects):
-        body = spec.worldbody.add_body()
-        body.name = f"object{slot}"
-        body.add_freejoint().name = f"object{slot}:joint"
-        # Inertials change per episode (Scene.assign): no "simple body" shortcuts, and a
-        # typical object's inertia at compile time so the solver's scaling fits real objects.
-        body.simple = 0
-        body.explicitinertial = True
-        body.mass = 0.4
-        body.ipos = [0.0, 0.0, 0.05]
-        body.inertia = [1e-3, 1e-3, 1e-3]
-        for cls, model in library.models.items():
-            for k, part in enumerate(model.visual):
-                _add_part(
-                    body, part, f"object{slot}/{cls}/visual{k}", GROUP_HIDDEN, False, materials.get(part.mesh or "")
-                )
-            shown_group = GROUP_COLLISION if model.visual else GROUP_HIDDEN
-            for k, part in enumerate(model.collision):
-                # Compiled colliding so MuJoCo's per-body collision masks include them; assign() switches them.
-                _add_part(body, part, f"object{slot}/{cls}/collision{k}", shown_group, True, None)
-        # A weld from the gripper to the slot, off unless grasp="attach" turns it on while held.
-        weld = spec.add_equality()
-        weld.name = f"attach{slot}"
-        weld.type = mujoco.mjtEq.mjEQ_WELD
-        weld.objtype = mujoco.mjtObj.mjOBJ_BODY
-        weld.name1 = C.GRIPPER_BODY
-        weld.name2 = body.name
-        weld.active = False
-    model = spec.compile()
-    return _index(model, library, table, max_objects, classes)
+
+
+def _add_slot(spec: mujoco.MjSpec, slot: int, library: ObjectLibrary, materials: dict[str, str]) -> None:
+    """Object slot ``slot``: a free body with the parts of every class (switched by :meth:`Scene.assign`)
+    and its attach weld."""
+    body = spec.worldbody.add_body()
+    body.name = f"object{slot}"
+    body.add_freejoint().name = f"object{slot}:joint"
+    # Inertials change per episode (Scene.assign): no "simple body" shortcuts, and a
+    # typical object's inertia at compile time so the solver's scaling fits real objects.
+    body.simple = 0
+    body.explicitinertial = True
+    body.mass = 0.4
+    body.ipos = [0.0, 0.0, 0.05]
+    body.inertia = [1e-3, 1e-3, 1e-3]
+    for cls, model in library.models.items():
+        for k, part in enumerate(model.visual):
+            add_part(body, part, f"object{slot}/{cls}/visual{k}", GROUP_HIDDEN, False, materials.get(part.mesh or ""))
+        shown_group = GROUP_COLLISION if model.visual else GROUP_HIDDEN
+        for k, part in enumerate(model.collision):
+            # Compiled colliding so MuJoCo's per-body collision masks include them; assign() switches them.
+            add_part(body, part, f"object{slot}/{cls}/collision{k}", shown_group, True, None)
+    # A weld from the gripper to the slot, off unless grasp="attach" turns it on while held.
+    weld = spec.add_equality()
+    weld.name = f"attach{slot}"
+    weld.type = mujoco.mjtEq.mjEQ_WELD
+    weld.objtype = mujoco.mjtObj.mjOBJ_BODY
+    weld.name1 = C.GRIPPER_BODY
+    weld.name2 = body.name
+    weld.active = False
 
 
 def _ids(model: mujoco.MjModel, kind: mujoco.mjtObj, names: tuple[str, ...]) -> npt.NDArray[np.int64]:
@@ -377,29 +270,7 @@ def _index(
     A = mujoco.mjtObj.mjOBJ_ACTUATOR
     slot_bodies = _ids(model, mujoco.mjtObj.mjOBJ_BODY, tuple(f"object{i}" for i in range(max_objects)))
     slot_joints = _ids(model, J, tuple(f"object{i}:joint" for i in range(max_objects)))
-    seg_class = np.zeros(model.ngeom, np.int32)
-    seg_instance = np.zeros(model.ngeom, np.int32)
-    shown: list[dict[str, list[int]]] = [{} for _ in range(max_objects)]
-    colliding: list[dict[str, list[int]]] = [{} for _ in range(max_objects)]
-    for g in range(model.ngeom):
-        name = model.geom(g).name
-        body_name = model.body(model.geom_bodyid[g]).name
-        if body_name.startswith(C.PREFIX):
-            seg_class[g] = seg_instance[g] = SEG_ROBOT
-        elif name == "table_top":
-            seg_class[g] = seg_instance[g] = SEG_TABLE
-        elif name.startswith("object"):
-            slot_s, cls, part = name.split("/")
-            slot = int(slot_s[len("object") :])
-            seg_class[g] = SEG_FIRST_OBJECT + OBJECT_NAMES.index(cls)
-            seg_instance[g] = SEG_FIRST_OBJECT + slot
-            model_has_visual = bool(library.models[cls].visual)
-            if part.startswith("visual") or not model_has_visual:
-                shown[slot].setdefault(cls, []).append(g)
-            if part.startswith("collision"):
-                colliding[slot].setdefault(cls, []).append(g)
-    shown_a = [{k: np.asarray(v, np.int64) for k, v in d.items()} for d in shown]
-    colliding_a = [{k: np.asarray(v, np.int64) for k, v in d.items()} for d in colliding]
+    seg_class, seg_instance, shown_a, colliding_a = _geom_ids(model, library, max_objects)
     cams = {model.camera(i).name: i for i in range(model.ncam)}
     scene = Scene(
         model=model,
@@ -429,11 +300,52 @@ def _index(
         _inertial={n: _inertial(m) for n, m in library.models.items()},
         slot_class=[None] * max_objects,
     )
+    scene.home_qpos = _home(scene)
+    return scene
+
+
+def _geom_ids(
+    model: mujoco.MjModel, library: ObjectLibrary, max_objects: int
+) -> tuple[
+    npt.NDArray[np.int32],
+    npt.NDArray[np.int32],
+    list[dict[str, npt.NDArray[np.int64]]],
+    list[dict[str, npt.NDArray[np.int64]]],
+]:
+    """Per geom its segmentation class and instance; per slot and class the geoms shown and colliding."""
+    seg_class = np.zeros(model.ngeom, np.int32)
+    seg_instance = np.zeros(model.ngeom, np.int32)
+    shown: list[dict[str, list[int]]] = [{} for _ in range(max_objects)]
+    colliding: list[dict[str, list[int]]] = [{} for _ in range(max_objects)]
+    for g in range(model.ngeom):
+        name = model.geom(g).name
+        body_name = model.body(model.geom_bodyid[g]).name
+        if body_name.startswith(C.PREFIX):
+            seg_class[g] = seg_instance[g] = SEG_ROBOT
+        elif name == "table_top":
+            seg_class[g] = seg_instance[g] = SEG_TABLE
+        elif name.startswith("object"):
+            slot_s, cls, part = name.split("/")
+            slot = int(slot_s[len("object") :])
+            seg_class[g] = SEG_FIRST_OBJECT + OBJECT_NAMES.index(cls)
+            seg_instance[g] = SEG_FIRST_OBJECT + slot
+            model_has_visual = bool(library.models[cls].visual)
+            if part.startswith("visual") or not model_has_visual:
+                shown[slot].setdefault(cls, []).append(g)
+            if part.startswith("collision"):
+                colliding[slot].setdefault(cls, []).append(g)
+    shown_a = [{k: np.asarray(v, np.int64) for k, v in d.items()} for d in shown]
+    colliding_a = [{k: np.asarray(v, np.int64) for k, v in d.items()} for d in colliding]
+    return seg_class, seg_instance, shown_a, colliding_a
+
+
+def _home(scene: Scene) -> npt.NDArray[np.float64]:
+    """The home pose's full qpos, every slot parked (and switched off)."""
+    model = scene.model
     q = model.qpos0.copy()
     for name, v in HOME_QPOS.items():
-        q[model.jnt_qposadr[mujoco.mj_name2id(model, J, name)]] = v
-    for i in range(max_objects):
+        q[model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)]] = v
+    for i in range(scene.max_objects):
         q[scene.slot_qpos[i] : scene.slot_qpos[i] + 7] = scene.park_pose(i)
         scene.assign(i, None)
-    scene.home_qpos = q
-    return scene
+    return q

@@ -322,6 +322,15 @@ def _lines(
             return gaps[(a, b)]
         return style.gap if groups[a] == groups[b] else style.group_gap
 
+    lines = _break_lines(names, order, groups, gap, width)
+    return _stack_lines(names, lines, gap, style.row_gap, depth, (along_mid, across_mid))
+
+
+def _break_lines(
+    names: Sequence[str], order: list[int], groups: list[int], gap: Callable[[int, int], float], width: float
+) -> list[list[int]]:
+    """The objects of ``order`` in lines at most ``width`` long; a group starts a new line rather
+    than break where it would fit whole in one."""
     lines: list[list[int]] = [[]]
     used = 0.0
     i = 0
@@ -344,8 +353,22 @@ def _lines(
             lines[-1].append(k)
             used += need
         i += len(group)
+    return lines
+
+
+def _stack_lines(
+    names: Sequence[str],
+    lines: list[list[int]],
+    gap: Callable[[int, int], float],
+    row_gap: float,
+    depth: float,
+    mid: tuple[float, float],
+) -> tuple[list[float], list[float]]:
+    """Each object's (along, across) coordinate: ``lines`` stacked ``row_gap`` apart, the block centred
+    on ``mid`` (along, across); more than ``depth`` deep is an error."""
+    along_mid, across_mid = mid
     depths = [max(oriented_extents(names[k])[1] for k in line) for line in lines]
-    total = sum(depths) + style.row_gap * (len(lines) - 1)
+    total = sum(depths) + row_gap * (len(lines) - 1)
     if total > depth:
         raise SceneError(
             f"{len(names)} objects need {len(lines)} lines, {total:.2f} m deep; the reachable band is "
@@ -364,5 +387,5 @@ def _lines(
             along[k] = a
             across[k] = c + d / 2
             a -= widths[j] / 2 + (line_gaps[j] if j < len(line_gaps) else 0.0)
-        c += d + style.row_gap
+        c += d + row_gap
     return along, across

@@ -23,19 +23,18 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-import cv2
 import numpy as np
 import numpy.typing as npt
 import torch
 from tqdm import tqdm
 
-from fetch_tidy.atomic import write_image, write_json, write_text
+from fetch_tidy.atomic import write_json, write_text
 from fetch_tidy.data.dataset import PairDataset
-from fetch_tidy.data.sheet import colorize
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.imagine.counters import ComponentCounter, ObjectCounter
 from fetch_tidy.imagine.evaluation.goal_reading import GoalReading
 from fetch_tidy.imagine.evaluation.metrics import centroid_errors, confusion, miou, psnr, ssim
+from fetch_tidy.imagine.evaluation.report import figures_png, results_table
 from fetch_tidy.imagine.evaluation.test_set import FrozenTestSet
 from fetch_tidy.imagine.imaginer import ImaginedGoal
 from fetch_tidy.imagine.imaginers import IMAGINERS, Imaginer
@@ -287,27 +286,15 @@ def evaluate(
         for m in methods
         if m in totals  # a method that could imagine none of the sets' styles has no row
     }
-    results = {
-        "summary": summary,
-        "by_set": by_set,
-        "settings": {
-            "data": [str(r) for r in roots],
-            "view": view,
-            "split": split,
-            "object_area_px": done[0]["areas"],
-            "counter": done[0]["counter"],
-            "limit": limit,
-            "latency_images": latency_images,
-        },
-        "command": command,
-        "torch_threads": threads,
-        "run": ran_on,
-        "versions": versions(),
-    }
+    settings: dict[str, Any] = {"data": [str(r) for r in roots], "view": view, "split": split}
+    settings.update(object_area_px=done[0]["areas"], counter=done[0]["counter"], limit=limit)
+    settings["latency_images"] = latency_images
+    results: dict[str, Any] = {"summary": summary, "by_set": by_set, "settings": settings, "command": command}
+    results.update(torch_threads=threads, run=ran_on, versions=versions())
     write_json(outdir / "results.json", results)
     write_text(outdir / "results.md", results_table(results))
     if figures:
-        _figures(figures, outdir)
+        figures_png(figures, outdir, segments)
     return results
 
 
@@ -406,76 +393,3 @@ def _latency(im: Imaginer, rgb: npt.NDArray[np.uint8], n: int) -> float | None:
         if i >= 2:  # the first calls warm up
             times.append(time.perf_counter() - t0)
     return float(np.median(times) * 1000)
-
-
-def _fmt(v: Any, pct: bool = False) -> str:
-    if v is None:
-        return "-"
-    return f"{100 * v:.1f} %" if pct else f"{v:.3f}" if abs(v) < 10 else f"{v:.1f}"
-
-
-def results_table(results: Mapping[str, Any]) -> str:
-    """Markdown tables of a results dict: all sets, then each set (its style, multisets and object counts)."""
-    head = (
-        "| method | seg mIoU | tidy mIoU | count consistency | (components) | goal tidy (rule-free) "
-        "| goal at the canonical poses | centroid error (px) | PSNR (dB) | SSIM | latency (ms) |\n"
-        "|---|---|---|---|---|---|---|---|---|---|---|\n"
-    )
-
-    def rows(summary: Mapping[str, Any]) -> str:
-        return "".join(
-            f"| {m} | {_fmt(s['seg_miou'])} | {_fmt(s['tidy_miou'])} | {_fmt(s['count_consistency'], True)} | "
-            f"{_fmt(s.get('count_consistency_components'), True)} | {_fmt(s.get('goal_tidy'), True)} | "
-            f"{_fmt(s.get('goal_at_canonical'), True)} | {_fmt(s['centroid_error_px'])} | {_fmt(s['psnr'])} | "
-            f"{_fmt(s['ssim'])} | {_fmt(s.get('latency_ms'))} |\n"
-            for m, s in summary.items()
-        )
-
-    n = next(iter(results["summary"].values()))["scenes"]
-    what = "test" if results["settings"]["split"] == "test" else "validation"
-    text = f"All {what} scenes ({n}):\n\n" + head + rows(results["summary"])
-    for name, part in results["by_set"].items():
-        k = next(iter(part["summary"].values()))["scenes"]
-        about = f"style {part['style']}, multisets {part['multisets']}, {part['objects']} objects"
-        text += f"\nSet `{name}` ({about}; {k} scenes):\n\n" + head + rows(part["summary"])
-    return text
-
-
-def _label(img: npt.NDArray[np.uint8], text: str) -> npt.NDArray[np.uint8]:
-    pad = np.full((14, img.shape[1], 3), 255, np.uint8)
-    cv2.putText(pad, text, (2, 11), cv2.FONT_HERSHEY_SIMPLEX, 0.35, (0, 0, 0), 1, cv2.LINE_AA)
-    return np.concatenate([pad, img], 0)
-
-
-def _grid(rows: list[list[npt.NDArray[np.uint8]]], labels: list[str]) -> npt.NDArray[np.uint8]:
-    lines = [
-        np.concatenate([_label(c, labels[j]) if i == 0 else c for j, c in enumerate(r)], 1) for i, r in enumerate(rows)
-    ]
-    return np.concatenate(lines, 0)
-
-
-def _figures(figures: list[dict[str, Any]], outdir: Path) -> None:
-    rgb_rows, mask_rows = [], []
-    rgb_methods = [m for m in figures[0]["goals"] if m != "ground_truth"]  # in the order they were evaluated
-    mask_methods = [m for m in rgb_methods if segments(m)]
-    for f in figures:
-        gt, goals = f["gt"], f["goals"]
-        for i in range(f["k"]):
-            rgb_rows.append([gt["messy_rgb"][i], *[goals[m].tidy_rgb[i] for m in rgb_methods], gt["tidy_rgb"][i]])
-            mask_rows.append(
-                [
-                    colorize(gt["messy_semantic"][i]),
-                    *[colorize(goals[m].tidy_mask[i]) for m in mask_methods],
-                    colorize(gt["tidy_semantic"][i]),
-                ]
-            )
-    styles = ", ".join(f["style"] for f in figures)
-    for name, rows, cols in (
-        ("fig18_rgb.png", rgb_rows, ["input", *rgb_methods, "ground truth"]),
-        ("fig19_masks.png", mask_rows, ["input mask", *mask_methods, "ground truth"]),
-    ):
-        grid = _grid(rows, cols)
-        scale = 2 if grid.shape[1] < 800 else 1  # small images (tests): enlarge so they can be looked at
-        big = cv2.resize(grid, (grid.shape[1] * scale, grid.shape[0] * scale), interpolation=cv2.INTER_NEAREST)
-        write_image(outdir / name, big)
-    write_text(outdir / "figures.txt", f"rows: {figures[0]['k']} test scenes per style ({styles}), in that order\n")

@@ -40,7 +40,7 @@ from fetch_tidy.imagine.networks.packing import PER_STYLE
 from fetch_tidy.imagine.networks.pix2pixhd import NORMS, MultiscaleDiscriminator
 from fetch_tidy.imagine.networks.structure import LatentDiscriminator, StructureTextureEncoder
 from fetch_tidy.imagine.networks.tensors import one_hot
-from fetch_tidy.imagine.networks.tokens import MAX_COUNT, SCENE_FEATURES, instance_features, placement_planes
+from fetch_tidy.imagine.networks.tokens import MAX_COUNT, SCENE_FEATURES, placement_planes
 from fetch_tidy.imagine.training.fit_packing import PackFit, fit_headings, fit_style
 from fetch_tidy.imagine.training.losses import (
     feature_matching,
@@ -49,6 +49,7 @@ from fetch_tidy.imagine.training.losses import (
     multiscale_gan,
     separation_weights,
 )
+from fetch_tidy.imagine.training.pair_tokens import pair_objects
 from fetch_tidy.imagine.training.trainer import StageTrainer, TrainConfig
 from fetch_tidy.scene.catalog import NUM_SEG_CLASSES, OBJECT_NAMES, SEG_FIRST_OBJECT
 from fetch_tidy.scene.tidy import STYLES
@@ -397,41 +398,6 @@ class ArrangeTrainer(StageTrainer):
         return (ce * per_class * (1 + cfg.separation_weight * between)).sum() / per_class.sum()
 
 
-def pair_objects(
-    instance: Any, messy_semantic: Any, classes: Any
-) -> tuple[list[int], list[int], list[tuple[float, float]], Any]:
-    """(class index, rank within class, tidy place, messy-scene features) of every object of a pair
-    that its tidy image (``instance[1]``) shows, in slot order (the order the tidy rules line a
-    class up in). The features (:func:`~fetch_tidy.imagine.networks.tokens.instance_features`)
-    are read from the messy masks at the object's true messy centre, as a counter finds it at
-    inference; an object the messy image does not show has zeros (its "present" feature 0)."""
-    h, w = instance.shape[1:]
-    cls: list[int] = []
-    rank: list[int] = []
-    xy: list[tuple[float, float]] = []
-    messy: list[tuple[int, float, float] | None] = []
-    seen: dict[int, int] = {}
-    for j, c in enumerate(int(v) for v in classes):
-        if c < 0:
-            continue
-        r = seen.get(c, 0)
-        seen[c] = r + 1
-        ys, xs = (instance[1] == SEG_FIRST_OBJECT + j).nonzero()
-        if not len(xs):
-            continue
-        cls.append(c)
-        rank.append(r)
-        xy.append((2 * float(xs.mean()) / (w - 1) - 1, 2 * float(ys.mean()) / (h - 1) - 1))
-        my, mx = (instance[0] == SEG_FIRST_OBJECT + j).nonzero()
-        messy.append((SEG_FIRST_OBJECT + c, float(mx.mean()), float(my.mean())) if len(mx) else None)
-    shown = [m for m in messy if m is not None]
-    feats = instance_features(messy_semantic, shown)
-    out = np.zeros((len(cls), SCENE_FEATURES), np.float32)
-    rows = [t for t, m in enumerate(messy) if m is not None]
-    out[rows] = feats
-    return cls, rank, xy, out
-
-
 def _expand(w: torch.Tensor, dim: int, at: int, old: list[str], new: list[str], learned: set[str]) -> torch.Tensor:
     """``w`` with the style slices (along ``dim``, from ``at``) of styles ``old`` rearranged for
     ``new``: a ``learned`` style keeps its slice, any other gets the learned ones' mean."""
@@ -439,79 +405,3 @@ def _expand(w: torch.Tensor, dim: int, at: int, old: list[str], new: list[str], 
     slices = {n: parts[1].narrow(dim, old.index(n), 1) for n in old if n in learned}
     mean = torch.cat(list(slices.values()), dim).mean(dim, keepdim=True)
     return torch.cat([parts[0], *[slices.get(n, mean) for n in new], parts[2]], dim)
-
-
-@dataclass(frozen=True)
-class PlaceTrainConfig(ArrangeTrainConfig):
-    """Placer-only settings: the placer's updates a step (the generator is left as it is), and a
-    run as long as the rate's decay: a placer keeps learning where objects go precisely while the
-    rate falls (on ``in_place`` val its median error went from 2.1 px at step 200 to 1.2 px at
-    step 1000 of such a run)."""
-
-    steps: int = 1000
-    place_updates: int = 8
-    place_decay_steps: int = 1000
-
-
-class PlaceTrainer(ArrangeTrainer):
-    """Trains only the placer of an arranger (``--resume-from`` an arranger's weights; the generator,
-    which draws the tidy mask around given places, is kept as it is). Where objects go is learned
-    from tokens alone, so many more placer updates fit in a minute than arranger steps: what a
-    style whose layout is harder to place (``in_place``) needs."""
-
-    stage = "place"
-    shipped_file = "arrange.pt"  # it trains the shipped arranger's placer
-    config_class = PlaceTrainConfig
-    nets = ("G",)
-    opts = ("opt_p",)
-    curves = ("place",)
-
-    def build(self) -> None:
-        cfg = self.cfg
-        assert isinstance(cfg, PlaceTrainConfig)
-        self.G = Arranger(**self.model_kwargs(cfg))
-        self.opt_p = torch.optim.Adam(self.G.placer.parameters(), lr=cfg.place_lr)
-        self.places = self._pair_objects()
-        self.place_keys = sorted(self.places)
-
-    def train_step(self) -> dict[str, float]:
-        self._seed_step()
-        self._fit_packing()
-        return self.record({"place": self._train_placer()})
-
-
-@dataclass(frozen=True)
-class PackTrainConfig(ArrangeTrainConfig):
-    """Packing-only settings: one step, which fits the line packing of each style of the data."""
-
-    steps: int = 1
-    packing: bool = True
-
-
-class PackTrainer(ArrangeTrainer):
-    """Fits only the line packing of an arranger (``--resume-from`` an arranger's weights; its
-    placer and generator are kept as they are): the numbers of each line style of the data,
-    learned from its example pairs in about a minute a style; a style the file had fitted is
-    fitted again (the file's other styles are kept)."""
-
-    stage = "pack"
-    shipped_file = "arrange.pt"
-    keeps_learned_styles = True
-    config_class = PackTrainConfig
-    nets = ("G",)
-    opts = ()
-    curves = ("packed",)
-
-    def build(self) -> None:
-        cfg = self.cfg
-        assert isinstance(cfg, PackTrainConfig)
-        if not cfg.packing:
-            raise ConfigError("the pack stage fits the line packing: it cannot run without it")
-        self.G = Arranger(**self.model_kwargs(cfg))
-        self.places = self._pair_objects()
-        self.place_keys = sorted(self.places)
-
-    def train_step(self) -> dict[str, float]:
-        self._fit_packing(refit=True)
-        assert self.G.packing is not None
-        return self.record({"packed": self.G.packing.fitted.sum().float()})

@@ -48,12 +48,12 @@ for _name, _trainer, _help in (
     ),
     (
         "place",
-        "arrange:PlaceTrainer",
+        "arranger_parts:PlaceTrainer",
         "the arranger's placer alone (--resume-from an arranger; its generator is kept)",
     ),
     (
         "pack",
-        "arrange:PackTrainer",
+        "arranger_parts:PackTrainer",
         "the arranger's line packing alone (--resume-from an arranger): each line style's numbers, fitted",
     ),
     ("texture", "texture:TextureTrainer", "tidy mask + messy RGB -> tidy RGB (swapping autoencoder + co-occurrence D)"),
