@@ -29,6 +29,10 @@ CONTROL_MODES = ("joint", "ee")
 REWARD_TYPES = ("sparse", "dense")
 ARM_STARTS = ("auto", "tucked", "ready")
 IMAGE_MODALITIES = ("rgb", "depth", "segmentation")
+#: Most physics steps per env step: one second of simulated time (a step must return).
+MAX_SUBSTEPS = 500
+#: Most physics steps a reset may settle for: 200 simulated seconds.
+MAX_SETTLE_STEPS = 100_000
 
 
 @dataclass(frozen=True)
@@ -111,16 +115,16 @@ class FetchTidyConfig:
             value = getattr(self, label)
             if value is not None and not isinstance(value, (str, Path)):
                 raise ConfigError(f"{label}={value!r}; must be a folder path (str or pathlib.Path) or None")
-        put("n_substeps", checks.integer("n_substeps", self.n_substeps, 1))
+        put("n_substeps", checks.integer("n_substeps", self.n_substeps, 1, MAX_SUBSTEPS))
         put("obs_size", checks.size("obs_size", self.obs_size, MAX_RENDER_SIZE))
         put("render_size", checks.size("render_size", self.render_size, MAX_RENDER_SIZE))
-        put("texture_size", checks.integer("texture_size", self.texture_size, 1))
-        put("mesh_faces", checks.integer("mesh_faces", self.mesh_faces, 0))
+        put("texture_size", checks.integer("texture_size", self.texture_size, 1, 8192))
+        put("mesh_faces", checks.integer("mesh_faces", self.mesh_faces, 0, 1_000_000))
         put("ee_step", checks.real("ee_step", self.ee_step, hi=0.5, positive=True))
         put("distance_threshold", checks.real("distance_threshold", self.distance_threshold, hi=1.0, positive=True))
         put("allow_toppled", checks.boolean("allow_toppled", self.allow_toppled))
-        put("settle_max_steps", checks.integer("settle_max_steps", self.settle_max_steps, 0))
-        put("settle_speed", checks.real("settle_speed", self.settle_speed, positive=True))
+        put("settle_max_steps", checks.integer("settle_max_steps", self.settle_max_steps, 0, MAX_SETTLE_STEPS))
+        put("settle_speed", checks.real("settle_speed", self.settle_speed, hi=1.0, positive=True))
         if not isinstance(self.table, Table):
             raise ConfigError(f"table={self.table!r}; must be a fetch_tidy.scene.table.Table")
         if not isinstance(self.tidy_style, TidyStyle):
@@ -134,6 +138,8 @@ class FetchTidyConfig:
     @classmethod
     def from_kwargs(cls, base: FetchTidyConfig | None = None, **kwargs: Any) -> FetchTidyConfig:
         """``base`` (default settings if None) with ``kwargs`` replaced; unknown names are an error."""
+        if base is not None and not isinstance(base, cls):
+            raise ConfigError(f"config={base!r:.60}; must be a FetchTidyConfig (or None, with settings as keywords)")
         base = base or cls()
         known = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(kwargs) - known)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import logging
 import os
-from pathlib import Path
+from collections.abc import Mapping
 from typing import Any
 
 import gymnasium as gym
@@ -12,6 +12,7 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 from gymnasium import spaces
+from gymnasium.error import ResetNeeded
 
 from fetch_tidy import checks
 from fetch_tidy import constants as C
@@ -23,8 +24,8 @@ from fetch_tidy.errors import ConfigError, InvalidActionError, SceneError
 from fetch_tidy.geometry import relative_pose, yaw_quat
 from fetch_tidy.motion.ik import TOP_DOWN_QUAT, ArmIK
 from fetch_tidy.rendering import SceneRenderer
-from fetch_tidy.scene.asset_cache import default_cache_dir
-from fetch_tidy.scene.builder import Scene, build_scene
+from fetch_tidy.scene.asset_cache import cache_folder
+from fetch_tidy.scene.builder import MAX_RENDER_SIZE, Scene, build_scene
 from fetch_tidy.scene.catalog import OBJECT_NAMES
 from fetch_tidy.scene.fetch_robot import VELOCITY_LIMITS
 from fetch_tidy.scene.object_sets import find_ycb_dir, load_library
@@ -69,7 +70,7 @@ class FetchTidyEnv(gym.Env):
         self.config = cfg = FetchTidyConfig.from_kwargs(config, **kwargs)
         self.render_mode = render_mode
         self.metadata = {"render_modes": ["rgb_array"], "render_fps": round(1.0 / cfg.control_dt)}
-        cache = Path(cfg.cache_dir).expanduser() if cfg.cache_dir is not None else default_cache_dir()
+        cache = cache_folder(cfg.cache_dir)
         ycb_dir = None if cfg.object_set == "proxy" else find_ycb_dir(cfg.ycb_dir, dict(os.environ), cache)
         library = load_library(cfg.object_set, cfg.objects, ycb_dir, cache, cfg.texture_size, cfg.mesh_faces)
         # Fail now, not at reset, when even the smallest objects cannot make a tidy table.
@@ -118,6 +119,8 @@ class FetchTidyEnv(gym.Env):
         """
         super().reset(seed=seed)
         cfg = self.config
+        if options is not None and not isinstance(options, Mapping):
+            raise ConfigError(f"options={options!r:.60}; must be a dict (keys: {', '.join(RESET_OPTIONS)}) or None")
         options = dict(options or {})
         unknown = sorted(set(options) - set(RESET_OPTIONS))
         if unknown:
@@ -157,8 +160,14 @@ class FetchTidyEnv(gym.Env):
         The robot keeps its joints; e.g. ``env.arrange(env.goal_poses)`` makes the tidy twin of
         the messy scene (the dataset generator does this). Simulated time is not advanced.
         """
-        p = np.asarray(poses, dtype=np.float64)
+        self._needs_reset("arrange")
         n = len(self.object_names)
+        try:
+            p = np.asarray(poses, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise SceneError(
+                f"arrange() needs finite (x, y, yaw) for each of the {n} objects; got {poses!r:.60}"
+            ) from None
         if p.shape != (n, 3) or not np.isfinite(p).all():
             raise SceneError(f"arrange() needs finite (x, y, yaw) for each of the {n} objects; got shape {p.shape}")
         d, t = self.data, self.config.table
@@ -175,7 +184,14 @@ class FetchTidyEnv(gym.Env):
 
     def step(self, action: npt.ArrayLike) -> tuple[dict[str, Any], float, bool, bool, dict[str, Any]]:
         """Apply one action for ``n_substeps`` physics steps."""
-        a = np.asarray(action, dtype=np.float64)
+        self._needs_reset("step")
+        try:
+            a = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise InvalidActionError(
+                f"action={action!r:.60} is not numbers; expected {self.action_space.shape} floats "
+                f"({self.config.control} mode)"
+            ) from None
         if a.shape != self.action_space.shape:
             raise InvalidActionError(
                 f"action shape {a.shape}; expected {self.action_space.shape} ({self.config.control} mode)"
@@ -210,11 +226,14 @@ class FetchTidyEnv(gym.Env):
         attached objects to the hand in Gazebo; physical grasping never calls it.
         """
         sc, m, d = self.scene, self.model, self.data
+        if slot is not None:
+            self._needs_reset("attach")
+            slot = checks.integer("attach slot", slot)
+            if not 0 <= slot < len(self.object_names):
+                raise SceneError(f"attach(slot={slot}); this episode has slots 0 to {len(self.object_names) - 1}")
         d.eq_active[sc.slot_welds] = 0
         if slot is None:
             return
-        if not 0 <= slot < len(self.object_names):
-            raise SceneError(f"attach(slot={slot}); this episode has slots 0 to {len(self.object_names) - 1}")
         g = m.body(C.GRIPPER_BODY).id
         b = sc.slot_bodies[slot]
         rel_pos, rel_quat = relative_pose(d.xpos[g], d.xquat[g], d.xpos[b], d.xquat[b])
@@ -224,6 +243,11 @@ class FetchTidyEnv(gym.Env):
         m.eq_data[e, 6:10] = rel_quat
         m.eq_data[e, 10] = 1.0
         d.eq_active[e] = 1
+
+    def _needs_reset(self, what: str) -> None:
+        """Refuse ``what`` before the first :meth:`reset` (there is no episode yet)."""
+        if not self._success:
+            raise ResetNeeded(f"{what}() before reset(): call env.reset() first")
 
     def object_poses(self) -> npt.NDArray[np.float64]:
         """Simulator truth: pose (x, y, z, qw, qx, qy, qz) of every object of this episode, (n, 7).
@@ -305,7 +329,8 @@ class FetchTidyEnv(gym.Env):
         self, achieved_goal: npt.ArrayLike, desired_goal: npt.ArrayLike, info: Any
     ) -> npt.NDArray[np.float64]:
         """Vectorised reward for HER-style relabelling; ``info`` is unused (the goals say everything)."""
-        return compute_reward(achieved_goal, desired_goal, self.config.distance_threshold, self.config.reward_type)
+        cfg = self.config
+        return compute_reward(achieved_goal, desired_goal, cfg.distance_threshold, cfg.reward_type, cfg.max_objects)
 
     # --------------------------------------------------------------- rendering
     @property
@@ -324,6 +349,7 @@ class FetchTidyEnv(gym.Env):
         for m in modalities:
             checks.choice("modality", m, IMAGE_MODALITIES)
         checks.choice("camera", camera, C.CAMERAS)
+        width, height = checks.size("render size (width, height)", (width, height), MAX_RENDER_SIZE)
         out: dict[str, Any] = {}
         if "rgb" in modalities or "depth" in modalities:
             rgb, depth = self.renderer.render(self.data, camera, width, height, depth="depth" in modalities)

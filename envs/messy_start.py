@@ -12,7 +12,7 @@ import numpy.typing as npt
 
 from fetch_tidy import checks
 from fetch_tidy.envs.config import FetchTidyConfig
-from fetch_tidy.errors import SceneError
+from fetch_tidy.errors import ConfigError, SceneError
 from fetch_tidy.geometry import quat_tilt, yaw_quat
 from fetch_tidy.scene.builder import Scene
 from fetch_tidy.scene.messy import sample_classes, sample_drop_poses
@@ -36,6 +36,11 @@ def draw_names(
         unknown = [n for n in names if n not in classes]
         if unknown or not 1 <= len(names) <= cfg.max_objects:
             raise SceneError(f"options['objects']={names}: need 1 to {cfg.max_objects} names from {', '.join(classes)}")
+        if options.get("n_objects") is not None and options["n_objects"] != len(names):
+            raise ConfigError(
+                f"options['n_objects']={options['n_objects']!r} with {len(names)} options['objects']: "
+                "the objects set the count; give one of the two"
+            )
         return names
     n = options.get("n_objects")
     if n is None:

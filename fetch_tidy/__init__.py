@@ -10,7 +10,16 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from fetch_tidy.errors import FetchTidyError  # noqa: E402
+from fetch_tidy.errors import ConfigError, FetchTidyError  # noqa: E402
+
+#: The GL back-ends MuJoCo renders through (``MUJOCO_GL``); anything else stops ``import mujoco``.
+GL_BACKENDS = ("egl", "osmesa", "glfw")
+if os.environ["MUJOCO_GL"].lower() not in GL_BACKENDS:
+    raise ConfigError(
+        f"MUJOCO_GL={os.environ['MUJOCO_GL']!r}; allowed: {', '.join(GL_BACKENDS)} (unset it to render headless "
+        "through EGL)"
+    )
+
 from fetch_tidy.registration import register_envs  # noqa: E402
 
 __version__ = "0.1.0"

@@ -9,9 +9,11 @@ it is damaged instead of raising a bare ``JSONDecodeError``.
 from __future__ import annotations
 
 import contextlib
+import errno
 import hashlib
 import json
 import os
+import shutil
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -45,6 +47,32 @@ def atomic_path(target: str | Path) -> Iterator[Path]:
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+
+
+def write_failed(target: str | Path, what: str, cause: BaseException | str) -> OSError:
+    """The error to raise when writing ``target`` failed inside a library that does not say why
+    (torch's ``RuntimeError``, ffmpeg's silence): a disk-full ``OSError`` when the disk has no room
+    left, else an I/O error naming ``what`` failed and its cause."""
+    folder = Path(target).parent
+    try:
+        full = shutil.disk_usage(folder).free < 1 << 20
+    except OSError:
+        full = False
+    code = errno.ENOSPC if full or "No space" in str(cause) else errno.EIO
+    reason = "No space left on device" if code == errno.ENOSPC else f"{what} failed ({cause})"
+    return OSError(code, reason, str(target))
+
+
+def write_torch(target: str | Path, obj: Any) -> None:
+    """``torch.save(obj)`` to ``target`` atomically; a failed write (a full disk, which torch reports
+    as a ``RuntimeError``) is an ``OSError`` naming the file, and the old file stays."""
+    import torch
+
+    with atomic_path(target) as tmp:
+        try:
+            torch.save(obj, tmp)
+        except RuntimeError as exc:
+            raise write_failed(target, "writing the file", exc) from None
 
 
 def write_bytes(target: str | Path, data: bytes) -> None:

@@ -26,6 +26,10 @@ class InvalidActionError(FetchTidyError, ValueError):
     """An action holds NaN or infinity, or has the wrong shape."""
 
 
+class InvalidGoalError(FetchTidyError, ValueError):
+    """A goal vector given to the reward holds NaN or infinity, is not numbers, or has the wrong shape."""
+
+
 class SceneError(FetchTidyError):
     """A scene could not be built or sampled (e.g. objects do not fit on the table)."""
 

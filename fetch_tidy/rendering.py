@@ -17,9 +17,9 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 
+from fetch_tidy import GL_BACKENDS
 from fetch_tidy.errors import ConfigError, UnknownNameError
 
-_BACKENDS = ("egl", "osmesa", "glfw")
 #: Renderers holding GL resources, released before the process forks (see :func:`_release_gl_before_fork`).
 _LIVE: weakref.WeakSet[SceneRenderer] = weakref.WeakSet()
 
@@ -31,9 +31,19 @@ def gl_context_class(backend: str | None = None) -> Any:
     first imported: code that imports mujoco before fetch_tidy still renders headless.
     """
     name = (backend or os.environ.get("MUJOCO_GL") or "egl").lower()
-    if name not in _BACKENDS:
-        raise ConfigError(f"MUJOCO_GL={name!r}; allowed: {', '.join(_BACKENDS)}")
-    return importlib.import_module(f"mujoco.{name}").GLContext
+    if name not in GL_BACKENDS:
+        raise ConfigError(f"MUJOCO_GL={name!r}; allowed: {', '.join(GL_BACKENDS)}")
+    try:
+        return importlib.import_module(f"mujoco.{name}").GLContext
+    except (ImportError, RuntimeError, OSError, AttributeError) as exc:
+        raise ConfigError(f"MUJOCO_GL={name!r}: its GL library cannot be loaded ({exc}); {_GL_HELP}") from None
+
+
+#: What to do when a GL back-end does not work on this machine.
+_GL_HELP = (
+    "render headless through EGL (MUJOCO_GL=egl, Debian: apt-get install libegl1 libegl-mesa0 libopengl0 "
+    "libgl1-mesa-dri) or install the back-end's library (osmesa: libosmesa6)"
+)
 
 
 class SceneRenderer:
@@ -77,7 +87,12 @@ class SceneRenderer:
     def _ensure_gl(self) -> None:
         """Create the GL context and MuJoCo's render context if there are none (first use, after a fork)."""
         if self._gl is None:
-            self._gl = gl_context_class()(self._max_w, self._max_h)
+            context = gl_context_class()
+            try:
+                self._gl = context(self._max_w, self._max_h)
+            except Exception as exc:  # noqa: BLE001 - each back-end fails in its own way (ctypes, GLError, ...)
+                backend = os.environ.get("MUJOCO_GL", "egl")
+                raise ConfigError(f"no {backend} GL context could be made ({exc}); {_GL_HELP}") from None
             self._gl.make_current()
             self._ctx = mujoco.MjrContext(self._model, mujoco.mjtFontScale.mjFONTSCALE_100)
             mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._ctx)

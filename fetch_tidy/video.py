@@ -10,7 +10,7 @@ import imageio.v2 as imageio
 import numpy as np
 import numpy.typing as npt
 
-from fetch_tidy.atomic import atomic_path
+from fetch_tidy.atomic import atomic_path, write_failed
 from fetch_tidy.errors import ConfigError
 
 
@@ -23,6 +23,7 @@ def write_mp4(frames: Iterable[npt.NDArray[np.uint8]], path: str | Path, fps: fl
 
     Raises:
         ConfigError: ``path`` does not end in ``.mp4``.
+        OSError: the video could not be written whole (a full disk: ``ENOSPC``); the old file stays.
     """
     path = check_video_path(path)
     n = 0
@@ -33,11 +34,42 @@ def write_mp4(frames: Iterable[npt.NDArray[np.uint8]], path: str | Path, fps: fl
             for frame in frames:
                 writer.append_data(np.asarray(frame, dtype=np.uint8))
                 n += 1
+        except OSError as exc:  # ffmpeg's pipe broke: it stopped writing
+            raise write_failed(path, "ffmpeg", exc) from None
         finally:
             # Closed on errors too (imageio's context manager does not), so that ffmpeg has ended
             # before the temporary file is removed and cannot write it again later.
-            writer.close()
+            try:
+                writer.close()
+            except OSError as exc:
+                raise write_failed(path, "ffmpeg", exc) from None
+        problem = mp4_problem(tmp)
+        if problem is not None:  # ffmpeg ends quietly when it cannot write (a full disk): no index
+            raise write_failed(path, "the video", problem)
     return n
+
+
+def mp4_problem(path: str | Path) -> str | None:
+    """What makes ``path`` no whole MP4 (its top-level boxes do not fill the file, or it has no
+    ``moov`` index or no ``mdat`` media), or None."""
+    end = Path(path).stat().st_size
+    boxes: set[bytes] = set()
+    at = 0
+    with open(path, "rb") as f:
+        while at + 8 <= end:
+            f.seek(at)
+            head = f.read(16)
+            size, kind = int.from_bytes(head[:4], "big"), head[4:8]
+            if size == 1 and len(head) == 16:  # a 64-bit size follows
+                size = int.from_bytes(head[8:16], "big")
+            if size < 8 or at + size > end:
+                return f"a {kind!r} box runs past the end of the file at byte {at}"
+            boxes.add(kind)
+            at += size
+    if at != end:
+        return "the file ends inside a box header"
+    missing = [k.decode() for k in (b"ftyp", b"moov", b"mdat") if k not in boxes]
+    return f"no {', '.join(missing)} box" if missing else None
 
 
 def check_video_path(path: str | Path) -> Path:

@@ -90,6 +90,16 @@ MP4 = out_file(".mp4")
 IMAGE = out_file(".png", ".jpg", ".jpeg")
 
 
+def non_negative_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        v = -1
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"{text!r}; expected a whole number >= 0")
+    return v
+
+
 def positive_int(text: str) -> int:
     try:
         v = int(text)

@@ -41,7 +41,11 @@ def add_parsers(sub: Any) -> None:
     y = asub.add_parser("ycb", help="download the official YCB google_16k meshes of the ten objects")
     y.add_argument("--out", type=Path, default=None, help="folder (default: the fetch-tidy cache, found automatically)")
     y.add_argument("--objects", default=None, help="comma-separated object names (default: all ten)")
-    y.add_argument("--base-url", default=None, help="mirror of the YCB archives (http:// or file://)")
+    y.add_argument(
+        "--base-url",
+        default=None,
+        help="mirror of the YCB archives (https://, http:// or file://; default: the YCB bucket over https)",
+    )
     y.add_argument("--force", action="store_true", help="download again even if present")
     y.set_defaults(func=_cmd_assets)
     c = asub.add_parser("compact", help="make the compact copy of the ten YCB objects shipped in the package")

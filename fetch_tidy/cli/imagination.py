@@ -16,6 +16,7 @@ from fetch_tidy.cli.args import (
     count_kwargs,
     env_args,
     non_negative_float,
+    non_negative_int,
     out_dir,
     out_file,
     positive_float,
@@ -365,7 +366,9 @@ def _evaluate_parser(sub: Any) -> None:
         default=Path("benchmarks/IMAGINE_TEST_LOG.md"),
         help="log of final evaluations (default benchmarks/IMAGINE_TEST_LOG.md)",
     )
-    e.add_argument("--latency-images", type=int, default=20, help="images timed one by one per method (default 20)")
+    e.add_argument(
+        "--latency-images", type=non_negative_int, default=20, help="images timed one by one per method (default 20)"
+    )
     e.add_argument(
         "--read-goals",
         action="store_true",

@@ -17,7 +17,7 @@ from torch.utils.data import Dataset
 from fetch_tidy import checks
 from fetch_tidy.data.protocol import split_of
 from fetch_tidy.data.shards import read_manifest, read_shard
-from fetch_tidy.errors import ConfigError
+from fetch_tidy.errors import ConfigError, StateFileError
 from fetch_tidy.scene.tidy import DEFAULT_STYLE
 
 #: Splits of a ``train`` set.
@@ -80,6 +80,8 @@ class PairDataset(Dataset):
         #: Indices of the split's pairs, ascending.
         self.pairs = [i for i in range(int(gen["pairs"])) if split == "all" or split_of(i) == split]
         self.items = [(i, v) for i in self.pairs for v in self.views]
+        #: The SHA-256 the manifest records of each shard: every shard read is checked against it.
+        self.shard_sha256: dict[str, str] = dict(self.manifest.get("shard_sha256", {}))
         self._cache: tuple[int, dict[str, np.ndarray]] | None = None
         self._memory: dict[str, np.ndarray] | None = None
         self._row: dict[int, int] = {}
@@ -95,7 +97,7 @@ class PairDataset(Dataset):
         pairs = self.pairs
         chunks: dict[str, list[np.ndarray]] = {k: [] for k in keys}
         for shard in sorted({i // self.shard_size for i in pairs}):
-            data = read_shard(self.root, shard)
+            data = self._read(shard)
             rows = [i % self.shard_size for i in pairs if i // self.shard_size == shard]
             for k in keys:
                 chunks[k].append(data[k][rows])
@@ -108,8 +110,22 @@ class PairDataset(Dataset):
 
     def _shard(self, index: int) -> dict[str, np.ndarray]:
         if self._cache is None or self._cache[0] != index:
-            self._cache = (index, read_shard(self.root, index))
+            self._cache = (index, self._read(index))
         return self._cache[1]
+
+    def _read(self, index: int) -> dict[str, np.ndarray]:
+        """Shard ``index``, checked against the manifest's record of it (a complete dataset records every shard)."""
+        recorded = self.shard_sha256.get(str(index))
+        if recorded is None:
+            raise StateFileError(
+                f"{self.root}'s manifest records no SHA-256 of shard {index}; rerun the same "
+                "`fetch-tidy data generate` command to finish the dataset"
+            )
+        data = read_shard(self.root, index, recorded)
+        rows = min(self.shard_size, int(self.manifest["generation"]["pairs"]) - index * self.shard_size)
+        if len(data["rgb"]) != rows:
+            raise StateFileError(f"shard {index} of {self.root} holds {len(data['rgb'])} pairs; it should hold {rows}")
+        return data
 
     def pair(self, index: int) -> dict[str, np.ndarray]:
         """Every array of pair ``index`` (all views), as stored."""

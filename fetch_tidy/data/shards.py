@@ -30,11 +30,14 @@ from typing import Any
 
 import numpy as np
 
+from fetch_tidy import checks
 from fetch_tidy.atomic import atomic_path, file_sha256, read_json, write_json
 from fetch_tidy.errors import ConfigError, StateFileError
 
 MANIFEST = "manifest.json"
 FORMAT_VERSION = 1
+#: Arrays every shard holds (a file without them is not a shard of this format).
+SHARD_ARRAYS = ("rgb", "semantic", "instance", "depth", "classes", "poses")
 
 
 def shard_path(root: Path, index: int) -> Path:
@@ -54,17 +57,32 @@ def write_shard(root: Path, index: int, arrays: dict[str, np.ndarray]) -> str:
     return digest
 
 
-def read_shard(root: Path, index: int) -> dict[str, np.ndarray]:
-    """All arrays of shard ``index``; a damaged shard is a :class:`StateFileError` naming it."""
+def read_shard(root: Path, index: int, sha256: str | None = None) -> dict[str, np.ndarray]:
+    """All arrays of shard ``index``; with ``sha256`` (the manifest's record) the file must match it.
+
+    Raises:
+        StateFileError: the shard is damaged, is not a shard of this format (arrays missing), or
+            does not match its record (replaced by another file); the message names it and how to
+            make it again.
+    """
     path = shard_path(root, index)
+    again = "rerun `fetch-tidy data generate` with the same settings to make it again"
+    if sha256 is not None and file_sha256(path) != sha256:
+        raise StateFileError(
+            f"shard {path} is damaged or replaced (its SHA-256 is not the one the manifest records); "
+            f"delete it and {again}"
+        )
     try:
         with np.load(path) as z:
-            return {k: z[k] for k in z.files}
+            arrays = {k: z[k] for k in z.files}
     except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
+        raise StateFileError(f"shard {path} is damaged ({exc.__class__.__name__}: {exc}); {again}") from None
+    missing = [k for k in SHARD_ARRAYS if k not in arrays]
+    if missing:
         raise StateFileError(
-            f"shard {path} is damaged ({exc.__class__.__name__}: {exc}); rerun `fetch-tidy data generate` "
-            "with the same settings to make it again"
-        ) from None
+            f"{path} is not a fetch-tidy shard (no {', '.join(missing)} arrays); delete it and {again}"
+        )
+    return arrays
 
 
 def write_manifest(root: Path, manifest: dict[str, Any]) -> None:
@@ -80,9 +98,33 @@ def read_manifest(root: str | Path) -> dict[str, Any]:
     manifest = read_json(
         path, f"delete {path} and rerun `fetch-tidy data generate` with the same settings (intact shards are kept)"
     )
-    if not isinstance(manifest, dict) or "generation" not in manifest:
+    if not isinstance(manifest, dict) or not isinstance(manifest.get("generation"), dict):
         raise StateFileError(f"{path} is not a fetch-tidy dataset manifest; delete it and rerun data generate")
+    try:
+        _check_manifest(manifest)
+    except ConfigError as exc:
+        raise StateFileError(
+            f"{path} is damaged ({exc}); delete it and rerun `fetch-tidy data generate` with the same settings"
+        ) from None
     return manifest
+
+
+def _check_manifest(manifest: dict[str, Any]) -> None:
+    """The fields readers use, of the types they need (a :class:`ConfigError` naming the first that is not)."""
+    gen = manifest["generation"]
+    checks.integer("generation.pairs", gen.get("pairs"), 1)
+    checks.integer("generation.shard_size", gen.get("shard_size"), 1)
+    views = checks.sequence("generation.views", gen.get("views"), "['top']")
+    if not views or not all(isinstance(v, str) for v in views):
+        raise ConfigError(f"generation.views={gen.get('views')!r}; must be a list of camera names")
+    checks.size("generation.size", gen.get("size"))
+    if not isinstance(manifest.get("env", {}), dict):
+        raise ConfigError(f"env={manifest.get('env')!r}; must be a mapping of env settings")
+    if "complete" in manifest:
+        checks.boolean("complete", manifest["complete"])
+    hashes = manifest.get("shard_sha256", {})
+    if not isinstance(hashes, dict) or not all(isinstance(k, str) and isinstance(v, str) for k, v in hashes.items()):
+        raise ConfigError(f"shard_sha256={hashes!r:.80}; must map shard numbers to SHA-256 digests")
 
 
 def intact_shard(root: Path, index: int, recorded: str | None) -> str | None:

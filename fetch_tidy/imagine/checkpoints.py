@@ -30,14 +30,18 @@ def read_checkpoint(path: Path) -> dict[str, Any]:
         found = re.search(r"GLOBAL (\S+)", str(exc))
         if found is None:
             raise WeightsError(
-                f"{path} cannot be read (damaged or not a torch file); delete it or fetch it again"
+                f"{path} cannot be read as a torch file (damaged, or no weights or checkpoint file at all); give a "
+                "file written by fetch-tidy train or export, or fetch a damaged one again"
             ) from None
         raise WeightsError(
             f"{path} holds Python objects other than tensors and plain data ({found.group(1)}), which fetch-tidy "
             "never loads (they could run code); use a file written by fetch-tidy train or export"
         ) from None
     except Exception as exc:  # torch raises many kinds on a damaged file
-        raise WeightsError(f"{path} cannot be read ({type(exc).__name__}); delete it or fetch it again") from None
+        raise WeightsError(
+            f"{path} cannot be read as a torch file ({type(exc).__name__}: damaged, or no weights or checkpoint "
+            "file at all); give a file written by fetch-tidy train or export, or fetch a damaged one again"
+        ) from None
     if not isinstance(state, dict):
         raise WeightsError(f"{path} is not a fetch-tidy checkpoint")
     bad = _non_finite(state)

@@ -43,6 +43,7 @@ def load_weights(
     payload = read_checkpoint(path)
     if payload.get("format") != FORMAT:
         raise ConfigError(f"{path} is not a fetch-tidy weights file (a training checkpoint? export it first)")
+    _check_payload(path, payload)
     if kind is not None and payload["kind"] != kind:
         raise ConfigError(f"{path} holds a {payload['kind']} network; a {kind} is needed here")
     classes = payload.get("classes")
@@ -61,3 +62,16 @@ def load_weights(
     net.eval().to(device)
     meta = {k: v for k, v in payload.items() if k != "state_dict"}
     return net, meta
+
+
+def _check_payload(path: Path, payload: dict[str, Any]) -> None:
+    """The fields a weights file must hold, of their types (a :class:`WeightsError` naming the first that is not)."""
+    kinds = {"kind": str, "kwargs": dict, "state_dict": dict}
+    for key, cls in kinds.items():
+        if not isinstance(payload.get(key), cls):
+            raise WeightsError(f"{path} has no {key} ({cls.__name__}); it is not a whole fetch-tidy weights file")
+    bad = [k for k, v in payload["state_dict"].items() if not isinstance(v, torch.Tensor)]
+    if bad:
+        raise WeightsError(
+            f"{path}: its state_dict holds non-tensors ({', '.join(map(str, bad[:3]))}); it cannot be used"
+        )

@@ -17,16 +17,15 @@ The boxes bound their voxels, so they enclose the sampled shape.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from fetch_tidy.atomic import write_bytes
 from fetch_tidy.geometry import quat_mat
-from fetch_tidy.scene.asset_cache import cache_key
+from fetch_tidy.scene.asset_cache import cache_key, cached, read_cached_json, write_cached_json
 from fetch_tidy.scene.meshes import load_mesh_arrays
 from fetch_tidy.scene.object_model import Part
 
@@ -130,12 +129,29 @@ def box_parts(mesh: Path, pos: Sequence[float], quat: Sequence[float], cache_dir
     """Collision boxes of the concave mesh file ``mesh`` placed in its body at ``pos`` turned by
     ``quat`` (wxyz); computed once per file and placement and cached."""
     out = cache_dir / "boxes" / f"{mesh.stem}-{cache_key(mesh, tuple(pos), tuple(quat), VOXEL, MAX_BOXES)}.json"
-    if out.exists():
-        boxes = json.loads(out.read_text())
-    else:
+
+    def read(entry: Path) -> tuple[Part, ...]:
+        return _parts(read_cached_json(entry))
+
+    def make() -> tuple[Part, ...]:
         verts, _, faces = load_mesh_arrays(mesh)
         placed = verts @ quat_mat(quat).T + np.asarray(pos, dtype=np.float64)
         # Rounded to 10 micrometres: the same mesh read from another copy (float32 vertices) gives the same boxes.
         boxes = [[np.round(c, 5).tolist(), np.round(h, 5).tolist()] for c, h in box_decomposition(placed, faces)]
-        write_bytes(out, json.dumps(boxes).encode())
-    return tuple(Part("box", tuple(h), (c[0], c[1], c[2])) for c, h in boxes)
+        write_cached_json(out, boxes)
+        return _parts(boxes)
+
+    return cached(out, read, make)
+
+
+def _parts(boxes: Any) -> tuple[Part, ...]:
+    """Box parts from cached (centre, half sizes) pairs; anything else is a ``ValueError``."""
+    if not isinstance(boxes, list) or not boxes:
+        raise ValueError("no boxes")
+    parts = []
+    for c, h in boxes:
+        c, h = [float(v) for v in c], [float(v) for v in h]
+        if len(c) != 3 or len(h) != 3 or min(h) <= 0:
+            raise ValueError(f"box ({c}, {h}) is not a centre and three positive half sizes")
+        parts.append(Part("box", (h[0], h[1], h[2]), (c[0], c[1], c[2])))
+    return tuple(parts)

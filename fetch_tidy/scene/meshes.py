@@ -11,7 +11,6 @@ a MuJoCo ``.msh`` file in the asset cache.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import fast_simplification
@@ -21,7 +20,7 @@ import numpy.typing as npt
 
 from fetch_tidy.atomic import write_bytes
 from fetch_tidy.errors import ObjectSetError
-from fetch_tidy.scene.asset_cache import cache_key
+from fetch_tidy.scene.asset_cache import cache_key, cached, check_msh, read_cached_json, write_cached_json
 
 MeshArrays = tuple[npt.NDArray[np.float64], npt.NDArray[np.float64] | None, npt.NDArray[np.int64]]
 
@@ -93,21 +92,32 @@ def write_msh(path: Path, verts: npt.ArrayLike, uv: npt.ArrayLike | None, faces:
 def decimated_mesh(src: Path, max_faces: int, cache_dir: Path) -> Path:
     """Path of a cached ``.msh`` copy of ``src`` with at most about ``max_faces`` faces (made on first use)."""
     out = cache_dir / "meshes" / f"{src.stem}-{max_faces}-{cache_key(src, max_faces)}.msh"
-    if not out.exists():
+
+    def make() -> Path:
         write_msh(out, *decimate(*load_mesh_arrays(src), max_faces))
-    return out
+        return out
+
+    return cached(out, check_msh, make)
 
 
 def mesh_bounds(path: Path, cache_dir: Path) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """Axis-aligned (min, max) corners (3,) of a mesh in its file's frame, metres; cached per file."""
     out = cache_dir / "bounds" / f"{path.stem}-{cache_key(path)}.json"
-    if out.exists():
-        d = json.loads(out.read_text())
-        return np.asarray(d["min"]), np.asarray(d["max"])
-    verts = load_mesh_arrays(path)[0]
-    lo, hi = verts.min(0), verts.max(0)
-    write_bytes(out, json.dumps({"min": lo.tolist(), "max": hi.tolist()}).encode())
-    return lo, hi
+
+    def read(entry: Path) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        d = read_cached_json(entry)
+        lo, hi = np.asarray(d["min"], dtype=np.float64), np.asarray(d["max"], dtype=np.float64)
+        if lo.shape != (3,) or hi.shape != (3,):
+            raise ValueError("bounds are not two 3-vectors")
+        return lo, hi
+
+    def make() -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        verts = load_mesh_arrays(path)[0]
+        lo, hi = verts.min(0), verts.max(0)
+        write_cached_json(out, {"min": lo.tolist(), "max": hi.tolist()})
+        return lo, hi
+
+    return cached(out, read, make)
 
 
 def footprint_turn(path: Path, cache_dir: Path, long_along_x: bool) -> tuple[float, npt.NDArray[np.float64]]:
@@ -115,17 +125,25 @@ def footprint_turn(path: Path, cache_dir: Path, long_along_x: bool) -> tuple[flo
     in the file's frame: turned by the yaw about z, the mesh's smallest enclosing rectangle in the
     xy plane has its long side along x (``long_along_x``) or y. Cached per file."""
     out = cache_dir / "footprint" / f"{path.stem}-{cache_key(path)}-{int(long_along_x)}.json"
-    if out.exists():
-        d = json.loads(out.read_text())
-        return float(d["turn"]), np.asarray(d["centre"])
-    import cv2
 
-    verts = load_mesh_arrays(path)[0]
-    (cx, cy), (w, h), angle = cv2.minAreaRect(np.asarray(verts[:, :2], dtype=np.float32))
-    long_axis = np.radians(angle if w >= h else angle + 90.0)
-    turn = -long_axis if long_along_x else np.pi / 2 - long_axis
-    turn = float(
-        np.remainder(turn + np.pi / 2, np.pi) - np.pi / 2
-    )  # the smallest turn: a half turn is the same rectangle
-    write_bytes(out, json.dumps({"turn": turn, "centre": [float(cx), float(cy)]}).encode())
-    return turn, np.array([cx, cy], dtype=np.float64)
+    def read(entry: Path) -> tuple[float, npt.NDArray[np.float64]]:
+        d = read_cached_json(entry)
+        centre = np.asarray(d["centre"], dtype=np.float64)
+        if centre.shape != (2,):
+            raise ValueError("the centre is not a 2-vector")
+        return float(d["turn"]), centre
+
+    def make() -> tuple[float, npt.NDArray[np.float64]]:
+        import cv2
+
+        verts = load_mesh_arrays(path)[0]
+        (cx, cy), (w, h), angle = cv2.minAreaRect(np.asarray(verts[:, :2], dtype=np.float32))
+        long_axis = np.radians(angle if w >= h else angle + 90.0)
+        turn = -long_axis if long_along_x else np.pi / 2 - long_axis
+        turn = float(
+            np.remainder(turn + np.pi / 2, np.pi) - np.pi / 2
+        )  # the smallest turn: a half turn is the same rectangle
+        write_cached_json(out, {"turn": turn, "centre": [float(cx), float(cy)]})
+        return turn, np.array([cx, cy], dtype=np.float64)
+
+    return cached(out, read, make)

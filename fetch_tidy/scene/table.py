@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from fetch_tidy import checks
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.geometry import yaw_quat
 
@@ -37,10 +38,20 @@ class Table:
     margin: float = 0.03
 
     def __post_init__(self) -> None:
-        if min(self.half_size) <= 0 or self.height <= 0:
-            raise ConfigError(f"table half_size {self.half_size} and height {self.height} must be positive")
-        if not 0 < self.reach[0] < self.reach[1]:
-            raise ConfigError(f"table reach {self.reach} must be 0 < min < max")
+        def put(name: str, value: object) -> None:
+            object.__setattr__(self, name, value)
+
+        # Every field finite and of its type, then the relations between them (metres; a table the
+        # Fetch can stand at: within 5 m of it, at most 2 m high).
+        put("center", _pair("table center", self.center, -5.0, 5.0))
+        put("half_size", _pair("table half_size", self.half_size, 0.0, 5.0, positive=True))
+        put("height", checks.real("table height", self.height, hi=2.0, positive=True))
+        put("reach_center", _pair("table reach_center", self.reach_center, -5.0, 5.0))
+        put("reach", _pair("table reach", self.reach, 0.0, 5.0, positive=True))
+        put("work_half_width", checks.real("table work_half_width", self.work_half_width, hi=5.0, positive=True))
+        put("margin", checks.real("table margin", self.margin, lo=0.0, hi=min(self.half_size)))
+        if not self.reach[0] < self.reach[1]:
+            raise ConfigError(f"table reach={self.reach}; need 0 < min < max")
 
     @property
     def x_range(self) -> tuple[float, float]:
@@ -73,3 +84,12 @@ class Table:
         the judges take them: footprint-centre position and quaternion (w, x, y, z)."""
         g = np.asarray(goals, dtype=np.float64).reshape(-1, 3)
         return np.array([[x, y, self.height, *yaw_quat(yaw)] for x, y, yaw in g]).reshape(-1, 7)
+
+
+def _pair(label: str, value: object, lo: float, hi: float, positive: bool = False) -> tuple[float, float]:
+    """Two finite numbers within [lo, hi] (> 0 when ``positive``) as a tuple of floats."""
+    pair = checks.sequence(label, value, "(0.5, 0.5)")
+    if len(pair) != 2:
+        raise ConfigError(f"{label}={value!r}; must be two numbers (x, y)")
+    a, b = (checks.real(label, v, lo=None if positive else lo, hi=hi, positive=positive) for v in pair)
+    return a, b

@@ -67,8 +67,8 @@ class TidyStyle:
 
     def __post_init__(self) -> None:
         checks.choice("tidy arrangement", self.arrangement, STYLES.names())
-        if min(self.gap, self.group_gap, self.row_gap) < 0:
-            raise ConfigError("tidy gaps must be >= 0")
+        for name in ("gap", "group_gap", "row_gap"):
+            object.__setattr__(self, name, checks.real(f"tidy {name}", getattr(self, name), lo=0.0, hi=1.0))
 
 
 def oriented_extents(name: str) -> tuple[float, float, float]:

@@ -304,11 +304,25 @@ def _chunks(
     """The scoring tasks of every set (chunks of :data:`CHUNK_SCENES`), and each set with its tasks' indices."""
     jobs: list[_Job] = []
     sets: list[tuple[str, PairDataset, list[int]]] = []
+    size = None
     for root in roots:
         ds = _open(root, final)
-        views = list(ds.manifest["generation"]["views"])
+        gen = ds.manifest["generation"]
+        views = list(gen["views"])
         if view not in views:
             raise ConfigError(f"view {view!r} is not in {root}; it has {', '.join(views)}")
+        if size is not None and list(gen["size"]) != size:
+            raise ConfigError(
+                f"{root} holds {gen['size'][0]}x{gen['size'][1]} images and {roots[0]} {size[0]}x{size[1]}: "
+                "the sets of one evaluation share one image size"
+            )
+        size = list(gen["size"])
+        if not ds.pairs:
+            split = "test" if final else "val"
+            raise ConfigError(
+                f"{root}'s {split} split is empty ({gen['pairs']} pairs; the val split is pairs 8 and 9 of every "
+                "ten): give sets of at least 10 pairs"
+            )
         n = len(ds.pairs[:limit])
         first = len(jobs)
         jobs += [replace(base, root=str(root), lo=lo, hi=min(n, lo + CHUNK_SCENES)) for lo in range(0, n, CHUNK_SCENES)]

@@ -15,7 +15,7 @@ from typing import Any
 
 import torch
 
-from fetch_tidy.atomic import atomic_path
+from fetch_tidy.atomic import write_torch
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.imagine.checkpoints import CHECKPOINT, read_checkpoint
 from fetch_tidy.imagine.weights import FORMAT
@@ -34,7 +34,10 @@ def export_weights(run: str | Path, out: str | Path, **meta: Any) -> Path:
     cfg = cls.config_class(**state["config"])
     net_state = state["nets"][cls.inference_net]
     kwargs = cls.model_kwargs(cfg)
-    data = _data_facts(state.get("data") or [], cfg.view, with_areas=cls.stage == "segment")
+    # The data as the run found it (its folders' absolute paths: an export from another folder reads
+    # the same sets), recorded as it was given.
+    roots = state.get("data_resolved") or state.get("data") or []
+    data = _data_facts(list(roots), cfg.view, with_areas=cls.stage == "segment")
     payload = {
         "format": FORMAT,
         "kind": cls.model_kind,
@@ -59,8 +62,7 @@ def export_weights(run: str | Path, out: str | Path, **meta: Any) -> Path:
             payload["styles"] = list(dict.fromkeys([*source["styles"], *payload.get("styles", [])]))
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    with atomic_path(out) as tmp:
-        torch.save(payload, tmp)
+    write_torch(out, payload)
     return out
 
 

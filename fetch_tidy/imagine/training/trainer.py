@@ -20,7 +20,7 @@ from torch import nn
 from tqdm import tqdm
 
 from fetch_tidy import checks
-from fetch_tidy.atomic import atomic_path, write_json
+from fetch_tidy.atomic import atomic_path, write_json, write_torch
 from fetch_tidy.data.dataset import PairDataset
 from fetch_tidy.errors import ConfigError
 from fetch_tidy.imagine.checkpoints import CHECKPOINT, read_checkpoint
@@ -137,6 +137,11 @@ class StageTrainer:
         self.out = Path(out)
         roots = [data] if isinstance(data, str | Path) else list(data)
         self.data = StyledPairs(roots, "train", cfg.view, self.data_keys)
+        if cfg.batch > len(self.data):
+            raise ConfigError(
+                f"batch={cfg.batch}: the training split holds {len(self.data)} examples; give --batch "
+                f"{len(self.data)} or less (or more pairs)"
+            )
         self.data_roots = [str(r) for r in roots]
         torch.manual_seed(cfg.seed)
         self.build()
@@ -222,6 +227,7 @@ class StageTrainer:
             "stage": self.stage,
             "config": dataclasses.asdict(self.cfg),
             "data": self.data_roots,
+            "data_resolved": [str(Path(r).resolve()) for r in self.data_roots],
             "step": self.step,
             "seconds": self.seconds,
             "nets": {k: getattr(self, k).state_dict() for k in self.nets},
@@ -233,8 +239,7 @@ class StageTrainer:
         """Write the checkpoint atomically (temporary file, then rename), the loss log and its plot."""
         self.out.mkdir(parents=True, exist_ok=True)
         path = self.out / CHECKPOINT
-        with atomic_path(path) as tmp:
-            torch.save(self._state(), tmp)
+        write_torch(path, self._state())
         write_json(self.out / "losses.json", self.log, indent=None)
         plot_losses(self.log, self.curves, self.out / "losses.png", self.stage)
         return path
