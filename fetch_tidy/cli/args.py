@@ -100,6 +100,14 @@ def non_negative_int(text: str) -> int:
     return v
 
 
+def object_count(text: str) -> int:
+    """Objects on one table: 1 to 10 (the scene's object slots)."""
+    v = positive_int(text)
+    if v > 10:
+        raise argparse.ArgumentTypeError(f"{text!r}; a table holds 1 to 10 objects")
+    return v
+
+
 def positive_int(text: str) -> int:
     try:
         v = int(text)
@@ -163,7 +171,7 @@ def agent_options(args: argparse.Namespace) -> dict[str, Any]:
 def env_args(p: argparse.ArgumentParser) -> None:
     object_args(p)
     p.add_argument("--seed", type=seed_arg, default=0, help="episode seed")
-    p.add_argument("--n-objects", type=positive_int, default=None, help="objects on the table (default 4-8)")
+    p.add_argument("--n-objects", type=object_count, default=None, help="objects on the table, 1-10 (default 4-8)")
 
 
 def count_kwargs(n_objects: int | None) -> dict[str, Any]:

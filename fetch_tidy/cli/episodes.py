@@ -16,6 +16,7 @@ from fetch_tidy.cli.args import (
     count_kwargs,
     env_args,
     object_args,
+    object_count,
     object_range,
     out_dir,
     positive_int,
@@ -287,7 +288,7 @@ def _demo_parser(sub: Any) -> None:
     p.add_argument("--object-set", default="ycb", choices=("ycb",), help="object models (the models learned YCB)")
     p.add_argument("--ycb-dir", type=Path, default=None, help=YCB_DIR_HELP)
     p.add_argument("--seed", type=seed_arg, default=0, help="episode seed")
-    p.add_argument("--n-objects", type=positive_int, default=None, help="objects on the table (default 4-8)")
+    p.add_argument("--n-objects", type=object_count, default=None, help="objects on the table, 1-10 (default 4-8)")
     style_arg(p)
     agent_args(p, agents=("imagined",))
     p.add_argument("--out", type=MP4, default="out/demo.mp4", help="MP4 to write (default out/demo.mp4)")

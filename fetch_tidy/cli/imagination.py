@@ -95,9 +95,10 @@ def _cmd_imagine(args: argparse.Namespace) -> int:
     kwargs.update(control="joint", arm_start="tucked", **count_kwargs(args.n_objects))
     bar = tqdm(total=4, desc="imagine", unit="stage")
     bar.set_postfix_str("building the scene")
-    env = FetchTidyEnv(**kwargs, tidy_style=TidyStyle(arrangement=args.style))
+    env: Any = None
     imaginer: Any = None
     try:
+        env = FetchTidyEnv(**kwargs, tidy_style=TidyStyle(arrangement=args.style))
         options = {"n_objects": args.n_objects} if args.n_objects else None
         bar.update()
         bar.set_postfix_str("dropping the objects")
@@ -116,7 +117,8 @@ def _cmd_imagine(args: argparse.Namespace) -> int:
         bar.update()
     finally:
         bar.close()
-        env.close()
+        if env is not None:
+            env.close()
         if imaginer is not None:
             imaginer.close()
     strip = np.concatenate([rgb, colorize(goal.semantic_mask), colorize(goal.tidy_mask), goal.tidy_rgb], axis=1)

@@ -9,6 +9,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from fetch_tidy.errors import ConfigError
+
 
 class UNet(nn.Module):
     """U-Net with ``depth`` stride-2 levels; input sides must divide by ``2 ** depth``.
@@ -46,6 +48,13 @@ class UNet(nn.Module):
         self.head = nn.Conv2d(2 * chs[0], out_ch, 3, padding=1)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        height, width = x.shape[-2:]
+        step = 2**self.depth
+        if height % step or width % step:
+            raise ConfigError(
+                f"images of {width}x{height}: this U-Net halves them {self.depth} times, so their sides must divide by "
+                f"{step} (e.g. 128x96, 48x32); make the data at such a size (fetch-tidy data generate --size)"
+            )
         skips = [self.stem(x)]
         for d in self.down:
             skips.append(d(skips[-1]))

@@ -22,7 +22,7 @@ from tqdm import tqdm
 from fetch_tidy import checks
 from fetch_tidy.atomic import atomic_path, write_json, write_torch
 from fetch_tidy.data.dataset import PairDataset
-from fetch_tidy.errors import ConfigError
+from fetch_tidy.errors import ConfigError, WeightsError
 from fetch_tidy.imagine.checkpoints import CHECKPOINT, read_checkpoint
 from fetch_tidy.imagine.networks.tensors import style_index
 
@@ -246,7 +246,12 @@ class StageTrainer:
 
     def _load(self) -> None:
         path = self.out / CHECKPOINT
-        state = read_checkpoint(path)
+        try:
+            state = read_checkpoint(path)
+        except WeightsError as exc:
+            raise WeightsError(
+                f"{exc}. It is this run's checkpoint: delete it to train the run from the start"
+            ) from None
         if state.get("stage", self.stage) != self.stage:
             raise ConfigError(f"checkpoint {path} is of stage {state.get('stage')!r}, not {self.stage!r}")
         if _fixed(state.get("config") or {}) != _fixed(dataclasses.asdict(self.cfg)):
