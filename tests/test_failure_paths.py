@@ -292,3 +292,19 @@ def test_an_oversized_download_is_refused(tmp_path, official_ycb, monkeypatch):
     with pytest.raises(DownloadError, match="an archive is at most 100"):
         download.download_ycb(tmp_path / "out", ["005_tomato_soup_can"], base_url=mirror.as_uri())
     assert not (tmp_path / "out" / "005_tomato_soup_can").exists()
+
+
+def test_a_folder_that_records_its_files_is_checked_against_the_record(tmp_path):
+    import shutil
+
+    from fetch_tidy.errors import ObjectSetError
+    from fetch_tidy.scene.compact_set import compact_dir
+
+    assert "sha256" in json.loads((compact_dir() / "objects.json").read_text())["objects"]["004_sugar_box"]
+    copy = tmp_path / "ycb"
+    shutil.copytree(compact_dir(), copy)
+    FetchTidyEnv(object_set="ycb", ycb_dir=str(copy), cache_dir=str(tmp_path / "c")).close()
+    mesh = next((copy / "meshes").glob("*.msh"))
+    mesh.write_bytes(mesh.read_bytes()[:-8])
+    with pytest.raises(ObjectSetError, match=f"not as its objects.json records them .*: meshes/{mesh.name}"):
+        FetchTidyEnv(object_set="ycb", ycb_dir=str(copy), cache_dir=str(tmp_path / "c"))

@@ -44,6 +44,7 @@ def cases(work: Path) -> list[Case]:
         + _caches(work)
         + _benchmarks(work)
         + _downloads(work)
+        + _object_folder(work)
         + _disk_full(work)
     )
 
@@ -336,6 +337,35 @@ def _downloads(work: Path) -> list[Case]:
 
     out.append(Case("faults", "download larger than allowed", oversize, named("at most 100")))
     return out
+
+
+# ------------------------------------------------------------------------------------ YCB folders
+def _object_folder(work: Path) -> list[Case]:
+    from fetch_tidy.envs import FetchTidyEnv
+    from fetch_tidy.scene.compact_set import compact_dir
+
+    def run(tag: str, damage: Callable[[Path], None]) -> Any:
+        copy = work / f"ycb-{tag}"
+        shutil.copytree(compact_dir(), copy)
+        damage(copy)
+        return FetchTidyEnv(object_set="ycb", ycb_dir=str(copy), cache_dir=str(work / "ycb-cache")).close()
+
+    def cut(kind: str, suffix: str) -> Callable[[Path], None]:
+        def damage(folder: Path) -> None:
+            f = next((folder / kind).glob(f"*{suffix}"))
+            f.write_bytes(f.read_bytes()[:-16])
+
+        return damage
+
+    damages = {
+        "a mesh of the compact copy changed": cut("meshes", ".msh"),
+        "a texture of the compact copy changed": cut("textures", ".png"),
+        "a texture of the compact copy missing": lambda f: next((f / "textures").glob("*.png")).unlink(),
+    }
+    return [
+        Case("faults", name, functools.partial(run, str(i), d), named("objects.json"))
+        for i, (name, d) in enumerate(damages.items())
+    ]
 
 
 # ------------------------------------------------------------------------------------ disk full
