@@ -38,6 +38,10 @@ class DownloadError(FetchTidyError):
     """Downloading or unpacking YCB files failed."""
 
 
+class WorkerDiedError(FetchTidyError):
+    """A worker process ended without a result (killed, or crashed in native code); finished results are kept."""
+
+
 class StateFileError(FetchTidyError):
     """A file a job wrote for later (manifest, settings, results, shard) is damaged; the message says what to do."""
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 
 import pytest
@@ -78,3 +79,21 @@ def test_without_an_address_ray_joins_a_live_local_instance_and_passes_over_a_st
         assert _local_instance(None) == address
         assert _local_instance(2) == "local"  # given a CPU count: a new instance of that many
     assert _local_instance(None) == "local"  # the named instance is gone
+
+
+def _dies_on_one(i):
+    if i == 1:
+        os._exit(9)  # a worker killed (out of memory, a crash in native code)
+    return i
+
+
+@pytest.mark.parametrize("fresh", [True, False])
+def test_a_worker_that_dies_ends_the_run_with_an_error_not_a_wait(fresh):
+    from fetch_tidy.errors import WorkerDiedError
+
+    got = []
+    with pytest.raises(WorkerDiedError, match="ended without a result while running task"):
+        with BackendConfig("local", 2).make() as backend:
+            for i, value in backend.run(_dies_on_one, [0, 1, 2, 3], Resources(cpus=1), fresh_process=fresh):
+                got.append((i, value))
+    assert all(i == v and i != 1 for i, v in got)
