@@ -22,34 +22,46 @@ def size_arg(text: str) -> tuple[int, int]:
     return w, h
 
 
-def seed_arg(text: str) -> int:
+def _whole(text: str, lo: int, what: str = "") -> int:
+    """``text`` as a whole number >= ``lo``, or an argparse error naming ``what``."""
     try:
         v = int(text)
     except ValueError:
-        v = -1
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"seed {text!r}; expected a whole number >= 0")
+        v = lo - 1
+    if v < lo:
+        raise argparse.ArgumentTypeError(f"{what}{text!r}; expected a whole number >= {lo}")
     return v
+
+
+def _finite(text: str, positive: bool) -> float:
+    """``text`` as a finite number > 0 (``positive``) or >= 0, or an argparse error."""
+    try:
+        v = float(text)
+    except ValueError:
+        v = math.nan
+    if not (math.isfinite(v) and (v > 0 if positive else v >= 0)):
+        raise argparse.ArgumentTypeError(f"{text!r}; expected a finite number {'> 0' if positive else '>= 0'}")
+    return v
+
+
+def seed_arg(text: str) -> int:
+    return _whole(text, 0, "seed ")
+
+
+def non_negative_int(text: str) -> int:
+    return _whole(text, 0)
+
+
+def positive_int(text: str) -> int:
+    return _whole(text, 1)
 
 
 def positive_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        v = math.nan
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"{text!r}; expected a finite number > 0")
-    return v
+    return _finite(text, positive=True)
 
 
 def non_negative_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        v = math.nan
-    if not (math.isfinite(v) and v >= 0):
-        raise argparse.ArgumentTypeError(f"{text!r}; expected a finite number >= 0")
-    return v
+    return _finite(text, positive=False)
 
 
 def writable(path: Path) -> Path:
@@ -90,31 +102,11 @@ MP4 = out_file(".mp4")
 IMAGE = out_file(".png", ".jpg", ".jpeg")
 
 
-def non_negative_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        v = -1
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"{text!r}; expected a whole number >= 0")
-    return v
-
-
 def object_count(text: str) -> int:
     """Objects on one table: 1 to 10 (the scene's object slots)."""
     v = positive_int(text)
     if v > 10:
         raise argparse.ArgumentTypeError(f"{text!r}; a table holds 1 to 10 objects")
-    return v
-
-
-def positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        v = 0
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"{text!r}; expected a whole number >= 1")
     return v
 
 
