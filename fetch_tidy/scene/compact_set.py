@@ -22,7 +22,7 @@ import numpy as np
 from fetch_tidy.atomic import file_sha256, read_json, write_json, write_text
 from fetch_tidy.errors import ObjectSetError
 from fetch_tidy.scene.catalog import OBJECT_NAMES
-from fetch_tidy.scene.ycb_folder import load_ycb_models
+from fetch_tidy.scene.ycb_folder import load_ycb_models, mismatches
 
 #: Longest texture side of the shipped copy, pixels (the cameras see an object at tens of pixels).
 COMPACT_TEXTURE_SIZE = 512
@@ -128,13 +128,7 @@ def _write_object(folder: Path, name: str, model: Any, source: Path) -> dict[str
 def verify_compact_set(folder: Path) -> list[str]:
     """Files of ``folder`` whose SHA-256 differs from its ``objects.json`` (empty when all are intact)."""
     index = read_json(folder / "objects.json", "reinstall fetch-tidy or rebuild it with fetch-tidy assets compact")
-    bad = []
-    for entry in index["objects"].values():
-        for rel, digest in entry.get("sha256", {}).items():
-            path = folder / rel
-            if not path.is_file() or file_sha256(path) != digest:
-                bad.append(rel)
-    return bad
+    return [rel for entry in index["objects"].values() for rel in mismatches(folder, entry.get("sha256", {}))]
 
 
 def _check_loads(folder: Path) -> None:

@@ -7,9 +7,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from fetch_tidy import checks
-from fetch_tidy.errors import ConfigError, ObjectSetError, StateFileError
+from fetch_tidy.errors import ConfigError, ObjectSetError
 from fetch_tidy.scene.catalog import OBJECT_NAMES, validate_names
-from fetch_tidy.scene.compact_set import compact_dir, verify_compact_set
+from fetch_tidy.scene.compact_set import compact_dir
 from fetch_tidy.scene.object_model import ObjectModel
 from fetch_tidy.scene.proxy import proxy_model
 from fetch_tidy.scene.ycb_folder import YCB_ENV, available_objects, detect_layout, load_ycb_models
@@ -101,26 +101,8 @@ def load_library(
         lib = ObjectLibrary("proxy", None, None, {n: proxy_model(n) for n in names})
     else:
         layout = detect_layout(ycb_dir)
-        _check_recorded(ycb_dir)
         lib = ObjectLibrary(
             "ycb", ycb_dir, layout, load_ycb_models(ycb_dir, names, cache_dir, texture_size, mesh_faces)
         )
     log.info("object set: %s", lib.describe())
     return lib
-
-
-def _check_recorded(folder: Path) -> None:
-    """A folder whose ``objects.json`` records its files' SHA-256 (the shipped compact copy, and every
-    copy ``fetch-tidy assets compact`` makes) must match the record: a damaged or changed file is an
-    error naming it, not a mesh MuJoCo fails on later."""
-    if not (folder / "objects.json").is_file():
-        return
-    try:
-        bad = verify_compact_set(folder)
-    except (StateFileError, KeyError, TypeError, AttributeError):
-        return  # an index that does not read: the loader says how it is malformed
-    if bad:
-        raise ObjectSetError(
-            f"{folder}: not as its objects.json records them (damaged or changed): {', '.join(bad[:3])}; "
-            "reinstall fetch-tidy for the shipped copy, or make the folder again (fetch-tidy assets compact)"
-        )

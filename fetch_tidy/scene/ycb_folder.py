@@ -26,6 +26,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from fetch_tidy.atomic import file_sha256
 from fetch_tidy.errors import ObjectSetError
 from fetch_tidy.scene.asset_cache import downscaled_texture
 from fetch_tidy.scene.catalog import CATALOG, OBJECT_NAMES, ObjectInfo
@@ -102,6 +103,29 @@ def _with_decimated_meshes(model: ObjectModel, mesh_faces: int, cache_dir: Path)
     return replace(model, meshes=meshes)
 
 
+def mismatches(folder: Path, recorded: dict[str, str]) -> list[str]:
+    """The files of ``recorded`` (path relative to ``folder`` -> SHA-256) missing or not as recorded."""
+    return [
+        rel for rel, digest in recorded.items() if not (folder / rel).is_file() or file_sha256(folder / rel) != digest
+    ]
+
+
+def _check_recorded(folder: Path, where: str, recorded: Any) -> None:
+    """An entry that records its files' SHA-256 (the shipped compact copy, and every copy
+    ``fetch-tidy assets compact`` makes) must match it: a damaged or changed file is named here,
+    not a mesh MuJoCo fails on later."""
+    if not isinstance(recorded, dict):
+        raise ObjectSetError(f"{where}: sha256 must map its files to SHA-256 digests")
+    bad = [
+        rel for rel, digest in recorded.items() if not (folder / rel).is_file() or file_sha256(folder / rel) != digest
+    ]
+    if bad:
+        raise ObjectSetError(
+            f"{folder}: not as its objects.json records them (damaged or changed): {', '.join(bad)}; "
+            "reinstall fetch-tidy for the shipped copy, or make the folder again (fetch-tidy assets compact)"
+        )
+
+
 def _read_index(folder: Path) -> dict[str, Any]:
     path = folder / "objects.json"
     try:
@@ -165,6 +189,7 @@ def _mujoco_layout_model(
     for f in (mesh, texture):
         if not f.is_file():
             raise ObjectSetError(f"{where} names {f}, which does not exist")
+    _check_recorded(folder, where, entry.get("sha256") or {})
     if ctype not in ("box", "cylinder", "mesh"):
         raise ObjectSetError(f"{where}: collision type {ctype!r}; allowed: box, cylinder, mesh")
     info = CATALOG[name]
