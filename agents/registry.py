@@ -89,12 +89,7 @@ class AgentEntry:
         return {name: o.check(given[name]) if name in given else o.default for name, o in declared.items()}
 
 
-def _check(entry: object) -> None:
-    if not isinstance(entry, AgentEntry):
-        raise ConfigError(f"an agent registration must be an AgentEntry, not {type(entry).__name__}")
-
-
-AGENTS: Registry[AgentEntry] = Registry("agent", group="fetch_tidy.agents", check=_check)
+AGENTS: Registry[AgentEntry] = Registry("agent", group="fetch_tidy.agents", entry_type=AgentEntry)
 AGENTS.register("oracle", "fetch_tidy.agents.oracle:ENTRY")
 AGENTS.register("imagined", "fetch_tidy.agents.imagined:ENTRY")
 

@@ -22,14 +22,15 @@ from pathlib import Path
 from typing import Any
 
 from benchmarks.common import OUTPUT, RESULTS_MD, machine, mark, measure_section, replace_section, write_json
-from fetch_tidy.harness.benchmark import TIMING_KEYS, BenchmarkConfig, run_benchmark
+from fetch_tidy.harness.benchmark import BenchmarkConfig, run_benchmark
+from fetch_tidy.harness.records import TIMING_FIELDS
 from fetch_tidy.versions import describe
 
 BAR = 1.8
 
 
 def _outcomes(results: dict[str, Any]) -> list[dict[str, Any]]:
-    return [{k: v for k, v in e.items() if k not in TIMING_KEYS} for e in results["episodes"]]
+    return [{k: v for k, v in e.items() if k not in TIMING_FIELDS} for e in results["episodes"]]
 
 
 def main() -> int:

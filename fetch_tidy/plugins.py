@@ -17,7 +17,6 @@ process, benchmark workers included.
 from __future__ import annotations
 
 import importlib
-from collections.abc import Callable
 from importlib import metadata
 from typing import Generic, TypeVar
 
@@ -32,13 +31,14 @@ class Registry(Generic[T]):
     Args:
         kind: what the names name, for messages (``"agent"``).
         group: the entry-point group other packages register under (None: built-ins only).
-        check: called on each entry when it is first loaded; raises if it is not a valid entry.
+        entry_type: the class every entry must be an instance of, checked when a ``"module:attribute"``
+            entry is first loaded (None: any).
     """
 
-    def __init__(self, kind: str, group: str | None = None, check: Callable[[object], None] | None = None) -> None:
+    def __init__(self, kind: str, group: str | None = None, entry_type: type | None = None) -> None:
         self.kind = kind
         self.group = group
-        self._check = check
+        self.entry_type = entry_type
         self._entries: dict[str, T | str] = {}
         self._plugins_read = False
 
@@ -64,8 +64,11 @@ class Registry(Generic[T]):
         if isinstance(entry, str):
             module, _, attribute = entry.partition(":")
             loaded = getattr(importlib.import_module(module), attribute)
-            if self._check is not None:
-                self._check(loaded)
+            if self.entry_type is not None and not isinstance(loaded, self.entry_type):
+                kind, cls = self.kind, self.entry_type.__name__
+                raise ConfigError(
+                    f"{_a(kind)} {kind} registration must be {_a(cls)} {cls}, not {type(loaded).__name__}"
+                )
             self._entries[name] = entry = loaded
         return entry
 
@@ -76,3 +79,8 @@ class Registry(Generic[T]):
         for point in metadata.entry_points(group=self.group):
             if point.name not in self._entries:
                 self._entries[point.name] = point.value
+
+
+def _a(word: str) -> str:
+    """The indefinite article of ``word``."""
+    return "an" if word[:1].lower() in "aeiou" else "a"

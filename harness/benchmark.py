@@ -32,7 +32,7 @@ from fetch_tidy.atomic import read_json, write_bytes, write_json
 from fetch_tidy.errors import ConfigError, StateFileError
 from fetch_tidy.harness.film import Film, chain
 from fetch_tidy.harness.progress import watch
-from fetch_tidy.harness.records import TIMING_FIELDS, EpisodeRecord, MoveRecord, StageFacts
+from fetch_tidy.harness.records import EpisodeRecord, MoveRecord, StageFacts
 from fetch_tidy.harness.suites import MAX_EPISODES, suite
 from fetch_tidy.harness.summary import summarize
 from fetch_tidy.parallel import BackendConfig, Resources
@@ -41,9 +41,6 @@ from fetch_tidy.scene.tidy import DEFAULT_STYLE
 from fetch_tidy.versions import versions
 
 log = logging.getLogger(__name__)
-
-#: Fields of an episode record that are timings (or a path) and differ between runs of one command.
-TIMING_KEYS = TIMING_FIELDS
 
 
 @dataclass(frozen=True)

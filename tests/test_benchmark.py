@@ -8,11 +8,12 @@ import pytest
 
 from fetch_tidy.cli import main
 from fetch_tidy.errors import ConfigError, ObjectSetError, UnknownNameError
-from fetch_tidy.harness.benchmark import TIMING_KEYS, BenchmarkConfig, run_benchmark
+from fetch_tidy.harness.benchmark import BenchmarkConfig, run_benchmark
+from fetch_tidy.harness.records import TIMING_FIELDS
 
 
 def _strip(records):
-    return [{k: v for k, v in r.items() if k not in TIMING_KEYS} for r in records]
+    return [{k: v for k, v in r.items() if k not in TIMING_FIELDS} for r in records]
 
 
 @pytest.mark.slow

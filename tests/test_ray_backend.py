@@ -22,7 +22,8 @@ from fetch_tidy.data.generate import GenerateConfig, generate
 from fetch_tidy.data.shards import read_manifest, shard_path
 from fetch_tidy.envs import FetchTidyEnv
 from fetch_tidy.errors import ConfigError
-from fetch_tidy.harness.benchmark import TIMING_KEYS, BenchmarkConfig, run_benchmark
+from fetch_tidy.harness.benchmark import BenchmarkConfig, run_benchmark
+from fetch_tidy.harness.records import TIMING_FIELDS
 from fetch_tidy.parallel import BackendConfig
 
 ray = pytest.importorskip("ray", reason="the ray backend's tests need Ray: pip install 'fetch-tidy[ray]'")
@@ -81,7 +82,7 @@ def cluster(tmp_path_factory):
 
 
 def _strip(records):
-    return [{k: v for k, v in r.items() if k not in TIMING_KEYS} for r in records]
+    return [{k: v for k, v in r.items() if k not in TIMING_FIELDS} for r in records]
 
 
 def _generate(root, cfg):

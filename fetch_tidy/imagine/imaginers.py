@@ -100,12 +100,7 @@ class ImaginerEntry:
     segments: bool = True
 
 
-def _check(entry: object) -> None:
-    if not isinstance(entry, ImaginerEntry):
-        raise ConfigError(f"an imaginer registration must be an ImaginerEntry, not {type(entry).__name__}")
-
-
-IMAGINERS: Registry[ImaginerEntry] = Registry("imaginer", group="fetch_tidy.imaginers", check=_check)
+IMAGINERS: Registry[ImaginerEntry] = Registry("imaginer", group="fetch_tidy.imaginers", entry_type=ImaginerEntry)
 IMAGINERS.register("rule", "fetch_tidy.envs.tidy_drawer:RULE")  # draws with the env's own object models
 IMAGINERS.register("ours", "fetch_tidy.imagine.arranging:OURS")
 IMAGINERS.register("no_latent", "fetch_tidy.imagine.arranging:NO_LATENT")

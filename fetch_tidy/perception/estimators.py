@@ -16,7 +16,6 @@ from typing import TYPE_CHECKING, Any, Protocol
 import numpy as np
 import numpy.typing as npt
 
-from fetch_tidy.errors import ConfigError
 from fetch_tidy.perception.camera import Camera
 from fetch_tidy.perception.geometric import GeometricEstimator, ObjectEstimate
 from fetch_tidy.plugins import Registry
@@ -102,23 +101,11 @@ class EstimatorEntry:
     make: Callable[[str | Path | None], TargetReader]
 
 
-def _check(what: str, cls: type) -> Callable[[object], None]:
-    """A registry's check: ``what`` (e.g. ``an estimator``) must be a ``cls``."""
-
-    def check(entry: object) -> None:
-        if not isinstance(entry, cls):
-            raise ConfigError(f"{what} registration must be a {cls.__name__}, not {type(entry).__name__}")
-
-    return check
-
-
 TABLE_READERS: Registry[ReaderEntry] = Registry(
-    "table reader", group="fetch_tidy.table_readers", check=_check("a table reader", ReaderEntry)
+    "table reader", group="fetch_tidy.table_readers", entry_type=ReaderEntry
 )
 TABLE_READERS.register("geometric", "fetch_tidy.perception.reader:GEOMETRIC")
 
-ESTIMATORS: Registry[EstimatorEntry] = Registry(
-    "estimator", group="fetch_tidy.estimators", check=_check("an estimator", EstimatorEntry)
-)
+ESTIMATORS: Registry[EstimatorEntry] = Registry("estimator", group="fetch_tidy.estimators", entry_type=EstimatorEntry)
 ESTIMATORS.register("geometric", "fetch_tidy.perception.matching:GEOMETRIC")
 ESTIMATORS.register("dope", "fetch_tidy.perception.keypoint_estimator:DOPE")

@@ -78,13 +78,15 @@ def write_cached_json(path: Path, data: Any) -> None:
 def check_msh(path: Path) -> Path:
     """``path`` if it is a whole MuJoCo ``.msh`` file (its size is what its header's counts say),
     else a ``ValueError``."""
-    data = path.read_bytes()
-    if len(data) < 16:
-        raise ValueError(f"{len(data)} bytes, shorter than a .msh header")
-    nv, nn, nt, nf = (int(x) for x in np.frombuffer(data[:16], np.int32))
+    with open(path, "rb") as f:
+        head = f.read(16)
+    size = path.stat().st_size
+    if len(head) < 16:
+        raise ValueError(f"{size} bytes, shorter than a .msh header")
+    nv, nn, nt, nf = (int(x) for x in np.frombuffer(head, np.int32))
     want = 16 + 4 * (3 * nv + 3 * nn + 2 * nt + 3 * nf)
-    if min(nv, nn, nt, nf) < 0 or len(data) != want:
-        raise ValueError(f"{len(data)} bytes; its header says {want}")
+    if min(nv, nn, nt, nf) < 0 or size != want:
+        raise ValueError(f"{size} bytes; its header says {want}")
     return path
 
 

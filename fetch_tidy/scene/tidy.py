@@ -268,13 +268,8 @@ class StyleEntry:
     summary: str = ""
 
 
-def _check(entry: object) -> None:
-    if not isinstance(entry, StyleEntry):
-        raise ConfigError(f"a tidy style registration must be a StyleEntry, not {type(entry).__name__}")
-
-
 #: Tidy styles by name: the built-ins, then plugins (entry-point group ``fetch_tidy.styles``).
-STYLES: Registry[StyleEntry] = Registry("tidy style", group="fetch_tidy.styles", check=_check)
+STYLES: Registry[StyleEntry] = Registry("tidy style", group="fetch_tidy.styles", entry_type=StyleEntry)
 STYLES.register("rows", StyleEntry(rows, summary="class groups in rows across the table, in catalogue order"))
 STYLES.register("columns", StyleEntry(columns, summary="class groups in lines front to back, side by side"))
 STYLES.register("size", StyleEntry(by_size, summary="rows sorted by footprint, largest first"))

@@ -31,13 +31,8 @@ class Stage:
         return cls
 
 
-def _check(entry: object) -> None:
-    if not isinstance(entry, Stage):
-        raise ConfigError(f"a stage registration must be a Stage, not {type(entry).__name__}")
-
-
 #: Stages by name, in pipeline order, then the baselines, then the DOPE-style pose network.
-STAGES: Registry[Stage] = Registry("stage", group="fetch_tidy.stages", check=_check)
+STAGES: Registry[Stage] = Registry("stage", group="fetch_tidy.stages", entry_type=Stage)
 for _name, _trainer, _help in (
     ("segment", "segment:SegmentTrainer", "messy RGB -> semantic mask (U-Net, cross-entropy)"),
     ("instances", "instances:InstancesTrainer", "semantic mask -> object-centre heatmaps (CenterNet-style counting)"),
